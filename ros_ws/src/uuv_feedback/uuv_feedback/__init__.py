@@ -1,0 +1,1 @@
+"""The saturated PD feedback law and the high-rate feedback node."""

@@ -1,0 +1,67 @@
+"""The saturated PD feedback law around the nominal trajectory (paper eq. ex_linear_FB).
+
+``mu = sat(u_ff + K (x_nom - x))`` with ``K = (K_P  K_D  0)``: proportional on
+the joints ``q = (theta, r, l, X)``, derivative on ``q_dot``, nothing on the
+force states. One definition serves the feedback node (numpy), the planner's
+closed-loop rollouts (CasADi) and the Monte Carlo (batched numpy).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+from uuv_msgs_py.layout import N_INPUT, N_JOINT
+
+from uuv_sim.model import NUMPY_OPS, ModelParams, Ops, join, saturate_inputs, split
+
+
+@dataclass(frozen=True)
+class FeedbackGains:
+    """Diagonal PD gains (paper Table 2).
+
+    Attributes:
+        kp: proportional gains per joint [N/rad for theta, N/m for r, l, X].
+        kd: derivative gains per joint [N·s/rad, N·s/m].
+    """
+
+    kp: tuple[float, float, float, float] = (800.0, 800.0, 800.0, 800.0)
+    kd: tuple[float, float, float, float] = (80.0, 80.0, 80.0, 80.0)
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kd"):
+            gains = getattr(self, name)
+            if len(gains) != N_JOINT or not all(math.isfinite(g) and g >= 0.0 for g in gains):
+                raise ValueError(f"FeedbackGains.{name} must be {N_JOINT} finite gains >= 0, got {gains}")
+
+    @staticmethod
+    def open_loop() -> "FeedbackGains":
+        """``K = 0``: the plan is applied as it is (RA-SAA)."""
+        return FeedbackGains((0.0,) * N_JOINT, (0.0,) * N_JOINT)
+
+    @property
+    def is_open_loop(self) -> bool:
+        return not any(self.kp) and not any(self.kd)
+
+
+class FeedbackLaw:
+    """``mu(x, t) = sat(u_ff(t) + K_P (q_nom - q) + K_D (q_dot_nom - q_dot))``."""
+
+    def __init__(self, gains: FeedbackGains = FeedbackGains(), params: ModelParams = ModelParams()):
+        self.gains = gains
+        self.params = params
+
+    def components(self, u_ff: Sequence, x_nom: Sequence, x: Sequence, ops: Ops) -> list:
+        """The law on components (floats, numpy rows or CasADi symbols)."""
+        kp, kd = self.gains.kp, self.gains.kd
+        v = [
+            u_ff[i] + kp[i] * (x_nom[i] - x[i]) + kd[i] * (x_nom[N_JOINT + i] - x[N_JOINT + i])
+            for i in range(N_INPUT)
+        ]
+        return saturate_inputs(v, self.params, ops)
+
+    def __call__(self, u_ff: Any, x_nom: Any, x: Any) -> np.ndarray:
+        """numpy: ``u_ff (..., 4)``, ``x_nom, x (..., 12)`` -> ``mu (..., 4)`` [N]."""
+        u_ff, x_nom, x = (np.asarray(a, dtype=float) for a in (u_ff, x_nom, x))
+        return join(self.components(split(u_ff), split(x_nom), split(x), NUMPY_OPS))

@@ -1,0 +1,1 @@
+"""RA-SAA(+FB) planner core, baselines, Monte Carlo evaluation and the planner node."""

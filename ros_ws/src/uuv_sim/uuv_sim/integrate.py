@@ -1,0 +1,298 @@
+"""Time integration of the UUV–USV model.
+
+* :func:`em_step` — one Euler–Maruyama step of the taut model, backend-generic:
+  the batched numpy rollouts here, MPPI and the planner's CasADi problem all
+  take this same step.
+* :func:`rollout` — many sampled models at once (vectorised numpy, no Python
+  loop over samples), with a policy called once per step on the whole batch.
+* :func:`rk4_step` — fixed-step RK4 of any right-hand side.
+* :class:`HybridPlant` — the simulator's plant: substepped RK4 of the hybrid
+  tether model (slack when tension <= 0, re-tension with momentum
+  conservation), Euler–Maruyama process noise, slack events counted.
+
+Numpy batches are held "state-major", ``(12, n)``, so each state component is
+a contiguous ``(n,)`` row; public results are ``(n, steps + 1, 12)``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .model import (
+    N_INPUT,
+    N_STATE,
+    NUMPY_OPS,
+    SCALAR_OPS,
+    ModelParams,
+    Ops,
+    check_state,
+    hybrid_rhs,
+    output,
+    taut_rhs,
+)
+from .uncertainty import ModelBatch, NoiseConfig
+
+Policy = Callable[[int, np.ndarray], np.ndarray]
+"""``policy(k, x) -> u``: step index and state-major batch ``(12, n)`` to inputs ``(4, n)`` [N]."""
+
+
+def add_process_noise(s: list, dW: Sequence, slack=False, ops: Ops = NUMPY_OPS) -> list:
+    """Add ``D dW`` (components for theta_dot, r_dot, l_dot, X_dot) to a state.
+
+    While taut the winch moves with the UUV, so ``l_dot`` takes ``r_dot``'s
+    increment and ``l = r`` is preserved exactly.
+    """
+    winch = dW[1] if slack is False else ops.where(slack, dW[2], dW[1])
+    out = list(s)
+    out[4] = s[4] + dW[0]
+    out[5] = s[5] + dW[1]
+    out[6] = s[6] + winch
+    out[7] = s[7] + dW[3]
+    return out
+
+
+def em_step(s: Sequence, u: Sequence, p, dt_s: float, dW: Sequence | None, ops: Ops) -> list:
+    """One Euler–Maruyama step of the taut model: ``x + dt b(x, u) + D dW``."""
+    dx = taut_rhs(s, u, p, ops)
+    nxt = [s[i] + dt_s * dx[i] for i in range(N_STATE)]
+    return nxt if dW is None else add_process_noise(nxt, dW, False, ops)
+
+
+def rk4_step(rhs: Callable[[Sequence], list], s: Sequence, h: float) -> list:
+    """Classical RK4 for ``s_dot = rhs(s)`` over one step ``h`` (component lists)."""
+    k1 = rhs(s)
+    k2 = rhs([a + 0.5 * h * b for a, b in zip(s, k1)])
+    k3 = rhs([a + 0.5 * h * b for a, b in zip(s, k2)])
+    k4 = rhs([a + h * b for a, b in zip(s, k3)])
+    return [a + (h / 6.0) * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """Result of a batched rollout, held state-major.
+
+    Attributes:
+        dt_s: step [s].
+        xs: ``(steps + 1, 12, n)`` states; ``xs[0]`` is the initial state.
+        us: ``(steps, 4, n)`` applied inputs [N] (held over each step).
+    """
+
+    dt_s: float
+    xs: np.ndarray
+    us: np.ndarray
+
+    @property
+    def states(self) -> np.ndarray:
+        """``(n, steps + 1, 12)`` view."""
+        return self.xs.transpose(2, 0, 1)
+
+    @property
+    def inputs(self) -> np.ndarray:
+        """``(n, steps, 4)`` view [N]."""
+        return self.us.transpose(2, 0, 1)
+
+    @property
+    def times_s(self) -> np.ndarray:
+        return self.dt_s * np.arange(self.xs.shape[0])
+
+    @property
+    def outputs(self) -> np.ndarray:
+        """``y = (x, d, X)`` along each trajectory, ``(n, steps + 1, 3)`` [m]."""
+        return np.stack(output(list(self.xs.transpose(1, 2, 0)), NUMPY_OPS), axis=-1)
+
+
+def open_loop(u: np.ndarray) -> Policy:
+    """A policy that plays a fixed sequence ``(steps, 4)`` or ``(steps, 4, n)``."""
+    u = np.asarray(u, dtype=float)
+
+    def policy(k: int, x: np.ndarray) -> np.ndarray:
+        uk = u[k]
+        return np.broadcast_to(uk.reshape(N_INPUT, -1), (N_INPUT, x.shape[1]))
+
+    return policy
+
+
+def rollout(
+    x0: np.ndarray,
+    policy: Policy,
+    models: ModelBatch,
+    dt_s: float,
+    steps: int,
+    increments: np.ndarray | None = None,
+) -> Rollout:
+    """Euler–Maruyama rollout of ``models.n`` sampled taut models at once.
+
+    Args:
+        x0: initial state ``(12,)`` (shared) or ``(n, 12)``.
+        policy: called once per step with the whole batch.
+        increments: process noise ``D dW`` of shape ``(steps, 4, n)``
+            (:meth:`NoiseConfig.process_increments`), or ``None`` for none.
+    """
+    n = models.n
+    x0 = check_state(x0, "x0")
+    if x0.ndim == 2 and x0.shape[0] != n:
+        raise ValueError(f"x0 has {x0.shape[0]} rows for {n} models")
+    if increments is not None and increments.shape != (steps, 4, n):
+        raise ValueError(f"increments must have shape {(steps, 4, n)}, got {increments.shape}")
+    if not (math.isfinite(dt_s) and dt_s > 0):
+        raise ValueError("dt_s must be positive")
+    p = models.view()
+    xs = np.empty((steps + 1, N_STATE, n))
+    us = np.empty((steps, N_INPUT, n))
+    xs[0] = np.broadcast_to(x0.reshape(-1, N_STATE).T, (N_STATE, n))
+    for k in range(steps):
+        u = policy(k, xs[k])
+        us[k] = u
+        dW = None if increments is None else increments[k]
+        xs[k + 1] = em_step(list(xs[k]), list(us[k]), p, dt_s, dW, NUMPY_OPS)
+    return Rollout(dt_s, xs, us)
+
+
+def catch_tether(s: list, slack, p, ops: Ops):
+    """Re-tension a slack tether that the UUV has run out to.
+
+    When ``r >= l`` and ``r_dot > l_dot`` the tether catches the UUV: a
+    perfectly inelastic impact, so ``m r_dot + M_l l_dot`` is conserved and
+    both move on at the common speed; ``r`` is put back on the tether length.
+    Returns ``(state, caught)``.
+    """
+    caught = ops.where(slack, (s[1] >= s[2]) & (s[5] > s[6]), False)
+    v_common = (p.m * s[5] + p.M_l * s[6]) / (p.m + p.M_l)
+    s = list(s)
+    s[1] = ops.where(caught, s[2], s[1])
+    s[5] = ops.where(caught, v_common, s[5])
+    s[6] = ops.where(caught, v_common, s[6])
+    return s, caught
+
+
+@dataclass(frozen=True)
+class PlantEvents:
+    """Hybrid events during one :meth:`HybridPlant.advance` (substep counts per model).
+
+    Attributes:
+        slack_onsets: the tether went slack (tension <= 0).
+        retensions: the tether caught the UUV again.
+        end_stops: substeps the UUV spent held at the vessel (``r`` at ``min_radius_m``).
+    """
+
+    slack_onsets: np.ndarray
+    retensions: np.ndarray
+    end_stops: np.ndarray
+
+
+class HybridPlant:
+    """The simulated plant: hybrid tether model, RK4 substeps, process noise.
+
+    One model runs on Python floats (fast at a 1 kHz physics rate); a batch
+    runs vectorised on numpy rows. Both execute the same code below.
+
+    The winch cannot reel the UUV in through the hull: ``r`` stops at
+    ``min_radius_m`` with its inward speed removed (an ``end_stop`` event),
+    which keeps the simulation finite under any command.
+    """
+
+    def __init__(
+        self,
+        models: ModelBatch,
+        x0: np.ndarray,
+        noise: NoiseConfig,
+        rng: np.random.Generator,
+        physics_dt_s: float = 1e-3,
+        min_radius_m: float = 0.3,
+    ) -> None:
+        if not (math.isfinite(min_radius_m) and min_radius_m > 0.0):
+            raise ValueError("min_radius_m must be positive")
+        self.min_radius_m = float(min_radius_m)
+        if not (math.isfinite(physics_dt_s) and 0.0 < physics_dt_s <= 0.05):
+            raise ValueError("physics_dt_s must be in (0, 0.05] s")
+        x0 = check_state(x0, "x0")
+        self.models = models
+        self.noise = noise
+        self.rng = rng
+        self.physics_dt_s = float(physics_dt_s)
+        self._single = models.n == 1
+        self.time_s = 0.0
+        if self._single:
+            self._ops = SCALAR_OPS
+            self._p = type(models.view())(*(float(np.asarray(v).reshape(-1)[0]) for v in models.view()))
+            self._s = [float(v) for v in x0.reshape(-1, N_STATE)[0]]
+            self._slack = False
+        else:
+            self._ops = NUMPY_OPS
+            self._p = models.view()
+            self._s = list(np.broadcast_to(x0.reshape(-1, N_STATE).T, (N_STATE, models.n)).copy())
+            self._slack = np.zeros(models.n, dtype=bool)
+        self._std = np.asarray(noise.process_std) * math.sqrt(self.physics_dt_s)
+
+    @property
+    def state(self) -> np.ndarray:
+        """``(12,)`` for one model, ``(n, 12)`` for a batch."""
+        return np.array(self._s) if self._single else np.stack(self._s, axis=-1)
+
+    @property
+    def slack(self):
+        return self._slack
+
+    def advance(self, u: np.ndarray, duration_s: float) -> PlantEvents:
+        """Hold input ``u`` [N] (``(4,)`` or ``(n, 4)``) for ``duration_s``."""
+        u = np.asarray(u, dtype=float)
+        if not np.all(np.isfinite(u)):
+            raise ValueError("plant input contains NaN or inf")
+        substeps = max(1, int(round(duration_s / self.physics_dt_s)))
+        h = duration_s / substeps
+        uc = [float(v) for v in u.reshape(-1)] if self._single else list(np.broadcast_to(u.reshape(-1, N_INPUT).T, (N_INPUT, self.models.n)))
+        counts = np.zeros((3, self.models.n), dtype=int)
+        for _ in range(substeps):
+            for row, event in zip(counts, self._substep(uc, h)):
+                row += np.asarray(event, dtype=int)
+        self.time_s += duration_s
+        return PlantEvents(*counts)
+
+    def _substep(self, u: list, h: float):
+        ops, p, s, slack = self._ops, self._p, self._s, self._slack
+        _, tension = hybrid_rhs(s, u, p, slack, ops)
+        went_slack = ops.where(slack, False, tension <= 0.0)
+        slack = ops.where(went_slack, True, slack)
+        s = rk4_step(lambda z: hybrid_rhs(z, u, p, slack, ops)[0], s, h)
+        if self._std.any():
+            shape = () if self._single else (self.models.n,)
+            dW = [self._std[i] * self.rng.standard_normal(shape) for i in range(4)]
+            if self._single:
+                dW = [float(v) for v in dW]
+            s = add_process_noise(s, dW, slack, ops)
+        s, back = catch_tether(s, slack, p, ops)
+        slack = ops.where(back, False, slack)
+        stop = s[1] < self.min_radius_m
+        s[1] = ops.where(stop, self.min_radius_m, s[1])
+        s[5] = ops.where(stop, ops.maximum(s[5], 0.0), s[5])
+        s[2] = ops.where(slack, s[2], s[1])
+        s[6] = ops.where(slack, s[6], s[5])
+        self._slack = slack
+        self._s = s
+        return went_slack, back, stop
+
+
+def simulate_open_loop(
+    x0: np.ndarray,
+    u: np.ndarray,
+    models: ModelBatch,
+    noise: NoiseConfig,
+    rng: np.random.Generator,
+    dt_s: float = 0.05,
+    physics_dt_s: float = 1e-3,
+):
+    """Play an input sequence ``(steps, 4)`` on the hybrid plant of every model.
+
+    Returns ``(states (n, steps + 1, 12), total PlantEvents)``.
+    """
+    plant = HybridPlant(models, x0, noise, rng, physics_dt_s)
+    states = [plant.state.reshape(-1, N_STATE)]
+    totals = np.zeros((3, models.n), dtype=int)
+    for uk in np.asarray(u, dtype=float):
+        ev = plant.advance(uk, dt_s)
+        totals += np.stack([ev.slack_onsets, ev.retensions, ev.end_stops])
+        states.append(plant.state.reshape(-1, N_STATE))
+    return np.stack(states, axis=1), PlantEvents(*totals)

@@ -1,0 +1,410 @@
+"""Planar UUV–USV model of SPEC §1: one definition of the equations.
+
+The equations are written once, component-wise, against a small array
+namespace (:class:`Ops`). A *component* is whatever one state entry is on the
+backend at hand:
+
+* a Python ``float`` (:data:`SCALAR_OPS`) — one plant at a high physics rate;
+* a numpy row of shape ``(n,)`` (:data:`NUMPY_OPS`) — ``n`` sampled models at once;
+* a CasADi ``SX`` scalar (:data:`CASADI_OPS`) — the planner's symbolic problem.
+
+State order everywhere (SPEC §1)::
+
+    0 theta  1 r  2 l  3 X  4 theta_dot  5 r_dot  6 l_dot  7 X_dot
+    8 f_theta  9 f_r  10 f_l  11 f_X
+
+with ``theta`` in rad, lengths in m, forces in N. Inputs
+``u = (u_theta, u_r, u_l, u_X)`` in N. Output ``y = (x, d, X)`` in m.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any, Callable, NamedTuple, Sequence
+
+import numpy as np
+from uuv_msgs_py.layout import JOINT_NAMES, N_INPUT, N_OUTPUT, N_STATE, STATE_NAMES  # noqa: F401
+
+
+class Ops(NamedTuple):
+    """The elementwise primitives the equations need, for one backend."""
+
+    sin: Callable[[Any], Any]
+    cos: Callable[[Any], Any]
+    exp: Callable[[Any], Any]
+    log1p: Callable[[Any], Any]
+    maximum: Callable[[Any, Any], Any]
+    minimum: Callable[[Any, Any], Any]
+    where: Callable[[Any, Any, Any], Any]
+
+
+NUMPY_OPS = Ops(np.sin, np.cos, np.exp, np.log1p, np.maximum, np.minimum, np.where)
+SCALAR_OPS = Ops(math.sin, math.cos, math.exp, math.log1p, max, min, lambda c, a, b: a if c else b)
+
+
+def casadi_ops() -> Ops:
+    """The CasADi backend (imported lazily: the simulator does not need CasADi)."""
+    import casadi as ca
+
+    return Ops(ca.sin, ca.cos, ca.exp, ca.log1p, ca.fmax, ca.fmin, ca.if_else)
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """Physical parameters (paper Table 1, SPEC §1).
+
+    Attributes:
+        m: UUV mass in air, with litter [kg].
+        m_bar: apparent (weight minus buoyancy) UUV mass [kg].
+        M: USV mass [kg].
+        M_l: winch (reel) mass [kg].
+        g: gravitational acceleration [m/s²].
+        c_r, c_theta: quadratic UUV drag coefficients [N·s²/m²].
+        c_l, c_X: linear winch and USV drag [N·s/m].
+        T_theta, T_r, T_l, T_X: actuator lag time constants [s].
+        u_min_n, u_max_n: input bounds (u_theta, u_r, u_l, u_X) [N].
+        sat_softness: width of the smooth saturation's bend, as a fraction of
+            each input's half range [-] (20 N for the thrusters, 300 N for
+            winch and vessel by default); outside the bend ``sat`` is exact.
+    """
+
+    m: float = 120.0
+    m_bar: float = 90.0
+    M: float = 1075.0
+    M_l: float = 30.0
+    g: float = 9.8
+    c_r: float = 120.0
+    c_theta: float = 120.0
+    c_l: float = 300.0
+    c_X: float = 1000.0
+    T_theta: float = 0.1
+    T_r: float = 0.1
+    T_l: float = 0.5
+    T_X: float = 1.0
+    u_min_n: tuple[float, float, float, float] = (-400.0, -400.0, -6000.0, -6000.0)
+    u_max_n: tuple[float, float, float, float] = (400.0, 400.0, 6000.0, 6000.0)
+    sat_softness: float = 0.05
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            values = value if isinstance(value, tuple) else (value,)
+            if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+                raise ValueError(f"ModelParams.{f.name} must be finite numbers, got {value!r}")
+        for name in ("m", "m_bar", "M", "M_l", "g"):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"ModelParams.{name} must be positive, got {getattr(self, name)}")
+        for name in ("c_r", "c_theta", "c_l", "c_X"):
+            if getattr(self, name) < 0.0:
+                raise ValueError(f"ModelParams.{name} (drag) must be >= 0, got {getattr(self, name)}")
+        for name in ("T_theta", "T_r", "T_l", "T_X"):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"ModelParams.{name} (time constant) must be positive")
+        if len(self.u_min_n) != N_INPUT or len(self.u_max_n) != N_INPUT:
+            raise ValueError("u_min_n and u_max_n need one bound per input (4)")
+        if any(lo >= hi for lo, hi in zip(self.u_min_n, self.u_max_n)):
+            raise ValueError(f"input bounds must be ordered: {self.u_min_n} < {self.u_max_n}")
+        trim = self.gravity_trim()
+        if any(not lo < t < hi for lo, t, hi in zip(self.u_min_n, trim, self.u_max_n)):
+            raise ValueError("input bounds must contain the gravity trim (0, 0, -m_bar g, 0)")
+        if not 0.0 < self.sat_softness < 0.5:
+            raise ValueError("sat_softness must be in (0, 0.5)")
+
+    @property
+    def time_constants_s(self) -> tuple[float, float, float, float]:
+        return (self.T_theta, self.T_r, self.T_l, self.T_X)
+
+    @property
+    def u_min(self) -> np.ndarray:
+        return np.array(self.u_min_n)
+
+    @property
+    def u_max(self) -> np.ndarray:
+        return np.array(self.u_max_n)
+
+    def view(self) -> "ParamView":
+        """The parameters as the equations read them."""
+        return param_view(self)
+
+    def gravity_trim(self) -> np.ndarray:
+        """The input (= steady force) that holds the UUV still at theta = 0 [N]."""
+        return np.array([0.0, 0.0, -self.m_bar * self.g, 0.0])
+
+
+# --------------------------------------------------------------------------
+# The equations (component-wise, backend-generic)
+# --------------------------------------------------------------------------
+
+def _common_terms(s: Sequence, p: Any, ops: Ops):
+    """Terms shared by the taut and slack dynamics.
+
+    Returns ``(sin_th, cos_th, X_dd, theta_dd, r_dd_free)`` where
+    ``r_dd_free * m`` is the radial force balance on the UUV alone (no winch,
+    no tension), i.e. everything on the right of the UUV's r equation.
+    """
+    theta, r, _l, _X, th_d, r_d, _l_d, X_d, f_th, f_r, _f_l, f_X = s
+    sin_th = ops.sin(theta)
+    cos_th = ops.cos(theta)
+    X_dd = (f_X - p.c_X * X_d) / p.M
+    # UUV velocity through the water, polar frame (SPEC §1 sign convention).
+    v_th = r * th_d - X_d * cos_th
+    v_r = r_d - X_d * sin_th
+    eta_th = p.c_theta * abs(v_th) * v_th
+    eta_r = p.c_r * abs(v_r) * v_r
+    theta_dd = (
+        p.m * X_dd * cos_th - 2.0 * p.m * r_d * th_d - p.m_bar * p.g * sin_th - eta_th + f_th
+    ) / (p.m * r)
+    radial_force = p.m * X_dd * sin_th + p.m * r * th_d * th_d + p.m_bar * p.g * cos_th - eta_r + f_r
+    return X_dd, theta_dd, radial_force
+
+
+def _force_lag(s: Sequence, u: Sequence, p: Any) -> list:
+    taus = (p.T_theta, p.T_r, p.T_l, p.T_X)
+    return [(u[i] - s[8 + i]) / taus[i] for i in range(N_INPUT)]
+
+
+def taut_rhs(s: Sequence, u: Sequence, p: Any, ops: Ops) -> list:
+    """Time derivative of the state with a taut tether (paper eq. hybrid_r_geq_l).
+
+    Args:
+        s: 12 state components; u: 4 input components [N];
+        p: parameters with the attributes of :class:`ModelParams` (floats,
+            ``(n,)`` arrays or symbols).
+    Returns the 12 derivative components. ``l_dd = r_dd``: the winch moves with
+    the UUV.
+    """
+    X_dd, theta_dd, radial_force = _common_terms(s, p, ops)
+    r_d, f_l = s[5], s[10]
+    r_dd = (radial_force - p.c_l * r_d + f_l) / (p.m + p.M_l)
+    return [s[4], s[5], s[6], s[7], theta_dd, r_dd, r_dd, X_dd, *_force_lag(s, u, p)]
+
+
+def taut_tension(s: Sequence, u: Sequence, p: Any, ops: Ops):
+    """Tether tension ``f_T = M_l l_dd + c_l l_d - f_l`` under the taut model [N]."""
+    r_dd = taut_rhs(s, u, p, ops)[5]
+    return p.M_l * r_dd + p.c_l * s[6] - s[10]
+
+
+def hybrid_rhs(s: Sequence, u: Sequence, p: Any, slack, ops: Ops) -> tuple[list, Any]:
+    """Derivative under the hybrid tether model, and the taut-model tension.
+
+    ``slack`` selects per component (bool or bool array) between the taut
+    dynamics and the slack ones, where UUV and winch move independently
+    (``m r_dd = radial force``, ``M_l l_dd = -c_l l_d + f_l``).
+    """
+    X_dd, theta_dd, radial_force = _common_terms(s, p, ops)
+    r_d, l_d, f_l = s[5], s[6], s[10]
+    r_dd_taut = (radial_force - p.c_l * r_d + f_l) / (p.m + p.M_l)
+    tension = p.M_l * r_dd_taut + p.c_l * l_d - f_l
+    r_dd = ops.where(slack, radial_force / p.m, r_dd_taut)
+    l_dd = ops.where(slack, (f_l - p.c_l * l_d) / p.M_l, r_dd_taut)
+    return [s[4], s[5], s[6], s[7], theta_dd, r_dd, l_dd, X_dd, *_force_lag(s, u, p)], tension
+
+
+def output(s: Sequence, ops: Ops) -> list:
+    """``y = (x, d, X)``: UUV horizontal position and depth, USV position [m]."""
+    theta, r, X = s[0], s[1], s[3]
+    return [X - r * ops.sin(theta), r * ops.cos(theta), X]
+
+
+def smooth_ramp(z, width: float, ops: Ops):
+    """``max(z, 0)`` with its corner rounded over ``|z| < width`` (C², no transcendentals).
+
+    ``width * R(z / width)`` with ``R(t) = (t + 1)³ (3 - t) / 16`` on ``|t| < 1``,
+    ``0`` below and ``t`` above: value, slope and curvature match at ``t = ±1``.
+    """
+    t = z * (1.0 / width)
+    c = ops.minimum(ops.maximum(t, -1.0), 1.0)
+    c1 = c + 1.0
+    return width * (c1 * c1 * c1 * (3.0 - c) * (1.0 / 16.0) + ops.maximum(t - 1.0, 0.0))
+
+
+def saturate(v, lo: float, hi: float, softness: float, ops: Ops):
+    """Smooth saturation of one input component into ``[lo, hi]``.
+
+    ``sat(v) = v - ramp(v - hi) + ramp(lo - v)`` with ramps rounded over
+    ``width = softness * (hi - lo) / 2``: exactly the identity more than
+    ``width`` inside the bounds (the gravity trim passes unchanged), exactly
+    the bound more than ``width`` beyond, monotone and C² in between.
+    """
+    width = softness * 0.5 * (hi - lo)
+    return v - smooth_ramp(v - hi, width, ops) + smooth_ramp(lo - v, width, ops)
+
+
+def saturate_inputs(v: Sequence, p: ModelParams, ops: Ops) -> list:
+    return [
+        saturate(v[i], p.u_min_n[i], p.u_max_n[i], p.sat_softness, ops) for i in range(N_INPUT)
+    ]
+
+
+def mechanical_energy(s: Sequence, p: Any, ops: Ops):
+    """UUV kinetic + potential, winch and vessel kinetic energy [J] (taut tether).
+
+    Conserved by the taut model when drag and forces are zero and the vessel
+    is at rest.
+    """
+    theta, r, _l, _X, th_d, r_d, _l_d, X_d = s[:8]
+    x_d = X_d - r_d * ops.sin(theta) - r * th_d * ops.cos(theta)
+    d_d = r_d * ops.cos(theta) - r * th_d * ops.sin(theta)
+    depth = r * ops.cos(theta)
+    return (
+        0.5 * p.m * (x_d * x_d + d_d * d_d)
+        - p.m_bar * p.g * depth
+        + 0.5 * p.M_l * r_d * r_d
+        + 0.5 * p.M * X_d * X_d
+    )
+
+
+# --------------------------------------------------------------------------
+# numpy front end: validated, accepts (12,) or (n, 12)
+# --------------------------------------------------------------------------
+
+def split(a: np.ndarray) -> list:
+    """Components of ``(..., k)`` data: ``k`` arrays of shape ``(...)``."""
+    return list(np.moveaxis(a, -1, 0))
+
+
+def join(components: Sequence) -> np.ndarray:
+    return np.stack(np.broadcast_arrays(*components), axis=-1)
+
+
+def check_state(x: Any, name: str = "x") -> np.ndarray:
+    """Validate a state ``(12,)`` or ``(n, 12)``: finite, ``r > 0``."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim not in (1, 2) or x.shape[-1] != N_STATE:
+        raise ValueError(f"{name} must have shape (12,) or (n, 12), got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{name} contains NaN or inf")
+    if np.any(x[..., 1] <= 0.0):
+        raise ValueError(f"{name}: tether radius r must be > 0 (got min {x[..., 1].min()})")
+    return x
+
+
+def check_input(u: Any, x: np.ndarray, name: str = "u") -> np.ndarray:
+    u = np.asarray(u, dtype=float)
+    if u.ndim not in (1, 2) or u.shape[-1] != N_INPUT:
+        raise ValueError(f"{name} must have shape (4,) or (n, 4), got {u.shape}")
+    if u.ndim == 2 and x.ndim == 2 and u.shape[0] != x.shape[0]:
+        raise ValueError(f"{name} has {u.shape[0]} rows but the state has {x.shape[0]}")
+    if not np.all(np.isfinite(u)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return u
+
+
+def _batch_size(x: np.ndarray, u: np.ndarray) -> int | None:
+    if x.ndim == 2:
+        return x.shape[0]
+    if u.ndim == 2:
+        return u.shape[0]
+    return None
+
+
+def state_derivative(x: Any, u: Any, params: Any = None) -> np.ndarray:
+    """Taut-tether state derivative (SPEC §6 stable interface).
+
+    Args:
+        x: state, shape ``(12,)`` or ``(n, 12)`` (order: :data:`STATE_NAMES`).
+        u: input [N], shape ``(4,)`` or ``(n, 4)``.
+        params: :class:`ModelParams`, or a batch of sampled models whose
+            attributes are ``(n,)`` arrays (``uuv_sim.uncertainty.ModelBatch``).
+    Returns ``x_dot`` with the broadcast shape ``(12,)`` or ``(n, 12)``.
+    """
+    params = ModelParams() if params is None else params
+    x = check_state(x)
+    u = check_input(u, x)
+    n = _batch_size(x, u)
+    p = params.view()
+    batch_n = getattr(params, "n", None)
+    if batch_n is not None and n not in (None, batch_n):
+        raise ValueError(f"state batch of {n} but {batch_n} sampled models")
+    dx = join(taut_rhs(split(x), split(u), p, NUMPY_OPS))
+    return dx
+
+
+def output_map(x: Any) -> np.ndarray:
+    """``y = (x, d, X)`` for a state ``(..., 12)`` [m]."""
+    return join(output(split(np.asarray(x, dtype=float)), NUMPY_OPS))
+
+
+def tension(x: Any, u: Any, params: Any = None) -> np.ndarray:
+    """Taut-model tether tension [N] for ``(..., 12)`` states."""
+    params = ModelParams() if params is None else params
+    p = params.view()
+    x = np.asarray(x, dtype=float)
+    return np.asarray(taut_tension(split(x), split(np.asarray(u, float)), p, NUMPY_OPS))
+
+
+def sat(v: Any, params: ModelParams | None = None) -> np.ndarray:
+    """Smooth saturation of inputs ``(..., 4)`` into the input bounds [N]."""
+    params = ModelParams() if params is None else params
+    return join(saturate_inputs(split(np.asarray(v, dtype=float)), params, NUMPY_OPS))
+
+
+def rest_state(y0: Sequence[float], params: ModelParams | None = None) -> np.ndarray:
+    """The state at rest with the UUV at ``(x, d)`` and the USV at ``X`` (SPEC §2).
+
+    ``y0 = (x, d, X)``; tether taut (``l = r``), forces at gravity trim.
+    """
+    params = ModelParams() if params is None else params
+    x_uuv, depth, X = (float(v) for v in y0)
+    if not depth > 0.0:
+        raise ValueError(f"the UUV must be below the surface (d > 0), got d = {depth}")
+    r = math.hypot(X - x_uuv, depth)
+    state = np.zeros(N_STATE)
+    state[0] = math.atan2(X - x_uuv, depth)
+    state[1] = state[2] = r
+    state[3] = X
+    state[8:12] = params.gravity_trim()
+    return state
+
+
+def casadi_taut_dynamics(params: ModelParams | None = None):
+    """CasADi function ``(x[12], u[4], xi[3]) -> x_dot[12]`` of the same equations.
+
+    ``xi = (m, m_bar, c)`` are the uncertain parameters (``c = c_r = c_theta``);
+    the others are fixed from ``params``.
+    """
+    import casadi as ca
+
+    params = ModelParams() if params is None else params
+    x = ca.SX.sym("x", N_STATE)
+    u = ca.SX.sym("u", N_INPUT)
+    xi = ca.SX.sym("xi", 3)
+    p = symbolic_view(params, xi)
+    dx = ca.vertcat(*taut_rhs(ca.vertsplit(x), ca.vertsplit(u), p, casadi_ops()))
+    return ca.Function("taut_dynamics", [x, u, xi], [dx], ["x", "u", "xi"], ["x_dot"])
+
+
+class ParamView(NamedTuple):
+    """Parameters as the equations read them: floats, arrays or symbols."""
+
+    m: Any
+    m_bar: Any
+    M: Any
+    M_l: Any
+    g: Any
+    c_r: Any
+    c_theta: Any
+    c_l: Any
+    c_X: Any
+    T_theta: Any
+    T_r: Any
+    T_l: Any
+    T_X: Any
+
+
+def param_view(params: ModelParams, m=None, m_bar=None, c=None) -> ParamView:
+    """A :class:`ParamView` of ``params`` with the uncertain entries replaced."""
+    base = {name: getattr(params, name) for name in ParamView._fields}
+    if m is not None:
+        base["m"] = m
+    if m_bar is not None:
+        base["m_bar"] = m_bar
+    if c is not None:
+        base["c_r"] = base["c_theta"] = c
+    return ParamView(**base)
+
+
+def symbolic_view(params: ModelParams, xi) -> ParamView:
+    """:class:`ParamView` whose uncertain entries are ``xi = (m, m_bar, c)``."""
+    return param_view(params, m=xi[0], m_bar=xi[1], c=xi[2])

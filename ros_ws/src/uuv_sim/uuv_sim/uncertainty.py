@@ -1,0 +1,196 @@
+"""Parameter, obstacle and noise uncertainty (SPEC §1–2, paper Assumption 2).
+
+Sampled models are arrays, not lists of objects, so that a batch feeds the
+vectorised integrators and the planner's mapped CasADi problem directly.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .model import ModelParams, ParamView, param_view
+
+# Uncertain model parameters, in the order of the planner's ``xi`` vector.
+UNCERTAIN_PARAMS = ("m", "m_bar", "c")
+
+
+@dataclass(frozen=True)
+class ObstacleUncertainty:
+    """How wrong an obstacle estimate may be (SPEC §2).
+
+    Attributes:
+        position_halfwidth_m: the true centre is uniform within ± this of the
+            estimate, per axis [m].
+        size_rel: the true radius is uniform within ± this fraction of the
+            estimate [-].
+    """
+
+    position_halfwidth_m: float = 0.30
+    size_rel: float = 0.10
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.position_halfwidth_m) and self.position_halfwidth_m >= 0.0):
+            raise ValueError("position_halfwidth_m must be finite and >= 0")
+        if not 0.0 <= self.size_rel < 1.0:
+            raise ValueError("size_rel must be in [0, 1)")
+
+    def scaled(self, factor: float) -> "ObstacleUncertainty":
+        """The same uncertainty shrunk by ``factor`` in [0, 1] (a closer look)."""
+        factor = min(max(float(factor), 0.0), 1.0)
+        return ObstacleUncertainty(self.position_halfwidth_m * factor, self.size_rel * factor)
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Process and sensing noise intensities (SPEC §1).
+
+    Attributes:
+        process_std: diffusion ``D`` on the velocity states
+            ``(theta_dot, r_dot, l_dot, X_dot)`` [rad/s/√s, m/s/√s, m/s/√s, m/s/√s].
+            While the tether is taut the winch moves with the UUV, so ``l_dot``
+            takes ``r_dot``'s increment; its own entry acts only when slack.
+        sensing_std: noise on the feedback's measured ``(q, q_dot)`` per √s of
+            the measurement interval [units of the state per √s].
+    """
+
+    process_std: tuple[float, float, float, float] = (0.005, 0.01, 0.01, 0.005)
+    sensing_std: float = 0.2
+
+    def __post_init__(self) -> None:
+        if len(self.process_std) != 4:
+            raise ValueError("process_std needs 4 entries (theta_dot, r_dot, l_dot, X_dot)")
+        if not all(math.isfinite(v) and v >= 0.0 for v in (*self.process_std, self.sensing_std)):
+            raise ValueError("noise intensities must be finite and >= 0")
+
+    @staticmethod
+    def off() -> "NoiseConfig":
+        return NoiseConfig((0.0, 0.0, 0.0, 0.0), 0.0)
+
+    def process_increments(self, rng: np.random.Generator, steps: int, n: int, dt_s: float) -> np.ndarray:
+        """Wiener increments ``D dW`` for ``steps`` steps of ``n`` samples, shape ``(steps, 4, n)``."""
+        std = np.asarray(self.process_std).reshape(1, 4, 1) * math.sqrt(dt_s)
+        return std * rng.standard_normal((steps, 4, n))
+
+    def sensing_noise(self, rng: np.random.Generator, steps: int, n: int, dt_s: float) -> np.ndarray:
+        """Measurement noise on ``(q, q_dot)`` at each step, shape ``(steps, 8, n)``."""
+        return self.sensing_std * math.sqrt(dt_s) * rng.standard_normal((steps, 8, n))
+
+
+@dataclass(frozen=True)
+class ModelBatch:
+    """``n`` sampled models: the uncertain parameters and each one's true obstacles.
+
+    Attributes:
+        nominal: the expected model; its other parameters are shared.
+        m, m_bar, c: sampled masses [kg] and drag coefficient (c = c_r = c_theta)
+            [N·s²/m²], shape ``(n,)``.
+        obstacles: true obstacles of each sample, ``(n, K, 3)`` rows ``(x, d, radius)`` [m].
+    """
+
+    nominal: ModelParams
+    m: np.ndarray
+    m_bar: np.ndarray
+    c: np.ndarray
+    obstacles: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+
+    def __post_init__(self) -> None:
+        n = self.m.shape[0] if np.ndim(self.m) == 1 else -1
+        for name in ("m", "m_bar", "c"):
+            a = getattr(self, name)
+            if np.ndim(a) != 1 or a.shape[0] != n:
+                raise ValueError(f"ModelBatch.{name} must have shape (n,), got {np.shape(a)}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"ModelBatch.{name} contains NaN or inf")
+        if np.any(self.m <= 0) or np.any(self.m_bar <= 0) or np.any(self.c < 0):
+            raise ValueError("sampled masses must be positive and drag >= 0")
+        obstacles = self.obstacles
+        if obstacles.size == 0:
+            object.__setattr__(self, "obstacles", np.zeros((n, 0, 3)))
+        elif obstacles.ndim != 3 or obstacles.shape[0] != n or obstacles.shape[2] != 3:
+            raise ValueError(f"obstacles must have shape (n, K, 3), got {obstacles.shape}")
+
+    @property
+    def n(self) -> int:
+        return int(self.m.shape[0])
+
+    def view(self) -> ParamView:
+        """Parameters as the equations read them, uncertain ones as ``(n,)`` arrays."""
+        return param_view(self.nominal, m=self.m, m_bar=self.m_bar, c=self.c)
+
+    def xi(self) -> np.ndarray:
+        """Uncertain parameters stacked as ``(3, n)`` rows (m, m_bar, c)."""
+        return np.stack([self.m, self.m_bar, self.c])
+
+    def subset(self, index) -> "ModelBatch":
+        index = np.atleast_1d(np.arange(self.n)[index])
+        return ModelBatch(self.nominal, self.m[index], self.m_bar[index], self.c[index],
+                          self.obstacles[index])
+
+    @staticmethod
+    def expected(nominal: ModelParams, obstacles: np.ndarray, n: int = 1) -> "ModelBatch":
+        """``n`` copies of the expected model with the estimated obstacles."""
+        obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+        return ModelBatch(
+            nominal,
+            np.full(n, nominal.m),
+            np.full(n, nominal.m_bar),
+            np.full(n, nominal.c_r),
+            np.broadcast_to(obstacles, (n, *obstacles.shape)).copy(),
+        )
+
+
+def check_eps(eps: float) -> float:
+    eps = float(eps)
+    if not (math.isfinite(eps) and 0.0 <= eps < 1.0):
+        raise ValueError(f"eps (relative parameter uncertainty) must be in [0, 1), got {eps}")
+    return eps
+
+
+def sample_obstacles(
+    rng: np.random.Generator,
+    n: int,
+    estimate: np.ndarray,
+    uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
+) -> np.ndarray:
+    """``n`` draws of the true obstacles around ``estimate`` ``(K, 3)``: ``(n, K, 3)``."""
+    estimate = np.asarray(estimate, dtype=float).reshape(-1, 3)
+    k = estimate.shape[0]
+    offset = rng.uniform(-1.0, 1.0, size=(n, k, 2)) * uncertainty.position_halfwidth_m
+    scale = 1.0 + rng.uniform(-1.0, 1.0, size=(n, k)) * uncertainty.size_rel
+    out = np.empty((n, k, 3))
+    out[:, :, :2] = estimate[None, :, :2] + offset
+    out[:, :, 2] = estimate[None, :, 2] * scale
+    return out
+
+
+def sample_models(
+    rng: np.random.Generator,
+    n: int,
+    eps: float,
+    obstacles: np.ndarray | None = None,
+    nominal: ModelParams = ModelParams(),
+    obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
+) -> ModelBatch:
+    """Draw ``n`` models: ``m, m_bar, c`` uniform within ± ``eps`` of nominal.
+
+    Args:
+        rng: the only source of randomness.
+        eps: relative half-width of the parameter distribution, in [0, 1).
+        obstacles: estimated obstacles ``(K, 3)`` (x, d, radius) [m]; each
+            sample gets its own true obstacles drawn around them.
+    """
+    eps = check_eps(eps)
+    if int(n) != n or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n}")
+    n = int(n)
+    u = rng.uniform(-1.0, 1.0, size=(3, n))
+    m = nominal.m * (1.0 + eps * u[0])
+    m_bar = nominal.m_bar * (1.0 + eps * u[1])
+    c = nominal.c_r * (1.0 + eps * u[2])
+    if obstacles is None:
+        obs = np.zeros((n, 0, 3))
+    else:
+        obs = sample_obstacles(rng, n, obstacles, obstacle_uncertainty)
+    return ModelBatch(nominal, m, m_bar, c, obs)
