@@ -1,0 +1,80 @@
+"""Value objects that cross the wire (ROS-free): the plan the feedback tracks.
+
+``Plan`` is what ``/uuv/plan`` carries: a nominal trajectory and a
+feedforward input on a uniform grid, from an absolute start time. It follows
+ros2_control's JointTrajectoryController conventions (SPEC §7): strictly
+increasing times, effort = feedforward.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .layout import N_INPUT, N_STATE
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A timed plan.
+
+    Attributes:
+        t0_s: absolute (simulated) time of the first point [s].
+        dt_s: grid step [s].
+        u: feedforward input held over each step, ``(S, 4)`` [N].
+        nominal: nominal states at the grid points, ``(S + 1, 12)``.
+    """
+
+    t0_s: float
+    dt_s: float
+    u: np.ndarray
+    nominal: np.ndarray
+
+    def __post_init__(self) -> None:
+        u = np.asarray(self.u, dtype=float)
+        nominal = np.asarray(self.nominal, dtype=float)
+        if not (math.isfinite(self.t0_s) and math.isfinite(self.dt_s) and self.dt_s > 0.0):
+            raise ValueError(f"plan times must be finite with dt_s > 0 (t0 {self.t0_s}, dt {self.dt_s})")
+        if u.ndim != 2 or u.shape[1] != N_INPUT or u.shape[0] < 1:
+            raise ValueError(f"plan u must have shape (S >= 1, 4), got {u.shape}")
+        if nominal.shape != (u.shape[0] + 1, N_STATE):
+            raise ValueError(f"plan nominal must have shape {(u.shape[0] + 1, N_STATE)}, got {nominal.shape}")
+        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(nominal))):
+            raise ValueError("plan contains NaN or inf")
+        object.__setattr__(self, "u", u)
+        object.__setattr__(self, "nominal", nominal)
+
+    @property
+    def steps(self) -> int:
+        return int(self.u.shape[0])
+
+    @property
+    def t_end_s(self) -> float:
+        return self.t0_s + self.steps * self.dt_s
+
+    @property
+    def times_s(self) -> np.ndarray:
+        """Absolute times of the ``S + 1`` nominal points [s]."""
+        return self.t0_s + self.dt_s * np.arange(self.steps + 1)
+
+    def sample(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(u_ff, x_nom)`` at absolute time ``t_s``.
+
+        ``u`` is piecewise constant (zero-order hold, as planned); ``x_nom`` is
+        interpolated linearly. Outside the plan both are held at the ends.
+        """
+        tau = (t_s - self.t0_s) / self.dt_s
+        if tau <= 0.0:
+            return self.u[0].copy(), self.nominal[0].copy()
+        if tau >= self.steps:
+            return self.u[-1].copy(), self.nominal[-1].copy()
+        k = int(tau)
+        w = tau - k
+        return self.u[k].copy(), (1.0 - w) * self.nominal[k] + w * self.nominal[k + 1]
+
+    def shifted_inputs(self, t_s: float, steps: int) -> np.ndarray:
+        """The feedforward on a new grid of ``steps`` steps from ``t_s`` (for warm starts), ``(steps, 4)``."""
+        times = t_s + self.dt_s * (np.arange(steps) + 0.5)
+        idx = np.clip(((times - self.t0_s) / self.dt_s).astype(int), 0, self.steps - 1)
+        return self.u[idx]

@@ -1,0 +1,150 @@
+"""Planning a scenario online: shrinking-horizon replanning and honest validation.
+
+:class:`Planner` holds the mission (target, ``t_f``) and the obstacle
+estimate, draws fresh samples for each solve from its generator, and replans
+from a measured state over the remaining horizon, warm-started from the
+previous plan shifted in time. The low-rate planner node calls it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from uuv_msgs_py.types import Plan
+
+from uuv_feedback.law import FeedbackLaw, measure
+from uuv_sim.integrate import rollout
+from uuv_sim.model import NUMPY_OPS, ModelParams, output_map
+from uuv_sim.scenario import Scenario
+from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps, sample_models
+
+from .cvar import cvar
+from .saa import PlanResult, SaaConfig, draw_samples, get_problem
+
+
+@dataclass(frozen=True)
+class Validation:
+    """Out-of-sample behaviour of a plan on fresh sampled models.
+
+    Attributes:
+        n: fresh samples rolled out in closed loop.
+        cvar_m, var_m: empirical CVaR_alpha and VaR of ``sup_t C`` (exact max) [m].
+        collision_rate: fraction of samples whose path enters their true obstacle.
+        terminal_error_mean_m: mean ``|y(t_f) - y_d|`` [m].
+        terminal_mean_sq_error_m2: mean ``|y(t_f) - y_d|²`` [m²].
+        spread_m: RMS distance of the UUV paths from their mean path [m].
+    """
+
+    n: int
+    alpha: float
+    cvar_m: float
+    var_m: float
+    collision_rate: float
+    terminal_error_mean_m: float
+    terminal_mean_sq_error_m2: float
+    spread_m: float
+
+
+def closed_loop(plan: Plan, law: FeedbackLaw, models, x0, process, sensing):
+    """Roll ``plan`` on ``models`` with the feedback law (numpy, batched)."""
+    n = models.n
+    u_rows = [np.ascontiguousarray(np.broadcast_to(plan.u[:, j][:, None], (plan.steps, n))) for j in range(4)]
+    nominal = plan.nominal
+
+    def policy(k, x):
+        u_ff = [row[k] for row in u_rows]
+        x_ref = [np.full(n, v) for v in nominal[k]]
+        return law.components(u_ff, x_ref, measure(list(x), list(sensing[k])), NUMPY_OPS)
+
+    return rollout(x0, policy, models, plan.dt_s, plan.steps, process)
+
+
+def clearance_to(outputs: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """Signed distance into the nearest obstacle, ``(n, T)`` for paths ``(n, T, 3)`` and obstacles ``(n, K, 3)``."""
+    dx = outputs[:, :, None, 0] - obstacles[:, None, :, 0]
+    dd = outputs[:, :, None, 1] - obstacles[:, None, :, 1]
+    return (obstacles[:, None, :, 2] - np.hypot(dx, dd)).max(axis=2)
+
+
+def validate_plan(
+    plan: Plan,
+    target_y,
+    obstacles: np.ndarray,
+    rng: np.random.Generator,
+    n: int,
+    eps: float,
+    config: SaaConfig,
+    params: ModelParams = ModelParams(),
+    noise: NoiseConfig = NoiseConfig(),
+    obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
+) -> Validation:
+    """Roll the plan in closed loop on ``n`` fresh samples: what the SAA promised, checked."""
+    models = sample_models(rng, n, eps, obstacles, params, obstacle_uncertainty)
+    process = noise.process_increments(rng, plan.steps, n, plan.dt_s)
+    sensing = noise.sensing_noise(rng, plan.steps, n, plan.dt_s)
+    result = closed_loop(plan, FeedbackLaw(config.gains, params), models, plan.nominal[0], process, sensing)
+    y = result.outputs
+    sup_c = clearance_to(y[:, 1:], models.obstacles).max(axis=1)
+    c, v = cvar(sup_c, config.alpha)
+    err = np.linalg.norm(y[:, -1] - np.asarray(target_y), axis=1)
+    spread = float(np.sqrt(np.mean(np.sum((y[:, :, :2] - y[:, :, :2].mean(axis=0)) ** 2, axis=2))))
+    return Validation(n, config.alpha, c, v, float(np.mean(sup_c > 0.0)), float(err.mean()),
+                      float(np.mean(err ** 2)), spread)
+
+
+class Planner:
+    """RA-SAA(+FB) for one scenario: plan, replan over the shrinking horizon, validate."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        config: SaaConfig = SaaConfig(),
+        eps: float = 0.2,
+        rng: np.random.Generator | None = None,
+        params: ModelParams = ModelParams(),
+        noise: NoiseConfig = NoiseConfig(),
+        obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
+    ):
+        if len(scenario.obstacles) != config.n_obstacles:
+            raise ValueError(f"config is for {config.n_obstacles} obstacles, scenario has {len(scenario.obstacles)}")
+        self.scenario = scenario
+        self.config = config
+        self.eps = check_eps(eps)
+        self.rng = np.random.default_rng(0) if rng is None else rng
+        self.params = params
+        self.noise = noise
+        self.obstacle_uncertainty = obstacle_uncertainty
+        self.obstacles = scenario.obstacle_array
+        self.last: PlanResult | None = None
+        self.problem = get_problem(config, scenario.steps(config.dt_s), params)
+
+    def remaining_steps(self, t_s: float) -> int:
+        return int(math.floor((self.scenario.t_f_s - t_s) / self.config.dt_s + 1e-9))
+
+    def update_obstacles(self, estimate: np.ndarray, uncertainty: ObstacleUncertainty) -> None:
+        """A new obstacle estimate and its uncertainty (e.g. a closer look)."""
+        self.obstacles = np.asarray(estimate, dtype=float).reshape(-1, 3)
+        self.obstacle_uncertainty = uncertainty
+
+    def plan(self, x: np.ndarray, t_s: float = 0.0, warm: bool = True) -> PlanResult:
+        """Plan from state ``x`` at time ``t_s`` to ``t_f``, warm-started from the last plan."""
+        steps = self.remaining_steps(t_s)
+        samples = draw_samples(self.rng, self.config.n_samples, self.eps, self.obstacles, max(steps, 1),
+                               self.config.dt_s, self.noise, self.params, self.obstacle_uncertainty)
+        previous = self.last.plan if (warm and self.last is not None) else None
+        initial_u = previous.shifted_inputs(t_s, steps) if previous is not None and steps > 0 else None
+        result = self.problem.solve(np.asarray(x, float), self.scenario.target_y, steps, samples, self.obstacles,
+                                    initial_u=initial_u, warm=previous is not None, t0_s=t_s)
+        if result.plan is not None:
+            self.last = result
+        return result
+
+    def validate(self, result: PlanResult, rng: np.random.Generator, n: int = 1000) -> Validation:
+        if result.plan is None:
+            raise ValueError(f"nothing to validate: {result.status} ({result.reason})")
+        return validate_plan(result.plan, self.scenario.target_y, self.obstacles, rng, n, self.eps, self.config,
+                             self.params, self.noise, self.obstacle_uncertainty)
+
+    def nominal_outputs(self, result: PlanResult) -> np.ndarray:
+        return output_map(result.plan.nominal)

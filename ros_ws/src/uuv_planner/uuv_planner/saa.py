@@ -1,0 +1,596 @@
+"""RA-SAA(+FB): the paper's problem SOCP+FB, built once, solved many times.
+
+Decision variable: a piecewise-constant feedforward ``u`` on ``n_knots`` knots.
+The nominal trajectory is ``u`` rolled out with the expected model; each of N
+sampled models is rolled out in closed loop with the one feedback law
+``mu = sat(u + K (x_nom - x_i - noise))`` (Euler–Maruyama, the samples' noise
+fixed per solve). Problem::
+
+    min   mean_i  sum_k |mu_ik|²_R dt                       (R = I / m²)
+    s.t.  CVaR_alpha( sup_t C_i ) <= 0                      collision, RU epigraph
+          CVaR_alpha( sup_t d_i - seabed ) <= 0             seabed (optional)
+          mean_i |y_i(t_f) - y_d|² <= delta_M
+          d_nom(t_f) >= min_final_depth
+          u_min <= u <= u_max
+
+CVaR is the exact Rockafellar–Uryasev epigraph (variables ``s``, ``z_i >= 0``,
+``z_i >= sup_t C_i - s``, ``s + sum z_i / (alpha N) <= 0``). ``sup_t`` is a
+log-sum-exp over the active time steps, an upper bound of the true maximum by
+at most ``ln(S) / sharpness`` (see :func:`uuv_planner.cvar.smooth_sup_error_bound`),
+so the smooth constraint is conservative.
+
+Engineering (the speed of this module):
+
+* the graph is built from two small SX step functions (nominal, one sample),
+  each rolled over time with ``mapaccum``; the N samples are N separate calls
+  sharing the nominal trajectory. The constraint rows of sample i then depend
+  on sample i's rollout only, so CasADi's reverse-mode Jacobian costs O(N)
+  sample sweeps (a single SX function over all samples costs O(N²));
+* one problem per (N, step cap, knots): a shrinking horizon sets per-step
+  ``dt`` parameters (0 on the frozen tail) and a knot-to-step matrix, so
+  replanning never rebuilds; problems are cached per structure;
+* IPOPT with a limited-memory Hessian (exact second derivatives of the
+  rollouts cost ~100 sweeps), tolerances sized for a plan, warm starts with
+  the previous primal-dual point.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from uuv_msgs_py.types import Plan
+
+from uuv_feedback.law import FeedbackGains, FeedbackLaw, measure
+from uuv_sim.integrate import em_step
+from uuv_sim.model import N_INPUT, N_STATE, ModelParams, casadi_ops, output, param_view
+from uuv_sim.uncertainty import (
+    ModelBatch,
+    NoiseConfig,
+    ObstacleUncertainty,
+    check_eps,
+    sample_models,
+)
+
+from .codegen import compiled_nlp
+from .cvar import check_alpha, cvar
+
+STATUS_FEASIBLE = "feasible"
+STATUS_INFEASIBLE = "infeasible"
+STATUS_FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class SaaConfig:
+    """Settings of the SAA problem (paper Table 2 and SPEC §3 defaults).
+
+    Attributes:
+        n_samples: sampled models N in the problem.
+        dt_s: Euler–Maruyama step [s].
+        n_knots: knots of the piecewise-constant feedforward over the horizon.
+        alpha: CVaR risk level.
+        delta_m2: bound on the mean squared terminal error ``|mean H|`` [m²].
+        gains: feedback gains; ``FeedbackGains.open_loop()`` gives RA-SAA.
+        sharpness_per_m: log-sum-exp sharpness of ``sup_t`` [1/m].
+        min_final_depth_m: the nominal UUV ends below this depth [m].
+        seabed_depth_m: second CVaR constraint ``d <= seabed``; ``None`` drops it [m].
+        n_obstacles: obstacles in the problem structure.
+        horizon_bucket_steps: problems are built for step caps rounded up to this.
+        max_iter, tol, acceptable_tol: IPOPT termination.
+        max_wall_time_s: IPOPT wall-clock limit per solve [s].
+        feasibility_tol: slack allowed when classifying a solution feasible
+            [m for CVaR, m² for the terminal bound].
+        compile: generate C for the NLP and load it compiled (cached on disk,
+            see :mod:`uuv_planner.codegen`); falls back to CasADi's interpreter.
+    """
+
+    n_samples: int = 10
+    dt_s: float = 0.05
+    n_knots: int = 25
+    alpha: float = 0.02
+    delta_m2: float = 0.3
+    gains: FeedbackGains = field(default_factory=FeedbackGains)
+    sharpness_per_m: float = 40.0
+    min_final_depth_m: float = 0.01
+    seabed_depth_m: float | None = 20.0
+    n_obstacles: int = 1
+    horizon_bucket_steps: int = 40
+    max_iter: int = 300
+    tol: float = 1e-4
+    acceptable_tol: float = 1e-3
+    max_wall_time_s: float = 60.0
+    feasibility_tol: float = 1e-3
+    compile: bool = True
+
+    def __post_init__(self) -> None:
+        if int(self.n_samples) != self.n_samples or self.n_samples < 1:
+            raise ValueError("n_samples must be a positive integer")
+        if not (math.isfinite(self.dt_s) and 0.0 < self.dt_s <= 0.5):
+            raise ValueError("dt_s must be in (0, 0.5] s")
+        if int(self.n_knots) != self.n_knots or self.n_knots < 1:
+            raise ValueError("n_knots must be a positive integer")
+        check_alpha(self.alpha)
+        if not (math.isfinite(self.delta_m2) and self.delta_m2 > 0.0):
+            raise ValueError("delta_m2 must be positive")
+        if not self.sharpness_per_m > 0.0:
+            raise ValueError("sharpness_per_m must be positive")
+        if self.seabed_depth_m is not None and not self.seabed_depth_m > self.min_final_depth_m:
+            raise ValueError("seabed_depth_m must be deeper than min_final_depth_m")
+        if self.n_obstacles < 0 or self.horizon_bucket_steps < 1 or self.max_iter < 1:
+            raise ValueError("n_obstacles >= 0, horizon_bucket_steps >= 1 and max_iter >= 1 required")
+
+    @property
+    def method(self) -> str:
+        return "ra-saa" if self.gains.is_open_loop else "ra-saa-fb"
+
+    def steps_cap(self, steps: int) -> int:
+        b = self.horizon_bucket_steps
+        return int(math.ceil(steps / b) * b)
+
+
+@dataclass(frozen=True)
+class SampleSet:
+    """The N sampled models of one solve and their fixed noise.
+
+    Attributes:
+        models: parameters and true obstacles of each sample.
+        process: process noise increments ``D dW``, ``(S, 4, N)``.
+        sensing: sensing noise on the measured ``(q, q_dot)``, ``(S, 8, N)``.
+    """
+
+    models: ModelBatch
+    process: np.ndarray
+    sensing: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.models.n
+
+    @property
+    def steps(self) -> int:
+        return int(self.process.shape[0])
+
+
+def draw_samples(
+    rng: np.random.Generator,
+    n: int,
+    eps: float,
+    obstacles: np.ndarray,
+    steps: int,
+    dt_s: float,
+    noise: NoiseConfig = NoiseConfig(),
+    params: ModelParams = ModelParams(),
+    obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
+) -> SampleSet:
+    """Sample N models around the estimate and their noise for ``steps`` steps."""
+    models = sample_models(rng, n, eps, obstacles, params, obstacle_uncertainty)
+    return SampleSet(
+        models,
+        noise.process_increments(rng, steps, n, dt_s),
+        noise.sensing_noise(rng, steps, n, dt_s),
+    )
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Outcome of one solve: never raised, always classified.
+
+    Attributes:
+        status: ``feasible``, ``infeasible`` (best plan returned) or ``failed``.
+        reason: why, in words (empty when feasible).
+        plan: the feedforward and nominal trajectory, or ``None`` when no
+            plan could be made (pre-checks, solver crash).
+        samples: the N sampled closed-loop trajectories, ``(N, S + 1, 12)``.
+        cvar_m: CVaR of the smooth ``sup_t C`` over the N samples [m] (<= 0 safe).
+        var_m: the Rockafellar–Uryasev ``s`` (VaR) at that CVaR [m].
+        cvar_exact_m: the same with the exact maximum over time steps [m].
+        terminal_mean_sq_error_m2: ``mean_i |y_i(t_f) - y_d|²`` [m²].
+    """
+
+    status: str
+    reason: str
+    method: str
+    plan: Plan | None
+    samples: np.ndarray | None
+    knots: np.ndarray | None
+    solve_time_s: float
+    iterations: int
+    objective: float
+    cvar_m: float
+    var_m: float
+    cvar_exact_m: float
+    seabed_cvar_m: float
+    terminal_mean_sq_error_m2: float
+    solver_status: str
+    warm_started: bool
+    target_y: tuple[float, float, float]
+    obstacles: np.ndarray
+
+    @property
+    def feasible(self) -> bool:
+        return self.status == STATUS_FEASIBLE
+
+    def summary(self) -> dict:
+        return {
+            "status": self.status,
+            "reason": self.reason,
+            "method": self.method,
+            "solve_time_s": self.solve_time_s,
+            "iterations": self.iterations,
+            "objective": self.objective,
+            "cvar": self.cvar_m,
+            "var": self.var_m,
+            "cvar_exact": self.cvar_exact_m,
+            "seabed_cvar": self.seabed_cvar_m,
+            "terminal_mean_sq_error": self.terminal_mean_sq_error_m2,
+            "solver_status": self.solver_status,
+            "warm_started": self.warm_started,
+        }
+
+
+def knot_matrix(n_knots: int, steps_cap: int, steps: int) -> np.ndarray:
+    """``(K, S_cap)`` 0/1 matrix spreading the knots over the first ``steps`` steps."""
+    P = np.zeros((n_knots, steps_cap))
+    k_eff = min(n_knots, steps)
+    idx = (np.arange(steps) * k_eff) // steps
+    P[idx, np.arange(steps)] = 1.0
+    return P
+
+
+class SaaProblem:
+    """The NLP of :class:`SaaConfig` for horizons up to ``steps_cap`` steps.
+
+    Build once; :meth:`solve` re-solves with a new start state, target,
+    horizon, obstacles, sampled models and noise, and an optional warm start.
+    """
+
+    def __init__(self, config: SaaConfig, steps_cap: int, params: ModelParams = ModelParams()):
+        import casadi as ca
+
+        t0 = time.perf_counter()
+        self.config = config
+        self.params = params
+        self.steps_cap = S = int(steps_cap)
+        self.law = FeedbackLaw(config.gains, params)
+        N, K, Ko = config.n_samples, config.n_knots, config.n_obstacles
+        ops = casadi_ops()
+        beta = config.sharpness_per_m
+        seabed = config.seabed_depth_m
+
+        # --- step functions (SX): one nominal step, one closed-loop sample step
+        x = ca.SX.sym("x", N_STATE)
+        u = ca.SX.sym("u", N_INPUT)
+        dt = ca.SX.sym("dt")
+        x_next = ca.vertcat(*em_step(ca.vertsplit(x), ca.vertsplit(u), params.view(), dt, None, ops))
+        nominal_step = ca.Function("nominal_step", [x, u, dt], [x_next])
+
+        x_nom = ca.SX.sym("x_nom", N_STATE)
+        xi = ca.SX.sym("xi", 3)
+        dW = ca.SX.sym("dW", 4)
+        nz = ca.SX.sym("nz", 8)
+        obs = ca.SX.sym("obs", 3 * Ko)
+        xs = ca.vertsplit(x)
+        mu = self.law.components(ca.vertsplit(u), ca.vertsplit(x_nom), measure(xs, ca.vertsplit(nz)), ops)
+        p_i = param_view(params, m=xi[0], m_bar=xi[1], c=xi[2])
+        xs_next = em_step(xs, mu, p_i, dt, ca.vertsplit(dW), ops)
+        y_next = output(xs_next, ops)
+        energy = dt * sum(m * m for m in mu) / (params.m * params.m)
+        clearance = [
+            obs[3 * j + 2] - ca.sqrt((y_next[0] - obs[3 * j]) ** 2 + (y_next[1] - obs[3 * j + 1]) ** 2)
+            for j in range(Ko)
+        ]
+        collision = ca.mmax(ca.vertcat(*clearance)) if Ko else ca.SX(-1e3)
+        sample_step = ca.Function(
+            "sample_step",
+            [x, x_nom, u, xi, dW, nz, obs, dt],
+            [ca.vertcat(*xs_next), energy, collision, y_next[1]],
+        )
+
+        nominal_roll = nominal_step.mapaccum("nominal_roll", S)
+        sample_roll = sample_step.mapaccum("sample_roll", S, [0], [0])
+
+        # --- one sample's contribution: rows that depend on its rollout only
+        X0 = ca.MX.sym("x0", N_STATE)
+        Xnom_prev = ca.MX.sym("x_nom_prev", N_STATE, S)
+        Us = ca.MX.sym("u_steps", N_INPUT, S)
+        XI = ca.MX.sym("xi", 3)
+        DW = ca.MX.sym("dW", 4, S)
+        NZ = ca.MX.sym("nz", 8, S)
+        OBS = ca.MX.sym("obs", 3 * Ko)
+        DT = ca.MX.sym("dt", 1, S)
+        W = ca.MX.sym("active", 1, S)
+        YD = ca.MX.sym("y_d", 3)
+        traj, energy_k, coll_k, depth_k = sample_roll(X0, Xnom_prev, Us, XI, DW, NZ, ca.repmat(OBS, 1, S), DT)
+
+        def smooth_sup(values):
+            top = ca.mmax(values)
+            return top + ca.log(ca.sum2(W * ca.exp(beta * (values - top)))) / beta
+
+        y_f = ca.vertcat(*output(ca.vertsplit(traj[:, S - 1]), ops))
+        sq_err = ca.sumsqr(y_f - YD)
+        outs = [ca.sum2(energy_k), smooth_sup(coll_k), sq_err, ca.mmax(coll_k + (W - 1.0) * 1e6)]
+        if seabed is not None:
+            outs.append(smooth_sup(depth_k - seabed))
+        sample_terms = ca.Function("sample_terms", [X0, Xnom_prev, Us, XI, DW, NZ, OBS, DT, W, YD], outs)
+        sample_trajectory = ca.Function("sample_trajectory", [X0, Xnom_prev, Us, XI, DW, NZ, OBS, DT], [traj])
+
+        # --- the NLP (MX)
+        U = ca.MX.sym("U", N_INPUT, K)
+        decision = [ca.vec(U)]
+        self.epigraph = config.alpha * N > 1.0 + 1e-12
+        n_cvar = (2 if seabed is not None else 1) if self.epigraph else 0
+        aux = []
+        if self.epigraph:  # Rockafellar–Uryasev: s and z_i >= 0 per CVaR constraint
+            aux = [(ca.MX.sym(f"s{j}"), ca.MX.sym(f"z{j}", N)) for j in range(n_cvar)]
+            for s_j, z_j in aux:
+                decision += [s_j, z_j]
+        layout = [
+            ("x0", (N_STATE, 1)), ("y_d", (3, 1)), ("knots", (K, S)), ("dt", (1, S)), ("active", (1, S)),
+            ("xi", (3, N)), ("dW", (4, S * N)), ("nz", (8, S * N)), ("obs", (3 * Ko, N)),
+        ]
+        syms = {name: ca.MX.sym(name, *shape) for name, shape in layout}
+        self._layout = layout
+        U_steps = ca.mtimes(U, syms["knots"])
+        x_nom_traj = nominal_roll(syms["x0"], U_steps, syms["dt"])  # x_1 .. x_S
+        x_nom_prev = ca.horzcat(syms["x0"], x_nom_traj[:, : S - 1])
+        energies, sups, sq_errs, sups_b = [], [], [], []
+        for i in range(N):
+            cols = slice(i * S, (i + 1) * S)
+            o = sample_terms(
+                syms["x0"], x_nom_prev, U_steps, syms["xi"][:, i], syms["dW"][:, cols], syms["nz"][:, cols],
+                syms["obs"][:, i], syms["dt"], syms["active"], syms["y_d"],
+            )
+            energies.append(o[0])
+            sups.append(o[1])
+            sq_errs.append(o[2])
+            if seabed is not None:
+                sups_b.append(o[4])
+        sups = ca.vertcat(*sups)
+        objective = sum(energies) / N
+        d_final = output(ca.vertsplit(x_nom_traj[:, S - 1]), ops)[1]
+        risks = [sups] + ([ca.vertcat(*sups_b)] if seabed is not None else [])
+        if seabed is not None:
+            sups_b = risks[1]
+        g = [sum(sq_errs) / N, config.min_final_depth_m - d_final]
+        if self.epigraph:
+            for (s_j, z_j), risk in zip(aux, risks):
+                g += [risk - s_j - z_j, s_j + ca.sum1(z_j) / (config.alpha * N)]
+        else:
+            # alpha N <= 1: CVaR_alpha over N equally likely samples is their
+            # maximum, so "every sample's sup <= 0" is the same constraint, and
+            # the seabed joins the collision row of each sample through one
+            # more smooth max (no extra rows; bound ln(2S) / sharpness).
+            joint = risks[0]
+            if seabed is not None:
+                top = ca.fmax(risks[0], risks[1])
+                joint = top + ca.log(ca.exp(beta * (risks[0] - top)) + ca.exp(beta * (risks[1] - top))) / beta
+            g += [joint]
+        w = ca.vertcat(*decision)
+        p = ca.vertcat(*[ca.vec(syms[name]) for name, _ in layout])
+        # Reverse mode for every derivative: rows are few (N + 2), columns are
+        # the 4 x n_knots inputs; CasADi's heuristic picks forward mode past
+        # N ~ 30, which costs 100 sweeps through every sample.
+        nlp = ca.Function("nlp", [w, p], [objective, ca.vertcat(*g)], ["x", "p"], ["f", "g"],
+                          {"ad_weight": 1.0, "ad_weight_sp": 1.0})
+        opts = {
+            "ipopt.hessian_approximation": "limited-memory",
+            "ipopt.tol": config.tol,
+            "ipopt.acceptable_tol": config.acceptable_tol,
+            "ipopt.acceptable_iter": 5,
+            "ipopt.max_iter": config.max_iter,
+            "ipopt.max_wall_time": config.max_wall_time_s,
+            "ipopt.print_level": int(__import__("os").environ.get("UUV_IPOPT_PRINT", "0")),
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "error_on_fail": False,
+        }
+        name = f"saa_{config.method.replace('-', '_')}"
+        self._solver = ca.nlpsol(name, "ipopt", nlp, opts)
+        self.compiled = False
+        if config.compile:
+            library = compiled_nlp(self._solver, name)
+            if library is not None:
+                self._solver = ca.nlpsol(name, "ipopt", library, opts)
+                self.compiled = True
+        source = library if self.compiled else nlp
+        warm = dict(opts)
+        warm.update({
+            "ipopt.warm_start_init_point": "yes",
+            "ipopt.warm_start_bound_push": 1e-6,
+            "ipopt.warm_start_mult_bound_push": 1e-6,
+            "ipopt.mu_init": 1e-4,
+        })
+        self._warm_solver = ca.nlpsol(f"{name}_warm", "ipopt", source, warm)
+        self._n_w = w.shape[0]
+        self._n_g = nlp.size1_out("g")
+        self._n_cvar = n_cvar
+        # diagnostics evaluated at a solution: sample rows and trajectories
+        self._terms = ca.Function("terms", [w, p], [sups, ca.vertcat(*[o for o in sq_errs]),
+                                                     sups_b if seabed is not None else ca.MX(0)])
+        exact = [
+            sample_terms(syms["x0"], x_nom_prev, U_steps, syms["xi"][:, i], syms["dW"][:, i * S:(i + 1) * S],
+                         syms["nz"][:, i * S:(i + 1) * S], syms["obs"][:, i], syms["dt"], syms["active"],
+                         syms["y_d"])[3]
+            for i in range(N)
+        ]
+        trajs = [
+            sample_trajectory(syms["x0"], x_nom_prev, U_steps, syms["xi"][:, i], syms["dW"][:, i * S:(i + 1) * S],
+                              syms["nz"][:, i * S:(i + 1) * S], syms["obs"][:, i], syms["dt"])
+            for i in range(N)
+        ]
+        self._report = ca.Function(
+            "report", [w, p], [U_steps, x_nom_traj, ca.horzcat(*trajs), ca.vertcat(*exact), objective]
+        )
+        self.build_time_s = time.perf_counter() - t0
+        self._last = None  # previous (w, lam_x, lam_g) for warm starts
+
+    # -- parameter packing -------------------------------------------------
+    def _pack(self, values: dict) -> np.ndarray:
+        parts = []
+        for name, shape in self._layout:
+            a = np.asarray(values[name], dtype=float).reshape(shape)
+            parts.append(a.ravel(order="F"))
+        return np.concatenate(parts)
+
+    # -- solve -----------------------------------------------------------------
+    def solve(
+        self,
+        x0: np.ndarray,
+        target_y,
+        steps: int,
+        samples: SampleSet,
+        expected_obstacles: np.ndarray,
+        initial_u: np.ndarray | None = None,
+        warm: bool = False,
+        t0_s: float = 0.0,
+    ) -> PlanResult:
+        """Plan ``steps`` steps from ``x0`` to ``target_y``.
+
+        Args:
+            samples: N sampled models with noise for at least ``steps`` steps.
+            expected_obstacles: the obstacle estimate ``(K, 3)`` (reported).
+            initial_u: initial guess on the dt grid ``(steps, 4)`` (default trim).
+            warm: also reuse the previous solve's primal-dual point.
+        """
+        cfg = self.config
+        S, N, K = self.steps_cap, cfg.n_samples, cfg.n_knots
+        started = time.perf_counter()
+        target_y = tuple(float(v) for v in target_y)
+        obstacles = np.asarray(expected_obstacles, dtype=float).reshape(-1, 3)
+        precheck = self._precheck(x0, target_y, steps, samples, obstacles)
+        if precheck:
+            return self._no_plan(STATUS_INFEASIBLE, precheck, target_y, obstacles, started)
+
+        knots = knot_matrix(K, S, steps)
+        active = np.zeros(S)
+        active[:steps] = 1.0
+        process = np.zeros((S, 4, N))
+        sensing = np.zeros((S, 8, N))
+        process[:steps] = samples.process[:steps]
+        sensing[:steps] = samples.sensing[:steps]
+        obs = samples.models.obstacles.reshape(N, -1).T if cfg.n_obstacles else np.zeros((0, N))
+        p = self._pack({
+            "x0": x0, "y_d": target_y, "knots": knots, "dt": cfg.dt_s * active, "active": active,
+            # sample i's noise sits in columns i*S .. i*S + S - 1
+            "xi": samples.models.xi(), "dW": process.transpose(1, 2, 0).reshape(4, N * S),
+            "nz": sensing.transpose(1, 2, 0).reshape(8, N * S), "obs": obs,
+        })
+        trim = self.params.gravity_trim()
+        u_guess = np.tile(trim, (steps, 1)) if initial_u is None else np.asarray(initial_u, float)[:steps]
+        counts = knots.sum(axis=1)
+        used = counts > 0
+        U0 = np.tile(trim[:, None], (1, K))
+        U0[:, used] = (u_guess.T @ knots[:, :steps].T)[:, used] / counts[used]
+        lbU = np.tile(self.params.u_min[:, None], (1, K))
+        ubU = np.tile(self.params.u_max[:, None], (1, K))
+        lbU[:, ~used] = ubU[:, ~used] = trim[:, None]  # unused knots are fixed
+        U0 = np.clip(U0, lbU, ubU)
+        w0, lbw, ubw = [U0.ravel(order="F")], [lbU.ravel(order="F")], [ubU.ravel(order="F")]
+        if self.epigraph:
+            risks = self._terms(np.concatenate([w0[0], np.zeros(self._n_w - w0[0].size)]), p)
+            for risk in (risks[0], risks[2])[: self._n_cvar]:  # collision, seabed
+                w0 += [[float(np.max(risk))], np.zeros(N)]
+                lbw += [[-np.inf], np.zeros(N)]
+                ubw += [[np.inf], np.full(N, np.inf)]
+        lbg = np.full(self._n_g, -np.inf)
+        ubg = np.zeros(self._n_g)
+        ubg[0] = cfg.delta_m2
+        args = dict(x0=np.concatenate(w0), p=p, lbx=np.concatenate(lbw), ubx=np.concatenate(ubw), lbg=lbg, ubg=ubg)
+        use_warm = warm and self._last is not None
+        solver = self._warm_solver if use_warm else self._solver
+        if use_warm:
+            args["lam_x0"], args["lam_g0"] = self._last[1], self._last[2]
+        try:
+            sol = solver(**args)
+        except RuntimeError as exc:  # CasADi raises on NaN in evaluation etc.
+            return self._no_plan(STATUS_FAILED, f"solver error: {exc}", target_y, obstacles, started)
+        stats = solver.stats()
+        w_opt = np.asarray(sol["x"]).ravel()
+        self._last = (w_opt, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+        return self._classify(w_opt, p, stats, steps, target_y, obstacles, started, use_warm, t0_s)
+
+    def _precheck(self, x0, target_y, steps, samples, obstacles) -> str:
+        cfg = self.config
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (N_STATE,) or not np.all(np.isfinite(x0)) or x0[1] <= 0.0:
+            return f"start state must be 12 finite values with r > 0, got {x0}"
+        if not all(math.isfinite(v) for v in target_y):
+            return "target is not finite"
+        if target_y[1] < cfg.min_final_depth_m:
+            return f"target depth {target_y[1]:.2f} m is above the surface limit {cfg.min_final_depth_m} m"
+        if cfg.seabed_depth_m is not None and target_y[1] > cfg.seabed_depth_m:
+            return f"target depth {target_y[1]:.2f} m is below the seabed at {cfg.seabed_depth_m} m"
+        for j, (x_o, d_o, a_o) in enumerate(obstacles):
+            dist = math.hypot(target_y[0] - x_o, target_y[1] - d_o)
+            if dist <= a_o:
+                return f"target lies inside obstacle {j} ({dist:.2f} m from its centre, radius {a_o:.2f} m)"
+        if not 1 <= steps <= self.steps_cap:
+            return f"horizon of {steps} steps outside 1..{self.steps_cap}"
+        if samples.n != cfg.n_samples or samples.steps < steps:
+            return f"need {cfg.n_samples} samples with noise for {steps} steps"
+        if samples.models.obstacles.shape[1] != cfg.n_obstacles:
+            return f"problem built for {cfg.n_obstacles} obstacles, samples have {samples.models.obstacles.shape[1]}"
+        return ""
+
+    def _no_plan(self, status, reason, target_y, obstacles, started) -> PlanResult:
+        nan = math.nan
+        return PlanResult(status, reason, self.config.method, None, None, None, time.perf_counter() - started,
+                          0, nan, nan, nan, nan, nan, nan, "not solved", False, target_y, obstacles)
+
+    def _classify(self, w_opt, p, stats, steps, target_y, obstacles, started, warm, t0_s) -> PlanResult:
+        cfg = self.config
+        N = cfg.n_samples
+        u_steps, x_nom, trajs, exact, objective = (np.asarray(v) for v in self._report(w_opt, p))
+        sups, sq_errs, sups_b = (np.asarray(v).ravel() for v in self._terms(w_opt, p))
+        u = u_steps[:, :steps].T.copy()
+        nominal = np.vstack([np.asarray(p[:N_STATE]).ravel(), x_nom[:, :steps].T])
+        samples = np.concatenate(
+            [np.broadcast_to(nominal[0], (N, 1, N_STATE)),
+             trajs.reshape(N_STATE, N, self.steps_cap).transpose(1, 2, 0)[:, :steps]], axis=1)
+        cvar_c, var_c = cvar(sups, cfg.alpha)
+        cvar_x, _ = cvar(np.asarray(exact).ravel(), cfg.alpha)
+        cvar_b = cvar(sups_b, cfg.alpha)[0] if cfg.seabed_depth_m is not None else -math.inf
+        mean_sq = float(np.mean(sq_errs))
+        final_depth = float(nominal[-1, 1] * math.cos(nominal[-1, 0]))
+        tol = cfg.feasibility_tol
+        violations = []
+        if not cvar_c <= tol:
+            violations.append(f"collision CVaR {cvar_c:.3f} m > 0")
+        if not cvar_b <= tol:
+            violations.append(f"seabed CVaR {cvar_b:.3f} m > 0")
+        if not mean_sq <= cfg.delta_m2 + tol:
+            violations.append(f"mean squared terminal error {mean_sq:.3f} m² > delta_M {cfg.delta_m2} m²")
+        if not final_depth >= cfg.min_final_depth_m - tol:
+            violations.append(f"final depth {final_depth:.3f} m above {cfg.min_final_depth_m} m")
+        solver_status = str(stats.get("return_status", "unknown"))
+        finite = np.all(np.isfinite(u)) and np.all(np.isfinite(nominal))
+        if not finite:
+            status, reason = STATUS_FAILED, f"non-finite plan ({solver_status})"
+        elif violations:
+            status, reason = STATUS_INFEASIBLE, "; ".join(violations) + f" ({solver_status})"
+        elif not stats.get("success", False) and solver_status not in ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded"):
+            status, reason = STATUS_INFEASIBLE, f"solver stopped: {solver_status}"
+        else:
+            status, reason = STATUS_FEASIBLE, "" if stats.get("success", False) else f"constraints met, {solver_status}"
+        plan = Plan(t0_s, cfg.dt_s, u, nominal) if finite else None
+        return PlanResult(
+            status, reason, cfg.method, plan, samples, w_opt[: N_INPUT * cfg.n_knots].reshape(cfg.n_knots, N_INPUT),
+            time.perf_counter() - started, int(stats.get("iter_count", 0)), float(objective), cvar_c, var_c,
+            cvar_x, cvar_b, mean_sq, solver_status, warm, target_y, obstacles,
+        )
+
+
+_CACHE: dict = {}
+
+
+def get_problem(config: SaaConfig, steps: int, params: ModelParams = ModelParams()) -> SaaProblem:
+    """The cached problem for this structure (built on first use)."""
+    key = (config, config.steps_cap(steps), params)
+    if key not in _CACHE:
+        _CACHE[key] = SaaProblem(config, config.steps_cap(steps), params)
+    return _CACHE[key]
+
+
+def with_samples(config: SaaConfig, n: int) -> SaaConfig:
+    return replace(config, n_samples=n)
