@@ -27,7 +27,13 @@ BENCHMARKS: dict[str, Callable[[argparse.Namespace], dict]] = {}
 TARGETS: dict[str, tuple[str, float]] = {
     "rollout_state_steps_per_s": (">=", 5e6),
     "rollout_batch_s": ("<=", 0.040),
+    "plan_cold_median_s": ("<=", 2.0),
+    "plan_warm_median_s": ("<=", 0.5),
+    "plan_peak_rss_mb": ("<=", 1500.0),
 }
+# Issue 3: scenarios whose obstacle lies on or near the straight start-target
+# line, so that the collision CVaR is active (t_f 10-12 s, 200-240 steps).
+PLAN_SEEDS = (6, 17, 34, 46, 51)
 
 
 def benchmark(name: str):
@@ -86,6 +92,74 @@ def bench_rollout(args) -> dict:
         best = statistics.median(timed(run, args.repeat))
         figures[f"{key}_batch_s"] = best
         figures[f"{key}_state_steps_per_s"] = n * steps / best
+    return figures
+
+
+@benchmark("plan")
+def bench_plan(args) -> dict:
+    """Issue 3: RA-SAA+FB solve times on PLAN_SEEDS at eps 0.2, dt 0.05 s, 25 knots.
+
+    Cold: from the start at rest, no warm start (the problem already built and
+    compiled; build times reported separately). Warm: the state advanced 1 s
+    along the first plan, horizon shrunk by 1 s, warm-started from the shifted
+    plan and the previous primal-dual point.
+    """
+    import subprocess
+
+    from uuv_planner.planner import Planner
+    from uuv_planner.saa import SaaConfig
+    from uuv_sim.scenario import generate
+
+    figures = {}
+    for n in (10, 20, 50):
+        cold, warm, cold_it, warm_it, builds, feasible = [], [], [], [], [], 0
+        for seed in PLAN_SEEDS:
+            scenario = generate(seed)
+            planner = Planner(scenario, SaaConfig(n_samples=n), 0.2, np.random.default_rng(1))
+            builds.append(planner.problem.build_time_s)  # graph + NLP + (cached) compiled object
+            first = planner.plan(scenario.initial_state(), 0.0, warm=False)
+            cold.append(first.solve_time_s)
+            cold_it.append(first.iterations)
+            feasible += first.feasible
+            again = planner.plan(first.plan.nominal[20], 1.0, warm=True)
+            warm.append(again.solve_time_s)
+            warm_it.append(again.iterations)
+        suffix = "" if n == 10 else f"_n{n}"
+        figures[f"plan_cold_median_s{suffix}"] = statistics.median(cold)
+        figures[f"plan_warm_median_s{suffix}"] = statistics.median(warm)
+        figures[f"plan_cold_max_s{suffix}"] = max(cold)
+        figures[f"plan_cold_iterations_median{suffix}"] = statistics.median(cold_it)
+        figures[f"plan_warm_iterations_median{suffix}"] = statistics.median(warm_it)
+        figures[f"plan_build_median_s{suffix}"] = statistics.median(builds)
+        figures[f"plan_feasible_of_5{suffix}"] = feasible
+    probe = (
+        "import resource, numpy as np\n"
+        "from uuv_planner.planner import Planner\nfrom uuv_planner.saa import SaaConfig\n"
+        "from uuv_sim.scenario import generate\n"
+        "sc = generate(17)\np = Planner(sc, SaaConfig(n_samples=50), 0.2, np.random.default_rng(1))\n"
+        "r = p.plan(sc.initial_state(), 0.0)\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True)
+    figures["plan_peak_rss_mb"] = float(out.stdout.strip().splitlines()[-1])
+    # one-off cost of a structure never seen on this machine: codegen + gcc
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        compile_probe = (
+            "import time\nfrom uuv_planner.saa import SaaConfig, SaaProblem\n"
+            "t = time.perf_counter(); SaaProblem(SaaConfig(), 200); print(time.perf_counter() - t)\n"
+        )
+        out = subprocess.run([sys.executable, "-c", compile_probe], check=True, capture_output=True, text=True,
+                             env={**os.environ, "UUV_CACHE_DIR": cache})
+        figures["plan_first_build_with_compile_s"] = float(out.stdout.strip().splitlines()[-1])
+    # what the codegen buys: the same cold solves in CasADi's interpreter
+    interpreted = []
+    for seed in PLAN_SEEDS:
+        scenario = generate(seed)
+        planner = Planner(scenario, SaaConfig(compile=False), 0.2, np.random.default_rng(1))
+        interpreted.append(planner.plan(scenario.initial_state(), 0.0, warm=False).solve_time_s)
+    figures["plan_cold_median_s_interpreted"] = statistics.median(interpreted)
     return figures
 
 

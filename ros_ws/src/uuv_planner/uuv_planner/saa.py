@@ -262,7 +262,7 @@ class SaaProblem:
         x = ca.SX.sym("x", N_STATE)
         u = ca.SX.sym("u", N_INPUT)
         dt = ca.SX.sym("dt")
-        x_next = ca.vertcat(*em_step(ca.vertsplit(x), ca.vertsplit(u), params.view(), dt, None, ops))
+        x_next = ca.vertcat(*em_step(ca.vertsplit(x), ca.vertsplit(u), params.view(), dt, None, ops, params.min_radius_m))
         nominal_step = ca.Function("nominal_step", [x, u, dt], [x_next])
 
         x_nom = ca.SX.sym("x_nom", N_STATE)
@@ -273,7 +273,7 @@ class SaaProblem:
         xs = ca.vertsplit(x)
         mu = self.law.components(ca.vertsplit(u), ca.vertsplit(x_nom), measure(xs, ca.vertsplit(nz)), ops)
         p_i = param_view(params, m=xi[0], m_bar=xi[1], c=xi[2])
-        xs_next = em_step(xs, mu, p_i, dt, ca.vertsplit(dW), ops)
+        xs_next = em_step(xs, mu, p_i, dt, ca.vertsplit(dW), ops, params.min_radius_m)
         y_next = output(xs_next, ops)
         energy = dt * sum(m * m for m in mu) / (params.m * params.m)
         clearance = [
@@ -543,7 +543,8 @@ class SaaProblem:
         N = cfg.n_samples
         u_steps, x_nom, trajs, exact, objective = (np.asarray(v) for v in self._report(w_opt, p))
         sups, sq_errs, sups_b = (np.asarray(v).ravel() for v in self._terms(w_opt, p))
-        u = u_steps[:, :steps].T.copy()
+        # IPOPT relaxes bounds by ~1e-8 relative; what is published is within them
+        u = np.clip(u_steps[:, :steps].T, self.params.u_min, self.params.u_max)
         nominal = np.vstack([np.asarray(p[:N_STATE]).ravel(), x_nom[:, :steps].T])
         samples = np.concatenate(
             [np.broadcast_to(nominal[0], (N, 1, N_STATE)),
@@ -576,7 +577,7 @@ class SaaProblem:
         plan = Plan(t0_s, cfg.dt_s, u, nominal) if finite else None
         return PlanResult(
             status, reason, cfg.method, plan, samples, w_opt[: N_INPUT * cfg.n_knots].reshape(cfg.n_knots, N_INPUT),
-            time.perf_counter() - started, int(stats.get("iter_count", 0)), float(objective), cvar_c, var_c,
+            time.perf_counter() - started, int(stats.get("iter_count", 0)), float(objective.item()), cvar_c, var_c,
             cvar_x, cvar_b, mean_sq, solver_status, warm, target_y, obstacles,
         )
 

@@ -29,6 +29,7 @@ from .model import (
     ModelParams,
     Ops,
     check_state,
+    hull_stop,
     hybrid_rhs,
     output,
     taut_rhs,
@@ -54,11 +55,16 @@ def add_process_noise(s: list, dW: Sequence, slack=False, ops: Ops = NUMPY_OPS) 
     return out
 
 
-def em_step(s: Sequence, u: Sequence, p, dt_s: float, dW: Sequence | None, ops: Ops) -> list:
-    """One Euler–Maruyama step of the taut model: ``x + dt b(x, u) + D dW``."""
+def em_step(s: Sequence, u: Sequence, p, dt_s: float, dW: Sequence | None, ops: Ops,
+            min_radius_m: float = ModelParams.min_radius_m) -> list:
+    """One Euler–Maruyama step of the taut model, ``x + dt b(x, u) + D dW``, stopped at the hull."""
     dx = taut_rhs(s, u, p, ops)
     nxt = [s[i] + dt_s * dx[i] for i in range(N_STATE)]
-    return nxt if dW is None else add_process_noise(nxt, dW, False, ops)
+    if dW is not None:
+        nxt = add_process_noise(nxt, dW, False, ops)
+    nxt, _ = hull_stop(nxt, min_radius_m, ops)
+    nxt[2], nxt[6] = nxt[1], nxt[5]  # taut: the winch moves with the UUV
+    return nxt
 
 
 def rk4_step(rhs: Callable[[Sequence], list], s: Sequence, h: float) -> list:
@@ -147,7 +153,7 @@ def rollout(
         u = policy(k, xs[k])
         us[k] = u
         dW = None if increments is None else increments[k]
-        xs[k + 1] = em_step(list(xs[k]), list(us[k]), p, dt_s, dW, NUMPY_OPS)
+        xs[k + 1] = em_step(list(xs[k]), list(us[k]), p, dt_s, dW, NUMPY_OPS, models.nominal.min_radius_m)
     return Rollout(dt_s, xs, us)
 
 
@@ -190,8 +196,9 @@ class HybridPlant:
     runs vectorised on numpy rows. Both execute the same code below.
 
     The winch cannot reel the UUV in through the hull: ``r`` stops at
-    ``min_radius_m`` with its inward speed removed (an ``end_stop`` event),
-    which keeps the simulation finite under any command.
+    ``ModelParams.min_radius_m`` with its inward speed removed (an
+    ``end_stop`` event, :func:`uuv_sim.model.hull_stop`), which keeps the
+    simulation finite under any command.
     """
 
     def __init__(
@@ -201,11 +208,8 @@ class HybridPlant:
         noise: NoiseConfig,
         rng: np.random.Generator,
         physics_dt_s: float = 1e-3,
-        min_radius_m: float = 0.3,
     ) -> None:
-        if not (math.isfinite(min_radius_m) and min_radius_m > 0.0):
-            raise ValueError("min_radius_m must be positive")
-        self.min_radius_m = float(min_radius_m)
+        self.min_radius_m = models.nominal.min_radius_m
         if not (math.isfinite(physics_dt_s) and 0.0 < physics_dt_s <= 0.05):
             raise ValueError("physics_dt_s must be in (0, 0.05] s")
         x0 = check_state(x0, "x0")
@@ -265,9 +269,7 @@ class HybridPlant:
             s = add_process_noise(s, dW, slack, ops)
         s, back = catch_tether(s, slack, p, ops)
         slack = ops.where(back, False, slack)
-        stop = s[1] < self.min_radius_m
-        s[1] = ops.where(stop, self.min_radius_m, s[1])
-        s[5] = ops.where(stop, ops.maximum(s[5], 0.0), s[5])
+        s, stop = hull_stop(s, self.min_radius_m, ops)
         s[2] = ops.where(slack, s[2], s[1])
         s[6] = ops.where(slack, s[6], s[5])
         self._slack = slack

@@ -66,6 +66,8 @@ class ModelParams:
         sat_softness: width of the smooth saturation's bend, as a fraction of
             each input's half range [-] (20 N for the thrusters, 300 N for
             winch and vessel by default); outside the bend ``sat`` is exact.
+        min_radius_m: the vessel's hull: the winch cannot reel the UUV closer
+            than this [m] (see :func:`hull_stop`).
     """
 
     m: float = 120.0
@@ -84,6 +86,7 @@ class ModelParams:
     u_min_n: tuple[float, float, float, float] = (-400.0, -400.0, -6000.0, -6000.0)
     u_max_n: tuple[float, float, float, float] = (400.0, 400.0, 6000.0, 6000.0)
     sat_softness: float = 0.05
+    min_radius_m: float = 0.3
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -109,6 +112,8 @@ class ModelParams:
             raise ValueError("input bounds must contain the gravity trim (0, 0, -m_bar g, 0)")
         if not 0.0 < self.sat_softness < 0.5:
             raise ValueError("sat_softness must be in (0, 0.5)")
+        if not self.min_radius_m > 0.0:
+            raise ValueError("min_radius_m must be positive")
 
     @property
     def time_constants_s(self) -> tuple[float, float, float, float]:
@@ -199,6 +204,20 @@ def hybrid_rhs(s: Sequence, u: Sequence, p: Any, slack, ops: Ops) -> tuple[list,
     r_dd = ops.where(slack, radial_force / p.m, r_dd_taut)
     l_dd = ops.where(slack, (f_l - p.c_l * l_d) / p.M_l, r_dd_taut)
     return [s[4], s[5], s[6], s[7], theta_dd, r_dd, l_dd, X_dd, *_force_lag(s, u, p)], tension
+
+
+def hull_stop(s: Sequence, min_radius_m: float, ops: Ops):
+    """The UUV stopped at the hull: ``r >= min_radius_m``, inward speed removed there.
+
+    Not in the paper: without it a winch reeling in (e.g. open-loop trim on a
+    light sample) drives ``r`` to 0, where ``theta_dd ~ 1 / r`` is singular.
+    Returns ``(state, stopped)``; ``l`` is left to the caller (taut: ``l = r``).
+    """
+    stopped = s[1] < min_radius_m
+    out = list(s)
+    out[1] = ops.where(stopped, min_radius_m, s[1])
+    out[5] = ops.where(stopped, ops.maximum(s[5], 0.0), s[5])
+    return out, stopped
 
 
 def output(s: Sequence, ops: Ops) -> list:

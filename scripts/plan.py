@@ -1,0 +1,89 @@
+#!/usr/bin/env python3
+"""Plan one scenario with RA-SAA+FB (or RA-SAA) and report, plot or dump the plan.
+
+Examples:
+    python scripts/plan.py --seed 17 --eps 0.2 --samples 10 --plot out/plan.png
+    python scripts/plan.py --seed 17 --method ra-saa --json | tail -1 | python -m json.tool
+    python scripts/plan.py --seed 17 --validate 1000      # out-of-sample check
+
+With --json the last line is one JSON object: status, reason, solve_time_s,
+iterations, objective, cvar, terminal_mean_sq_error, dt_s, u (one
+[u_theta, u_r, u_l, u_X] per dt step), nominal (one 12-state list per dt step,
+starting with the initial state), obstacle ([x_O, d_O, a_O] of the expected
+obstacle), target ([xd, dd, Xd]), t_f_s, and validation when asked for.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+
+import numpy as np
+
+from uuv_feedback.law import FeedbackGains
+from uuv_planner.planner import Planner
+from uuv_planner.saa import SaaConfig
+from uuv_sim.model import output_map
+from uuv_sim.plotting import trajectory_figure
+from uuv_sim.scenario import generate
+
+METHODS = {"ra-saa-fb": FeedbackGains(), "ra-saa": FeedbackGains.open_loop()}
+
+
+def finite_or_none(value: float):
+    return value if math.isfinite(value) else None
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seed", type=int, default=17, help="scenario seed (SPEC §2 generator)")
+    ap.add_argument("--eps", type=float, default=0.2, help="relative parameter uncertainty in [0, 1)")
+    ap.add_argument("--samples", type=int, default=10, help="sampled models N in the SAA problem")
+    ap.add_argument("--method", choices=sorted(METHODS), default="ra-saa-fb")
+    ap.add_argument("--rng-seed", type=int, default=1, help="seed of the sampled models and noise")
+    ap.add_argument("--validate", type=int, default=0, metavar="N", help="roll the plan on N fresh samples")
+    ap.add_argument("--no-compile", action="store_true", help="use CasADi's interpreter (no gcc codegen)")
+    ap.add_argument("--json", action="store_true", help="print the plan as one JSON object on the last line")
+    ap.add_argument("--plot", default=None, help="write the trajectory figure to this PNG")
+    args = ap.parse_args(argv)
+
+    scenario = generate(args.seed)
+    config = SaaConfig(n_samples=args.samples, gains=METHODS[args.method], compile=not args.no_compile)
+    planner = Planner(scenario, config, args.eps, np.random.default_rng(args.rng_seed))
+    result = planner.plan(scenario.initial_state(), 0.0, warm=False)
+    print(f"scenario {args.seed}: t_f {scenario.t_f_s:.0f} s, target {np.round(scenario.target_y, 2).tolist()}, "
+          f"obstacle {np.round(scenario.obstacle_array[0], 2).tolist()}", file=sys.stderr)
+    print(f"{args.method} N={args.samples} eps={args.eps}: {result.status} {result.reason}".rstrip(), file=sys.stderr)
+    print(f"  solve {result.solve_time_s:.3f} s, {result.iterations} iterations "
+          f"(problem build {planner.problem.build_time_s:.2f} s, compiled: {planner.problem.compiled})", file=sys.stderr)
+    print(f"  objective {result.objective:.1f}, CVaR {result.cvar_m:.4f} m (exact max {result.cvar_exact_m:.4f} m), "
+          f"mean squared terminal error {result.terminal_mean_sq_error_m2:.3f} m²", file=sys.stderr)
+    payload = {
+        **{k: (finite_or_none(v) if isinstance(v, float) else v) for k, v in result.summary().items()},
+        "dt_s": config.dt_s,
+        "t_f_s": scenario.t_f_s,
+        "target": list(scenario.target_y),
+        "obstacle": scenario.obstacle_array[0].tolist() if len(scenario.obstacles) else None,
+        "u": result.plan.u.tolist() if result.plan is not None else [],
+        "nominal": result.plan.nominal.tolist() if result.plan is not None else [],
+    }
+    if args.validate and result.plan is not None:
+        validation = planner.validate(result, np.random.default_rng(args.rng_seed + 1000), args.validate)
+        payload["validation"] = dataclasses.asdict(validation)
+        print(f"  validation on {validation.n} fresh samples: collision rate {validation.collision_rate:.3f}, "
+              f"CVaR {validation.cvar_m:.3f} m, mean terminal error {validation.terminal_error_mean_m:.3f} m, "
+              f"spread {validation.spread_m:.3f} m", file=sys.stderr)
+    if args.plot and result.samples is not None:
+        title = f"{args.method}, scenario {args.seed}, eps {args.eps}, N {args.samples}: {result.status}"
+        trajectory_figure(args.plot, scenario, output_map(result.samples), title,
+                          nominal=output_map(result.plan.nominal))
+        print(f"wrote {args.plot}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(payload))
+    return 0 if result.status != "failed" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

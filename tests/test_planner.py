@@ -1,0 +1,182 @@
+"""RA-SAA(+FB): CVaR against its definition, feasibility, out-of-sample risk, warm starts."""
+import json
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uuv_feedback.law import FeedbackGains
+from uuv_planner.cvar import cvar, ru_objective, smooth_sup, smooth_sup_error_bound
+from uuv_planner.planner import Planner
+from uuv_planner.saa import SaaConfig, draw_samples, get_problem, knot_matrix
+from uuv_sim.scenario import Scenario, generate
+
+ROOT = Path(__file__).resolve().parents[1]
+BLOCKED = 17  # the obstacle lies across the straight start-target line
+
+
+def brute_force_cvar(values, alpha):
+    grid = np.concatenate([values, np.linspace(values.min() - 1, values.max() + 1, 20001)])
+    return min(ru_objective(values, s, alpha) for s in grid)
+
+
+@pytest.mark.parametrize("n, alpha", [(10, 0.02), (50, 0.02), (200, 0.02), (7, 0.3), (1000, 0.05), (3, 1.0)])
+def test_cvar_equals_its_definition(rng, n, alpha):
+    values = rng.normal(size=n) ** 3
+    c, var = cvar(values, alpha)
+    assert c == pytest.approx(brute_force_cvar(values, alpha), abs=1e-9)
+    assert ru_objective(values, var, alpha) == pytest.approx(c, abs=1e-12)
+    if alpha * n <= 1:
+        assert c == pytest.approx(values.max())  # the worst sample
+    if alpha == 1.0:
+        assert c == pytest.approx(values.mean())
+    worst = np.sort(values)[::-1][: int(alpha * n)]
+    if alpha * n == int(alpha * n) and alpha * n >= 1:
+        assert c == pytest.approx(worst.mean())  # mean of the worst alpha fraction
+
+
+def test_smooth_sup_is_a_bounded_upper_bound(rng):
+    values = rng.normal(size=(50, 300))
+    for beta in (10.0, 40.0, 200.0):
+        s = smooth_sup(values, beta)
+        gap = s - values.max(axis=1)
+        assert np.all(gap >= 0) and np.all(gap <= smooth_sup_error_bound(300, beta) + 1e-12)
+    mask = np.zeros(300)
+    mask[:100] = 1.0
+    assert np.all(smooth_sup(values, 40.0, mask) >= values[:, :100].max(axis=1))
+
+
+def test_knot_matrix_spreads_knots_over_the_remaining_steps():
+    P = knot_matrix(25, 240, 200)
+    assert P.shape == (25, 240) and np.all(P[:, 200:] == 0) and np.all(P[:, :200].sum(axis=0) == 1)
+    assert np.all(P.sum(axis=1) == 8)  # 200 steps / 25 knots
+    short = knot_matrix(25, 240, 10)
+    assert short.sum() == 10 and short[:10, :10].trace() == 10  # one knot per step, 15 unused
+
+
+def _plan(seed=BLOCKED, n=10, eps=0.2, rng_seed=1, gains=FeedbackGains(), **kw):
+    scenario = generate(seed)
+    planner = Planner(scenario, SaaConfig(n_samples=n, gains=gains, **kw), eps, np.random.default_rng(rng_seed))
+    return planner, planner.plan(scenario.initial_state(), 0.0, warm=False)
+
+
+def test_blocked_scenario_plans_feasible_and_avoids_the_obstacle():
+    planner, result = _plan()
+    assert result.status == "feasible", result.reason
+    assert result.cvar_m <= 1e-3 and result.terminal_mean_sq_error_m2 <= 0.3 + 1e-3
+    # the straight line would collide; the nominal path goes around the estimate
+    y = planner.nominal_outputs(result)
+    (x_o, d_o, a_o), = planner.scenario.obstacles
+    assert np.min(np.hypot(y[:, 0] - x_o, y[:, 1] - d_o) - a_o) > 0.0
+    assert result.plan.u.shape == (200, 4) and result.plan.nominal.shape == (201, 4 * 3)
+    assert np.all(result.plan.u <= planner.params.u_max + 1e-9) and np.all(result.plan.u >= planner.params.u_min - 1e-9)
+    # the reported samples are the problem's own closed-loop rollouts
+    assert result.samples.shape == (10, 201, 12)
+
+
+@pytest.mark.slow
+def test_out_of_sample_collision_rate_falls_with_n_and_is_small_at_50():
+    """The SAA's finite-sample gap: CVaR_0.02 over N samples is about the worst of N."""
+    rates = {}
+    for n in (3, 50):
+        per_draw = []
+        for rep in range(3):
+            planner, result = _plan(n=n, rng_seed=100 + rep)
+            assert result.feasible, result.reason
+            per_draw.append(planner.validate(result, np.random.default_rng(7), 1000).collision_rate)
+        rates[n] = float(np.mean(per_draw))
+    print("out-of-sample collision rate by N:", rates)
+    assert rates[50] < rates[3]
+    assert rates[50] <= 0.03
+
+
+def test_feedback_tightens_the_spread_at_high_uncertainty():
+    """The paper's trajectory figure, measured: RA-SAA's open-loop samples scatter."""
+    spreads = {}
+    for name, gains in (("ra-saa-fb", FeedbackGains()), ("ra-saa", FeedbackGains.open_loop())):
+        planner, result = _plan(eps=0.5, gains=gains)
+        assert result.plan is not None
+        spreads[name] = planner.validate(result, np.random.default_rng(3), 300).spread_m
+    print("path spread [m]:", spreads)
+    assert spreads["ra-saa-fb"] < 0.5 * spreads["ra-saa"]
+
+
+def test_target_inside_the_obstacle_is_infeasible_quickly():
+    sc = generate(BLOCKED)
+    (x_o, d_o, a_o), = sc.obstacles
+    inside = Scenario(sc.start_y, (x_o + 0.2, d_o, x_o + 0.2), sc.t_f_s, sc.obstacles)
+    planner = Planner(inside, SaaConfig(), 0.2, np.random.default_rng(0))
+    t0 = time.perf_counter()
+    result = planner.plan(inside.initial_state(), 0.0)
+    assert time.perf_counter() - t0 < 0.5
+    assert result.status == "infeasible" and "inside obstacle" in result.reason
+
+
+def test_unreachable_target_returns_best_plan_marked_infeasible():
+    sc = generate(BLOCKED)
+    rushed = Scenario(sc.start_y, sc.target_y, 1.0, sc.obstacles)  # 4 m in one second
+    planner = Planner(rushed, SaaConfig(max_iter=60), 0.2, np.random.default_rng(0))
+    result = planner.plan(rushed.initial_state(), 0.0)
+    assert result.status == "infeasible"
+    assert "terminal error" in result.reason
+    assert result.plan is not None and np.all(np.isfinite(result.plan.u))
+
+
+def test_warm_start_needs_fewer_iterations_than_cold():
+    # two planners with the same generator draw the same samples at every solve
+    warm_planner, first = _plan()
+    cold_planner, twin = _plan()
+    assert np.array_equal(first.plan.u, twin.plan.u)
+    x1 = first.plan.nominal[20]  # 1 s along the plan
+    warm = warm_planner.plan(x1, 1.0, warm=True)
+    cold = cold_planner.plan(x1, 1.0, warm=False)
+    assert warm.feasible and cold.feasible
+    assert warm.warm_started and not cold.warm_started
+    assert warm.iterations < cold.iterations
+    assert warm.plan.t0_s == 1.0 and warm.plan.steps == 180  # the horizon shrank
+    assert abs(warm.objective - cold.objective) < 0.02 * cold.objective  # same problem, same optimum
+
+
+def test_replanning_reuses_the_built_problem():
+    planner, _ = _plan()
+    problem = planner.problem
+    planner.plan(planner.last.plan.nominal[40], 2.0)
+    assert planner.problem is problem
+    assert get_problem(planner.config, 200) is problem  # same structure, same object
+
+
+def test_bad_samples_or_horizon_are_reported_not_raised():
+    sc = generate(BLOCKED)
+    problem = get_problem(SaaConfig(), sc.steps(0.05))
+    samples = draw_samples(np.random.default_rng(0), 5, 0.2, sc.obstacle_array, 200, 0.05)
+    result = problem.solve(sc.initial_state(), sc.target_y, 200, samples, sc.obstacle_array)
+    assert result.status == "infeasible" and "samples" in result.reason
+    bad = sc.initial_state()
+    bad[1] = np.nan
+    samples = draw_samples(np.random.default_rng(0), 10, 0.2, sc.obstacle_array, 200, 0.05)
+    assert "finite" in problem.solve(bad, sc.target_y, 200, samples, sc.obstacle_array).reason
+    above = problem.solve(sc.initial_state(), (0.0, -1.0, 0.0), 200, samples, sc.obstacle_array)
+    assert above.status == "infeasible" and "surface" in above.reason
+    with pytest.raises(ValueError):
+        SaaConfig(alpha=0.0)
+
+
+def test_plan_script_json_contract(tmp_path):
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "plan.py"), "--seed", str(BLOCKED), "--json",
+         "--plot", str(tmp_path / "plan.png")],
+        check=True, capture_output=True, text=True, timeout=300,
+    )
+    payload = json.loads(out.stdout.strip().splitlines()[-1])
+    for key in ("status", "solve_time_s", "iterations", "objective", "cvar", "terminal_mean_sq_error",
+                "dt_s", "u", "nominal", "obstacle", "target", "t_f_s"):
+        assert key in payload
+    assert payload["status"] == "feasible"
+    assert len(payload["nominal"]) == len(payload["u"]) + 1 == round(payload["t_f_s"] / payload["dt_s"]) + 1
+    assert len(payload["u"][0]) == 4 and len(payload["nominal"][0]) == 12
+    assert math.isclose(payload["dt_s"], 0.05) and len(payload["obstacle"]) == 3
+    assert (tmp_path / "plan.png").stat().st_size > 10_000
