@@ -30,6 +30,8 @@ TARGETS: dict[str, tuple[str, float]] = {
     "plan_cold_median_s": ("<=", 2.0),
     "plan_warm_median_s": ("<=", 0.5),
     "plan_peak_rss_mb": ("<=", 1500.0),
+    "mission_lockstep_rtf": (">=", 5.0),
+    "feedback_latency_p99_ms": ("<=", 2.0),
 }
 # Issue 3: scenarios whose obstacle lies on or near the straight start-target
 # line, so that the collision CVaR is active (t_f 10-12 s, 200-240 steps).
@@ -161,6 +163,39 @@ def bench_plan(args) -> dict:
         interpreted.append(planner.plan(scenario.initial_state(), 0.0, warm=False).solve_time_s)
     figures["plan_cold_median_s_interpreted"] = statistics.median(interpreted)
     return figures
+
+
+@benchmark("mission")
+def bench_mission(args) -> dict:
+    """Issue 4: one full lockstep mission (seed 17, plant seed 3), all nodes in one process.
+
+    ``mission_lockstep_rtf``: simulated seconds per wall second of the
+    simulator's stepping loop, with the planners' solve time taken out (in
+    lockstep the simulator waits for it at tick + latency: the latency model
+    stands in for it). ``mission_lockstep_rtf_with_planner`` keeps it in.
+    ``feedback_latency_p99_ms``: state in to command out inside the feedback
+    node (conversion, law, publish). ``planner_replan_median_s``: solve time per
+    tick in the node.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from uuv_planner.mission_nodes import MissionOptions, free_domain_id, run_in_process
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ["ROS_DOMAIN_ID"] = str(free_domain_id())
+    with tempfile.TemporaryDirectory() as tmp:
+        live = run_in_process(MissionOptions(bag=Path(tmp) / "bag", seed=17, plant_seed=3))
+    solves = live["planner_solve_times_s"]
+    loop_wall = live["sim_wall_s"] - float(np.sum(solves))
+    return {
+        "mission_lockstep_rtf": live["t_end_s"] / loop_wall,
+        "mission_lockstep_rtf_with_planner": live["t_end_s"] / live["sim_wall_s"],
+        "feedback_latency_p99_ms": float(np.percentile(live["feedback_latencies_s"], 99) * 1e3),
+        "feedback_latency_median_ms": float(np.median(live["feedback_latencies_s"]) * 1e3),
+        "planner_replan_median_s": float(np.median(solves)),
+        "planner_replan_max_s": float(np.max(solves)),
+    }
 
 
 def check(name: str, value: float) -> str:

@@ -17,5 +17,5 @@ setup(
     maintainer_email="uuv@example.org",
     description="Saturated PD feedback law around the planned nominal trajectory, and its high-rate node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["uuv_feedback_node = uuv_feedback.feedback_node:main"]},
 )

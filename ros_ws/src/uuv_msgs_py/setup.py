@@ -17,5 +17,5 @@ setup(
     maintainer_email="uuv@example.org",
     description="Interface contract of the UUV-USV suite: topic names, QoS, state/plan/command conversions to standard messages, MCAP bag record, replay and read.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["uuv_recorder = uuv_msgs_py.recorder_node:main", "uuv_player = uuv_msgs_py.player_node:main"]},
 )

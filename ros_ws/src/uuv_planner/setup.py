@@ -17,5 +17,5 @@ setup(
     maintainer_email="uuv@example.org",
     description="RA-SAA(+FB) risk-aware trajectory optimisation with CVaR constraints (CasADi/IPOPT), baselines, Monte Carlo evaluation, planner node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["uuv_planner_node = uuv_planner.planner_node:main"]},
 )

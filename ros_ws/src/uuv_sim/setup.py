@@ -17,5 +17,5 @@ setup(
     maintainer_email="uuv@example.org",
     description="The UUV-USV plant: model (numpy and CasADi from one definition), uncertainty sampling, seeded scenarios, batched SDE and hybrid-tether simulation, simulator node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["uuv_sim_node = uuv_sim.sim_node:main"]},
 )

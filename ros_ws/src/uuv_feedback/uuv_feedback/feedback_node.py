@@ -1,0 +1,201 @@
+"""uuv_feedback_node: the high-rate saturated PD law on every measured state.
+
+Each ``/uuv/state`` is answered with one ``/uuv/command`` carrying the same
+stamp (the mode in ``header.frame_id``): ``sat(u_ff + K (x_nom - x))`` on the
+plan in force, or a documented safe hold (see ``uuv_feedback.tracker``).
+Plans are validated (joint names, lengths, strictly increasing times, NaN);
+a bad plan is logged and the previous one kept.
+
+Lockstep: the planner answers every replan tick with a status naming the next
+tick and the plan it published, if any. At ``t >= tick + activation_latency_s`` the
+answer to state t waits until that status and plan are both here, so the plan
+takes over at exactly the same simulated instant on every run. A planner that
+does not answer within ``planner_answer_timeout_s`` (wall) is declared dead and
+the vehicle carries on with the plan in force, then holds.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+from uuv_msgs_py import convert, topics
+from uuv_msgs_py.params import declare_config
+
+from .tracker import HOLD_BAD_STATE, PlanTracker, TrackerConfig
+
+
+@dataclass(frozen=True)
+class FeedbackNodeConfig:
+    """Feedback node settings.
+
+    Attributes:
+        lockstep: wait for the planner's answer at each tick (deterministic runs).
+        expect_first_tick_s: lockstep: the first planner tick to wait for; < 0: none [s].
+        planner_answer_timeout_s: lockstep: declare the planner dead after this [wall s].
+        state_timeout_s: real time: with no state for this long, command the trim [wall s].
+    """
+
+    lockstep: bool = True
+    expect_first_tick_s: float = field(default=0.0, metadata={"range": (-1.0, 1e6)})
+    planner_answer_timeout_s: float = field(default=5.0, metadata={"range": (0.01, 600.0)})
+    state_timeout_s: float = field(default=0.5, metadata={"range": (0.01, 60.0)})
+
+
+class FeedbackNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("uuv_feedback", **kwargs)
+        self.tracker_cfg = declare_config(self, TrackerConfig)
+        self.cfg = declare_config(self, FeedbackNodeConfig)
+        self.tracker = PlanTracker(self.tracker_cfg)
+        group = MutuallyExclusiveCallbackGroup()
+        self._pub_cmd = topics.publisher(self, JointState, topics.COMMAND)
+        self._pub_status = topics.publisher(self, DiagnosticArray, topics.FEEDBACK_STATUS)
+        topics.subscription(self, JointState, topics.STATE, self._on_state, group)
+        topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group)
+        topics.subscription(self, DiagnosticArray, topics.PLANNER_STATUS, self._on_planner_status, group)
+        from rclpy.clock import Clock, ClockType
+
+        self.create_timer(0.05, self._watchdog, callback_group=group, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._lock = threading.Lock()
+        self._next_tick = self.cfg.expect_first_tick_s if self.cfg.lockstep and self.cfg.expect_first_tick_s >= 0 else None
+        self._answers: dict = {}  # tick -> (plan t0 or None, next tick or None)
+        self._plans_seen: set[int] = set()
+        self._deferred: tuple[float, JointState, float] | None = None
+        self.planner_alive = True
+        self._last_state_wall = time.monotonic()
+        self._last_t = 0.0
+        self.modes: dict[str, int] = {}
+        self.latencies_s: list[float] = []
+        self.rejected_plans = 0
+
+    # -- planner hand-over (lockstep) ----------------------------------------------------------------
+    def _waiting(self, t: float) -> bool:
+        if not self.cfg.lockstep or not self.planner_alive or self._next_tick is None:
+            return False
+        return t + 1e-9 >= self._next_tick + self.tracker_cfg.activation_latency_s
+
+    def _advance_schedule(self) -> None:
+        """Consume complete answers: status received and its plan (if any) too."""
+        while self._next_tick is not None:
+            key = round(self._next_tick, 6)
+            if key not in self._answers:
+                return
+            plan_t0, next_tick = self._answers[key]
+            if plan_t0 is not None and round(plan_t0 * 1e6) not in self._plans_seen:
+                return
+            self._next_tick = next_tick
+
+    def _release(self) -> None:
+        self._advance_schedule()
+        if self._deferred is not None and not self._waiting(self._deferred[0]):
+            _, msg, _ = self._deferred
+            self._deferred = None
+            self._answer(msg)
+
+    # -- callbacks ---------------------------------------------------------------------------------------
+    def _on_state(self, msg: JointState) -> None:
+        self._last_state_wall = time.monotonic()
+        t = convert.from_stamp(msg.header.stamp)
+        self._last_t = t
+        if self._waiting(t):
+            # the wait is timed from the first state that had to wait for this tick
+            since = self._deferred[2] if self._deferred is not None else time.monotonic()
+            if self._deferred is not None:
+                self._answer(self._deferred[1])  # a newer state overtook it: answer in order
+            self._deferred = (t, msg, since)
+            self._release()
+            return
+        self._answer(msg)
+
+    def _answer(self, msg: JointState) -> None:
+        t0 = time.perf_counter()
+        t = convert.from_stamp(msg.header.stamp)
+        try:
+            _, x = convert.msg_to_state(msg)
+        except convert.MessageError as exc:
+            self.get_logger().error(f"unusable state at t = {t:.3f} s ({exc}): commanding the gravity trim")
+            x = None
+        u, mode = self.tracker.command(x, t)
+        self._pub_cmd.publish(convert.command_to_msg(u, t, mode))
+        self.latencies_s.append(time.perf_counter() - t0)
+        self.modes[mode] = self.modes.get(mode, 0) + 1
+
+    def _on_plan(self, msg: JointTrajectory) -> None:
+        try:
+            plan = convert.msg_to_plan(msg)
+        except convert.MessageError as exc:
+            self.rejected_plans += 1
+            self.get_logger().error(f"rejected plan: {exc}; keeping the plan in force")
+            self._status("error", f"rejected plan: {exc}")
+            return
+        reason = self.tracker.offer(plan, self._last_t)
+        if reason:
+            self.rejected_plans += 1
+            self.get_logger().error(f"rejected plan: {reason}; keeping the plan in force")
+            self._status("error", f"rejected plan: {reason}")
+        self._plans_seen.add(round(plan.t0_s * 1e6))
+        self._release()
+
+    def _on_planner_status(self, msg: DiagnosticArray) -> None:
+        for _name, _level, _message, values in convert.msg_to_diagnostics(msg):
+            if "tick_s" not in values:
+                continue
+            tick = float(values["tick_s"])
+            plan_t0 = float(values.get("plan_t0_s", "-1"))
+            next_tick = float(values.get("next_tick_s", "-1"))
+            if self._next_tick is not None and tick > self._next_tick + 1e-9:
+                self._next_tick = tick  # ticks were missed (planner was down): resume from this one
+            self._answers[round(tick, 6)] = (plan_t0 if plan_t0 >= 0 else None,
+                                             next_tick if next_tick >= 0 else None)
+        self.planner_alive = True
+        self._release()
+
+    def _watchdog(self) -> None:
+        now = time.monotonic()
+        if self._deferred is not None and now - self._deferred[2] > self.cfg.planner_answer_timeout_s:
+            t = self._deferred[0]
+            self.get_logger().error(f"no planner answer for the tick due at t = {t:.3f} s within "
+                                    f"{self.cfg.planner_answer_timeout_s} s: planner presumed dead, "
+                                    "continuing on the plan in force, then holding")
+            self._status("error", "planner presumed dead")
+            self.planner_alive = False
+            self._release()
+        if not self.cfg.lockstep and now - self._last_state_wall > self.cfg.state_timeout_s:
+            self._pub_cmd.publish(convert.command_to_msg(self.tracker.trim, self._last_t, HOLD_BAD_STATE))
+            self._last_state_wall = now
+
+    def _status(self, level: str, message: str) -> None:
+        self._pub_status.publish(convert.diagnostics_msg(
+            "uuv_feedback", level, message, {"t_s": self._last_t, "rejected_plans": self.rejected_plans,
+                                             **{f"mode:{k}": v for k, v in self.modes.items()}}, self._last_t))
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args if args is not None else sys.argv)
+    try:
+        node = FeedbackNode()
+    except (ValueError, rclpy.exceptions.ParameterException) as exc:
+        print(f"uuv_feedback_node: bad parameters: {exc}", file=sys.stderr)
+        rclpy.shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,287 @@
+"""MCAP rosbag2 bags: record a run, read it back as typed arrays, play it onto the graph.
+
+* :class:`Recorder` subscribes every topic raw (CDR bytes, ``raw=True``) and
+  writes them unchanged with ``rosbags`` (rosbag2 version 9, MCAP storage,
+  Jazzy typestore, offered QoS recorded). It closes the pending MCAP chunk
+  and flushes the file every ``flush_period_s`` of wall time, so a hard kill
+  loses at most that much and leaves a file the ``mcap`` library reads
+  (``metadata.yaml`` is written by :meth:`Recorder.close` on a clean stop).
+* :func:`read_run` turns a bag into a :class:`Run` of typed arrays;
+  :func:`read_mcap_messages` reads a bag that was never closed.
+* :class:`Player` republishes a bag with ``/clock`` at ``rate`` x speed.
+
+Bag time is simulated time (the recorder runs on ``use_sim_time``).
+"""
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import topics
+
+JAZZY = None
+
+
+def typestore():
+    global JAZZY
+    if JAZZY is None:
+        from rosbags.typesys import Stores, get_typestore
+
+        JAZZY = get_typestore(Stores.ROS2_JAZZY)
+    return JAZZY
+
+
+class Recorder:
+    """Writes every message of ``topic_types`` seen by ``node`` into an MCAP bag at ``path``."""
+
+    def __init__(self, node, path: str | Path, topic_types: dict[str, str] | None = None,
+                 flush_period_s: float = 0.5, callback_group=None):
+        from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        self.node = node
+        self.path = Path(path)
+        if self.path.exists():
+            raise FileExistsError(f"bag {self.path} exists; choose a new folder")
+        self.topic_types = dict(topics.TOPIC_TYPES if topic_types is None else topic_types)
+        self._lock = threading.Lock()
+        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self._connections = {}
+        self.counts = {t: 0 for t in self.topic_types}
+        group = callback_group or MutuallyExclusiveCallbackGroup()
+        store = typestore()
+        for topic, msgtype in self.topic_types.items():
+            qos = topics.qos_for(topic)
+            self._connections[topic] = self._writer.add_connection(
+                topic, msgtype, typestore=store, offered_qos_profiles=[_to_rosbags_qos(qos)])
+            topics.subscription(node, _msg_class(msgtype), topic, self._callback(topic), group, raw=True)
+        self._closed = False
+        self._last_flush = time.monotonic()
+        self.flush_period_s = flush_period_s
+        self._flush_timer = node.create_timer(flush_period_s, self.flush, callback_group=group,
+                                              clock=_wall_clock())
+
+    def _callback(self, topic):
+        conn = self._connections[topic]
+
+        def write(data: bytes) -> None:
+            t_ns = self.node.get_clock().now().nanoseconds
+            with self._lock:
+                if self._closed:
+                    return
+                self._writer.write(conn, t_ns, data)
+                self.counts[topic] += 1
+
+        return write
+
+    def flush(self) -> None:
+        """Close the pending chunk and push it to disk (bounded loss on a hard kill)."""
+        with self._lock:
+            storage = getattr(self._writer, "storage", None)
+            if self._closed or storage is None:
+                return
+            if storage.chunk.bio.tell():
+                storage.close_chunk()
+            storage.bio.flush()
+
+    def close(self) -> None:
+        """Finish the MCAP file (summary, footer) and write metadata.yaml. Idempotent."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self._writer.close()
+        try:
+            self._flush_timer.cancel()
+        except Exception:  # noqa: BLE001 - the node may already be gone
+            pass
+
+
+def _wall_clock():
+    from rclpy.clock import Clock, ClockType
+
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def _msg_class(msgtype: str):
+    import importlib
+
+    pkg, _, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def _to_rosbags_qos(profile):
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    never = QosTime(0, 0)
+    return Qos(
+        QosHistory(int(profile.history)), int(profile.depth), QosReliability(int(profile.reliability)),
+        QosDurability(int(profile.durability)), never, never, QosLiveliness(int(profile.liveliness)), never, False,
+    )
+
+
+# -- reading -------------------------------------------------------------------------------
+@dataclass
+class Run:
+    """A recorded run as typed arrays (times in simulated seconds).
+
+    ``states``/``truth``: ``(T, 12)`` measured and true states at ``state_t``/``truth_t``;
+    ``commands``: ``(C, 4)`` at ``command_t``; ``plans``: list of Plan; ``planner``,
+    ``sim``, ``feedback``: lists of ``(t, values dict)`` diagnostics; ``mission``: dict.
+    """
+
+    state_t: np.ndarray
+    states: np.ndarray
+    truth_t: np.ndarray
+    truth: np.ndarray
+    command_t: np.ndarray
+    commands: np.ndarray
+    command_modes: list
+    plans: list
+    planner: list
+    sim: list
+    feedback: list
+    mission: dict
+    counts: dict = field(default_factory=dict)
+    raw_states: list = field(default_factory=list)
+
+
+def read_run(path: str | Path) -> Run:
+    """Read a closed bag (metadata.yaml present) with rosbags into a :class:`Run`."""
+    from rosbags.highlevel import AnyReader
+
+    from .convert import from_stamp
+    from .layout import N_STATE
+
+    store = typestore()
+    out = {"state": [], "truth": [], "command": [], "plans": [], "planner": [], "sim": [], "feedback": []}
+    mission = {}
+    counts = {}
+    raw_states = []
+    with AnyReader([Path(path)], default_typestore=store) as reader:
+        for conn, _t, raw in reader.messages():
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.topic in (topics.STATE, topics.GROUND_TRUTH):
+                x = np.concatenate([msg.position, msg.velocity, msg.effort])
+                key = "state" if conn.topic == topics.STATE else "truth"
+                out[key].append((from_stamp(msg.header.stamp), x))
+                if key == "state":
+                    raw_states.append(bytes(raw))
+            elif conn.topic == topics.COMMAND:
+                out["command"].append((from_stamp(msg.header.stamp), np.asarray(msg.effort), msg.header.frame_id))
+            elif conn.topic == topics.PLAN:
+                out["plans"].append(_plan_from_rosbags(msg))
+            elif conn.topic in (topics.PLANNER_STATUS, topics.SIM_STATUS, topics.FEEDBACK_STATUS):
+                key = {topics.PLANNER_STATUS: "planner", topics.SIM_STATUS: "sim",
+                       topics.FEEDBACK_STATUS: "feedback"}[conn.topic]
+                for status in msg.status:
+                    out[key].append((from_stamp(msg.header.stamp), status.message,
+                                     {kv.key: kv.value for kv in status.values}))
+            elif conn.topic == topics.MISSION:
+                import json
+
+                mission = json.loads(msg.data)
+
+    def stack(rows, n):
+        if not rows:
+            return np.zeros(0), np.zeros((0, n))
+        return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+
+    st, sx = stack(out["state"], N_STATE)
+    tt, tx = stack(out["truth"], N_STATE)
+    ct, cu = stack(out["command"], 4)
+    return Run(st, sx, tt, tx, ct, cu, [r[2] for r in out["command"]], out["plans"], out["planner"], out["sim"],
+               out["feedback"], mission, counts, raw_states)
+
+
+def _plan_from_rosbags(msg):
+    """rosbags' deserialized JointTrajectory -> Plan (same rules as convert.msg_to_plan)."""
+    from .convert import from_duration, from_stamp
+    from .types import Plan
+
+    times = np.array([from_duration(p.time_from_start) for p in msg.points])
+    nominal = np.zeros((len(msg.points), 12))
+    for k, p in enumerate(msg.points):
+        nominal[k, 0:4], nominal[k, 4:8] = p.positions, p.velocities
+    u = np.array([p.effort for p in msg.points[:-1]])
+    return Plan(from_stamp(msg.header.stamp) + times[0], round(float(np.diff(times).mean()), 9), u, nominal)
+
+
+def read_mcap_messages(path: str | Path):
+    """Yield ``(topic, log_time_ns, cdr_bytes)`` from the .mcap file of a bag, even one never closed.
+
+    Walks the records with ``mcap``'s stream reader (chunks decompressed as
+    met) and stops quietly at a truncated tail: everything before it is read.
+    """
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    path = Path(path)
+    files = [path] if path.suffix == ".mcap" else sorted(path.glob("*.mcap"))
+    for f in files:
+        channels: dict[int, str] = {}
+        with open(f, "rb") as stream:
+            try:
+                for record in StreamReader(stream, skip_magic=False).records:
+                    if isinstance(record, Channel):
+                        channels[record.id] = record.topic
+                    elif isinstance(record, Message):
+                        yield channels.get(record.channel_id, "?"), record.log_time, record.data
+            except (McapError, EOFError, ValueError):
+                continue  # truncated tail of a killed recorder
+
+
+class Player:
+    """Republish a bag's messages on ``node`` with ``/clock``, ``rate`` x faster than recorded."""
+
+    def __init__(self, node, path: str | Path, rate: float = 1.0):
+        from rosbags.highlevel import AnyReader
+
+        if not rate > 0.0:
+            raise ValueError("rate must be positive")
+        self.node = node
+        self.rate = rate
+        self.messages = []
+        with AnyReader([Path(path)], default_typestore=typestore()) as reader:
+            for conn, t, raw in reader.messages():
+                self.messages.append((t, conn.topic, conn.msgtype, bytes(raw)))
+        self.messages.sort(key=lambda m: m[0])
+        self._pubs = {}
+        for _t, topic, msgtype, _raw in self.messages:
+            if topic not in self._pubs and topic != topics.CLOCK:
+                self._pubs[topic] = topics.publisher(node, _msg_class(msgtype), topic)
+        from rosgraph_msgs.msg import Clock
+
+        self._clock_cls = Clock
+        self._clock_pub = topics.publisher(node, Clock, topics.CLOCK)
+
+    def play(self, stop: threading.Event | None = None) -> int:
+        """Publish everything, pacing by wall clock; returns the number of messages sent."""
+        from rclpy.serialization import deserialize_message
+
+        from .convert import to_stamp
+
+        if not self.messages:
+            return 0
+        t_first = self.messages[0][0]
+        start = time.monotonic()
+        sent = 0
+        for t_ns, topic, msgtype, raw in self.messages:
+            if stop is not None and stop.is_set():
+                break
+            due = (t_ns - t_first) * 1e-9 / self.rate
+            delay = due - (time.monotonic() - start)
+            if delay > 0:
+                time.sleep(delay)
+            self._clock_pub.publish(self._clock_cls(clock=to_stamp(t_ns * 1e-9)))
+            if topic in self._pubs:
+                self._pubs[topic].publish(deserialize_message(raw, _msg_class(msgtype)))
+                sent += 1
+        return sent

@@ -1,0 +1,302 @@
+"""Messages <-> typed core objects, written once (SPEC §5).
+
+Every ``msg_to_*`` validates and raises :class:`MessageError` with a clear
+reason; nothing malformed gets past it.
+
+Coordinates for visualisation: frame ``world``, x horizontal, z up, so a
+UUV at depth d is at z = -d.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, PoseStamped
+from nav_msgs.msg import Path
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA, String
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
+
+from .layout import JOINT_NAMES, N_JOINT, N_STATE
+from .types import Plan
+
+FRAME = "world"
+
+
+class MessageError(ValueError):
+    """A message that does not meet the interface contract."""
+
+
+# -- time -------------------------------------------------------------------
+def to_stamp(t_s: float) -> Time:
+    ns = int(round(t_s * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def from_stamp(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def to_duration(t_s: float) -> Duration:
+    ns = int(round(t_s * 1e9))
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def from_duration(d) -> float:
+    return d.sec + d.nanosec * 1e-9
+
+
+# -- state and command ---------------------------------------------------------
+def _check_joint_names(names, what: str) -> None:
+    if tuple(names) != JOINT_NAMES:
+        raise MessageError(f"{what}: joint names must be {list(JOINT_NAMES)}, got {list(names)}")
+
+
+def _finite(values, what: str, n: int) -> np.ndarray:
+    a = np.asarray(values, dtype=float)
+    if a.shape != (n,):
+        raise MessageError(f"{what}: expected {n} values, got {a.size}")
+    if not np.all(np.isfinite(a)):
+        raise MessageError(f"{what}: contains NaN or inf")
+    return a
+
+
+def raw_header_stamp_s(cdr: bytes) -> float:
+    """Header stamp of a serialized stamped message, read without deserializing [s].
+
+    CDR: 4-byte encapsulation header, then ``std_msgs/Header.stamp`` (int32 sec,
+    uint32 nanosec) first in the message.
+    """
+    import struct
+
+    little = cdr[1] == 1  # encapsulation id 0x0001 = CDR little endian
+    sec, nanosec = struct.unpack_from("<iI" if little else ">iI", cdr, 4)
+    return sec + nanosec * 1e-9
+
+
+def state_to_msg(x: np.ndarray, t_s: float) -> JointState:
+    """State ``(12,)`` -> JointState: position = q, velocity = q_dot, effort = f."""
+    x = np.asarray(x, dtype=float)
+    msg = JointState()
+    msg.header.stamp = to_stamp(t_s)
+    msg.header.frame_id = FRAME
+    msg.name = list(JOINT_NAMES)
+    msg.position = x[0:4].tolist()
+    msg.velocity = x[4:8].tolist()
+    msg.effort = x[8:12].tolist()
+    return msg
+
+
+def msg_to_state(msg: JointState) -> tuple[float, np.ndarray]:
+    """JointState -> ``(t_s, x (12,))``; rejects wrong names, lengths, NaN, ``r <= 0``."""
+    _check_joint_names(msg.name, "state")
+    x = np.concatenate([
+        _finite(msg.position, "state position", N_JOINT),
+        _finite(msg.velocity, "state velocity", N_JOINT),
+        _finite(msg.effort, "state effort", N_JOINT),
+    ])
+    if x[1] <= 0.0:
+        raise MessageError(f"state: tether radius r must be > 0, got {x[1]}")
+    return from_stamp(msg.header.stamp), x
+
+
+def command_to_msg(u: np.ndarray, t_s: float, mode: str = "") -> JointState:
+    """Input ``u (4,)`` [N] -> JointState (effort); frame_id carries the feedback's mode."""
+    msg = JointState()
+    msg.header.stamp = to_stamp(t_s)
+    msg.header.frame_id = mode or FRAME
+    msg.name = list(JOINT_NAMES)
+    msg.effort = np.asarray(u, dtype=float).tolist()
+    return msg
+
+
+def msg_to_command(msg: JointState) -> tuple[float, np.ndarray]:
+    _check_joint_names(msg.name, "command")
+    return from_stamp(msg.header.stamp), _finite(msg.effort, "command effort", N_JOINT)
+
+
+# -- plan ------------------------------------------------------------------------
+def plan_to_msg(plan: Plan) -> JointTrajectory:
+    """Plan -> JointTrajectory: ``S + 1`` points; effort of point k is ``u_k`` (the last repeats).
+
+    Header stamp = plan start (``t0_s``); ``time_from_start`` = ``k dt``. The
+    nominal force states are not carried: the feedback has no force gain.
+    """
+    msg = JointTrajectory()
+    msg.header.stamp = to_stamp(plan.t0_s)
+    msg.header.frame_id = FRAME
+    msg.joint_names = list(JOINT_NAMES)
+    for k in range(plan.steps + 1):
+        pt = JointTrajectoryPoint()
+        pt.positions = plan.nominal[k, 0:4].tolist()
+        pt.velocities = plan.nominal[k, 4:8].tolist()
+        pt.effort = plan.u[min(k, plan.steps - 1)].tolist()
+        pt.time_from_start = to_duration(k * plan.dt_s)
+        msg.points.append(pt)
+    return msg
+
+
+def msg_to_plan(msg: JointTrajectory, dt_tolerance_s: float = 1e-6) -> Plan:
+    """JointTrajectory -> Plan, following JointTrajectoryController's rules.
+
+    Rejects: wrong joint names; fewer than 2 points; wrong vector lengths;
+    NaN/inf; ``time_from_start`` not strictly increasing; unevenly spaced
+    points (the plan is a zero-order-hold grid).
+    """
+    _check_joint_names(msg.joint_names, "plan")
+    points = msg.points
+    if len(points) < 2:
+        raise MessageError(f"plan: needs at least 2 points, got {len(points)}")
+    times = np.array([from_duration(p.time_from_start) for p in points])
+    if not np.all(np.diff(times) > 0.0):
+        k = int(np.argmin(np.diff(times)))
+        raise MessageError(f"plan: time_from_start must increase strictly (point {k + 1}: {times[k + 1]} <= {times[k]})")
+    dts = np.diff(times)
+    dt = round(float(dts.mean()), 9)  # stamps have ns resolution
+    if np.max(np.abs(dts - dt)) > dt_tolerance_s + 1e-9 * dt:
+        raise MessageError("plan: points must be evenly spaced in time")
+    nominal = np.zeros((len(points), N_STATE))
+    u = np.zeros((len(points) - 1, N_JOINT))
+    for k, p in enumerate(points):
+        nominal[k, 0:4] = _finite(p.positions, f"plan point {k} positions", N_JOINT)
+        nominal[k, 4:8] = _finite(p.velocities, f"plan point {k} velocities", N_JOINT)
+        effort = _finite(p.effort, f"plan point {k} effort", N_JOINT)
+        if k < len(points) - 1:
+            u[k] = effort
+    if np.any(nominal[:, 1] <= 0.0):
+        raise MessageError("plan: nominal tether radius r must be > 0")
+    t0 = from_stamp(msg.header.stamp) + float(times[0])
+    return Plan(t0, dt, u, nominal)
+
+
+# -- diagnostics -------------------------------------------------------------------
+LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN, "error": DiagnosticStatus.ERROR}
+
+
+def diagnostics_msg(name: str, level: str, message: str, values: dict, t_s: float) -> DiagnosticArray:
+    msg = DiagnosticArray()
+    msg.header.stamp = to_stamp(t_s)
+    status = DiagnosticStatus(level=LEVELS[level], name=name, message=message, hardware_id="uuv")
+    status.values = [KeyValue(key=str(k), value=_fmt(v)) for k, v in values.items()]
+    msg.status = [status]
+    return msg
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def msg_to_diagnostics(msg: DiagnosticArray) -> list[tuple[str, int, str, dict]]:
+    return [(s.name, int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level), s.message,
+             {kv.key: kv.value for kv in s.values}) for s in msg.status]
+
+
+# -- obstacles ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ObstacleEstimate:
+    """Estimated obstacles ``(K, 3)`` (x, d, radius) [m] and their uncertainty."""
+
+    obstacles: np.ndarray
+    position_halfwidth_m: float
+    size_rel: float
+
+
+def obstacle_estimate_msg(est: ObstacleEstimate, t_s: float) -> MarkerArray:
+    """One SPHERE per obstacle, ns ``estimate``; the uncertainty travels as JSON in ``text``."""
+    arr = MarkerArray()
+    info = json.dumps({"position_halfwidth_m": est.position_halfwidth_m, "size_rel": est.size_rel})
+    for k, (x, d, a) in enumerate(np.asarray(est.obstacles).reshape(-1, 3)):
+        m = _marker("estimate", k, Marker.SPHERE, t_s, (0.2, 0.4, 1.0, 0.35))
+        m.pose.position = Point(x=float(x), y=0.0, z=-float(d))
+        m.scale.x = m.scale.y = m.scale.z = 2.0 * float(a)
+        m.text = info
+        arr.markers.append(m)
+    return arr
+
+
+def msg_to_obstacle_estimate(msg: MarkerArray) -> tuple[float, ObstacleEstimate]:
+    rows, info, t = [], None, 0.0
+    for m in msg.markers:
+        if m.ns != "estimate":
+            continue
+        x, z, diameter = m.pose.position.x, m.pose.position.z, m.scale.x
+        if not all(math.isfinite(v) for v in (x, z, diameter)) or diameter <= 0:
+            raise MessageError("obstacle estimate: non-finite or non-positive values")
+        rows.append((x, -z, diameter / 2.0))
+        try:
+            info = json.loads(m.text)
+        except (ValueError, TypeError) as exc:
+            raise MessageError(f"obstacle estimate: bad uncertainty text {m.text!r}") from exc
+        t = from_stamp(m.header.stamp)
+    if info is None:
+        raise MessageError("obstacle estimate: no 'estimate' markers")
+    return t, ObstacleEstimate(np.array(rows), float(info["position_halfwidth_m"]), float(info["size_rel"]))
+
+
+# -- visualisation ------------------------------------------------------------------------
+def _marker(ns: str, mid: int, mtype: int, t_s: float, rgba) -> Marker:
+    m = Marker()
+    m.header.stamp = to_stamp(t_s)
+    m.header.frame_id = FRAME
+    m.ns, m.id, m.type, m.action = ns, mid, mtype, Marker.ADD
+    m.pose.orientation.w = 1.0
+    m.color = ColorRGBA(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]), a=float(rgba[3]))
+    return m
+
+
+def scene_markers(y: np.ndarray, true_obstacles: np.ndarray, t_s: float) -> MarkerArray:
+    """Vessel (cube on the surface), UUV (sphere), tether (line) and the true obstacles (spheres)."""
+    x_uuv, depth, X = (float(v) for v in y)
+    arr = MarkerArray()
+    vessel = _marker("vessel", 0, Marker.CUBE, t_s, (0.9, 0.5, 0.1, 1.0))
+    vessel.pose.position = Point(x=X, y=0.0, z=0.2)
+    vessel.scale.x, vessel.scale.y, vessel.scale.z = 2.0, 1.0, 0.4
+    uuv = _marker("uuv", 0, Marker.SPHERE, t_s, (1.0, 0.9, 0.1, 1.0))
+    uuv.pose.position = Point(x=x_uuv, y=0.0, z=-depth)
+    uuv.scale.x = uuv.scale.y = uuv.scale.z = 0.4
+    tether = _marker("tether", 0, Marker.LINE_STRIP, t_s, (0.8, 0.8, 0.8, 1.0))
+    tether.points = [Point(x=X, y=0.0, z=0.0), Point(x=x_uuv, y=0.0, z=-depth)]
+    tether.scale.x = 0.03
+    arr.markers = [vessel, uuv, tether]
+    for k, (x, d, a) in enumerate(np.asarray(true_obstacles).reshape(-1, 3)):
+        m = _marker("obstacle_truth", k, Marker.SPHERE, t_s, (0.5, 0.5, 0.5, 0.8))
+        m.pose.position = Point(x=float(x), y=0.0, z=-float(d))
+        m.scale.x = m.scale.y = m.scale.z = 2.0 * float(a)
+        arr.markers.append(m)
+    return arr
+
+
+def path_msg(outputs: np.ndarray, t_s: float) -> Path:
+    """Nominal UUV path ``(T, 3)`` rows ``(x, d, X)`` -> nav_msgs/Path in the x-z plane."""
+    msg = Path()
+    msg.header.stamp = to_stamp(t_s)
+    msg.header.frame_id = FRAME
+    for x, d, _ in np.asarray(outputs):
+        pose = PoseStamped()
+        pose.header = msg.header
+        pose.pose.position = Point(x=float(x), y=0.0, z=-float(d))
+        pose.pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+def mission_msg(info: dict) -> String:
+    return String(data=json.dumps(info))
+
+
+def msg_to_mission(msg: String) -> dict:
+    try:
+        return json.loads(msg.data)
+    except ValueError as exc:
+        raise MessageError(f"mission: not JSON ({exc})") from exc

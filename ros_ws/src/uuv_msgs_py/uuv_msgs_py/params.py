@@ -1,0 +1,74 @@
+"""Typed configuration <-> ROS parameters, in one place.
+
+Each node's settings are a frozen dataclass in the core (units in names and
+docstrings, ``metadata={"range": (lo, hi)}`` on numeric fields). This module
+declares one ROS parameter per field, with a descriptor, its range
+(``FloatingPointRange`` / ``IntegerRange``, so out-of-range YAML values raise
+at declare time and ``set_parameters`` returns ``successful=False``) and the
+field's docstring line, then builds and validates the dataclass. Parameters are
+read at start-up; changing one on a running node is refused with a message.
+"""
+from __future__ import annotations
+
+import dataclasses
+import re
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.parameter import Parameter
+
+
+def _doc_lines(cls) -> dict[str, str]:
+    doc = cls.__doc__ or ""
+    out = {}
+    for m in re.finditer(r"^\s+(\w+(?:, \w+)*): (.+)$", doc, re.M):
+        for name in m.group(1).split(", "):
+            out[name] = m.group(2).strip()
+    return out
+
+
+def declare_config(node, cls, prefix: str = "", overrides: dict | None = None):
+    """Declare ``cls``'s fields as parameters of ``node`` and return the validated instance."""
+    docs = _doc_lines(cls)
+    values = {}
+    for f in dataclasses.fields(cls):
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        if overrides and f.name in overrides:
+            default = overrides[f.name]
+        name = prefix + f.name
+        desc = ParameterDescriptor(name=name, description=docs.get(f.name, ""), read_only=False)
+        lo_hi = f.metadata.get("range")
+        if isinstance(default, bool):
+            pass
+        elif isinstance(default, int) and lo_hi:
+            desc.integer_range = [IntegerRange(from_value=int(lo_hi[0]), to_value=int(lo_hi[1]), step=1)]
+        elif isinstance(default, float) and lo_hi:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(lo_hi[0]), to_value=float(lo_hi[1]),
+                                                            step=0.0)]
+        if isinstance(default, tuple):
+            default = [float(v) for v in default]
+        value = node.declare_parameter(name, default, desc).value
+        if isinstance(default, list):
+            value = tuple(float(v) for v in value)
+            if lo_hi and not all(lo_hi[0] <= v <= lo_hi[1] for v in value):
+                raise ValueError(f"parameter {name}: every entry must be in [{lo_hi[0]}, {lo_hi[1]}], got {value}")
+        values[f.name] = value
+    config = cls(**values)  # __post_init__ validates relations between fields
+
+    def refuse(params: list[Parameter]) -> SetParametersResult:
+        names = [p.name for p in params if p.name.startswith(prefix) and p.name[len(prefix):] in values]
+        if names:
+            return SetParametersResult(successful=False,
+                                       reason=f"{names} are read at start-up; restart the node to change them")
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(refuse)
+    return config
+
+
+def config_to_yaml_params(config) -> dict:
+    """A dataclass as a params-YAML dict (doubles stay doubles: 1.0, not 1)."""
+    out = {}
+    for f in dataclasses.fields(config):
+        v = getattr(config, f.name)
+        out[f.name] = [float(x) for x in v] if isinstance(v, tuple) else v
+    return out

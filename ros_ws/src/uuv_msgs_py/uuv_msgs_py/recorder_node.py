@@ -1,0 +1,57 @@
+"""uuv_recorder: record every topic of the graph into an MCAP bag (``--ros-args -p bag:=DIR``).
+
+SIGINT and SIGTERM close the bag cleanly (summary, footer, metadata.yaml).
+After a hard kill, the chunks flushed so far are still readable with the
+``mcap`` library (:func:`uuv_msgs_py.bag.read_mcap_messages`).
+"""
+from __future__ import annotations
+
+import signal
+import sys
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+
+from .bag import Recorder
+
+
+class RecorderNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("uuv_recorder", **kwargs)
+        path = self.declare_parameter("bag", "", ParameterDescriptor(description="output bag folder (must not exist)")).value
+        flush = self.declare_parameter("flush_period_s", 0.5, ParameterDescriptor(
+            description="close the MCAP chunk and flush this often [wall s]")).value
+        if not path:
+            raise ValueError("parameter 'bag' (output folder) is required")
+        self.recorder = Recorder(self, path, flush_period_s=flush)
+        self.get_logger().info(f"recording to {path}")
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    try:
+        node = RecorderNode(parameter_overrides=[rclpy.Parameter("use_sim_time", value=True)])
+    except (ValueError, FileExistsError) as exc:
+        print(f"uuv_recorder: {exc}", file=sys.stderr)
+        rclpy.shutdown()
+        return 2
+    stop = {"flag": False}
+
+    def on_signal(signum, _frame):
+        stop["flag"] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        while rclpy.ok() and not stop["flag"]:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    finally:
+        node.recorder.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,77 @@
+"""Topic names, message types and QoS of the graph (SPEC §5). The one place they are defined."""
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+CLOCK = "/clock"
+STATE = "/uuv/state"  # measured state (sensing noise), sensor_msgs/JointState, effort = f
+GROUND_TRUTH = "/uuv/ground_truth"  # the simulator's true state, for scoring
+COMMAND = "/uuv/command"  # sensor_msgs/JointState, effort = u; stamp = the state it answers
+PLAN = "/uuv/plan"  # trajectory_msgs/JointTrajectory: positions/velocities = nominal, effort = feedforward
+PLAN_PATH = "/uuv/plan/path"  # nav_msgs/Path of the nominal UUV path (frame "world", z up = -depth)
+PLANNER_STATUS = "/uuv/planner/status"  # diagnostic_msgs/DiagnosticArray, one per replan tick
+FEEDBACK_STATUS = "/uuv/feedback/status"
+SIM_STATUS = "/uuv/sim/status"  # slack events, hull stops, sim time
+OBSTACLE_ESTIMATE = "/uuv/obstacles/estimate"  # visualization_msgs/MarkerArray (contract in convert.py)
+MARKERS = "/uuv/markers"  # vessel, UUV, tether, true obstacle for Foxglove
+MISSION = "/uuv/mission"  # std_msgs/String, JSON: scenario, true obstacle, seeds (latched)
+
+TOPIC_TYPES = {
+    CLOCK: "rosgraph_msgs/msg/Clock",
+    STATE: "sensor_msgs/msg/JointState",
+    GROUND_TRUTH: "sensor_msgs/msg/JointState",
+    COMMAND: "sensor_msgs/msg/JointState",
+    PLAN: "trajectory_msgs/msg/JointTrajectory",
+    PLAN_PATH: "nav_msgs/msg/Path",
+    PLANNER_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
+    FEEDBACK_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
+    SIM_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
+    OBSTACLE_ESTIMATE: "visualization_msgs/msg/MarkerArray",
+    MARKERS: "visualization_msgs/msg/MarkerArray",
+    MISSION: "std_msgs/msg/String",
+}
+
+# Every message matters in lockstep: reliable, with room for a burst.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+# The plan in force, the obstacle estimate and the mission: late joiners get the last one.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+VIS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+
+TOPIC_QOS = {
+    CLOCK: CLOCK_QOS,
+    PLAN: LATCHED_QOS,
+    OBSTACLE_ESTIMATE: LATCHED_QOS,
+    MISSION: LATCHED_QOS,
+    MARKERS: VIS_QOS,
+    PLAN_PATH: LATCHED_QOS,
+}
+
+
+def qos_for(topic: str) -> QoSProfile:
+    return TOPIC_QOS.get(topic, STREAM_QOS)
+
+
+def publisher(node, msg_type, topic: str):
+    """A publisher with this topic's QoS and no QoS-event handlers.
+
+    rclpy adds default incompatible-QoS handlers to every endpoint; each is one
+    more entity the executor walks on every wait (measured: most of the cost of
+    the 200 Hz loop). Our QoS are fixed here, so they are not needed.
+    """
+    from rclpy.event_handler import PublisherEventCallbacks
+
+    return node.create_publisher(msg_type, topic, qos_for(topic),
+                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+
+def subscription(node, msg_type, topic: str, callback, callback_group=None, raw: bool = False):
+    """A subscription with this topic's QoS and no QoS-event handlers (see :func:`publisher`)."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+
+    return node.create_subscription(msg_type, topic, callback, qos_for(topic), callback_group=callback_group,
+                                    raw=raw, event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))

@@ -1,0 +1,58 @@
+"""The SPEC §4 metrics, one function each, shared by the Monte Carlo and ``score_bag``."""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from uuv_sim.model import output_map
+
+
+def final_error_m(states: np.ndarray, target_y) -> float:
+    """``|y(t_f) - y_d|`` of the last state [m]."""
+    return float(np.linalg.norm(output_map(states[-1]) - np.asarray(target_y, dtype=float)))
+
+
+def clearance_m(states: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """Distance of the UUV to the nearest obstacle surface at every state ``(T,)`` [m] (< 0 inside)."""
+    y = output_map(states)
+    ob = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+    if ob.size == 0:
+        return np.full(len(states), math.inf)
+    return (np.hypot(y[:, None, 0] - ob[None, :, 0], y[:, None, 1] - ob[None, :, 1]) - ob[None, :, 2]).min(axis=1)
+
+
+def energy_n2s(times_s: np.ndarray, states: np.ndarray) -> float:
+    """``∫ |f|² dt`` of the actuator forces (left Riemann sum on the samples) [N² s]."""
+    f2 = np.sum(states[:-1, 8:12] ** 2, axis=1)
+    return float(np.sum(f2 * np.diff(times_s)))
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """One run scored against its true obstacle (SPEC §4)."""
+
+    final_error_m: float
+    min_clearance_m: float
+    collision: bool
+    energy_n2s: float
+    duration_s: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def run_metrics(times_s: np.ndarray, states: np.ndarray, target_y, true_obstacles: np.ndarray,
+                t_f_s: float | None = None) -> RunMetrics:
+    """Metrics of a trajectory up to ``t_f_s`` (default: all of it)."""
+    times_s = np.asarray(times_s, dtype=float)
+    states = np.asarray(states, dtype=float)
+    if t_f_s is not None:
+        keep = times_s <= t_f_s + 1e-9
+        times_s, states = times_s[keep], states[keep]
+    if len(times_s) < 2:
+        raise ValueError("a run needs at least two states to be scored")
+    clearance = clearance_m(states, true_obstacles)
+    return RunMetrics(final_error_m(states, target_y), float(clearance.min()), bool(clearance.min() < 0.0),
+                      energy_n2s(times_s, states), float(times_s[-1] - times_s[0]))

@@ -1,0 +1,192 @@
+"""Launching the graph: all nodes in one process, or one OS process each (the launch file).
+
+There is no ``ros2 launch`` here (SPEC §7); this module is what
+``scripts/mission.py`` and the tests call. In one process each role gets a
+single-threaded executor on its own thread (the 200 Hz sim-feedback loop, the
+planner's intake, the recorder): rclpy's MultiThreadedExecutor ran this loop
+at ~0.01x real time on 2 cores.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class MissionOptions:
+    """What a mission run needs (the CLI of scripts/mission.py maps onto this)."""
+
+    bag: Path
+    seed: int = 17
+    eps: float = 0.2
+    method: str = "ra-saa-fb"
+    samples: int = 10
+    plant_seed: int = 1
+    planner_seed: int = 1
+    realtime: bool = False
+    latency: float = 0.3
+    period: float = 1.0
+    state_rate: float = 200.0
+    physics_rate: float = 1000.0
+    margin: float = 1.0
+    command_timeout: float = 10.0
+    kill_planner_at: float | None = None
+    wall_timeout: float = 600.0
+    no_compile: bool = False
+
+
+def node_parameters(args: MissionOptions) -> dict[str, dict]:
+    lockstep = not args.realtime
+    return {
+        "uuv_sim": {"seed": args.seed, "eps": args.eps, "plant_seed": args.plant_seed,
+                    "physics_rate_hz": float(args.physics_rate), "state_rate_hz": float(args.state_rate),
+                    "lockstep": lockstep, "stop_margin_s": float(args.margin),
+                    "min_state_subscribers": 3, "command_timeout_s": float(args.command_timeout)},
+        # feedback and planner run on message stamps; only the recorder times by /clock
+        "uuv_feedback": {"use_sim_time": not lockstep, "lockstep": lockstep,
+                         "activation_latency_s": float(args.latency) if lockstep else 0.0,
+                         "expect_first_tick_s": 0.0 if lockstep else -1.0},
+        "uuv_planner": {"use_sim_time": not lockstep, "seed": args.seed, "eps": args.eps, "method": args.method,
+                        "n_samples": args.samples, "rng_seed": args.planner_seed, "realtime": args.realtime,
+                        "period_s": float(args.period), "compile": not args.no_compile},
+        "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag)},
+    }
+
+
+def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
+    """Run the graph in this process; returns live figures and the sim's history."""
+    params = node_parameters(args) if params is None else params
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from uuv_feedback.feedback_node import FeedbackNode
+    from uuv_msgs_py.recorder_node import RecorderNode
+    from uuv_planner.planner_node import PlannerNode
+    from uuv_sim.sim_node import SimNode
+
+    def overrides(name):
+        return [rclpy.Parameter(k, value=v) for k, v in params[name].items()]
+
+
+    context = Context()
+    rclpy.init(context=context, args=["--ros-args"])
+    # in one process nobody calls the parameter services; each is an entity
+    # the executors walk on every wait
+    quiet = {"context": context, "start_parameter_services": False}
+    nodes = {}
+    # One single-threaded executor per role, each on its own thread: the
+    # 200 Hz sim-feedback loop, the planner's intake (its solve has a worker
+    # thread), the recorder. rclpy's MultiThreadedExecutor ran this loop at
+    # ~0.01x real time on 2 cores.
+    executors = {role: SingleThreadedExecutor(context=context) for role in ("loop", "planner", "recorder")}
+    try:
+        nodes["recorder"] = RecorderNode(**quiet, parameter_overrides=overrides("uuv_recorder"))
+        nodes["planner"] = PlannerNode(**quiet, parameter_overrides=overrides("uuv_planner"))
+        nodes["feedback"] = FeedbackNode(**quiet, parameter_overrides=overrides("uuv_feedback"))
+        nodes["sim"] = SimNode(**quiet, parameter_overrides=overrides("uuv_sim"))
+        executors["loop"].add_node(nodes["sim"])
+        executors["loop"].add_node(nodes["feedback"])
+        executors["planner"].add_node(nodes["planner"])
+        executors["recorder"].add_node(nodes["recorder"])
+        for role, executor in executors.items():
+            threading.Thread(target=executor.spin, name=f"executor_{role}", daemon=True).start()
+        sim = nodes["sim"]
+        wall0 = time.monotonic()
+        sim.start()
+        killed = False
+        while not sim.done.wait(0.05):
+            if args.kill_planner_at is not None and not killed and sim.sim.t_s >= args.kill_planner_at:
+                executors["planner"].remove_node(nodes["planner"])
+                nodes.pop("planner").destroy_node()
+                killed = True
+                print(f"[mission] planner killed at t = {sim.sim.t_s:.2f} s", file=sys.stderr)
+            if time.monotonic() - wall0 > args.wall_timeout:
+                print("[mission] wall-clock timeout: stopping", file=sys.stderr)
+                break
+        wall = time.monotonic() - wall0
+        time.sleep(0.3)  # let the last messages reach the recorder
+        nodes["recorder"].recorder.close()
+        fb = nodes["feedback"]
+        planner = nodes.get("planner")
+        return {
+            "wall_s": wall, "sim_wall_s": sim.wall_duration_s, "t_end_s": sim.sim.t_s,
+            "history_t": np.array(sim.history_t), "history_x": np.array(sim.history_x),
+            "mission": sim.sim.mission_info(), "events": sim.sim.events.tolist(),
+            "command_timeouts": sim.command_timeouts, "modes": dict(fb.modes),
+            "feedback_latencies_s": np.array(fb.latencies_s),
+            "planner_solve_times_s": np.array(planner.solve_times_s if planner else []),
+            "planner_results": list(planner.results) if planner else [],
+        }
+    finally:
+        for executor in executors.values():
+            executor.shutdown()
+        for node in nodes.values():
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
+    """One OS process per node (console scripts, a params YAML)."""
+    params = node_parameters(args) if params is None else params
+    import yaml
+
+    with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as fh:
+        yaml.safe_dump({name: {"ros__parameters": values} for name, values in params.items()}, fh)
+        params_file = fh.name
+    bindir = Path(sys.executable).parent
+    commands = {
+        "recorder": "uuv_recorder", "planner": "uuv_planner_node", "feedback": "uuv_feedback_node",
+        "sim": "uuv_sim_node",
+    }
+    procs = {}
+    wall0 = time.monotonic()
+    try:
+        for name, exe in commands.items():
+            procs[name] = subprocess.Popen([str(bindir / exe), "--ros-args", "--params-file", params_file])
+        killed = False
+        while procs["sim"].poll() is None:
+            time.sleep(0.1)
+            if args.kill_planner_at is not None and not killed and time.monotonic() - wall0 > args.kill_planner_at:
+                procs["planner"].kill()
+                killed = True
+            if time.monotonic() - wall0 > args.wall_timeout:
+                print("[mission] wall-clock timeout: stopping", file=sys.stderr)
+                break
+        wall = time.monotonic() - wall0
+        time.sleep(0.5)
+    finally:
+        for name in ("sim", "feedback", "planner", "recorder"):
+            p = procs.get(name)
+            if p is not None and p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs.values():
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        os.unlink(params_file)
+    return {"wall_s": wall, "returncodes": {k: p.returncode for k, p in procs.items()}}
+
+
+def free_domain_id() -> int:
+    try:
+        import domain_coordinator
+
+        ctx = domain_coordinator.domain_id()
+        value = ctx.__enter__()
+        free_domain_id.keep = ctx  # hold the lock for the life of this process
+        return int(value)
+    except Exception:  # noqa: BLE001 - any failure: a pid-derived id
+        return 100 + os.getpid() % 100
+
+

@@ -1,0 +1,198 @@
+"""uuv_planner_node: low-rate RA-SAA(+FB) replanning from the measured state.
+
+Goal and scenario come from parameters (``seed``: the SPEC §2 generator, the
+same one the simulator uses); the obstacle estimate comes from the
+simulator's perception on ``/uuv/obstacles/estimate``. At each tick
+(``t = k * period_s`` while ``t_f - t >= min_remaining_s``) the first state
+stamped at or after the tick is planned from, over the remaining horizon,
+warm-started. The solve runs on a worker thread of its own (CasADi releases
+the GIL), so state intake and everything else keep running; rclpy's
+MultiThreadedExecutor was measured 100x too slow for the 200 Hz loop here,
+so the graph uses single-threaded executors and this thread.
+
+Every tick is answered on ``/uuv/planner/status`` (tick, next tick, status,
+reason, solve time, iterations, CVaR, terminal error, the stamp of the plan
+published or -1). Only feasible plans are published; a failed, infeasible or
+late solve keeps the last feasible plan in force and says so.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Path
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+from uuv_msgs_py import convert, topics
+from uuv_msgs_py.params import declare_config
+from visualization_msgs.msg import MarkerArray
+
+from uuv_sim.model import output_map
+from uuv_sim.scenario import generate
+from uuv_sim.uncertainty import ObstacleUncertainty
+
+from .online import OnlineConfig, make_online_planner
+
+
+@dataclass(frozen=True)
+class PlannerNodeConfig:
+    """Planner node settings.
+
+    Attributes:
+        period_s: replanning period [s, sim time].
+        min_remaining_s: no replanning when less than this is left to t_f [s].
+        late_after_s: real time: a solve that takes longer is discarded as late [wall s].
+    """
+
+    period_s: float = field(default=1.0, metadata={"range": (0.05, 60.0)})
+    min_remaining_s: float = field(default=1.0, metadata={"range": (0.05, 60.0)})
+    late_after_s: float = field(default=1.0, metadata={"range": (0.01, 600.0)})
+
+
+class PlannerNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("uuv_planner", **kwargs)
+        self.cfg = declare_config(self, PlannerNodeConfig)
+        self.online_cfg = declare_config(self, OnlineConfig)
+        self.scenario = generate(self.online_cfg.seed)
+        self.planner = make_online_planner(self.online_cfg, self.scenario)
+        intake = MutuallyExclusiveCallbackGroup()
+        self._pub_plan = topics.publisher(self, JointTrajectory, topics.PLAN)
+        self._pub_path = topics.publisher(self, Path, topics.PLAN_PATH)
+        self._pub_status = topics.publisher(self, DiagnosticArray, topics.PLANNER_STATUS)
+        # raw: the stamp is read from the bytes; only a tick's state is deserialized
+        topics.subscription(self, JointState, topics.STATE, self._on_state, intake, raw=True)
+        topics.subscription(self, MarkerArray, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._closing = False
+        self._worker = threading.Thread(target=self._work, name="uuv_planner_solve", daemon=True)
+        self._request: tuple[float, np.ndarray] | None = None
+        self._solving = False
+        self._next_tick: float | None = 0.0
+        self.solve_times_s: list[float] = []
+        self.results: list[dict] = []
+        self._worker.start()
+
+    def destroy_node(self):
+        self._closing = True
+        self._wake.set()
+        self._worker.join(timeout=30.0)
+        return super().destroy_node()
+
+    def _work(self) -> None:
+        while True:
+            self._wake.wait()
+            self._wake.clear()
+            if self._closing:
+                return
+            try:
+                self._solve()
+            except Exception as exc:  # noqa: BLE001 - a solver bug must not kill the node silently
+                self.get_logger().error(f"planning failed: {exc!r}")
+                with self._lock:
+                    self._solving = False
+
+    def _schedule_after(self, tick: float) -> float | None:
+        nxt = round(tick + self.cfg.period_s, 9)
+        return nxt if self.scenario.t_f_s - nxt >= self.cfg.min_remaining_s - 1e-9 else None
+
+    def _on_estimate(self, msg: MarkerArray) -> None:
+        try:
+            _, est = convert.msg_to_obstacle_estimate(msg)
+        except convert.MessageError as exc:
+            self.get_logger().error(f"rejected obstacle estimate: {exc}")
+            return
+        with self._lock:
+            self.planner.update_obstacles(est.obstacles, ObstacleUncertainty(est.position_halfwidth_m, est.size_rel))
+
+    def _on_state(self, raw: bytes) -> None:
+        with self._lock:
+            if self._solving or self._next_tick is None:
+                return
+            if convert.raw_header_stamp_s(raw) + 1e-9 < self._next_tick:
+                return
+        try:
+            t, x = convert.msg_to_state(deserialize_message(raw, JointState))
+        except convert.MessageError as exc:
+            self.get_logger().warning(f"ignoring unusable state: {exc}")
+            return
+        with self._lock:
+            if self._solving or self._next_tick is None or t + 1e-9 < self._next_tick:
+                return
+            self._request = (self._next_tick, x)
+            self._solving = True
+        self._wake.set()
+
+    def _solve(self) -> None:
+        with self._lock:
+            request = self._request
+        if request is None or self._closing:
+            return
+        tick, x = request
+        wall0 = time.perf_counter()
+        result = self.planner.plan(x, tick)
+        wall = time.perf_counter() - wall0
+        self.solve_times_s.append(wall)
+        late = self.online_cfg.realtime and wall > self.cfg.late_after_s
+        publish = result.feasible and result.plan is not None and not late
+        if publish:
+            self._pub_plan.publish(convert.plan_to_msg(result.plan))
+            self._pub_path.publish(convert.path_msg(output_map(result.plan.nominal), tick))
+        next_tick = self._schedule_after(tick)
+        level = "ok" if publish else ("warn" if result.plan is not None else "error")
+        message = ("plan published" if publish else
+                   f"{'late' if late else result.status}: keeping the last feasible plan in force")
+        values = {
+            "tick_s": tick, "next_tick_s": -1.0 if next_tick is None else next_tick,
+            "plan_t0_s": tick if publish else -1.0, "status": result.status, "reason": result.reason,
+            "method": result.method, "solve_time_s": wall, "iterations": result.iterations,
+            "cvar_m": _num(result.cvar_m), "objective": _num(result.objective),
+            "terminal_mean_sq_error_m2": _num(result.terminal_mean_sq_error_m2), "late": late,
+        }
+        self.results.append(values)
+        self._pub_status.publish(convert.diagnostics_msg("uuv_planner", level, message, values, tick))
+        with self._lock:
+            self._next_tick = next_tick
+            self._request = None
+            self._solving = False
+
+
+def _num(v: float) -> float:
+    return float(v) if math.isfinite(v) else -1e300
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args if args is not None else sys.argv)
+    try:
+        node = PlannerNode()
+    except (ValueError, rclpy.exceptions.ParameterException) as exc:
+        print(f"uuv_planner_node: bad parameters: {exc}", file=sys.stderr)
+        rclpy.shutdown()
+        return 2
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,221 @@
+"""uuv_sim_node: owns simulated time, integrates the hybrid plant, publishes state and ``/clock``.
+
+Lockstep (default): state at t is published, and time advances only when the
+command stamped t has arrived (or ``command_timeout_s`` of wall time passed;
+then the gravity trim is applied and it says so). Real time: a wall-clock
+timer advances by one state period per tick (x ``realtime_factor``), applying
+the latest command.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from uuv_msgs_py import convert, topics
+from uuv_msgs_py.params import declare_config
+
+from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from .model import output_map
+from .simulation import SimConfig, Simulation
+
+
+@dataclass(frozen=True)
+class SimNodeConfig:
+    """Simulator node settings.
+
+    Attributes:
+        lockstep: advance only when the feedback has answered (deterministic).
+        realtime_factor: simulated seconds per wall second in real-time mode.
+        command_timeout_s: lockstep wait for a command before applying the trim [wall s].
+        stop_margin_s: keep simulating this long past t_f [s].
+        marker_rate_hz: rate of the Foxglove scene markers [Hz, sim time].
+        estimate_period_s: period of the obstacle estimate [s, sim time].
+        min_state_subscribers: wait for this many /uuv/state subscribers before starting.
+        peer_timeout_s: how long to wait for them [wall s].
+    """
+
+    lockstep: bool = True
+    realtime_factor: float = field(default=1.0, metadata={"range": (0.01, 100.0)})
+    command_timeout_s: float = field(default=10.0, metadata={"range": (0.01, 600.0)})
+    stop_margin_s: float = field(default=1.0, metadata={"range": (0.0, 600.0)})
+    marker_rate_hz: float = field(default=10.0, metadata={"range": (0.1, 100.0)})
+    estimate_period_s: float = field(default=0.5, metadata={"range": (0.05, 60.0)})
+    min_state_subscribers: int = field(default=1, metadata={"range": (0, 100)})
+    peer_timeout_s: float = field(default=30.0, metadata={"range": (0.0, 600.0)})
+
+
+class SimNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("uuv_sim", **kwargs)
+        self.cfg = declare_config(self, SimConfig)
+        self.node_cfg = declare_config(self, SimNodeConfig)
+        self.sim = Simulation(self.cfg)
+        self.dt = self.cfg.state_period_s
+        self.stop_s = self.sim.scenario.t_f_s + self.node_cfg.stop_margin_s
+        self._pub_clock = topics.publisher(self, Clock, topics.CLOCK)
+        self._pub_state = topics.publisher(self, JointState, topics.STATE)
+        self._pub_truth = topics.publisher(self, JointState, topics.GROUND_TRUTH)
+        self._pub_status = topics.publisher(self, DiagnosticArray, topics.SIM_STATUS)
+        self._pub_markers = topics.publisher(self, MarkerArray, topics.MARKERS)
+        self._pub_estimate = topics.publisher(self, MarkerArray, topics.OBSTACLE_ESTIMATE)
+        self._pub_mission = topics.publisher(self, String, topics.MISSION)
+        self._group = MutuallyExclusiveCallbackGroup()
+        topics.subscription(self, JointState, topics.COMMAND, self._on_command, self._group)
+        self._lock = threading.Lock()
+        self._answered = threading.Event()
+        self._expected_ns = -1
+        self._command = self.sim.params.gravity_trim()
+        self._last_command_wall = time.monotonic()
+        self.done = threading.Event()
+        self._stop = threading.Event()
+        self.history_t: list[float] = []
+        self.history_x: list[np.ndarray] = []
+        self.command_timeouts = 0
+        self._next_marker_s = 0.0
+        self._next_estimate_s = 0.0
+        self._events_reported = np.zeros(3, dtype=int)
+        self._pub_mission.publish(convert.mission_msg(self.sim.mission_info()))
+        self._thread: threading.Thread | None = None
+        self.wall_duration_s = math.nan
+
+    # -- lifecycle --------------------------------------------------------------------------
+    def peers_ready(self) -> bool:
+        return (self._pub_state.get_subscription_count() >= self.node_cfg.min_state_subscribers
+                and (not self.node_cfg.lockstep or self.count_publishers(topics.COMMAND) >= 1))
+
+    def start(self) -> None:
+        """Begin stepping in a thread of its own (call once the nodes exist)."""
+        self._thread = threading.Thread(target=self._run, name="uuv_sim_stepper", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+
+    # -- publishing -----------------------------------------------------------------------------
+    def _publish(self, t: float) -> None:
+        x_true = self.sim.true_state()
+        self.history_t.append(t)
+        self.history_x.append(x_true)
+        self._pub_clock.publish(Clock(clock=convert.to_stamp(t)))
+        if t + 1e-9 >= self._next_estimate_s:
+            est, unc = self.sim.obstacle_estimate()
+            self._pub_estimate.publish(convert.obstacle_estimate_msg(
+                convert.ObstacleEstimate(est, unc.position_halfwidth_m, unc.size_rel), t))
+            # at 0, then half a period off the planner's whole-second ticks, so an
+            # estimate is never published together with a tick's state
+            period = self.node_cfg.estimate_period_s
+            self._next_estimate_s = 0.5 * period if t < 1e-9 else self._next_estimate_s + period
+        self._pub_truth.publish(convert.state_to_msg(x_true, t))
+        self._pub_state.publish(convert.state_to_msg(self.sim.measured_state(), t))
+        if t + 1e-9 >= self._next_marker_s:
+            self._next_marker_s = t + 1.0 / self.node_cfg.marker_rate_hz
+            self._pub_markers.publish(convert.scene_markers(output_map(x_true), self.sim.true_obstacles, t))
+        if np.any(self.sim.events != self._events_reported) or t + 1e-9 >= self.stop_s:
+            self._events_reported = self.sim.events.copy()
+            self._publish_status(t)
+
+    def _publish_status(self, t: float) -> None:
+        slack, retension, stop = (int(v) for v in self.sim.events)
+        level = "warn" if slack or stop or self.command_timeouts else "ok"
+        self._pub_status.publish(convert.diagnostics_msg(
+            "uuv_sim", level, "running" if t < self.stop_s else "finished",
+            {"t_s": t, "slack_onsets": slack, "retensions": retension, "hull_stop_s": stop / self.cfg.physics_rate_hz,
+             "command_timeouts": self.command_timeouts, "clearance_m": self.sim.clearance_m()}, t))
+
+    # -- commands -----------------------------------------------------------------------------
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            t, u = convert.msg_to_command(msg)
+        except convert.MessageError as exc:
+            self.get_logger().error(f"rejected command: {exc}; holding the previous one")
+            return
+        with self._lock:
+            if self.node_cfg.lockstep:
+                if convert.stamp_ns(msg.header.stamp) != self._expected_ns:
+                    return  # an answer to another state (e.g. a watchdog hold): not ours to apply
+                self._command = u
+                self._answered.set()
+            else:
+                self._command = u
+                self._last_command_wall = time.monotonic()
+
+    # -- stepping ------------------------------------------------------------------------------------
+    def _run(self) -> None:
+        trim = self.sim.params.gravity_trim()
+        lockstep = self.node_cfg.lockstep
+        deadline = time.monotonic() + self.node_cfg.peer_timeout_s
+        while not self.peers_ready() and time.monotonic() < deadline and not self._stop.is_set():
+            time.sleep(0.02)
+        time.sleep(0.2)  # matched publishers still need a moment to match back (DDS discovery)
+        wall0 = time.monotonic()
+        while not self._stop.is_set():
+            t = self.sim.t_s
+            with self._lock:
+                self._expected_ns = convert.stamp_ns(convert.to_stamp(t))
+                self._answered.clear()
+            self._publish(t)
+            if t + 1e-9 >= self.stop_s:
+                break
+            if lockstep:
+                answered = self._answered.wait(self.node_cfg.command_timeout_s)
+            else:  # zero-order hold of the latest command over one wall-clock tick
+                delay = wall0 + (t + self.dt) / self.node_cfg.realtime_factor - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                answered = time.monotonic() - self._last_command_wall <= self.node_cfg.command_timeout_s
+            with self._lock:
+                u = self._command
+            if not answered:
+                self.command_timeouts += 1
+                self.get_logger().error(f"no command for the state at t = {t:.3f} s within "
+                                        f"{self.node_cfg.command_timeout_s} s: applying the gravity trim")
+                u = trim
+            self.sim.advance(u, self.dt)
+        self.wall_duration_s = time.monotonic() - wall0
+        self.done.set()
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args if args is not None else sys.argv)
+    try:
+        node = SimNode()
+    except (ValueError, rclpy.exceptions.ParameterException) as exc:
+        print(f"uuv_sim_node: bad parameters: {exc}", file=sys.stderr)
+        rclpy.shutdown()
+        return 2
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    node.start()
+    try:
+        while rclpy.ok() and not node.done.is_set():
+            executor.spin_once(timeout_sec=0.1)
+        for _ in range(10):  # let the last messages out
+            executor.spin_once(timeout_sec=0.05)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.stop()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

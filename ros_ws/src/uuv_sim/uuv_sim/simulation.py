@@ -1,0 +1,128 @@
+"""The simulated world of one mission, ROS-free: plant, sensor, obstacle perception.
+
+One model is drawn from the uncertainty (seeded) and is the truth: its
+masses, drag and true obstacles. The sensor adds noise to ``(q, q_dot)``. The
+obstacle estimate starts at the scenario's prior and converges to the truth as
+the UUV gets closer: error and stated uncertainty both scale by
+``clearance(t) / clearance(0)`` (SPEC §2, from the authors' code).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .integrate import HybridPlant, PlantEvents
+from .model import ModelParams, output_map
+from .scenario import Scenario, generate
+from .uncertainty import NoiseConfig, ObstacleUncertainty, sample_models
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Simulator settings (ROS parameters of the same names).
+
+    Attributes:
+        seed: scenario seed (SPEC §2 generator).
+        eps: relative uncertainty of the true model's parameters.
+        plant_seed: seed of the true model, its obstacles and all noise.
+        physics_rate_hz: RK4 substep rate of the hybrid plant [Hz].
+        state_rate_hz: rate of published states and of the feedback [Hz].
+        sensing_noise_std: sensor noise on (q, q_dot) [unit/√s].
+        process_noise_std: diffusion on the velocity states [unit/s/√s].
+        min_uncertainty_fraction: the estimate never gets better than this
+            fraction of the prior error and uncertainty [-].
+    """
+
+    seed: int = field(default=17, metadata={"range": (0, 2**31 - 1)})
+    eps: float = field(default=0.2, metadata={"range": (0.0, 0.99)})
+    plant_seed: int = field(default=1, metadata={"range": (0, 2**31 - 1)})
+    physics_rate_hz: float = field(default=1000.0, metadata={"range": (100.0, 20000.0)})
+    state_rate_hz: float = field(default=200.0, metadata={"range": (10.0, 2000.0)})
+    sensing_noise_std: float = field(default=0.2, metadata={"range": (0.0, 10.0)})
+    process_noise_std: tuple = field(default=(0.005, 0.01, 0.01, 0.005), metadata={"range": (0.0, 10.0)})
+    min_uncertainty_fraction: float = field(default=0.1, metadata={"range": (0.0, 1.0)})
+
+    def __post_init__(self) -> None:
+        if self.physics_rate_hz < self.state_rate_hz:
+            raise ValueError("physics_rate_hz must be >= state_rate_hz")
+        ratio = self.physics_rate_hz / self.state_rate_hz
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError("physics_rate_hz must be a multiple of state_rate_hz")
+        NoiseConfig(tuple(self.process_noise_std), self.sensing_noise_std)
+
+    @property
+    def state_period_s(self) -> float:
+        return 1.0 / self.state_rate_hz
+
+
+class Simulation:
+    """Plant + sensor + perception of one mission."""
+
+    def __init__(self, config: SimConfig = SimConfig(), scenario: Scenario | None = None,
+                 params: ModelParams = ModelParams(),
+                 obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty()):
+        self.config = config
+        self.scenario = generate(config.seed) if scenario is None else scenario
+        self.params = params
+        self.prior = ObstacleUncertainty(obstacle_uncertainty.position_halfwidth_m, obstacle_uncertainty.size_rel)
+        self.rng = np.random.default_rng(config.plant_seed)
+        self.truth = sample_models(self.rng, 1, config.eps, self.scenario.obstacle_array, params,
+                                   obstacle_uncertainty)
+        self.noise = NoiseConfig(tuple(config.process_noise_std), config.sensing_noise_std)
+        self.plant = HybridPlant(self.truth, self.scenario.initial_state(params), self.noise, self.rng,
+                                 1.0 / config.physics_rate_hz)
+        self.t_s = 0.0
+        self.events = np.zeros(3, dtype=int)  # slack onsets, re-tensions, hull-stop substeps
+        self._clearance0 = self.clearance_m()
+
+    @property
+    def true_obstacles(self) -> np.ndarray:
+        return self.truth.obstacles[0]
+
+    def true_state(self) -> np.ndarray:
+        return self.plant.state
+
+    def measured_state(self) -> np.ndarray:
+        """The state with sensor noise on (q, q_dot), as the feedback and planner see it."""
+        x = self.plant.state
+        std = self.config.sensing_noise_std * math.sqrt(self.config.state_period_s)
+        x[:8] += std * self.rng.standard_normal(8)
+        return x
+
+    def clearance_m(self) -> float:
+        y = output_map(self.plant.state)
+        ob = self.true_obstacles
+        if ob.size == 0:
+            return math.inf
+        return float(np.min(np.hypot(y[0] - ob[:, 0], y[1] - ob[:, 1]) - ob[:, 2]))
+
+    def estimate_fraction(self) -> float:
+        """How much of the prior error and uncertainty remains, in [min_fraction, 1]."""
+        if not math.isfinite(self._clearance0) or self._clearance0 <= 0:
+            return 1.0
+        f = max(self.clearance_m(), 0.0) / self._clearance0
+        return float(min(1.0, max(self.config.min_uncertainty_fraction, f)))
+
+    def obstacle_estimate(self) -> tuple[np.ndarray, ObstacleUncertainty]:
+        f = self.estimate_fraction()
+        prior = self.scenario.obstacle_array
+        estimate = self.true_obstacles + f * (prior - self.true_obstacles)
+        return estimate, self.prior.scaled(f)
+
+    def advance(self, u: np.ndarray, duration_s: float) -> PlantEvents:
+        ev = self.plant.advance(np.asarray(u, dtype=float), duration_s)
+        self.events += [int(ev.slack_onsets.sum()), int(ev.retensions.sum()), int(ev.end_stops.sum())]
+        self.t_s = round(self.t_s + duration_s, 9)
+        return ev
+
+    def mission_info(self) -> dict:
+        sc = self.scenario
+        return {
+            "seed": self.config.seed, "eps": self.config.eps, "plant_seed": self.config.plant_seed,
+            "start_y": list(sc.start_y), "target_y": list(sc.target_y), "t_f_s": sc.t_f_s,
+            "obstacles_prior": sc.obstacle_array.tolist(), "obstacles_true": self.true_obstacles.tolist(),
+            "true_model": {"m": float(self.truth.m[0]), "m_bar": float(self.truth.m_bar[0]),
+                           "c": float(self.truth.c[0])},
+        }

@@ -1,0 +1,119 @@
+#!/usr/bin/env python3
+"""Run a full online mission: simulator, planner and feedback nodes, recorded to an MCAP bag.
+
+This is the launch file (there is no ros2 launch here). By default all nodes
+share one process on a MultiThreadedExecutor; --processes starts one OS
+process per node from a params YAML. Lockstep by default (deterministic);
+--realtime paces to the wall clock.
+
+Examples:
+    python scripts/mission.py --seed 17 --eps 0.2 --bag out/bag17 --plot out/mission17.png
+    python scripts/mission.py --seed 17 --processes --bag out/bag17p
+    python scripts/mission.py --seed 17 --realtime --bag out/bag17rt
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from uuv_planner.mission_nodes import MissionOptions, free_domain_id, node_parameters, run_in_process, run_processes
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seed", type=int, default=17, help="scenario seed (SPEC §2 generator)")
+    ap.add_argument("--eps", type=float, default=0.2, help="relative model uncertainty of plant and planner")
+    ap.add_argument("--method", default="ra-saa-fb", help="planner method: ra-saa-fb or ra-saa")
+    ap.add_argument("--samples", type=int, default=10, help="sampled models per solve")
+    ap.add_argument("--plant-seed", type=int, default=1, help="seed of the true plant and its noise")
+    ap.add_argument("--planner-seed", type=int, default=1, help="seed of the planner's samples")
+    ap.add_argument("--realtime", action="store_true", help="pace to the wall clock instead of lockstep")
+    ap.add_argument("--processes", action="store_true", help="one OS process per node (console scripts)")
+    ap.add_argument("--bag", type=Path, required=True, help="output bag folder (must not exist)")
+    ap.add_argument("--plot", default=None, help="write the run's figure to this PNG")
+    ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a free one)")
+    ap.add_argument("--latency", type=float, default=0.3, help="lockstep: planner compute latency [sim s]")
+    ap.add_argument("--period", type=float, default=1.0, help="replanning period [sim s]")
+    ap.add_argument("--state-rate", type=float, default=200.0, help="state / feedback rate [Hz]")
+    ap.add_argument("--physics-rate", type=float, default=1000.0, help="physics substep rate [Hz]")
+    ap.add_argument("--margin", type=float, default=1.0, help="simulate this long past t_f [s]")
+    ap.add_argument("--command-timeout", type=float, default=10.0, help="sim waits this long for a command [wall s]")
+    ap.add_argument("--kill-planner-at", type=float, default=None,
+                    help="fault injection: kill the planner at this sim time (in-process) / wall time (--processes)")
+    ap.add_argument("--wall-timeout", type=float, default=600.0, help="give up after this long [wall s]")
+    ap.add_argument("--no-compile", action="store_true", help="planner without codegen")
+    ap.add_argument("--json", action="store_true", help="print the summary as JSON on the last line")
+    args = ap.parse_args(argv)
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if args.domain_id is None:
+        args.domain_id = free_domain_id()
+    os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    if args.bag.exists():
+        ap.error(f"bag folder {args.bag} exists; choose a new one")
+    args.bag.parent.mkdir(parents=True, exist_ok=True)
+    params = node_parameters(MissionOptions(**{k: getattr(args, k) for k in MissionOptions.__dataclass_fields__}))
+    mode = "processes" if args.processes else "in-process"
+    print(f"[mission] seed {args.seed}, eps {args.eps}, {args.method}, "
+          f"{'real time' if args.realtime else 'lockstep'}, {mode}, domain {args.domain_id}, bag {args.bag}",
+          file=sys.stderr)
+    options = MissionOptions(**{k: getattr(args, k) for k in MissionOptions.__dataclass_fields__})
+    live = run_processes(options, params) if args.processes else run_in_process(options, params)
+
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.evaluation.score import score_run
+
+    run = read_run(args.bag)
+    scored = score_run(run)
+    summary = {"mode": mode, "realtime": args.realtime, "wall_s": live["wall_s"], **scored}
+    if "history_t" in live:
+        from uuv_planner.evaluation.metrics import run_metrics
+
+        info = live["mission"]
+        inproc = run_metrics(live["history_t"], live["history_x"], info["target_y"], np.array(info["obstacles_true"]),
+                             info["t_f_s"])
+        summary["in_process_metrics"] = inproc.as_dict()
+        summary["feedback_latency_p99_ms"] = float(np.percentile(live["feedback_latencies_s"], 99) * 1e3)
+        summary["feedback_modes"] = live["modes"]
+        summary["rtf"] = live["t_end_s"] / live["sim_wall_s"] if live["sim_wall_s"] > 0 else float("nan")
+    print_summary(summary)
+    if args.plot:
+        from uuv_planner.evaluation.figures import mission_figure
+
+        mission_figure(args.plot, run, f"mission seed {args.seed}, eps {args.eps}, {args.method} ({mode})")
+        print(f"wrote {args.plot}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(summary, default=float))
+    return 0
+
+
+def print_summary(s: dict) -> None:
+    m = s["metrics"]
+    rows = [
+        ("final error |y(t_f) - y_d|", f"{m['final_error_m']:.3f} m"),
+        ("min clearance to the true obstacle", f"{m['min_clearance_m']:.3f} m"),
+        ("collision", "YES" if m["collision"] else "no"),
+        ("energy ∫|f|² dt", f"{m['energy_n2s']:.4g} N²s"),
+        ("tether slack onsets", f"{s['slack_onsets']}"),
+        ("replans (feasible / total)", f"{s['replans_feasible']} / {s['replans']}"),
+        ("planner solve time median / max", f"{s['solve_time_median_s']:.3f} / {s['solve_time_max_s']:.3f} s"),
+        ("feedback modes", ", ".join(f"{k} {v}" for k, v in s.get("feedback_modes", s["command_modes"]).items())),
+        ("wall time", f"{s['wall_s']:.1f} s"),
+    ]
+    if "rtf" in s:
+        rows.append(("simulated s per wall s", f"{s['rtf']:.2f}"))
+        rows.append(("feedback latency p99 (in process)", f"{s['feedback_latency_p99_ms']:.2f} ms"))
+    width = max(len(r[0]) for r in rows)
+    print("-" * (width + 20))
+    for k, v in rows:
+        print(f"{k:<{width}}  {v}")
+    print("-" * (width + 20))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

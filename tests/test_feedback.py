@@ -1,0 +1,124 @@
+"""The feedback law and plan tracker: tracking, fallbacks, refusal of bad input, never NaN."""
+import numpy as np
+import pytest
+from uuv_msgs_py import convert
+from uuv_msgs_py.types import Plan
+
+from uuv_feedback.law import FeedbackLaw
+from uuv_feedback.tracker import HOLD_BAD_STATE, HOLD_NO_PLAN, HOLD_STALE_PLAN, TRACK, PlanTracker, TrackerConfig
+from uuv_sim.model import ModelParams, rest_state
+
+P = ModelParams()
+
+
+def straight_plan(t0=0.0, steps=40, dt=0.05):
+    x0 = rest_state((0.0, 3.0, 0.0))
+    nominal = np.tile(x0, (steps + 1, 1))
+    nominal[:, 1] = nominal[:, 2] = np.linspace(3.0, 3.5, steps + 1)
+    return Plan(t0, dt, np.tile(P.gravity_trim(), (steps, 1)), nominal)
+
+
+def test_law_is_feedforward_on_the_nominal_and_pd_off_it():
+    law = FeedbackLaw()
+    x = rest_state((0.0, 3.0, 0.0))
+    u_ff = P.gravity_trim() + [10.0, -20.0, 30.0, 5.0]
+    assert np.allclose(law(u_ff, x, x), u_ff)
+    off = x.copy()
+    off[1] += 0.1  # 10 cm too far out
+    off[5] = -0.2  # moving in
+    u = law(u_ff, x, off)
+    assert u[1] == pytest.approx(u_ff[1] + 800 * -0.1 + 80 * 0.2)
+    big = x.copy()
+    big[0] += 2.0
+    assert law(u_ff, x, big)[0] == pytest.approx(-400.0)  # saturated, within bounds
+    assert np.all(np.abs(law(u_ff, x, big)) <= P.u_max)
+
+
+def test_tracker_tracks_then_holds_when_the_plan_goes_stale():
+    tr = PlanTracker(TrackerConfig(plan_timeout_s=0.5))
+    x = rest_state((0.0, 3.0, 0.0))
+    u, mode = tr.command(x, 0.0)
+    assert mode == HOLD_NO_PLAN and np.allclose(u, P.gravity_trim())  # at the hold reference: just the trim
+    assert tr.offer(straight_plan(), 0.0) == ""
+    u, mode = tr.command(x, 1.0)
+    assert mode == TRACK
+    u, mode = tr.command(x, 2.0 + 0.49)
+    assert mode == TRACK  # past the end, within the timeout: last point held
+    u, mode = tr.command(x, 2.0 + 0.51)
+    assert mode == HOLD_STALE_PLAN
+    # the hold pulls toward the plan's last point (r = 3.5), not the start
+    assert u[1] > P.gravity_trim()[1] and u[2] > P.gravity_trim()[2]
+
+
+def test_tracker_activates_plans_after_their_latency():
+    tr = PlanTracker(TrackerConfig(activation_latency_s=0.3))
+    tr.offer(straight_plan(t0=1.0), 0.9)
+    x = rest_state((0.0, 3.0, 0.0))
+    assert tr.command(x, 1.2)[1] == HOLD_NO_PLAN
+    assert tr.command(x, 1.3)[1] == TRACK
+
+
+def test_tracker_refuses_a_plan_that_already_ended():
+    tr = PlanTracker()
+    assert "past" in tr.offer(straight_plan(t0=0.0, steps=10), now_s=5.0)
+    assert tr.command(rest_state((0.0, 3.0, 0.0)), 5.0)[1] == HOLD_NO_PLAN
+
+
+def test_tracker_never_emits_nan(rng):
+    tr = PlanTracker()
+    tr.offer(straight_plan(), 0.0)
+    for _ in range(500):
+        x = rng.normal(size=12) * rng.choice([1.0, 1e3, 1e12])
+        x[rng.integers(0, 12)] = rng.choice([np.nan, np.inf, -np.inf, 1.0])
+        u, mode = tr.command(x, float(rng.uniform(-1, 5)))
+        assert np.all(np.isfinite(u)) and np.all(u <= P.u_max) and np.all(u >= P.u_min)
+    assert tr.command(None, 1.0) == (pytest.approx(P.gravity_trim()), HOLD_BAD_STATE)
+
+
+def _plan_msg():
+    return convert.plan_to_msg(straight_plan())
+
+
+def test_plan_messages_round_trip_and_bad_ones_are_refused():
+    plan = convert.msg_to_plan(_plan_msg())
+    ref = straight_plan()
+    assert plan.t0_s == ref.t0_s and plan.dt_s == pytest.approx(ref.dt_s)
+    assert np.allclose(plan.u, ref.u) and np.allclose(plan.nominal[:, :8], ref.nominal[:, :8])
+
+    msg = _plan_msg()
+    msg.points[5].time_from_start = msg.points[4].time_from_start
+    with pytest.raises(convert.MessageError, match="increase strictly"):
+        convert.msg_to_plan(msg)
+    msg = _plan_msg()
+    msg.joint_names = ["theta", "r", "l", "Y"]
+    with pytest.raises(convert.MessageError, match="joint names"):
+        convert.msg_to_plan(msg)
+    msg = _plan_msg()
+    msg.points[3].effort = [0.0, float("nan"), 0.0, 0.0]
+    with pytest.raises(convert.MessageError, match="NaN"):
+        convert.msg_to_plan(msg)
+    msg = _plan_msg()
+    msg.points[3].positions = [0.0, 1.0, 1.0]
+    with pytest.raises(convert.MessageError, match="expected 4"):
+        convert.msg_to_plan(msg)
+    msg = _plan_msg()
+    msg.points = msg.points[:1]
+    with pytest.raises(convert.MessageError, match="at least 2"):
+        convert.msg_to_plan(msg)
+
+
+def test_state_messages_are_validated():
+    x = rest_state((0.0, 3.0, 0.0))
+    t, back = convert.msg_to_state(convert.state_to_msg(x, 1.25))
+    assert t == 1.25 and np.array_equal(back, x)
+    msg = convert.state_to_msg(x, 1.0)
+    msg.velocity = [0.0, float("nan"), 0.0, 0.0]
+    with pytest.raises(convert.MessageError, match="NaN"):
+        convert.msg_to_state(msg)
+    msg = convert.state_to_msg(x, 1.0)
+    msg.position = [0.0, -1.0, 3.0, 0.0]
+    with pytest.raises(convert.MessageError, match="r must be > 0"):
+        convert.msg_to_state(msg)
+    from rclpy.serialization import serialize_message
+
+    assert convert.raw_header_stamp_s(serialize_message(convert.state_to_msg(x, 12.345))) == pytest.approx(12.345)

@@ -1,0 +1,307 @@
+"""The ROS 2 graph: real nodes on real topics — missions, determinism, bags, faults, modes."""
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANT_SEED = 3  # the true plant of the mission tests (final errors over plant seeds: see README)
+
+
+@pytest.fixture(autouse=True)
+def isolated_domain(monkeypatch):
+    import domain_coordinator
+
+    with domain_coordinator.domain_id() as domain:
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        yield int(domain)
+
+
+def _mission(bag, **kw):
+    from uuv_planner.mission_nodes import MissionOptions, run_in_process
+
+    return run_in_process(MissionOptions(bag=bag, seed=kw.pop("seed", 17), plant_seed=kw.pop("plant_seed", PLANT_SEED),
+                                         **kw))
+
+
+@pytest.fixture(scope="module")
+def mission(tmp_path_factory):
+    import domain_coordinator
+
+    bag = tmp_path_factory.mktemp("mission") / "bag"
+    with domain_coordinator.domain_id() as domain:
+        os.environ["ROS_DOMAIN_ID"] = str(domain)
+        live = _mission(bag)
+    return bag, live
+
+
+def test_lockstep_mission_reaches_the_target_without_collision(mission):
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.evaluation.score import score_run
+
+    bag, live = mission
+    scores = score_run(read_run(bag))
+    m = scores["metrics"]
+    assert m["final_error_m"] < 0.6, m
+    assert not m["collision"] and m["min_clearance_m"] > 0.0
+    assert scores["replans"] == 10 and scores["replans_feasible"] == 10  # ticks 0..9 s of a 10 s mission
+    assert scores["command_modes"].get("track", 0) > 1800
+    assert live["command_timeouts"] == 0
+
+
+def test_score_bag_equals_the_in_process_metrics(mission):
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.evaluation.metrics import run_metrics
+    from uuv_planner.evaluation.score import score_run
+
+    bag, live = mission
+    info = live["mission"]
+    inproc = run_metrics(live["history_t"], live["history_x"], info["target_y"], np.array(info["obstacles_true"]),
+                         info["t_f_s"]).as_dict()
+    assert score_run(read_run(bag))["metrics"] == inproc
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(bag), "--json"],
+                         check=True, capture_output=True, text=True)
+    import json
+
+    assert json.loads(out.stdout.strip().splitlines()[-1])["metrics"] == inproc
+
+
+def test_bag_round_trips_through_rosbags_and_the_mcap_reader(mission):
+    from uuv_msgs_py import topics
+    from uuv_msgs_py.bag import read_mcap_messages, read_run
+
+    bag, _ = mission
+    run = read_run(bag)
+    counts = {}
+    for topic, _t, _data in read_mcap_messages(bag):
+        counts[topic] = counts.get(topic, 0) + 1
+    assert counts == run.counts
+    assert counts[topics.STATE] == counts[topics.GROUND_TRUTH] == len(run.truth_t) > 2000
+    assert counts[topics.COMMAND] >= counts[topics.STATE] - 1
+    meta = (bag / "metadata.yaml").read_text()
+    assert "offered_qos_profiles" in meta and "mcap" in meta
+    # the states in the bag are the ones the simulator integrated
+    assert np.all(np.diff(run.truth_t) > 0) and np.all(np.isfinite(run.truth))
+
+
+def test_the_same_seed_twice_records_identical_state_messages(mission, tmp_path):
+    from uuv_msgs_py.bag import read_run
+
+    bag, _ = mission
+    _mission(tmp_path / "again")
+    first, second = read_run(bag), read_run(tmp_path / "again")
+    assert len(first.raw_states) == len(second.raw_states)
+    assert first.raw_states == second.raw_states  # byte for byte
+    assert np.array_equal(first.commands, second.commands)
+
+
+def test_a_planner_killed_mid_mission_leaves_safe_hold_and_a_readable_bag(tmp_path):
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.evaluation.score import score_run
+
+    live = _mission(tmp_path / "bag", kill_planner_at=3.0)
+    run = read_run(tmp_path / "bag")
+    scores = score_run(run)
+    assert live["t_end_s"] >= 10.0  # the mission ran to its end
+    assert scores["replans"] <= 4
+    modes = scores["command_modes"]
+    assert modes.get("hold:stale-plan", 0) > 0  # the last plan ran out, then the vehicle held
+    assert np.all(np.isfinite(run.commands))
+    from uuv_sim.model import output_map
+
+    hold = run.truth_t > 10.5  # the last plan ended at t_f = 10 s (+ 0.5 s timeout): holding
+    y = output_map(run.truth)
+    speed = np.hypot(np.gradient(y[:, 0], run.truth_t), np.gradient(y[:, 1], run.truth_t))
+    assert np.all(y[:, 1] > 0.2)  # below the surface throughout
+    assert np.max(speed) < 2.0 and speed[hold][-1] < speed[hold][0] + 0.05  # bounded, settling
+
+
+def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+    from uuv_msgs_py import convert, topics
+    from uuv_msgs_py.types import Plan
+
+    from uuv_feedback.feedback_node import FeedbackNode
+    from uuv_sim.model import ModelParams, rest_state
+
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        fb = FeedbackNode(context=ctx, parameter_overrides=[rclpy.Parameter("lockstep", value=False)])
+        probe = rclpy.create_node("probe", context=ctx)
+        commands = []
+        topics.subscription(probe, JointState, topics.COMMAND, commands.append)
+        pub_state = topics.publisher(probe, JointState, topics.STATE)
+        from trajectory_msgs.msg import JointTrajectory
+
+        pub_plan = topics.publisher(probe, JointTrajectory, topics.PLAN)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(fb)
+        ex.add_node(probe)
+        deadline = time.monotonic() + 10
+        while pub_state.get_subscription_count() < 1 or probe.count_subscribers(topics.PLAN) < 1:
+            ex.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline
+        x = rest_state((0.0, 3.0, 0.0))
+        plan = Plan(0.0, 0.05, np.tile(ModelParams().gravity_trim(), (40, 1)), np.tile(x, (41, 1)))
+        bad = convert.plan_to_msg(plan)
+        bad.points[7].time_from_start = bad.points[3].time_from_start
+        pub_plan.publish(bad)
+        nan_state = convert.state_to_msg(x, 0.1)
+        nan_state.position = [float("nan")] * 4
+        for k, msg in enumerate([convert.state_to_msg(x, 0.05), nan_state, convert.state_to_msg(x, 0.15)]):
+            pub_state.publish(msg)
+        deadline = time.monotonic() + 10
+        while len(commands) < 3:
+            ex.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline
+        assert fb.rejected_plans == 1
+        assert [c.header.frame_id for c in commands[:3]] == ["hold:no-plan", "hold:bad-state", "hold:no-plan"]
+        assert all(np.all(np.isfinite(c.effort)) for c in commands)
+        pub_plan.publish(convert.plan_to_msg(plan))  # a good plan is taken
+        deadline = time.monotonic() + 10
+        while fb.tracker.active is None and not fb.tracker.pending:
+            ex.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline
+        pub_state.publish(convert.state_to_msg(x, 0.5))
+        while len(commands) < 4:
+            ex.spin_once(timeout_sec=0.05)
+        assert commands[3].header.frame_id == "track"
+        ex.shutdown()
+        fb.destroy_node()
+        probe.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_out_of_range_parameters_are_refused_with_a_message():
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.exceptions import InvalidParameterValueException
+
+    from uuv_sim.sim_node import SimNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        with pytest.raises(InvalidParameterValueException):
+            SimNode(context=ctx, parameter_overrides=[rclpy.Parameter("eps", value=1.5)])
+        node = SimNode(context=ctx)
+        result = node.set_parameters([rclpy.Parameter("physics_rate_hz", value=5.0)])[0]
+        assert not result.successful and result.reason
+        result = node.set_parameters([rclpy.Parameter("eps", value=0.3)])[0]
+        assert not result.successful and "restart" in result.reason
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.slow
+def test_processes_mode_runs_a_short_mission(tmp_path, isolated_domain):
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "5", "--processes", "--bag",
+         str(tmp_path / "bag"), "--domain-id", str(isolated_domain), "--json", "--plot", str(tmp_path / "p.png")],
+        capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    import json
+
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    assert summary["replans_feasible"] >= 1 and summary["messages"]["/uuv/state"] > 700
+    assert not summary["metrics"]["collision"]
+    assert (tmp_path / "p.png").exists()
+
+
+@pytest.mark.slow
+def test_realtime_mode_keeps_to_the_wall_clock(tmp_path):
+    live = _mission(tmp_path / "bag", seed=5, realtime=True)
+    simulated = live["t_end_s"]
+    assert simulated >= 4.9
+    assert abs(live["sim_wall_s"] - simulated) <= 0.2 * simulated, (live["sim_wall_s"], simulated)
+
+
+def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, isolated_domain):
+    import rclpy
+    from rclpy.context import Context
+    from sensor_msgs.msg import JointState
+    from uuv_msgs_py import convert, topics
+    from uuv_msgs_py.bag import read_mcap_messages
+
+    from uuv_sim.model import rest_state
+
+    bag = tmp_path / "bag"
+    proc = subprocess.Popen([str(Path(sys.executable).parent / "uuv_recorder"), "--ros-args", "-p", f"bag:={bag}",
+                             "-p", "flush_period_s:=0.2"])
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        node = rclpy.create_node("publisher", context=ctx)
+        pub = topics.publisher(node, JointState, topics.STATE)
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() < 1:
+            time.sleep(0.05)
+            assert time.monotonic() < deadline, "recorder did not subscribe"
+        x = rest_state((0.0, 3.0, 0.0))
+        for k in range(200):
+            pub.publish(convert.state_to_msg(x, k * 0.01))
+            time.sleep(0.005)
+        time.sleep(0.6)  # at least two flush periods
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert not (bag / "metadata.yaml").exists()  # never closed
+    states = [data for topic, _t, data in read_mcap_messages(bag) if topic == topics.STATE]
+    assert len(states) >= 150
+    assert convert.raw_header_stamp_s(states[-1]) > 1.0
+
+
+def test_player_replays_a_bag_with_clock(mission):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from uuv_msgs_py import topics
+    from uuv_msgs_py.bag import Player
+
+    bag, _ = mission
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        source = rclpy.create_node("player", context=ctx)
+        sink = rclpy.create_node("sink", context=ctx)
+        player = Player(source, bag, rate=5.0)
+        states, clocks = [], []
+        topics.subscription(sink, JointState, topics.GROUND_TRUTH, states.append)
+        topics.subscription(sink, Clock, topics.CLOCK, clocks.append)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(source)
+        ex.add_node(sink)
+        spin = threading.Thread(target=ex.spin, daemon=True)
+        spin.start()
+        time.sleep(1.0)
+        t0 = time.monotonic()
+        sent = player.play()
+        elapsed = time.monotonic() - t0
+        time.sleep(1.0)
+        ex.shutdown()
+        expected = sum(1 for m in player.messages if m[1] == topics.GROUND_TRUTH)
+        assert sent > 0 and len(states) >= 0.95 * expected
+        stamps = [c.clock.sec + c.clock.nanosec * 1e-9 for c in clocks]
+        assert len(stamps) > 100 and np.all(np.diff(stamps) >= 0) and stamps[-1] > 10.0
+        assert elapsed < 11.0 / 5.0 * 1.5  # about 5x faster than the 11 s recorded
+        source.destroy_node()
+        sink.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
