@@ -32,6 +32,9 @@ TARGETS: dict[str, tuple[str, float]] = {
     "plan_peak_rss_mb": ("<=", 1500.0),
     "mission_lockstep_rtf": (">=", 5.0),
     "feedback_latency_p99_ms": ("<=", 2.0),
+    "mppi_strong_rate_hz": (">=", 20.0),
+    "campaign_paper_scale_estimate_s": ("<=", 3600.0),
+    "campaign_worker_peak_rss_mb": ("<=", 1024.0),
 }
 # Issue 3: scenarios whose obstacle lies on or near the straight start-target
 # line, so that the collision CVaR is active (t_f 10-12 s, 200-240 steps).
@@ -196,6 +199,58 @@ def bench_mission(args) -> dict:
         "planner_replan_median_s": float(np.median(solves)),
         "planner_replan_max_s": float(np.max(solves)),
     }
+
+
+@benchmark("mppi")
+def bench_mppi(args) -> dict:
+    """Issue 5: control rate of MPPI for one plant (strong: 1000 x 200; campaign: 64 x 100 per plant)."""
+    from uuv_planner.baselines.mppi import Mppi, MppiConfig
+    from uuv_sim.scenario import generate
+
+    scenario = generate(17)
+    out = {}
+    for key, cfg in (("mppi_strong_rate_hz", MppiConfig.strong()), ("mppi_campaign_rate_hz", MppiConfig(64, 100)),
+                     ("mppi_authors_rate_hz", MppiConfig.authors())):
+        ctrl = Mppi(cfg)
+        ctrl.reset(scenario, 1, np.random.default_rng(0))
+        x = scenario.initial_state()[None]
+        ctrl.command(0, 0.0, x)
+        times = timed(lambda: ctrl.command(0, 0.0, x), max(args.repeat, 10))
+        out[key] = 1.0 / statistics.median(times)
+    return out
+
+
+@benchmark("campaign")
+def bench_campaign(args) -> dict:
+    """Issue 5: the paper-scale campaign (100 locations x 20 models x 4 eps x 4 methods) extrapolated.
+
+    Measured: 4 locations x 20 models x eps {0.02, 0.5} x 4 methods on 2 worker
+    processes; the estimate scales its wall time to 100 locations x 4 eps.
+    ``campaign_worker_peak_rss_mb`` is the largest peak RSS of any worker.
+    """
+    import json
+    import tempfile
+
+    from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign
+
+    cfg = CampaignConfig(locations=4, models=20, eps=(0.02, 0.5))
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        run_campaign(cfg, out, workers=2, progress=False)
+        wall = time.perf_counter() - t0
+        cells = [json.loads(cell_file(out, *c).read_text()) for c in cfg.cells()]
+    per_method = {}
+    for c in cells:
+        per_method[c["method"]] = per_method.get(c["method"], 0.0) + c["cell_time_s"]
+    scale = (100 * 4) / (cfg.locations * len(cfg.eps))
+    figures = {
+        "campaign_paper_scale_estimate_s": wall * scale,
+        "campaign_measured_subset_wall_s": wall,
+        "campaign_worker_peak_rss_mb": max(c["worker_peak_rss_mb"] for c in cells),
+    }
+    for m, t in per_method.items():
+        figures[f"campaign_cell_s_{m}"] = t / (cfg.locations * len(cfg.eps))
+    return figures
 
 
 def check(name: str, value: float) -> str:

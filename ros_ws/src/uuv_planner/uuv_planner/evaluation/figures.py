@@ -58,3 +58,59 @@ def mission_figure(path: str, run, title: str) -> None:
     fig.tight_layout()
     save(fig, path)
     plt.close(fig)
+
+
+LABELS = {"ra-saa-fb": "RA-SAA+FB", "ra-saa": "RA-SAA", "astar-pid-cbf": "A*+PID+CBF", "mppi": "MPPI",
+          "mppi-authors": "MPPI (20 samples)"}
+PANELS = (("final_error_m", "Final position error [m]"), ("collision", "Collision rate"),
+          ("energy_n2s", "Energy consumption [N² s]"))
+
+
+def result_figure(path: str, summary: dict) -> None:
+    """The paper's Fig. "result": grouped bars per metric vs eps, std whiskers, * where significant."""
+    plt = _pyplot()
+    rows = summary["rows"]
+    eps_list = summary["config"]["eps"]
+    methods = summary["config"]["methods"]
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), dpi=110)
+    width = 0.8 / len(methods)
+    for ax, (metric, label) in zip(axes, PANELS):
+        for i, m in enumerate(methods):
+            vals = [next(r for r in rows if r["method"] == m and r["eps"] == e) for e in eps_list]
+            x = np.arange(len(eps_list)) + (i - (len(methods) - 1) / 2) * width
+            mean = np.array([v[f"{metric}_mean"] for v in vals])
+            std = np.array([v[f"{metric}_std"] for v in vals])
+            ax.bar(x, mean, width, yerr=std, capsize=2, label=LABELS.get(m, m), color=f"C{i}")
+            for xi, v, top in zip(x, vals, mean + std):
+                if v.get(f"{metric}_significant"):
+                    ax.text(xi, top * 1.02 + 1e-9, "*", ha="center", va="bottom", fontsize=12)
+        ax.set_xticks(np.arange(len(eps_list)))
+        ax.set_xticklabels([f"{e:g}" for e in eps_list])
+        ax.set_xlabel("uncertainty ε")
+        ax.set_title(label, fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("* : RA-SAA+FB significantly lower (one-sided t-test, 5 %)", fontsize=9, y=0.995)
+    fig.tight_layout()
+    save(fig, path)
+    plt.close(fig)
+
+
+def trajectory_panel_figure(path: str, scenario: Scenario, cells: dict, true_obstacles: np.ndarray,
+                            title: str) -> None:
+    """The paper's Fig. "trajectory": 2x2 panels of one location, sampled plants of each method."""
+    from uuv_sim.plotting import draw_paths
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 9), dpi=110)
+    for ax, (method, cell) in zip(axes.ravel(), cells.items()):
+        draw_scene(ax, scenario, true_obstacles=true_obstacles)
+        paths = np.asarray(cell["paths"])
+        draw_paths(ax, output_map(paths), label="sampled plants")
+        collided = np.mean(cell["collision"])
+        finish_axes(ax, f"{LABELS.get(method, method)}: mean error {np.mean(cell['final_error_m']):.2f} m, "
+                        f"collisions {collided:.0%}")
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    save(fig, path)
+    plt.close(fig)

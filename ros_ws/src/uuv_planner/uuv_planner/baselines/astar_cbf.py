@@ -1,0 +1,277 @@
+"""A*+PID+CBF: a geometric path, a PID to follow it, and a high-order CBF safety filter.
+
+* **A\\*** on an 8-connected (x, d) grid around start, target and obstacle;
+  the surface (d <= 0.1 m) and the seabed are walls, the expected obstacle is
+  inflated by its expected radius plus ``clearance_m``. The path is pruned by
+  line of sight and timed to ``t_f`` with a minimum-jerk profile; the vessel
+  moves X0 -> Xd on the same profile. The (x, d, X) reference is turned into
+  joint references (theta, r, l = r, X).
+* **PID** in joint space (the authors' gains kp 800, kd 80, ki 100) plus
+  gravity compensation ``(m_bar g sin theta, 0, -m_bar g cos theta, 0)``.
+* **CBF** (SPEC §3): ``h = |e|² + 2(1/g0 + 1/g1) e·ė + 2/(g0 g1)(e·ë + |ė|²) - a²``
+  with e the UUV's offset from the obstacle centre (relative degree 3 through
+  the actuator lag), filtered by the QP
+  ``min |W (u - u_pid)|² + rho s²  s.t.  L_f h + L_g h u + g2 h + s >= 0, bounds``.
+  ``L_f h`` and ``L_g h`` are derived symbolically (CasADi) from the same
+  expected model; the QP is solved by OSQP, set up once and updated per call.
+"""
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from uuv_sim.model import ModelParams, casadi_ops, output, taut_rhs
+from uuv_sim.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class AStarCbfConfig:
+    """Settings (the authors' values where they exist).
+
+    Attributes:
+        grid_m: A* cell size [m].
+        clearance_m: extra inflation of the obstacle beyond its radius [m].
+        seabed_depth_m: the grid's bottom wall [m].
+        kp, kd, ki: PID gains per joint [N/m or N/rad, N s/m, N/(m s)].
+        gammas: CBF gains (g0, g1, g2) [1/s].
+        slack_weight: penalty on the CBF slack.
+        dt_s: control step (for the integral term) [s].
+    """
+
+    grid_m: float = 0.1
+    clearance_m: float = 0.2
+    seabed_depth_m: float = 20.0
+    kp: float = 800.0
+    kd: float = 80.0
+    ki: float = 100.0
+    gammas: tuple = (10.0, 10.0, 1.0)
+    slack_weight: float = 1e6
+    dt_s: float = 0.05
+
+
+def astar(start, goal, blocked: np.ndarray, origin, cell: float) -> list[tuple[float, float]]:
+    """8-connected A* on the boolean grid ``blocked[i, j]`` (i along x, j along d)."""
+    def to_ij(p):
+        return (int(round((p[0] - origin[0]) / cell)), int(round((p[1] - origin[1]) / cell)))
+
+    s, g = to_ij(start), to_ij(goal)
+    nx, nd = blocked.shape
+    inside = lambda i, j: 0 <= i < nx and 0 <= j < nd and not blocked[i, j]  # noqa: E731
+    if not inside(*s) or not inside(*g):
+        raise ValueError("start or goal is blocked or off the grid")
+    moves = [(di, dj, math.hypot(di, dj)) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
+    h = lambda c: math.hypot(c[0] - g[0], c[1] - g[1])  # noqa: E731
+    best = {s: 0.0}
+    parent = {s: None}
+    frontier = [(h(s), 0.0, s)]
+    while frontier:
+        _f, cost, c = heapq.heappop(frontier)
+        if c == g:
+            break
+        if cost > best[c]:
+            continue
+        for di, dj, step in moves:
+            n = (c[0] + di, c[1] + dj)
+            if inside(*n) and cost + step < best.get(n, math.inf):
+                best[n] = cost + step
+                parent[n] = c
+                heapq.heappush(frontier, (cost + step + h(n), cost + step, n))
+    if g not in parent:
+        raise ValueError("no path")
+    path, c = [], g
+    while c is not None:
+        path.append((origin[0] + c[0] * cell, origin[1] + c[1] * cell))
+        c = parent[c]
+    path = path[::-1]
+    path[0], path[-1] = tuple(start), tuple(goal)
+    return path
+
+
+def prune(path, free) -> np.ndarray:
+    """Keep only the vertices needed for line of sight (``free(p, q)`` checks a segment)."""
+    out = [path[0]]
+    i = 0
+    while i < len(path) - 1:
+        j = len(path) - 1
+        while j > i + 1 and not free(path[i], path[j]):
+            j -= 1
+        out.append(path[j])
+        i = j
+    return np.asarray(out)
+
+
+def min_jerk(tau: np.ndarray):
+    tau = np.clip(tau, 0.0, 1.0)
+    s = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
+    ds = 30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4
+    return s, ds
+
+
+class CbfModel:
+    """``h(x)``, ``L_f h(x)``, ``L_g h(x)`` of the expected taut model, for each obstacle."""
+
+    def __init__(self, params: ModelParams, gammas):
+        import casadi as ca
+
+        ops = casadi_ops()
+        x = ca.SX.sym("x", 12)
+        u = ca.SX.sym("u", 4)
+        ob = ca.SX.sym("ob", 3)
+        xdot = ca.vertcat(*taut_rhs(ca.vertsplit(x), ca.vertsplit(u), params.view(), ops))
+        y = ca.vertcat(*output(ca.vertsplit(x), ops))
+        p = y[0:2]
+        v = ca.jtimes(p, x, xdot)  # velocity: independent of u
+        a = ca.jtimes(v, x, xdot)  # acceleration: depends on the force states, not on u
+        e = p - ob[0:2]
+        g0, g1, _ = gammas
+        h = (ca.dot(e, e) + 2 * (1 / g0 + 1 / g1) * ca.dot(e, v)
+             + 2 / (g0 * g1) * (ca.dot(e, a) + ca.dot(v, v)) - ob[2] ** 2)
+        hdot = ca.jtimes(h, x, xdot)  # affine in u through the actuator lag
+        lgh = ca.jacobian(hdot, u)
+        lfh = ca.substitute(hdot, u, ca.DM.zeros(4))
+        self.fn = ca.Function("cbf", [x, ob], [h, lfh, lgh])
+
+    def __call__(self, x: np.ndarray, ob: np.ndarray):
+        n = x.shape[0]
+        h, lfh, lgh = self.fn.map(n)(x.T, np.broadcast_to(np.asarray(ob).reshape(3, 1), (3, n)))
+        # map concatenates horizontally: L_g h of plant i is columns 4i .. 4i + 3
+        return np.asarray(h).ravel(), np.asarray(lfh).ravel(), np.asarray(lgh).reshape(n, 4)
+
+
+class CbfQp:
+    """``min |W(u - u_ref)|² + rho s²`` s.t. one CBF row per obstacle and the input bounds (OSQP)."""
+
+    def __init__(self, params: ModelParams, n_obstacles: int, slack_weight: float):
+        import osqp
+
+        self.lo, self.hi = params.u_min, params.u_max
+        self.scale = np.maximum(np.abs(self.lo), np.abs(self.hi))
+        k = n_obstacles
+        nv = 4 + k
+        self.P = sp.diags(np.concatenate([2.0 / self.scale ** 2, np.full(k, 2.0 * slack_weight)])).tocsc()
+        rows = [sp.hstack([sp.csr_matrix(np.ones((k, 4))), sp.identity(k)]), sp.identity(nv)]
+        self.A = sp.vstack(rows).tocsc()
+        self._cbf_entries = self._locate(k)
+        self.k = k
+        self.solver = osqp.OSQP()
+        self.solver.setup(self.P, np.zeros(nv), self.A, np.full(k + nv, -np.inf), np.full(k + nv, np.inf),
+                          verbose=False, warm_starting=True, polishing=False, eps_abs=1e-5, eps_rel=1e-5,
+                          max_iter=20000)
+
+    def _locate(self, k):
+        """Indices into A's CSC data of the k x 4 block of L_g h."""
+        idx = np.zeros((k, 4), dtype=int)
+        A = self.A
+        for j in range(4):
+            for pos in range(A.indptr[j], A.indptr[j + 1]):
+                if A.indices[pos] < k:
+                    idx[A.indices[pos], j] = pos
+        return idx
+
+    def solve(self, u_ref: np.ndarray, lgh: np.ndarray, bound: np.ndarray) -> np.ndarray:
+        """``lgh (k, 4)``, ``bound (k,)``: rows ``lgh u + s >= bound``."""
+        k = self.k
+        ax = self.A.data.copy()
+        ax[self._cbf_entries] = lgh
+        q = np.concatenate([-2.0 * u_ref / self.scale ** 2, np.zeros(k)])
+        l = np.concatenate([bound, self.lo, np.zeros(k)])
+        u = np.concatenate([np.full(k, np.inf), self.hi, np.full(k, np.inf)])
+        self.solver.update(q=q, Ax=ax, l=l, u=u)
+        res = self.solver.solve(raise_error=False)  # a failed QP falls back to the clipped PID input
+        if res.x is None or not np.all(np.isfinite(res.x[:4])):
+            return np.clip(u_ref, self.lo, self.hi)
+        return np.clip(res.x[:4], self.lo, self.hi)
+
+
+class AStarPidCbf:
+    name = "astar-pid-cbf"
+
+    def __init__(self, config: AStarCbfConfig = AStarCbfConfig(), params: ModelParams = ModelParams()):
+        self.config = config
+        self.params = params
+        self.cbf = CbfModel(params, config.gammas)
+        self.offline_time_s = 0.0
+        self.online_time_s = 0.0
+        self.path = None
+
+    def reset(self, scenario: Scenario, n: int, rng: np.random.Generator) -> None:
+        t0 = time.perf_counter()
+        cfg = self.config
+        self.scenario = scenario
+        self.n = n
+        self.obstacles = scenario.obstacle_array
+        (x0, d0, X0), (xd, dd, Xd) = scenario.start_y, scenario.target_y
+        xs = [x0, xd] + [o[0] + s * (o[2] + 1.0) for o in self.obstacles for s in (-1, 1)]
+        ds = [d0, dd] + [o[1] + s * (o[2] + 1.0) for o in self.obstacles for s in (-1, 1)]
+        origin = (min(xs) - 1.5, 0.0)
+        size = (max(xs) + 1.5 - origin[0], min(max(ds) + 1.5, cfg.seabed_depth_m))
+        nx, nd = int(size[0] / cfg.grid_m) + 1, int(size[1] / cfg.grid_m) + 1
+        gx = origin[0] + cfg.grid_m * np.arange(nx)[:, None]
+        gd = origin[1] + cfg.grid_m * np.arange(nd)[None, :]
+        blocked = (gd <= 0.1) | (gd >= cfg.seabed_depth_m) | np.zeros((nx, nd), bool)
+        for x_o, d_o, a_o in self.obstacles:
+            blocked |= np.hypot(gx - x_o, gd - d_o) < a_o + cfg.clearance_m
+
+        def free(p, q):
+            pts = np.linspace(p, q, max(2, int(math.hypot(q[0] - p[0], q[1] - p[1]) / (cfg.grid_m / 2))))
+            return all(math.hypot(a - o[0], b - o[1]) >= o[2] + cfg.clearance_m and b > 0.1
+                       for a, b in pts for o in self.obstacles)
+
+        raw = astar((x0, d0), (xd, dd), blocked, origin, cfg.grid_m)
+        self.path = prune(raw, free)
+        seg = np.hypot(*np.diff(self.path, axis=0).T)
+        self.arc = np.concatenate([[0.0], np.cumsum(seg)])
+        self.X0, self.Xd = X0, Xd
+        self.integral = np.zeros((n, 4))
+        self.qp = [CbfQp(self.params, len(self.obstacles), cfg.slack_weight) for _ in range(n)] if len(
+            self.obstacles) else []
+        self.offline_time_s = time.perf_counter() - t0
+        self.online_time_s = 0.0
+
+    def reference(self, t_s: float):
+        """Joint reference ``(q_ref (4,), q_dot_ref (4,))`` at time ``t_s``."""
+        t_f = self.scenario.t_f_s
+        s, ds = min_jerk(np.array(t_s / t_f))
+        L = self.arc[-1]
+        dist = float(s) * L
+        i = min(int(np.searchsorted(self.arc, dist, side="right")) - 1, len(self.path) - 2)
+        frac = 0.0 if self.arc[i + 1] == self.arc[i] else (dist - self.arc[i]) / (self.arc[i + 1] - self.arc[i])
+        p = self.path[i] + frac * (self.path[i + 1] - self.path[i])
+        direction = (self.path[i + 1] - self.path[i]) / max(self.arc[i + 1] - self.arc[i], 1e-9)
+        v = direction * float(ds) * L / t_f
+        X = self.X0 + float(s) * (self.Xd - self.X0)
+        Xv = float(ds) * (self.Xd - self.X0) / t_f
+        dx, d = X - p[0], p[1]
+        r = math.hypot(dx, d)
+        theta = math.atan2(dx, d)
+        ddx, dd = Xv - v[0], v[1]
+        r_dot = (dx * ddx + d * dd) / r
+        theta_dot = (d * ddx - dx * dd) / (r * r)
+        return np.array([theta, r, r, X]), np.array([theta_dot, r_dot, r_dot, Xv])
+
+    def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
+        t0 = time.perf_counter()
+        cfg = self.config
+        x = np.asarray(x, dtype=float).reshape(-1, 12)
+        q_ref, qd_ref = self.reference(t_s)
+        err = q_ref - x[:, 0:4]
+        self.integral += err * cfg.dt_s
+        th = x[:, 0]
+        gravity = np.stack([self.params.m_bar * self.params.g * np.sin(th), np.zeros_like(th),
+                            -self.params.m_bar * self.params.g * np.cos(th), np.zeros_like(th)], axis=1)
+        u_pid = gravity + cfg.kp * err + cfg.kd * (qd_ref - x[:, 4:8]) + cfg.ki * self.integral
+        u = np.clip(u_pid, self.params.u_min, self.params.u_max)
+        if self.qp:
+            g2 = cfg.gammas[2]
+            rows = [self.cbf(x, ob) for ob in self.obstacles]
+            for i in range(x.shape[0]):
+                lgh = np.array([r[2][i] for r in rows])
+                bound = np.array([-(r[1][i] + g2 * r[0][i]) for r in rows])
+                u[i] = self.qp[i].solve(u_pid[i], lgh, bound)
+        self.online_time_s += time.perf_counter() - t0
+        return u

@@ -1,0 +1,219 @@
+"""The paper's Monte Carlo: locations x sampled plants x eps x methods, resumable, local or on Dask.
+
+A *cell* is (method, eps, location). Every method of a (eps, location) sees
+the same sampled plants (parameters and true obstacles) and the same process
+and sensing noise: all are drawn from generators seeded by
+``(seed, location, eps)``, one stream per purpose. Plants are the hybrid
+simulator (RK4 at ``physics_dt_s``), controlled at ``dt_s`` with a
+zero-order hold; all plants of a cell run as one numpy batch.
+
+Each finished cell is one JSON file under ``out/cells`` (written atomically
+by the parent), so a killed campaign continues where it stopped and never
+redoes a cell. ``scheduler=None`` uses a local process pool;
+``scheduler="tcp://..."`` (or a ``dask.distributed.Client``) runs the same
+cells on a Dask cluster, with the same numbers.
+"""
+from __future__ import annotations
+
+import json
+import os
+import resource
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from uuv_sim.integrate import HybridPlant
+from uuv_sim.model import ModelParams
+from uuv_sim.scenario import generate
+from uuv_sim.uncertainty import NoiseConfig, sample_models
+
+from .metrics import run_metrics
+
+METRICS = ("final_error_m", "collision", "energy_n2s")
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    """Campaign settings.
+
+    Attributes:
+        locations: scenario seeds are 0 .. locations - 1 (the SPEC §2 generator).
+        models: sampled plants per location (N_model).
+        eps: the uncertainty levels.
+        methods: method names (``baselines.METHODS``).
+        seed: the campaign's seed (plants and noise).
+        dt_s: control step [s]; physics_dt_s: plant RK4 step [s].
+    """
+
+    locations: int = 2
+    models: int = 3
+    eps: tuple = (0.2,)
+    methods: tuple = ("ra-saa-fb", "ra-saa", "astar-pid-cbf", "mppi")
+    seed: int = 0
+    dt_s: float = 0.05
+    physics_dt_s: float = 0.01
+
+    def cells(self):
+        return [(m, e, loc) for e in self.eps for loc in range(self.locations) for m in self.methods]
+
+
+def _streams(seed: int, location: int, eps: float):
+    key = [seed, location, int(round(eps * 1e6))]
+    return tuple(np.random.default_rng(key + [k]) for k in range(4))  # plants, process, sensing, controller
+
+
+def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0, dt_s: float = 0.05,
+             physics_dt_s: float = 0.01, keep_paths: bool = False) -> dict:
+    """Run one method on the sampled plants of one (eps, location); returns per-plant metrics."""
+    from ..baselines import make_controller
+
+    t0 = time.perf_counter()
+    params = ModelParams()
+    scenario = generate(location)
+    plant_rng, process_rng, sensing_rng, ctrl_rng = _streams(seed, location, eps)
+    plants = sample_models(plant_rng, models, eps, scenario.obstacle_array, params)
+    noise = NoiseConfig()
+    x0 = scenario.initial_state(params)
+    plant = HybridPlant(plants, x0, noise, process_rng, physics_dt_s)
+    controller = make_controller(method, eps)
+    controller.reset(scenario, models, ctrl_rng)
+    steps = scenario.steps(dt_s)
+    sensing = noise.sensing_noise(sensing_rng, steps, models, dt_s)  # (steps, 8, n)
+    trim = params.gravity_trim()
+    states = [plant.state.reshape(models, 12)]
+    for k in range(steps):
+        measured = plant.state.reshape(models, 12)
+        measured[:, :8] += sensing[k].T
+        u = np.asarray(controller.command(k, k * dt_s, measured), dtype=float)
+        bad = ~np.all(np.isfinite(u), axis=1)
+        u[bad] = trim  # a controller that fails for a plant leaves it at trim (counted below)
+        plant.advance(u, dt_s)
+        states.append(plant.state.reshape(models, 12))
+    states = np.stack(states, axis=1)  # (n, steps + 1, 12)
+    times = dt_s * np.arange(steps + 1)
+    rows = [run_metrics(times, states[j], scenario.target_y, plants.obstacles[j]).as_dict() for j in range(models)]
+    out = {
+        "method": method, "eps": eps, "location": location, "models": models, "seed": seed,
+        **{m: [float(r[m]) for r in rows] for m in METRICS},
+        "min_clearance_m": [float(r["min_clearance_m"]) for r in rows],
+        "offline_time_s": float(controller.offline_time_s), "online_time_s": float(controller.online_time_s),
+        "cell_time_s": time.perf_counter() - t0,
+        "worker_peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+    result = getattr(controller, "result", None)
+    if result is not None:
+        out["plan_status"] = result.status
+    if keep_paths:
+        out["paths"] = states[:, :, :].tolist()
+    return out
+
+
+def cell_file(out: Path, method: str, eps: float, location: int) -> Path:
+    return Path(out) / "cells" / method / f"eps{eps:g}" / f"loc{location:04d}.json"
+
+
+def _write_atomic(path: Path, payload: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(payload))
+    os.replace(tmp, path)
+
+
+def _run_cell_args(args):
+    return run_cell(*args)
+
+
+def run_campaign(config: CampaignConfig, out: str | Path, workers: int = 2, scheduler=None,
+                 progress: bool = True, max_cells: int | None = None) -> dict:
+    """Run every missing cell (at most ``max_cells`` this call), then aggregate. Returns the summary."""
+    out = Path(out)
+    todo = [c for c in config.cells() if not cell_file(out, *c).exists()]
+    if max_cells is not None:
+        todo = todo[:max_cells]
+    args = [(m, e, loc, config.models, config.seed, config.dt_s, config.physics_dt_s) for m, e, loc in todo]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(config.cells()), initial=len(config.cells()) - len(todo), desc="cells", unit="cell")
+
+    def done(result):
+        _write_atomic(cell_file(out, result["method"], result["eps"], result["location"]), result)
+        if bar is not None:
+            bar.update(1)
+
+    if args:
+        if scheduler is not None:
+            from dask.distributed import Client, as_completed as dask_completed
+
+            client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+            futures = client.map(_run_cell_args, args, pure=False)
+            for future in dask_completed(futures):
+                done(future.result())
+            if not isinstance(scheduler, Client):
+                client.close()
+        elif workers <= 1:
+            for a in args:
+                done(_run_cell_args(a))
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                for future in as_completed([pool.submit(_run_cell_args, a) for a in args]):
+                    done(future.result())
+    if bar is not None:
+        bar.close()
+    complete = all(cell_file(out, *c).exists() for c in config.cells())
+    return aggregate(config, out) if complete else {"complete": False}
+
+
+def load_cells(config: CampaignConfig, out: Path) -> dict:
+    return {c: json.loads(cell_file(out, *c).read_text()) for c in config.cells()}
+
+
+def aggregate(config: CampaignConfig, out: str | Path) -> dict:
+    """Mean over models per location; mean and std over locations; t-tests against RA-SAA+FB."""
+    from .stats import one_sided_ttest
+
+    out = Path(out)
+    cells = load_cells(config, out)
+    per_location = {}  # (method, eps, metric) -> array over locations
+    for (m, e, loc), cell in cells.items():
+        for metric in METRICS:
+            per_location.setdefault((m, e, metric), np.zeros(config.locations))[loc] = float(np.mean(cell[metric]))
+    rows = []
+    reference = "ra-saa-fb"
+    for e in config.eps:
+        for m in config.methods:
+            row = {"method": m, "eps": e}
+            for metric in METRICS:
+                v = per_location[(m, e, metric)]
+                row[f"{metric}_mean"] = float(v.mean())
+                row[f"{metric}_std"] = float(v.std(ddof=1)) if v.size > 1 else 0.0
+                if m != reference and reference in config.methods:
+                    p = one_sided_ttest(per_location[(reference, e, metric)], v)
+                    row[f"{metric}_p"] = p
+                    row[f"{metric}_significant"] = bool(p < 0.05)
+            row["offline_time_s_mean"] = float(np.mean([cells[(m, e, loc)]["offline_time_s"]
+                                                        for loc in range(config.locations)]))
+            row["online_time_s_mean"] = float(np.mean([cells[(m, e, loc)]["online_time_s"]
+                                                       for loc in range(config.locations)]))
+            rows.append(row)
+    summary = {"complete": True, "config": {**config.__dict__, "eps": list(config.eps),
+                                            "methods": list(config.methods)}, "rows": rows}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    import csv
+
+    with open(out / "summary.csv", "w", newline="") as fh:
+        keys = sorted({k for r in rows for k in r}, key=lambda k: (k not in ("method", "eps"), k))
+        writer = csv.DictWriter(fh, fieldnames=keys)
+        writer.writeheader()
+        writer.writerows(rows)
+    with open(out / "results.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["method", "eps", "location", "model", *METRICS, "min_clearance_m"])
+        for (m, e, loc), cell in sorted(cells.items(), key=lambda kv: (kv[0][1], kv[0][2], kv[0][0])):
+            for j in range(cell["models"]):
+                writer.writerow([m, e, loc, j, *(cell[metric][j] for metric in METRICS), cell["min_clearance_m"][j]])
+    return summary

@@ -1,0 +1,70 @@
+#!/usr/bin/env python3
+"""The paper's Monte Carlo evaluation of all methods on identical sampled plants (one command).
+
+Examples:
+    python scripts/evaluate.py --locations 2 --models 3 --eps 0.2 --out out/eval-small
+    python scripts/evaluate.py --locations 100 --models 20 --eps 0.02,0.05,0.2,0.5 \\
+        --methods ra-saa-fb,ra-saa,astar-pid-cbf,mppi --workers 2 --out out/eval-paper
+    python scripts/evaluate.py ... --scheduler tcp://127.0.0.1:8786      # on a Dask cluster
+
+Writes in OUT: cells/ (one JSON per method, eps, location: a killed run
+continues where it stopped), results.csv (every plant), summary.csv and
+summary.json (mean and std over locations, one-sided t-tests of RA-SAA+FB
+against each method), result.png (grouped bars with asterisks) and
+trajectories.png (the 2x2 panel of --figure-location at the largest eps).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from uuv_planner.baselines import METHODS
+from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign, run_cell
+from uuv_planner.evaluation.figures import LABELS, result_figure, scenario_from_mission, trajectory_panel_figure
+from uuv_sim.scenario import generate
+from uuv_sim.uncertainty import sample_models
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--locations", type=int, default=2, help="N_location: scenario seeds 0..L-1")
+    ap.add_argument("--models", type=int, default=3, help="N_model: sampled plants per location")
+    ap.add_argument("--eps", default="0.2", help="comma-separated uncertainty levels")
+    ap.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
+    ap.add_argument("--workers", type=int, default=2, help="local worker processes")
+    ap.add_argument("--scheduler", default=None, help="Dask scheduler address (runs the cells there)")
+    ap.add_argument("--seed", type=int, default=0, help="campaign seed (plants and noise)")
+    ap.add_argument("--out", type=Path, required=True, help="output folder (reused: finished cells are kept)")
+    ap.add_argument("--figure-location", type=int, default=None, help="location of the 2x2 trajectory figure")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+    eps = tuple(float(e) for e in args.eps.split(","))
+    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    config = CampaignConfig(args.locations, args.models, eps, methods, args.seed)
+    summary = run_campaign(config, args.out, args.workers, args.scheduler, progress=not args.no_progress)
+    result_figure(str(args.out / "result.png"), summary)
+    loc = args.figure_location if args.figure_location is not None else args.locations - 1
+    e = max(eps)
+    cells = {m: run_cell(m, e, loc, args.models, args.seed, keep_paths=True) for m in methods[:4]}
+    scenario = generate(loc)
+    truth = sample_models(np.random.default_rng([args.seed, loc, int(round(e * 1e6)), 0]), args.models, e,
+                          scenario.obstacle_array).obstacles.reshape(-1, 3)
+    trajectory_panel_figure(str(args.out / "trajectories.png"), scenario, cells, truth,
+                            f"location {loc}, eps {e:g}, {args.models} sampled plants")
+    print(f"{'method':<14} {'eps':>5} | {'final error [m]':>17} | {'collision rate':>15} | {'energy [N²s]':>20}")
+    for r in summary["rows"]:
+        cols = []
+        for metric, fmt in (("final_error_m", "{:.3f}"), ("collision", "{:.3f}"), ("energy_n2s", "{:.3g}")):
+            star = "*" if r.get(f"{metric}_significant") else " "
+            cols.append(f"{fmt.format(r[metric + '_mean'])} ± {fmt.format(r[metric + '_std'])}{star}")
+        print(f"{LABELS.get(r['method'], r['method']):<14} {r['eps']:>5g} | {cols[0]:>17} | {cols[1]:>15} | {cols[2]:>20}")
+    print(f"wrote {args.out}/summary.csv, summary.json, results.csv, result.png, trajectories.png", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,98 @@
+"""The baselines reach targets, the CBF keeps its barrier, the statistics agree with scipy."""
+import numpy as np
+import pytest
+from scipy import stats
+
+from uuv_planner.baselines import AStarPidCbf, Mppi, MppiConfig
+from uuv_planner.baselines.astar_cbf import CbfModel
+from uuv_planner.evaluation.stats import one_sided_ttest
+from uuv_sim.integrate import HybridPlant
+from uuv_sim.model import ModelParams, output_map
+from uuv_sim.scenario import Scenario
+from uuv_sim.uncertainty import ModelBatch, NoiseConfig
+
+P = ModelParams()
+OPEN_WATER = Scenario((1.0, 2.0, 0.0), (-1.0, 3.5, -1.0), 8.0, ())
+
+
+def closed_loop(controller, scenario, n=1, noise=NoiseConfig.off(), seconds=None):
+    plants = ModelBatch.expected(P, scenario.obstacle_array, n)
+    plant = HybridPlant(plants, scenario.initial_state(), noise, np.random.default_rng(0), 0.01)
+    controller.reset(scenario, n, np.random.default_rng(1))
+    steps = int(round((seconds or scenario.t_f_s) / 0.05))
+    states = [plant.state.reshape(n, 12)]
+    for k in range(steps):
+        plant.advance(controller.command(k, k * 0.05, plant.state.reshape(n, 12)), 0.05)
+        states.append(plant.state.reshape(n, 12))
+    return np.stack(states, axis=1)
+
+
+def test_mppi_reaches_an_unobstructed_target():
+    states = closed_loop(Mppi(MppiConfig(samples=256, horizon=100)), OPEN_WATER, seconds=OPEN_WATER.t_f_s + 2.0)
+    err = np.linalg.norm(output_map(states[0, -1]) - OPEN_WATER.target_y)
+    assert err < 0.5, err
+    start = np.linalg.norm(np.asarray(OPEN_WATER.start_y) - OPEN_WATER.target_y)
+    assert err < 0.25 * start
+
+
+def test_astar_pid_cbf_reaches_an_unobstructed_target():
+    """The authors' PID gains leave the 1075 kg vessel underdamped (1 s actuator lag): it swings
+    through the target and settles; measured: within 0.1 m after t_f, decaying."""
+    states = closed_loop(AStarPidCbf(), OPEN_WATER, seconds=OPEN_WATER.t_f_s + 8.0)
+    err = np.linalg.norm(output_map(states[0]) - OPEN_WATER.target_y, axis=1)[int(OPEN_WATER.t_f_s / 0.05):]
+    assert err.min() < 0.1, err.min()
+    assert err[-40:].max() < err[:40].max()
+
+
+def test_astar_path_avoids_the_inflated_obstacle():
+    sc = Scenario((2.0, 3.0, 2.0), (-2.0, 3.0, -2.0), 12.0, ((0.0, 3.0, 1.0),))
+    ctrl = AStarPidCbf()
+    ctrl.reset(sc, 1, np.random.default_rng(0))
+    dense = np.concatenate([np.linspace(a, b, 50) for a, b in zip(ctrl.path[:-1], ctrl.path[1:])])
+    assert np.min(np.hypot(dense[:, 0], dense[:, 1] - 3.0)) >= 1.0 + ctrl.config.clearance_m - 1e-6
+    assert np.all(dense[:, 1] > 0.1)
+
+
+def test_cbf_keeps_h_nonnegative_on_a_head_on_approach():
+    """PID reference straight through the obstacle: the filter must hold the barrier (expected model)."""
+    sc = Scenario((2.5, 3.0, 2.5), (-2.5, 3.0, -2.5), 10.0, ((0.0, 3.0, 0.8),))
+    ctrl = AStarPidCbf()
+    ctrl.reset(sc, 1, np.random.default_rng(0))
+    ctrl.path = np.array([[2.5, 3.0], [-2.5, 3.0]])  # head on, no detour
+    ctrl.arc = np.array([0.0, 5.0])
+    states = closed_loop_keep(ctrl, sc)
+    cbf = CbfModel(P, ctrl.config.gammas)
+    h, _, _ = cbf(states[0], np.array(sc.obstacles[0]))
+    assert np.min(h) >= -1e-3
+    y = output_map(states[0])
+    assert np.min(np.hypot(y[:, 0], y[:, 1] - 3.0)) > 0.8  # never inside
+    # without the filter the same reference collides: the test can fail
+    no_filter = AStarPidCbf()
+    no_filter.reset(sc, 1, np.random.default_rng(0))
+    no_filter.path, no_filter.arc, no_filter.qp = ctrl.path, ctrl.arc, []
+    y_free = output_map(closed_loop_keep(no_filter, sc)[0])
+    assert np.min(np.hypot(y_free[:, 0], y_free[:, 1] - 3.0)) < 0.8
+
+
+def closed_loop_keep(ctrl, sc):
+    """Like closed_loop, but the controller was reset and edited already."""
+    plants = ModelBatch.expected(P, sc.obstacle_array, 1)
+    plant = HybridPlant(plants, sc.initial_state(), NoiseConfig.off(), np.random.default_rng(0), 0.01)
+    states = [plant.state.reshape(1, 12)]
+    for k in range(int(sc.t_f_s / 0.05)):
+        plant.advance(ctrl.command(k, k * 0.05, plant.state.reshape(1, 12)), 0.05)
+        states.append(plant.state.reshape(1, 12))
+    return np.stack(states, axis=1)
+
+
+@pytest.mark.parametrize("shift", [0.0, 0.3, 1.0, -0.5])
+def test_one_sided_ttest_agrees_with_scipy(rng, shift):
+    a = rng.normal(size=30)
+    b = rng.normal(loc=shift, size=25)
+    expected = stats.ttest_ind(a, b, equal_var=True, alternative="less").pvalue
+    assert one_sided_ttest(a, b) == pytest.approx(expected, rel=1e-12)
+    # direction: a clearly lower is significant, clearly higher is not
+    assert one_sided_ttest(a - 5, b) < 0.05 < one_sided_ttest(a + 5, b)
+    # degenerate: both constant (e.g. no collisions anywhere)
+    assert one_sided_ttest(np.zeros(5), np.zeros(5)) == 1.0
+    assert one_sided_ttest(np.zeros(5), np.ones(5)) == 0.0

@@ -1,0 +1,73 @@
+"""The Monte Carlo: complete, resumable, identical on Dask."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = CampaignConfig(locations=2, models=3, eps=(0.2,))
+
+
+def numbers(summary):
+    """The metrics and statistics of a summary (wall-clock times differ run to run)."""
+    return [{k: v for k, v in r.items() if "time_s" not in k} for r in summary["rows"]]
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tiny")
+    return out, run_campaign(TINY, out, workers=2, progress=False)
+
+
+def test_tiny_campaign_is_complete(tiny):
+    out, summary = tiny
+    assert summary["complete"]
+    assert {(r["method"], r["eps"]) for r in summary["rows"]} == {(m, 0.2) for m in TINY.methods}
+    for m, e, loc in TINY.cells():
+        cell = json.loads(cell_file(out, m, e, loc).read_text())
+        assert len(cell["final_error_m"]) == len(cell["collision"]) == len(cell["energy_n2s"]) == 3
+        assert all(np.isfinite(cell["final_error_m"])) and all(v > 0 for v in cell["energy_n2s"])
+    rows = (out / "results.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + 4 * 2 * 3
+    fb = next(r for r in summary["rows"] if r["method"] == "ra-saa-fb")
+    assert fb["collision_mean"] <= 0.5 and fb["final_error_m_mean"] < 1.0
+    for r in summary["rows"]:
+        if r["method"] != "ra-saa-fb":
+            assert 0.0 <= r["final_error_m_p"] <= 1.0
+
+
+def test_a_killed_campaign_resumes_without_redoing_cells(tiny, tmp_path):
+    ref_out, ref = tiny
+    partial = run_campaign(TINY, tmp_path, workers=1, progress=False, max_cells=3)  # "killed" after 3 cells
+    assert partial == {"complete": False}
+    done = {c: cell_file(tmp_path, *c).stat().st_mtime_ns for c in TINY.cells() if cell_file(tmp_path, *c).exists()}
+    assert len(done) == 3
+    resumed = run_campaign(TINY, tmp_path, workers=2, progress=False)
+    assert all(cell_file(tmp_path, *c).stat().st_mtime_ns == t for c, t in done.items())  # not redone
+    assert numbers(resumed) == numbers(ref)  # and the same numbers as one uninterrupted run
+
+
+@pytest.mark.slow
+def test_dask_gives_the_same_numbers_as_the_local_pool(tiny, tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    _, ref = tiny
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with Client(cluster) as client:
+            summary = run_campaign(TINY, tmp_path, scheduler=client, progress=False)
+    assert numbers(summary) == numbers(ref)
+
+
+def test_evaluate_script_writes_tables_and_figures(tiny, tmp_path):
+    out_dir, _ = tiny
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "evaluate.py"), "--locations", "2", "--models", "3",
+                          "--eps", "0.2", "--out", str(out_dir), "--no-progress"],
+                         check=True, capture_output=True, text=True, timeout=600)
+    assert "RA-SAA+FB" in out.stdout
+    for name in ("summary.csv", "summary.json", "results.csv", "result.png", "trajectories.png"):
+        assert (out_dir / name).stat().st_size > 100
