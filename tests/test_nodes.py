@@ -305,3 +305,16 @@ def test_player_replays_a_bag_with_clock(mission):
         sink.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["astar-pid-cbf", "mppi"])
+def test_every_method_runs_in_the_graph(tmp_path, method):
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.evaluation.score import score_run
+
+    live = _mission(tmp_path / "bag", seed=5, method=method)
+    scores = score_run(read_run(tmp_path / "bag"))
+    assert live["t_end_s"] >= 4.9 and live["command_timeouts"] == 0
+    assert scores["command_modes"] == {method: len(read_run(tmp_path / "bag").command_t)}
+    assert np.isfinite(scores["metrics"]["final_error_m"])

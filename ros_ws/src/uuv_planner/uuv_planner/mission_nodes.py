@@ -46,15 +46,17 @@ class MissionOptions:
 
 def node_parameters(args: MissionOptions) -> dict[str, dict]:
     lockstep = not args.realtime
+    direct = args.method not in ("ra-saa-fb", "ra-saa")  # a baseline runs in the feedback node
     return {
         "uuv_sim": {"seed": args.seed, "eps": args.eps, "plant_seed": args.plant_seed,
                     "physics_rate_hz": float(args.physics_rate), "state_rate_hz": float(args.state_rate),
                     "lockstep": lockstep, "stop_margin_s": float(args.margin),
-                    "min_state_subscribers": 3, "command_timeout_s": float(args.command_timeout)},
+                    "min_state_subscribers": 2 if direct else 3, "command_timeout_s": float(args.command_timeout)},
         # feedback and planner run on message stamps; only the recorder times by /clock
         "uuv_feedback": {"use_sim_time": not lockstep, "lockstep": lockstep,
                          "activation_latency_s": float(args.latency) if lockstep else 0.0,
-                         "expect_first_tick_s": 0.0 if lockstep else -1.0},
+                         "expect_first_tick_s": 0.0 if lockstep and not direct else -1.0,
+                         "controller": args.method if direct else "pd", "seed": args.seed, "eps": args.eps},
         "uuv_planner": {"use_sim_time": not lockstep, "seed": args.seed, "eps": args.eps, "method": args.method,
                         "n_samples": args.samples, "rng_seed": args.planner_seed, "realtime": args.realtime,
                         "period_s": float(args.period), "compile": not args.no_compile},
@@ -91,12 +93,14 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
     executors = {role: SingleThreadedExecutor(context=context) for role in ("loop", "planner", "recorder")}
     try:
         nodes["recorder"] = RecorderNode(**quiet, parameter_overrides=overrides("uuv_recorder"))
-        nodes["planner"] = PlannerNode(**quiet, parameter_overrides=overrides("uuv_planner"))
+        if params["uuv_feedback"]["controller"] == "pd":
+            nodes["planner"] = PlannerNode(**quiet, parameter_overrides=overrides("uuv_planner"))
         nodes["feedback"] = FeedbackNode(**quiet, parameter_overrides=overrides("uuv_feedback"))
         nodes["sim"] = SimNode(**quiet, parameter_overrides=overrides("uuv_sim"))
         executors["loop"].add_node(nodes["sim"])
         executors["loop"].add_node(nodes["feedback"])
-        executors["planner"].add_node(nodes["planner"])
+        if "planner" in nodes:
+            executors["planner"].add_node(nodes["planner"])
         executors["recorder"].add_node(nodes["recorder"])
         for role, executor in executors.items():
             threading.Thread(target=executor.spin, name=f"executor_{role}", daemon=True).start()
@@ -105,7 +109,8 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         sim.start()
         killed = False
         while not sim.done.wait(0.05):
-            if args.kill_planner_at is not None and not killed and sim.sim.t_s >= args.kill_planner_at:
+            if (args.kill_planner_at is not None and not killed and "planner" in nodes
+                    and sim.sim.t_s >= args.kill_planner_at):
                 executors["planner"].remove_node(nodes["planner"])
                 nodes.pop("planner").destroy_node()
                 killed = True
@@ -148,6 +153,8 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
         "recorder": "uuv_recorder", "planner": "uuv_planner_node", "feedback": "uuv_feedback_node",
         "sim": "uuv_sim_node",
     }
+    if params["uuv_feedback"]["controller"] != "pd":
+        commands.pop("planner")
     procs = {}
     wall0 = time.monotonic()
     try:

@@ -34,6 +34,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
+from uuv_msgs_py.runner import run_node
 from visualization_msgs.msg import MarkerArray
 
 from uuv_sim.model import output_map
@@ -172,26 +173,7 @@ def _num(v: float) -> float:
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args if args is not None else sys.argv)
-    try:
-        node = PlannerNode()
-    except (ValueError, rclpy.exceptions.ParameterException) as exc:
-        print(f"uuv_planner_node: bad parameters: {exc}", file=sys.stderr)
-        rclpy.shutdown()
-        return 2
-    from rclpy.executors import SingleThreadedExecutor
-
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node("uuv_planner_node", PlannerNode, args)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
+from uuv_msgs_py.runner import run_node
 
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import String
@@ -190,31 +191,7 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args if args is not None else sys.argv)
-    try:
-        node = SimNode()
-    except (ValueError, rclpy.exceptions.ParameterException) as exc:
-        print(f"uuv_sim_node: bad parameters: {exc}", file=sys.stderr)
-        rclpy.shutdown()
-        return 2
-    from rclpy.executors import SingleThreadedExecutor
-
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    node.start()
-    try:
-        while rclpy.ok() and not node.done.is_set():
-            executor.spin_once(timeout_sec=0.1)
-        for _ in range(10):  # let the last messages out
-            executor.spin_once(timeout_sec=0.05)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        node.stop()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node("uuv_sim_node", SimNode, args, start=SimNode.start, done=lambda n: n.done.is_set())
 
 
 if __name__ == "__main__":

@@ -80,7 +80,8 @@ def result_figure(path: str, summary: dict) -> None:
             x = np.arange(len(eps_list)) + (i - (len(methods) - 1) / 2) * width
             mean = np.array([v[f"{metric}_mean"] for v in vals])
             std = np.array([v[f"{metric}_std"] for v in vals])
-            ax.bar(x, mean, width, yerr=std, capsize=2, label=LABELS.get(m, m), color=f"C{i}")
+            # upper whiskers only, as in the paper (a rate or an energy is never negative)
+            ax.bar(x, mean, width, yerr=[np.zeros_like(std), std], capsize=2, label=LABELS.get(m, m), color=f"C{i}")
             for xi, v, top in zip(x, vals, mean + std):
                 if v.get(f"{metric}_significant"):
                     ax.text(xi, top * 1.02 + 1e-9, "*", ha="center", va="bottom", fontsize=12)
