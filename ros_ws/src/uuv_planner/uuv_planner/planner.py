@@ -17,9 +17,10 @@ from uuv_feedback.law import FeedbackLaw, measure
 from uuv_sim.integrate import rollout
 from uuv_sim.model import NUMPY_OPS, ModelParams, output_map
 from uuv_sim.scenario import Scenario
-from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps, sample_models
+from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps
 
 from .cvar import cvar
+from .evaluation.metrics import signed_clearance
 from .saa import PlanResult, SaaConfig, draw_samples, get_problem
 
 
@@ -60,13 +61,6 @@ def closed_loop(plan: Plan, law: FeedbackLaw, models, x0, process, sensing):
     return rollout(x0, policy, models, plan.dt_s, plan.steps, process)
 
 
-def clearance_to(outputs: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
-    """Signed distance into the nearest obstacle, ``(n, T)`` for paths ``(n, T, 3)`` and obstacles ``(n, K, 3)``."""
-    dx = outputs[:, :, None, 0] - obstacles[:, None, :, 0]
-    dd = outputs[:, :, None, 1] - obstacles[:, None, :, 1]
-    return (obstacles[:, None, :, 2] - np.hypot(dx, dd)).max(axis=2)
-
-
 def validate_plan(
     plan: Plan,
     target_y,
@@ -80,12 +74,11 @@ def validate_plan(
     obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
 ) -> Validation:
     """Roll the plan in closed loop on ``n`` fresh samples: what the SAA promised, checked."""
-    models = sample_models(rng, n, eps, obstacles, params, obstacle_uncertainty)
-    process = noise.process_increments(rng, plan.steps, n, plan.dt_s)
-    sensing = noise.sensing_noise(rng, plan.steps, n, plan.dt_s)
-    result = closed_loop(plan, FeedbackLaw(config.gains, params), models, plan.nominal[0], process, sensing)
+    fresh = draw_samples(rng, n, eps, obstacles, plan.steps, plan.dt_s, noise, params, obstacle_uncertainty)
+    result = closed_loop(plan, FeedbackLaw(config.gains, params), fresh.models, plan.nominal[0], fresh.process,
+                         fresh.sensing)
     y = result.outputs
-    sup_c = clearance_to(y[:, 1:], models.obstacles).max(axis=1)
+    sup_c = signed_clearance(y[:, 1:], fresh.models.obstacles[:, None]).max(axis=1)
     c, v = cvar(sup_c, config.alpha)
     err = np.linalg.norm(y[:, -1] - np.asarray(target_y), axis=1)
     spread = float(np.sqrt(np.mean(np.sum((y[:, :, :2] - y[:, :, :2].mean(axis=0)) ** 2, axis=2))))

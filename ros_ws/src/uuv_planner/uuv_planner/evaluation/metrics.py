@@ -14,13 +14,25 @@ def final_error_m(states: np.ndarray, target_y) -> float:
     return float(np.linalg.norm(output_map(states[-1]) - np.asarray(target_y, dtype=float)))
 
 
+def signed_clearance(y: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """Signed distance into the nearest obstacle, ``max_k (a_k - |p - p_k|)`` (> 0 inside) [m].
+
+    ``y (..., >=2)`` positions (x, d, ...); ``obstacles (..., K, 3)`` rows
+    (x, d, radius), broadcast against ``y``'s leading axes. This is the
+    paper's C of the collision constraint; ``-C`` is the clearance.
+    """
+    y = np.asarray(y, dtype=float)
+    ob = np.asarray(obstacles, dtype=float)
+    if ob.shape[-2] == 0:
+        return np.full(y.shape[:-1], -math.inf)
+    dx = y[..., None, 0] - ob[..., 0]
+    dd = y[..., None, 1] - ob[..., 1]
+    return (ob[..., 2] - np.hypot(dx, dd)).max(axis=-1)
+
+
 def clearance_m(states: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     """Distance of the UUV to the nearest obstacle surface at every state ``(T,)`` [m] (< 0 inside)."""
-    y = output_map(states)
-    ob = np.asarray(obstacles, dtype=float).reshape(-1, 3)
-    if ob.size == 0:
-        return np.full(len(states), math.inf)
-    return (np.hypot(y[:, None, 0] - ob[None, :, 0], y[:, None, 1] - ob[None, :, 1]) - ob[None, :, 2]).min(axis=1)
+    return -signed_clearance(output_map(states), np.asarray(obstacles, dtype=float).reshape(-1, 3))
 
 
 def energy_n2s(times_s: np.ndarray, states: np.ndarray) -> float:
