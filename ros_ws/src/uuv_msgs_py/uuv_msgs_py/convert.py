@@ -222,6 +222,12 @@ def obstacle_estimate_msg(est: ObstacleEstimate, t_s: float) -> MarkerArray:
         m.scale.x = m.scale.y = m.scale.z = 2.0 * float(a)
         m.text = info
         arr.markers.append(m)
+        # where the uncertain obstacle can reach (for Foxglove; readers use ns "estimate")
+        reach = _marker("uncertainty", k, Marker.SPHERE, t_s, (1.0, 0.3, 0.2, 0.12))
+        reach.pose.position = m.pose.position
+        reach.scale.x = reach.scale.y = reach.scale.z = 2.0 * (
+            float(a) * (1.0 + est.size_rel) + est.position_halfwidth_m * math.sqrt(2.0))
+        arr.markers.append(reach)
     return arr
 
 

@@ -42,6 +42,7 @@ class MissionOptions:
     kill_planner_at: float | None = None
     wall_timeout: float = 600.0
     no_compile: bool = False
+    recorder_process: bool = True  # record from a process of its own (its callbacks off this GIL)
 
 
 def node_parameters(args: MissionOptions) -> dict[str, dict]:
@@ -80,6 +81,11 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         return [rclpy.Parameter(k, value=v) for k, v in params[name].items()]
 
 
+    # Every lockstep round trip hands the GIL between threads (stepper, three
+    # executors, the planner's worker); Python's default 5 ms switch interval
+    # would make each hand-over wait for the holder's time slice.
+    previous_switch = sys.getswitchinterval()
+    sys.setswitchinterval(float(os.environ.get("UUV_SWITCH_INTERVAL_S", "0.0002")))
     context = Context()
     rclpy.init(context=context, args=["--ros-args"])
     # in one process nobody calls the parameter services; each is an entity
@@ -91,8 +97,13 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
     # thread), the recorder. rclpy's MultiThreadedExecutor ran this loop at
     # ~0.01x real time on 2 cores.
     executors = {role: SingleThreadedExecutor(context=context) for role in ("loop", "planner", "recorder")}
+    recorder_proc = None
     try:
-        nodes["recorder"] = RecorderNode(**quiet, parameter_overrides=overrides("uuv_recorder"))
+        if args.recorder_process:
+            recorder_proc = subprocess.Popen([str(Path(sys.executable).parent / "uuv_recorder"), "--ros-args",
+                                              "-p", f"bag:={args.bag}", "-p", "use_sim_time:=true"])
+        else:
+            nodes["recorder"] = RecorderNode(**quiet, parameter_overrides=overrides("uuv_recorder"))
         if params["uuv_feedback"]["controller"] == "pd":
             nodes["planner"] = PlannerNode(**quiet, parameter_overrides=overrides("uuv_planner"))
         nodes["feedback"] = FeedbackNode(**quiet, parameter_overrides=overrides("uuv_feedback"))
@@ -101,7 +112,8 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         executors["loop"].add_node(nodes["feedback"])
         if "planner" in nodes:
             executors["planner"].add_node(nodes["planner"])
-        executors["recorder"].add_node(nodes["recorder"])
+        if "recorder" in nodes:
+            executors["recorder"].add_node(nodes["recorder"])
         for role, executor in executors.items():
             threading.Thread(target=executor.spin, name=f"executor_{role}", daemon=True).start()
         sim = nodes["sim"]
@@ -120,7 +132,11 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
                 break
         wall = time.monotonic() - wall0
         time.sleep(0.3)  # let the last messages reach the recorder
-        nodes["recorder"].recorder.close()
+        if recorder_proc is not None:
+            recorder_proc.send_signal(signal.SIGINT)  # closes the bag cleanly
+            recorder_proc.wait(timeout=30)
+        else:
+            nodes["recorder"].recorder.close()
         fb = nodes["feedback"]
         planner = nodes.get("planner")
         return {
@@ -133,6 +149,13 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
             "planner_results": list(planner.results) if planner else [],
         }
     finally:
+        if recorder_proc is not None and recorder_proc.poll() is None:
+            recorder_proc.send_signal(signal.SIGINT)
+            try:
+                recorder_proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                recorder_proc.kill()
+        sys.setswitchinterval(previous_switch)
         for executor in executors.values():
             executor.shutdown()
         for node in nodes.values():
