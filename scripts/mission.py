@@ -47,6 +47,8 @@ def main(argv=None) -> int:
                     help="fault injection: kill the planner at this sim time (in-process) / wall time (--processes)")
     ap.add_argument("--wall-timeout", type=float, default=600.0, help="give up after this long [wall s]")
     ap.add_argument("--no-compile", action="store_true", help="planner without codegen")
+    ap.add_argument("--recorder-in-process", dest="recorder_process", action="store_false",
+                    help="record from this process too (default: the recorder runs as a process of its own)")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON on the last line")
     args = ap.parse_args(argv)
 
