@@ -81,11 +81,6 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         return [rclpy.Parameter(k, value=v) for k, v in params[name].items()]
 
 
-    # Every lockstep round trip hands the GIL between threads (stepper, three
-    # executors, the planner's worker); Python's default 5 ms switch interval
-    # would make each hand-over wait for the holder's time slice.
-    previous_switch = sys.getswitchinterval()
-    sys.setswitchinterval(float(os.environ.get("UUV_SWITCH_INTERVAL_S", "0.0002")))
     context = Context()
     rclpy.init(context=context, args=["--ros-args"])
     # in one process nobody calls the parameter services; each is an entity
@@ -155,7 +150,6 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
                 recorder_proc.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 recorder_proc.kill()
-        sys.setswitchinterval(previous_switch)
         for executor in executors.values():
             executor.shutdown()
         for node in nodes.values():
