@@ -14,7 +14,7 @@ from typing import Any, Sequence
 import numpy as np
 from uuv_msgs_py.layout import N_INPUT, N_JOINT
 
-from uuv_sim.model import NUMPY_OPS, ModelParams, Ops, join, saturate_inputs, split
+from uuv_sim.model import NUMPY_OPS, SCALAR_OPS, ModelParams, Ops, join, saturate_inputs, split
 
 
 @dataclass(frozen=True)
@@ -71,4 +71,6 @@ class FeedbackLaw:
     def __call__(self, u_ff: Any, x_nom: Any, x: Any) -> np.ndarray:
         """numpy: ``u_ff (..., 4)``, ``x_nom, x (..., 12)`` -> ``mu (..., 4)`` [N]."""
         u_ff, x_nom, x = (np.asarray(a, dtype=float) for a in (u_ff, x_nom, x))
+        if u_ff.ndim == x_nom.ndim == x.ndim == 1:  # one state (the feedback node): floats are faster
+            return np.array(self.components(u_ff.tolist(), x_nom.tolist(), x.tolist(), SCALAR_OPS))
         return join(self.components(split(u_ff), split(x_nom), split(x), NUMPY_OPS))
