@@ -77,7 +77,8 @@ class PlannerNode(Node):
         self._wake = threading.Event()
         self._closing = False
         self._worker = threading.Thread(target=self._work, name="uuv_planner_solve", daemon=True)
-        self._request: tuple[float, np.ndarray] | None = None
+        self._request: tuple | None = None
+        self._estimate = None
         self._solving = False
         self._next_tick: float | None = 0.0
         self.solve_times_s: list[float] = []
@@ -113,8 +114,8 @@ class PlannerNode(Node):
         except convert.MessageError as exc:
             self.get_logger().error(f"rejected obstacle estimate: {exc}")
             return
-        with self._lock:
-            self.planner.update_obstacles(est.obstacles, ObstacleUncertainty(est.position_halfwidth_m, est.size_rel))
+        with self._lock:  # applied at the next tick (see _on_state), never in the middle of a solve
+            self._estimate = (est.obstacles, ObstacleUncertainty(est.position_halfwidth_m, est.size_rel))
 
     def _on_state(self, raw: bytes) -> None:
         with self._lock:
@@ -130,7 +131,9 @@ class PlannerNode(Node):
         with self._lock:
             if self._solving or self._next_tick is None or t + 1e-9 < self._next_tick:
                 return
-            self._request = (self._next_tick, x)
+            # the estimate as of this tick's state: one that arrives while the
+            # solve waits for its thread must not change it (determinism)
+            self._request = (self._next_tick, x, self._estimate)
             self._solving = True
         self._wake.set()
 
@@ -139,7 +142,9 @@ class PlannerNode(Node):
             request = self._request
         if request is None or self._closing:
             return
-        tick, x = request
+        tick, x, estimate = request
+        if estimate is not None:
+            self.planner.update_obstacles(*estimate)
         wall0 = time.perf_counter()
         result = self.planner.plan(x, tick)
         wall = time.perf_counter() - wall0

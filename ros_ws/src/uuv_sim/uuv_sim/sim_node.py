@@ -97,57 +97,9 @@ class SimNode(Node):
                 and (not self.node_cfg.lockstep or self.count_publishers(topics.COMMAND) >= 1))
 
     def start(self) -> None:
-        """Begin stepping (call once the nodes exist).
-
-        Lockstep is event-driven: the command callback integrates and publishes
-        the next state, so a step never crosses threads (a steady-clock
-        watchdog applies the trim if no command comes). Real time runs a
-        wall-paced stepping thread.
-        """
-        if self.node_cfg.lockstep:
-            from rclpy.clock import Clock as RosClock, ClockType
-
-            self._deadline = time.monotonic() + self.node_cfg.peer_timeout_s
-            self._started = False
-            self._watchdog = self.create_timer(0.02, self._lockstep_watchdog, callback_group=self._group,
-                                               clock=RosClock(clock_type=ClockType.STEADY_TIME))
-            return
+        """Begin stepping in a thread of its own (call once the nodes exist)."""
         self._thread = threading.Thread(target=self._run, name="uuv_sim_stepper", daemon=True)
         self._thread.start()
-
-    def _lockstep_publish(self) -> None:
-        t = self.sim.t_s
-        self._expected_ns = convert.stamp_ns(convert.to_stamp(t))
-        self._last_publish_wall = time.monotonic()
-        self._publish(t)
-        if t + 1e-9 >= self.stop_s:
-            self.wall_duration_s = time.monotonic() - self._wall0
-            self._expected_ns = -1
-            self._watchdog.cancel()
-            self.done.set()
-
-    def _lockstep_step(self, u) -> None:
-        self.sim.advance(u, self.dt)
-        self._lockstep_publish()
-
-    def _lockstep_watchdog(self) -> None:
-        if self.done.is_set() or self._stop.is_set():
-            return
-        now = time.monotonic()
-        if not self._started:
-            if self.peers_ready() or now > self._deadline:
-                if not hasattr(self, "_ready_since"):
-                    self._ready_since = now  # matched publishers still need a moment to match back
-                if now - self._ready_since >= 0.2:
-                    self._started = True
-                    self._wall0 = now
-                    self._lockstep_publish()
-            return
-        if now - self._last_publish_wall > self.node_cfg.command_timeout_s:
-            self.command_timeouts += 1
-            self.get_logger().error(f"no command for the state at t = {self.sim.t_s:.3f} s within "
-                                    f"{self.node_cfg.command_timeout_s} s: applying the gravity trim")
-            self._lockstep_step(self.sim.params.gravity_trim())
 
     def stop(self) -> None:
         self._stop.set()
@@ -192,14 +144,15 @@ class SimNode(Node):
         except convert.MessageError as exc:
             self.get_logger().error(f"rejected command: {exc}; holding the previous one")
             return
-        if self.node_cfg.lockstep:
-            if convert.stamp_ns(msg.header.stamp) != self._expected_ns or self.done.is_set():
-                return  # an answer to another state (e.g. a watchdog hold): not ours to apply
-            self._lockstep_step(u)
-            return
         with self._lock:
-            self._command = u
-            self._last_command_wall = time.monotonic()
+            if self.node_cfg.lockstep:
+                if convert.stamp_ns(msg.header.stamp) != self._expected_ns:
+                    return  # an answer to another state (e.g. a watchdog hold): not ours to apply
+                self._command = u
+                self._answered.set()
+            else:
+                self._command = u
+                self._last_command_wall = time.monotonic()
 
     # -- stepping ------------------------------------------------------------------------------------
     def _run(self) -> None:
