@@ -16,15 +16,14 @@ trajectories.png (the 2x2 panel of --figure-location at the largest eps).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from uuv_planner.baselines import METHODS
-from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign, run_cell
-from uuv_planner.evaluation.figures import LABELS, result_figure, scenario_from_mission, trajectory_panel_figure
+from uuv_planner.evaluation.campaign import CampaignConfig, run_campaign, run_cell
+from uuv_planner.evaluation.figures import LABELS, result_figure, trajectory_panel_figure
 from uuv_sim.scenario import generate
 from uuv_sim.uncertainty import sample_models
 

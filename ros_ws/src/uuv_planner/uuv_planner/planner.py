@@ -8,7 +8,7 @@ previous plan shifted in time. The low-rate planner node calls it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from uuv_msgs_py.types import Plan

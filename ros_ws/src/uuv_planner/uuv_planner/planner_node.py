@@ -23,8 +23,6 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from uuv_msgs_py.types import Plan
@@ -49,7 +49,6 @@ from uuv_sim.uncertainty import (
     ModelBatch,
     NoiseConfig,
     ObstacleUncertainty,
-    check_eps,
     sample_models,
 )
 
@@ -591,7 +590,3 @@ def get_problem(config: SaaConfig, steps: int, params: ModelParams = ModelParams
     if key not in _CACHE:
         _CACHE[key] = SaaProblem(config, config.steps_cap(steps), params)
     return _CACHE[key]
-
-
-def with_samples(config: SaaConfig, n: int) -> SaaConfig:
-    return replace(config, n_samples=n)
