@@ -170,15 +170,18 @@ def bench_plan(args) -> dict:
 
 @benchmark("mission")
 def bench_mission(args) -> dict:
-    """Issue 4: one full lockstep mission (seed 17, plant seed 3), all nodes in one process.
+    """Issue 4: full lockstep missions (seed 17, plant seed 3), all nodes in one process.
 
     ``mission_lockstep_rtf``: simulated seconds per wall second of the
-    simulator's stepping loop, with the planners' solve time taken out (in
-    lockstep the simulator waits for it at tick + latency: the latency model
-    stands in for it). ``mission_lockstep_rtf_with_planner`` keeps it in.
-    ``feedback_latency_p99_ms``: state in to command out inside the feedback
-    node (conversion, law, publish). ``planner_replan_median_s``: solve time per
-    tick in the node.
+    simulator's stepping loop, without the wall time the loop stood waiting
+    for the planner's answers (in lockstep the latency model stands in for
+    the planner's compute: the feedback holds state ``tick + latency`` until
+    the tick's plan is in, and that hold is what is taken out). Median of 3
+    missions; ``_single_executor`` is the same on rclpy's
+    SingleThreadedExecutor. ``mission_lockstep_rtf_with_planner`` keeps the
+    wait in. ``feedback_latency_p99_ms``: state in to command out inside the
+    feedback node (conversion, law, publish). ``planner_replan_median_s``:
+    solve time per tick in the node.
     """
     import tempfile
     from pathlib import Path
@@ -187,15 +190,32 @@ def bench_mission(args) -> dict:
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ["ROS_DOMAIN_ID"] = str(free_domain_id())
-    with tempfile.TemporaryDirectory() as tmp:
-        live = run_in_process(MissionOptions(bag=Path(tmp) / "bag", seed=17, plant_seed=3))
-    solves = live["planner_solve_times_s"]
-    loop_wall = live["sim_wall_s"] - float(np.sum(solves))
+
+    def missions(executor: str, count: int) -> list[dict]:
+        out = []
+        for i in range(count):
+            with tempfile.TemporaryDirectory() as tmp:
+                out.append(run_in_process(MissionOptions(bag=Path(tmp) / "bag", seed=17, plant_seed=3,
+                                                         executor=executor)))
+        return out
+
+    def rtf(live: dict) -> float:
+        return live["t_end_s"] / (live["sim_wall_s"] - live["planner_wait_s"])
+
+    runs = missions("events", 3)
+    single = missions("single", 1)
+    live = runs[0]
+    solves = np.concatenate([r["planner_solve_times_s"] for r in runs])
+    latencies = np.concatenate([r["feedback_latencies_s"] for r in runs])
     return {
-        "mission_lockstep_rtf": live["t_end_s"] / loop_wall,
-        "mission_lockstep_rtf_with_planner": live["t_end_s"] / live["sim_wall_s"],
-        "feedback_latency_p99_ms": float(np.percentile(live["feedback_latencies_s"], 99) * 1e3),
-        "feedback_latency_median_ms": float(np.median(live["feedback_latencies_s"]) * 1e3),
+        "mission_lockstep_rtf": float(np.median([rtf(r) for r in runs])),
+        "mission_lockstep_rtf_min": float(np.min([rtf(r) for r in runs])),
+        "mission_lockstep_rtf_single_executor": rtf(single[0]),
+        "mission_lockstep_rtf_with_planner": float(np.median([r["t_end_s"] / r["sim_wall_s"] for r in runs])),
+        "mission_planner_wait_s": float(np.median([r["planner_wait_s"] for r in runs])),
+        "mission_sim_s": live["t_end_s"],
+        "feedback_latency_p99_ms": float(np.percentile(latencies, 99) * 1e3),
+        "feedback_latency_median_ms": float(np.median(latencies) * 1e3),
         "planner_replan_median_s": float(np.median(solves)),
         "planner_replan_max_s": float(np.max(solves)),
     }

@@ -49,6 +49,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-compile", action="store_true", help="planner without codegen")
     ap.add_argument("--recorder-in-process", dest="recorder_process", action="store_false",
                     help="record from this process too (default: the recorder runs as a process of its own)")
+    ap.add_argument("--executor", choices=("events", "single"), default="events",
+                    help="rclpy executor of every node (see uuv_msgs_py.executors)")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON on the last line")
     args = ap.parse_args(argv)
 

@@ -122,3 +122,24 @@ def test_simulate_open_loop_reports_events(rng):
     states, events = simulate_open_loop(x0, u, models, NoiseConfig.off(), rng)
     assert states.shape == (4, 11, 12)
     assert np.all(events.slack_onsets >= 1)
+
+
+def test_the_native_plant_step_equals_casadi_and_the_batched_numpy_code(monkeypatch):
+    from uuv_sim.codegen import NativeFunction
+    from uuv_sim.integrate import compiled_substeps
+
+    fn = compiled_substeps(1e-3, 5, P.min_radius_m)
+    native = NativeFunction(fn)
+    assert native.native  # gcc is part of the set-up
+    rng = np.random.default_rng(4)
+    x = rest_state((0.5, 3.0, 0.0)) + rng.normal(0, 0.05, 12)
+    args = (x, 0.0, np.array(P.view(), dtype=float), P.gravity_trim() + [30.0, -20.0, 2500.0, 100.0],
+            rng.normal(0, 0.01, (4, 5)))
+    for a, b in zip(native(*args), fn.call([np.asarray(v, dtype=float) for v in args])):
+        assert np.array_equal(a, np.asarray(b))
+    # with compiling off it falls back to CasADi's own call, same numbers
+    monkeypatch.setenv("UUV_PLANNER_COMPILE", "0")
+    interpreted = NativeFunction(fn)
+    assert not interpreted.native
+    for a, b in zip(native(*args), interpreted(*args)):
+        assert np.array_equal(a, b)

@@ -95,7 +95,8 @@ def test_the_same_seed_twice_records_identical_state_messages(mission, tmp_path)
     from uuv_msgs_py.bag import read_run
 
     bag, _ = mission
-    _mission(tmp_path / "again")
+    # on the other executor too: what is recorded must not depend on how callbacks are dispatched
+    _mission(tmp_path / "again", executor="single")
     first, second = read_run(bag), read_run(tmp_path / "again")
     assert len(first.raw_states) == len(second.raw_states)
     assert first.raw_states == second.raw_states  # byte for byte
@@ -318,3 +319,31 @@ def test_every_method_runs_in_the_graph(tmp_path, method):
     assert live["t_end_s"] >= 4.9 and live["command_timeouts"] == 0
     assert scores["command_modes"] == {method: len(read_run(tmp_path / "bag").command_t)}
     assert np.isfinite(scores["metrics"]["final_error_m"])
+
+
+def test_the_estimate_a_tick_plans_on_is_chosen_by_stamps_not_arrival_order():
+    from uuv_msgs_py.convert import ObstacleEstimate
+    from uuv_planner.planner_node import estimate_in_force
+
+    def est(stamp, nxt):
+        return stamp, ObstacleEstimate(np.array([[stamp, 1.0, 0.5]]), 0.1, 0.1, next_update_s=nxt)
+
+    e0, e1, e2 = est(0.0, 0.25), est(0.25, 0.75), est(0.75, 1.25)
+    # the state at t = 0 may arrive before the estimate published with it: wait for it
+    assert estimate_in_force([], 0.0) == (False, None)
+    assert estimate_in_force([e0], 0.0)[1] is e0[1]
+    # tick 1.0 plans on the estimate of 0.75, whether or not the one of 1.25 came in first
+    assert estimate_in_force([e0, e1, e2], 1.0)[1] is e2[1]
+    assert estimate_in_force([e1, e2, est(1.25, 1.75)], 1.0)[1] is e2[1]
+    # held only up to 0.25, which says the next comes at 0.75: not final for t = 1.0 yet
+    assert estimate_in_force([e0, e1], 1.0) == (False, None)
+    # a dead publisher: after the wait, the newest held one, or the prior
+    assert estimate_in_force([e0, e1], 1.0, give_up=True)[1] is e1[1]
+    assert estimate_in_force([], 1.0, give_up=True) == (True, None)
+    # the contract travels in the message
+    from uuv_msgs_py.convert import msg_to_obstacle_estimate, obstacle_estimate_msg
+
+    stamp, back = msg_to_obstacle_estimate(obstacle_estimate_msg(e1[1], 0.25))
+    assert stamp == 0.25 and back.next_update_s == 0.75
+    _, none_next = msg_to_obstacle_estimate(obstacle_estimate_msg(ObstacleEstimate(np.zeros((1, 3)) + 1, 0.1, 0.1), 0))
+    assert none_next.next_update_s == float("inf")

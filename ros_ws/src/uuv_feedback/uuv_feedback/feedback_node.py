@@ -95,6 +95,7 @@ class FeedbackNode(Node):
         self.modes: dict[str, int] = {}
         self.latencies_s: list[float] = []
         self.rejected_plans = 0
+        self.planner_wait_s = 0.0  # wall time states waited for the planner's answers (lockstep)
 
     # -- planner hand-over (lockstep) ----------------------------------------------------------------
     def _waiting(self, t: float) -> bool:
@@ -116,8 +117,9 @@ class FeedbackNode(Node):
     def _release(self) -> None:
         self._advance_schedule()
         if self._deferred is not None and not self._waiting(self._deferred[0]):
-            _, msg, _ = self._deferred
+            _, msg, since = self._deferred
             self._deferred = None
+            self.planner_wait_s += time.monotonic() - since
             self._answer(msg)
 
     # -- callbacks ---------------------------------------------------------------------------------------

@@ -205,17 +205,25 @@ def msg_to_diagnostics(msg: DiagnosticArray) -> list[tuple[str, int, str, dict]]
 # -- obstacles ------------------------------------------------------------------------
 @dataclass(frozen=True)
 class ObstacleEstimate:
-    """Estimated obstacles ``(K, 3)`` (x, d, radius) [m] and their uncertainty."""
+    """Estimated obstacles ``(K, 3)`` (x, d, radius) [m] and their uncertainty.
+
+    ``next_update_s`` is the sim time of the next estimate (inf: none is
+    scheduled): this one is the estimate in force over [stamp, next_update_s),
+    which lets a reader pick the estimate for a given instant by stamps, not
+    by the order in which messages of different topics happen to arrive.
+    """
 
     obstacles: np.ndarray
     position_halfwidth_m: float
     size_rel: float
+    next_update_s: float = math.inf
 
 
 def obstacle_estimate_msg(est: ObstacleEstimate, t_s: float) -> MarkerArray:
     """One SPHERE per obstacle, ns ``estimate``; the uncertainty travels as JSON in ``text``."""
     arr = MarkerArray()
-    info = json.dumps({"position_halfwidth_m": est.position_halfwidth_m, "size_rel": est.size_rel})
+    info = json.dumps({"position_halfwidth_m": est.position_halfwidth_m, "size_rel": est.size_rel,
+                       "next_update_s": est.next_update_s if math.isfinite(est.next_update_s) else -1.0})
     for k, (x, d, a) in enumerate(np.asarray(est.obstacles).reshape(-1, 3)):
         m = _marker("estimate", k, Marker.SPHERE, t_s, (0.2, 0.4, 1.0, 0.35))
         m.pose.position = Point(x=float(x), y=0.0, z=-float(d))
@@ -247,7 +255,9 @@ def msg_to_obstacle_estimate(msg: MarkerArray) -> tuple[float, ObstacleEstimate]
         t = from_stamp(m.header.stamp)
     if info is None:
         raise MessageError("obstacle estimate: no 'estimate' markers")
-    return t, ObstacleEstimate(np.array(rows), float(info["position_halfwidth_m"]), float(info["size_rel"]))
+    nxt = float(info.get("next_update_s", -1.0))
+    return t, ObstacleEstimate(np.array(rows), float(info["position_halfwidth_m"]), float(info["size_rel"]),
+                               nxt if nxt >= 0.0 else math.inf)
 
 
 # -- visualisation ------------------------------------------------------------------------

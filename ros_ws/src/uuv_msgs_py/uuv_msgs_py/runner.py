@@ -1,13 +1,19 @@
 """``main()`` of every node: init, build, report bad parameters, spin, shut down cleanly."""
 from __future__ import annotations
 
+import os
 import sys
 from typing import Callable
+
+from .executors import make_executor
 
 
 def run_node(name: str, factory: Callable, args=None, start: Callable | None = None,
              done: Callable[[object], bool] | None = None) -> int:
-    """Run the node made by ``factory()`` on a single-threaded executor.
+    """Run the node made by ``factory()`` on its own executor.
+
+    The executor is :mod:`uuv_msgs_py.executors`' ``events`` one, or the one
+    ``$UUV_EXECUTOR`` names (``events`` or ``single``).
 
     ``start(node)`` runs once the node exists; with ``done(node)`` the loop ends
     when it returns True (and lets the last messages out), else on Ctrl-C or
@@ -15,7 +21,7 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
     configuration: printed, exit code 2.
     """
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=args if args is not None else sys.argv)
     try:
@@ -24,7 +30,7 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
         print(f"{name}: bad configuration: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
+    executor = make_executor(os.environ.get("UUV_EXECUTOR", "events"))
     executor.add_node(node)
     try:
         if start is not None:

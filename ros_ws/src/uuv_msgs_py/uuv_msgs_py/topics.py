@@ -31,12 +31,21 @@ TOPIC_TYPES = {
     MISSION: "std_msgs/msg/String",
 }
 
-# Every message matters in lockstep: reliable, with room for a burst.
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
+# Every message matters in lockstep: reliable, with room for a burst. A reader
+# may fall this many messages behind before it loses one: the planner's intake
+# can lag the 200 Hz loop by up to the activation latency (0.3 s = 60 states)
+# before the loop waits for it, and a lost tick state would change the run.
+STREAM_DEPTH = 400
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 # The plan in force, the obstacle estimate and the mission: late joiners get the last one.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The obstacle estimate: latched too, but deep enough that a reader lagging the
+# loop (by up to the activation latency) never loses the estimate a tick needs
+# (see uuv_planner.planner_node.estimate_in_force).
+ESTIMATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 VIS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE,
@@ -45,7 +54,7 @@ VIS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5, reliability=Relia
 TOPIC_QOS = {
     CLOCK: CLOCK_QOS,
     PLAN: LATCHED_QOS,
-    OBSTACLE_ESTIMATE: LATCHED_QOS,
+    OBSTACLE_ESTIMATE: ESTIMATE_QOS,
     MISSION: LATCHED_QOS,
     MARKERS: VIS_QOS,
     PLAN_PATH: LATCHED_QOS,

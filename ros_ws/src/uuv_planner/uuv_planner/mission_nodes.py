@@ -1,10 +1,10 @@
 """Launching the graph: all nodes in one process, or one OS process each (the launch file).
 
 There is no ``ros2 launch`` here (SPEC §7); this module is what
-``scripts/mission.py`` and the tests call. In one process each role gets a
-single-threaded executor on its own thread (the 200 Hz sim-feedback loop, the
-planner's intake, the recorder): rclpy's MultiThreadedExecutor ran this loop
-at ~0.01x real time on 2 cores.
+``scripts/mission.py`` and the tests call. In one process each role gets an
+executor of its own on its own thread (the 200 Hz sim-feedback loop, the
+planner's intake, the recorder if it is not a process of its own); see
+:mod:`uuv_msgs_py.executors` for which executor and why.
 """
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +42,7 @@ class MissionOptions:
     wall_timeout: float = 600.0
     no_compile: bool = False
     recorder_process: bool = True  # record from a process of its own (its callbacks off this GIL)
+    executor: str = "events"  # uuv_msgs_py.executors: events or single
 
 
 def node_parameters(args: MissionOptions) -> dict[str, dict]:
@@ -70,9 +70,9 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
     params = node_parameters(args) if params is None else params
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
 
     from uuv_feedback.feedback_node import FeedbackNode
+    from uuv_msgs_py.executors import make_executor, spin_in_thread
     from uuv_msgs_py.recorder_node import RecorderNode
     from uuv_planner.planner_node import PlannerNode
     from uuv_sim.sim_node import SimNode
@@ -80,23 +80,22 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
     def overrides(name):
         return [rclpy.Parameter(k, value=v) for k, v in params[name].items()]
 
-
     context = Context()
     rclpy.init(context=context, args=["--ros-args"])
     # in one process nobody calls the parameter services; each is an entity
     # the executors walk on every wait
     quiet = {"context": context, "start_parameter_services": False}
     nodes = {}
-    # One single-threaded executor per role, each on its own thread: the
-    # 200 Hz sim-feedback loop, the planner's intake (its solve has a worker
-    # thread), the recorder. rclpy's MultiThreadedExecutor ran this loop at
-    # ~0.01x real time on 2 cores.
-    executors = {role: SingleThreadedExecutor(context=context) for role in ("loop", "planner", "recorder")}
+    # one executor per role, each on its own thread: the 200 Hz sim-feedback
+    # loop, the planner's intake (its solve has a worker thread), the recorder
+    executors = {"loop": make_executor(args.executor, context)}
+    spinners: dict = {}
     recorder_proc = None
     try:
         if args.recorder_process:
             recorder_proc = subprocess.Popen([str(Path(sys.executable).parent / "uuv_recorder"), "--ros-args",
-                                              "-p", f"bag:={args.bag}", "-p", "use_sim_time:=true"])
+                                              "-p", f"bag:={args.bag}", "-p", "use_sim_time:=true"],
+                                             env={**os.environ, "UUV_EXECUTOR": args.executor})
         else:
             nodes["recorder"] = RecorderNode(**quiet, parameter_overrides=overrides("uuv_recorder"))
         if params["uuv_feedback"]["controller"] == "pd":
@@ -105,12 +104,11 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         nodes["sim"] = SimNode(**quiet, parameter_overrides=overrides("uuv_sim"))
         executors["loop"].add_node(nodes["sim"])
         executors["loop"].add_node(nodes["feedback"])
-        if "planner" in nodes:
-            executors["planner"].add_node(nodes["planner"])
-        if "recorder" in nodes:
-            executors["recorder"].add_node(nodes["recorder"])
-        for role, executor in executors.items():
-            threading.Thread(target=executor.spin, name=f"executor_{role}", daemon=True).start()
+        for role in ("planner", "recorder"):
+            if role in nodes:
+                executors[role] = make_executor(args.executor, context)
+                executors[role].add_node(nodes[role])
+        spinners = {role: spin_in_thread(executor, context, f"executor_{role}") for role, executor in executors.items()}
         sim = nodes["sim"]
         wall0 = time.monotonic()
         sim.start()
@@ -118,6 +116,9 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         while not sim.done.wait(0.05):
             if (args.kill_planner_at is not None and not killed and "planner" in nodes
                     and sim.sim.t_s >= args.kill_planner_at):
+                thread, stop = spinners.pop("planner")
+                stop.set()
+                thread.join()
                 executors["planner"].remove_node(nodes["planner"])
                 nodes.pop("planner").destroy_node()
                 killed = True
@@ -140,6 +141,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
             "mission": sim.sim.mission_info(), "events": sim.sim.events.tolist(),
             "command_timeouts": sim.command_timeouts, "modes": dict(fb.modes),
             "feedback_latencies_s": np.array(fb.latencies_s),
+            "planner_wait_s": fb.planner_wait_s,
             "planner_solve_times_s": np.array(planner.solve_times_s if planner else []),
             "planner_results": list(planner.results) if planner else [],
         }
@@ -150,6 +152,10 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
                 recorder_proc.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 recorder_proc.kill()
+        for thread, stop in spinners.values():
+            stop.set()
+        for thread, _ in spinners.values():
+            thread.join(timeout=5.0)
         for executor in executors.values():
             executor.shutdown()
         for node in nodes.values():
@@ -176,7 +182,8 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
     wall0 = time.monotonic()
     try:
         for name, exe in commands.items():
-            procs[name] = subprocess.Popen([str(bindir / exe), "--ros-args", "--params-file", params_file])
+            procs[name] = subprocess.Popen([str(bindir / exe), "--ros-args", "--params-file", params_file],
+                                           env={**os.environ, "UUV_EXECUTOR": args.executor})
         killed = False
         while procs["sim"].poll() is None:
             time.sleep(0.1)

@@ -5,10 +5,11 @@ same one the simulator uses); the obstacle estimate comes from the
 simulator's perception on ``/uuv/obstacles/estimate``. At each tick
 (``t = k * period_s`` while ``t_f - t >= min_remaining_s``) the first state
 stamped at or after the tick is planned from, over the remaining horizon,
-warm-started. The solve runs on a worker thread of its own (CasADi releases
-the GIL), so state intake and everything else keep running; rclpy's
-MultiThreadedExecutor was measured 100x too slow for the 200 Hz loop here,
-so the graph uses single-threaded executors and this thread.
+warm-started, on the obstacle estimate in force at that state's stamp
+(picked by stamps: :func:`estimate_in_force`). The solve runs on a worker
+thread of its own (CasADi releases the GIL), so state intake and everything
+else keep running (rclpy's MultiThreadedExecutor was measured 100x too slow
+for the 200 Hz loop here; see :mod:`uuv_msgs_py.executors`).
 
 Every tick is answered on ``/uuv/planner/status`` (tick, next tick, status,
 reason, solve time, iterations, CVaR, terminal error, the stamp of the plan
@@ -50,11 +51,33 @@ class PlannerNodeConfig:
         period_s: replanning period [s, sim time].
         min_remaining_s: no replanning when less than this is left to t_f [s].
         late_after_s: real time: a solve that takes longer is discarded as late [wall s].
+        estimate_wait_s: how long a tick waits for the obstacle estimate in force at
+            its state before it is planned on the newest one held (or the prior) [wall s].
     """
 
     period_s: float = field(default=1.0, metadata={"range": (0.05, 60.0)})
     min_remaining_s: float = field(default=1.0, metadata={"range": (0.05, 60.0)})
     late_after_s: float = field(default=1.0, metadata={"range": (0.01, 600.0)})
+    estimate_wait_s: float = field(default=2.0, metadata={"range": (0.0, 600.0)})
+
+
+def estimate_in_force(estimates: list[tuple[float, convert.ObstacleEstimate]], t_s: float, give_up: bool = False):
+    """The obstacle estimate in force at sim time ``t_s``, once it is known to be the one.
+
+    ``estimates`` are ``(stamp, estimate)`` pairs sorted by stamp. The one in
+    force is the newest stamped at or before ``t_s``; it is known final when
+    it says its successor comes after ``t_s``, or a later one is already
+    here. Choosing by stamps means a tick plans on the same estimate however
+    the state and estimate topics happen to interleave. Returns ``(found,
+    estimate)``; with ``give_up`` the best held one (``None``: the prior).
+    """
+    before = [e for s, e in estimates if s <= t_s + 1e-9]
+    later = any(s > t_s + 1e-9 for s, _ in estimates)
+    if before and (later or before[-1].next_update_s > t_s + 1e-9):
+        return True, before[-1]
+    if give_up:
+        return True, before[-1] if before else (estimates[0][1] if estimates else None)
+    return False, None
 
 
 class PlannerNode(Node):
@@ -71,12 +94,16 @@ class PlannerNode(Node):
         # raw: the stamp is read from the bytes; only a tick's state is deserialized
         topics.subscription(self, JointState, topics.STATE, self._on_state, intake, raw=True)
         topics.subscription(self, MarkerArray, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
+        from rclpy.clock import Clock, ClockType
+
+        self.create_timer(0.05, self._launch, callback_group=intake, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._closing = False
         self._worker = threading.Thread(target=self._work, name="uuv_planner_solve", daemon=True)
-        self._request: tuple | None = None
-        self._estimate = None
+        self._request: tuple | None = None  # (tick, state stamp, state, wall time taken) until solved
+        self._estimates: list[tuple[float, convert.ObstacleEstimate]] = []  # by stamp, the last few
+        self._estimate = None  # the one the tick in hand plans on: (obstacles, uncertainty) or None (prior)
         self._solving = False
         self._next_tick: float | None = 0.0
         self.solve_times_s: list[float] = []
@@ -100,7 +127,13 @@ class PlannerNode(Node):
             except Exception as exc:  # noqa: BLE001 - a solver bug must not kill the node silently
                 self.get_logger().error(f"planning failed: {exc!r}")
                 with self._lock:
-                    self._solving = False
+                    tick = self._request[0] if self._request is not None else None
+                    next_tick = None if tick is None else self._schedule_after(tick)
+                    self._request, self._solving, self._next_tick = None, False, next_tick
+                if tick is not None:  # the tick is still answered, so nobody waits for it
+                    self._pub_status.publish(convert.diagnostics_msg("uuv_planner", "error", f"failed: {exc!r}", {
+                        "tick_s": tick, "next_tick_s": -1.0 if next_tick is None else next_tick,
+                        "plan_t0_s": -1.0, "status": "failed", "reason": repr(exc)}, tick))
 
     def _schedule_after(self, tick: float) -> float | None:
         nxt = round(tick + self.cfg.period_s, 9)
@@ -108,16 +141,18 @@ class PlannerNode(Node):
 
     def _on_estimate(self, msg: MarkerArray) -> None:
         try:
-            _, est = convert.msg_to_obstacle_estimate(msg)
+            stamp, est = convert.msg_to_obstacle_estimate(msg)
         except convert.MessageError as exc:
             self.get_logger().error(f"rejected obstacle estimate: {exc}")
             return
-        with self._lock:  # applied at the next tick (see _on_state), never in the middle of a solve
-            self._estimate = (est.obstacles, ObstacleUncertainty(est.position_halfwidth_m, est.size_rel))
+        with self._lock:
+            self._estimates = sorted([e for e in self._estimates if abs(e[0] - stamp) > 1e-9] + [(stamp, est)],
+                                     key=lambda e: e[0])[-8:]
+        self._launch()
 
     def _on_state(self, raw: bytes) -> None:
         with self._lock:
-            if self._solving or self._next_tick is None:
+            if self._request is not None or self._next_tick is None:
                 return
             if convert.raw_header_stamp_s(raw) + 1e-9 < self._next_tick:
                 return
@@ -127,20 +162,35 @@ class PlannerNode(Node):
             self.get_logger().warning(f"ignoring unusable state: {exc}")
             return
         with self._lock:
-            if self._solving or self._next_tick is None or t + 1e-9 < self._next_tick:
+            if self._request is not None or self._next_tick is None or t + 1e-9 < self._next_tick:
                 return
-            # the estimate as of this tick's state: one that arrives while the
-            # solve waits for its thread must not change it (determinism)
-            self._request = (self._next_tick, x, self._estimate)
+            self._request = (self._next_tick, t, x, time.monotonic())
+        self._launch()
+
+    def _launch(self) -> None:
+        """Hand the tick's state to the solver once the estimate in force at it is here."""
+        with self._lock:
+            if self._request is None or self._solving:
+                return
+            tick, t, x, since = self._request
+            waited = time.monotonic() - since
+            found, est = estimate_in_force(self._estimates, t, give_up=waited > self.cfg.estimate_wait_s)
+            if not found:
+                return
+            if waited > self.cfg.estimate_wait_s:
+                self.get_logger().warning(f"tick {tick:.2f} s: no obstacle estimate for t = {t:.3f} s within "
+                                          f"{self.cfg.estimate_wait_s} s; planning on the newest one held")
+            self._estimate = None if est is None else (est.obstacles, ObstacleUncertainty(
+                est.position_halfwidth_m, est.size_rel))
             self._solving = True
         self._wake.set()
 
     def _solve(self) -> None:
         with self._lock:
-            request = self._request
+            request, estimate = self._request, self._estimate
         if request is None or self._closing:
             return
-        tick, x, estimate = request
+        tick, _, x, _ = request
         if estimate is not None:
             self.planner.update_obstacles(*estimate)
         wall0 = time.perf_counter()

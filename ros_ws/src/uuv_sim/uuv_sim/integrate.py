@@ -15,6 +15,7 @@ a contiguous ``(n,)`` row; public results are ``(n, steps + 1, 12)``.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -25,7 +26,6 @@ from .model import (
     N_INPUT,
     N_STATE,
     NUMPY_OPS,
-    SCALAR_OPS,
     ModelParams,
     Ops,
     check_state,
@@ -165,7 +165,7 @@ def catch_tether(s: list, slack, p, ops: Ops):
     both move on at the common speed; ``r`` is put back on the tether length.
     Returns ``(state, caught)``.
     """
-    caught = ops.where(slack, (s[1] >= s[2]) & (s[5] > s[6]), False)
+    caught = ops.where(slack, ops.logical_and(s[1] >= s[2], s[5] > s[6]), False)
     v_common = (p.m * s[5] + p.M_l * s[6]) / (p.m + p.M_l)
     s = list(s)
     s[1] = ops.where(caught, s[2], s[1])
@@ -189,11 +189,61 @@ class PlantEvents:
     end_stops: np.ndarray
 
 
+def hybrid_substep(s: list, u: Sequence, p, slack, dW: Sequence | None, h: float, min_radius_m: float, ops: Ops):
+    """One physics substep of the hybrid plant, backend-generic.
+
+    The tether goes slack when the taut-model tension is <= 0; RK4 of the
+    hybrid dynamics over ``h`` [s]; process noise ``dW`` (4 components:
+    theta_dot, r_dot, l_dot, X_dot increments, or ``None``); re-tension by
+    :func:`catch_tether`; the hull stop. Returns ``(state, slack, (went_slack,
+    caught, stopped))``.
+    """
+    _, tension = hybrid_rhs(s, u, p, slack, ops)
+    went_slack = ops.where(slack, False, tension <= 0.0)
+    slack = ops.where(went_slack, True, slack)
+    s = rk4_step(lambda z: hybrid_rhs(z, u, p, slack, ops)[0], s, h)
+    if dW is not None:
+        s = add_process_noise(s, dW, slack, ops)
+    s, caught = catch_tether(s, slack, p, ops)
+    slack = ops.where(caught, False, slack)
+    s, stopped = hull_stop(s, min_radius_m, ops)
+    s[2] = ops.where(slack, s[2], s[1])  # taut: the winch moves with the UUV
+    s[6] = ops.where(slack, s[6], s[5])
+    return s, slack, (went_slack, caught, stopped)
+
+
+def compiled_substeps(h: float, substeps: int, min_radius_m: float):
+    """:func:`hybrid_substep` for one model as a CasADi function of ``substeps`` substeps.
+
+    ``(x[12], slack, p[13], u[4], dW[4, substeps]) -> (x[12, substeps],
+    slack[1, substeps], p, u, events[3, substeps])``: the state and flag after
+    each substep, and its slack onset, catch and hull stop (0/1);
+    ``p`` holds the :class:`~uuv_sim.model.ParamView` fields in order, so one
+    function serves every sampled plant. The equations are the same code as
+    every other backend's; tracing them once takes the Python interpreter out
+    of the 1 kHz loop.
+    """
+    import casadi as ca
+
+    from .model import ParamView, casadi_ops
+
+    x, slack, u, dW = ca.SX.sym("x", N_STATE), ca.SX.sym("slack"), ca.SX.sym("u", N_INPUT), ca.SX.sym("dW", 4)
+    p = ca.SX.sym("p", len(ParamView._fields))
+    s, slack_next, events = hybrid_substep(ca.vertsplit(x), ca.vertsplit(u), ParamView(*ca.vertsplit(p)), slack,
+                                           ca.vertsplit(dW), h, min_radius_m, casadi_ops())
+    # p and u ride along as accumulated (unchanged) values, so they are passed once, not per substep
+    one = ca.Function("hybrid_substep", [x, slack, p, u, dW],
+                      [ca.vertcat(*s), slack_next, p, u, ca.vertcat(*(ca.if_else(e, 1, 0) for e in events))])
+    return one.mapaccum(f"hybrid_substeps_{substeps}", substeps, 4)
+
+
 class HybridPlant:
     """The simulated plant: hybrid tether model, RK4 substeps, process noise.
 
-    One model runs on Python floats (fast at a 1 kHz physics rate); a batch
-    runs vectorised on numpy rows. Both execute the same code below.
+    A batch runs vectorised on numpy rows; one model runs the same
+    :func:`hybrid_substep` traced into a CasADi function
+    (:func:`compiled_substeps`, built once per substep count), which is what
+    lets the simulator keep a 1 kHz physics rate far faster than real time.
 
     The winch cannot reel the UUV in through the hull: ``r`` stops at
     ``ModelParams.min_radius_m`` with its inward speed removed (an
@@ -219,22 +269,22 @@ class HybridPlant:
         self.physics_dt_s = float(physics_dt_s)
         self._single = models.n == 1
         self.time_s = 0.0
+        self._std = np.asarray(noise.process_std) * math.sqrt(self.physics_dt_s)
         if self._single:
-            self._ops = SCALAR_OPS
             self._p = type(models.view())(*(float(np.asarray(v).reshape(-1)[0]) for v in models.view()))
-            self._s = [float(v) for v in x0.reshape(-1, N_STATE)[0]]
+            self._x = x0.reshape(-1, N_STATE)[0].copy()
+            self._p_vec = np.array(self._p, dtype=float)
             self._slack = False
+            self._compiled: dict[tuple[int, float], object] = {}
         else:
-            self._ops = NUMPY_OPS
             self._p = models.view()
             self._s = list(np.broadcast_to(x0.reshape(-1, N_STATE).T, (N_STATE, models.n)).copy())
             self._slack = np.zeros(models.n, dtype=bool)
-        self._std = np.asarray(noise.process_std) * math.sqrt(self.physics_dt_s)
 
     @property
     def state(self) -> np.ndarray:
         """``(12,)`` for one model, ``(n, 12)`` for a batch."""
-        return np.array(self._s) if self._single else np.stack(self._s, axis=-1)
+        return self._x.copy() if self._single else np.stack(self._s, axis=-1)
 
     @property
     def slack(self):
@@ -247,34 +297,40 @@ class HybridPlant:
             raise ValueError("plant input contains NaN or inf")
         substeps = max(1, int(round(duration_s / self.physics_dt_s)))
         h = duration_s / substeps
-        uc = [float(v) for v in u.reshape(-1)] if self._single else list(np.broadcast_to(u.reshape(-1, N_INPUT).T, (N_INPUT, self.models.n)))
+        self.time_s += duration_s
+        if self._single:
+            return self._advance_single(u.reshape(-1), substeps, h)
+        uc = list(np.broadcast_to(u.reshape(-1, N_INPUT).T, (N_INPUT, self.models.n)))
         counts = np.zeros((3, self.models.n), dtype=int)
         for _ in range(substeps):
-            for row, event in zip(counts, self._substep(uc, h)):
+            dW = None
+            if self._std.any():
+                dW = [self._std[i] * self.rng.standard_normal(self.models.n) for i in range(4)]
+            self._s, self._slack, events = hybrid_substep(self._s, uc, self._p, self._slack, dW, h,
+                                                          self.min_radius_m, NUMPY_OPS)
+            for row, event in zip(counts, events):
                 row += np.asarray(event, dtype=int)
-        self.time_s += duration_s
         return PlantEvents(*counts)
 
-    def _substep(self, u: list, h: float):
-        ops, p, s, slack = self._ops, self._p, self._s, self._slack
-        _, tension = hybrid_rhs(s, u, p, slack, ops)
-        went_slack = ops.where(slack, False, tension <= 0.0)
-        slack = ops.where(went_slack, True, slack)
-        s = rk4_step(lambda z: hybrid_rhs(z, u, p, slack, ops)[0], s, h)
-        if self._std.any():
-            shape = () if self._single else (self.models.n,)
-            dW = [self._std[i] * self.rng.standard_normal(shape) for i in range(4)]
-            if self._single:
-                dW = [float(v) for v in dW]
-            s = add_process_noise(s, dW, slack, ops)
-        s, back = catch_tether(s, slack, p, ops)
-        slack = ops.where(back, False, slack)
-        s, stop = hull_stop(s, self.min_radius_m, ops)
-        s[2] = ops.where(slack, s[2], s[1])
-        s[6] = ops.where(slack, s[6], s[5])
-        self._slack = slack
-        self._s = s
-        return went_slack, back, stop
+    def _advance_single(self, u: np.ndarray, substeps: int, h: float) -> PlantEvents:
+        key = (substeps, round(h, 12))
+        step = self._compiled.get(key)
+        if step is None:
+            step = self._compiled[key] = _native_substeps(*key, self.min_radius_m)
+        # drawn substep by substep, component by component (the batch's order)
+        dW = (self._std * self.rng.standard_normal((substeps, 4))).T if self._std.any() else np.zeros((4, substeps))
+        xs, slack, _, _, events = step(self._x, float(self._slack), self._p_vec, u, dW)
+        self._x = xs[:, -1].copy()
+        self._slack = bool(slack[0, -1] > 0.5)
+        counts = events.sum(axis=1).round().astype(int)
+        return PlantEvents(*(c.reshape(1) for c in counts))
+
+
+@functools.lru_cache(maxsize=16)
+def _native_substeps(substeps: int, h: float, min_radius_m: float):
+    from .codegen import NativeFunction
+
+    return NativeFunction(compiled_substeps(h, substeps, min_radius_m))
 
 
 def simulate_open_loop(

@@ -6,7 +6,8 @@ backend at hand:
 
 * a Python ``float`` (:data:`SCALAR_OPS`) — one plant at a high physics rate;
 * a numpy row of shape ``(n,)`` (:data:`NUMPY_OPS`) — ``n`` sampled models at once;
-* a CasADi ``SX`` scalar (:data:`CASADI_OPS`) — the planner's symbolic problem.
+* a CasADi ``SX`` scalar (:func:`casadi_ops`) — the planner's symbolic problem,
+  and the simulator's one plant, traced once into a CasADi function.
 
 State order everywhere (SPEC §1)::
 
@@ -36,17 +37,19 @@ class Ops(NamedTuple):
     maximum: Callable[[Any, Any], Any]
     minimum: Callable[[Any, Any], Any]
     where: Callable[[Any, Any, Any], Any]
+    logical_and: Callable[[Any, Any], Any]
 
 
-NUMPY_OPS = Ops(np.sin, np.cos, np.exp, np.log1p, np.maximum, np.minimum, np.where)
-SCALAR_OPS = Ops(math.sin, math.cos, math.exp, math.log1p, max, min, lambda c, a, b: a if c else b)
+NUMPY_OPS = Ops(np.sin, np.cos, np.exp, np.log1p, np.maximum, np.minimum, np.where, np.logical_and)
+SCALAR_OPS = Ops(math.sin, math.cos, math.exp, math.log1p, max, min, lambda c, a, b: a if c else b,
+                 lambda a, b: a and b)
 
 
 def casadi_ops() -> Ops:
     """The CasADi backend (imported lazily: the simulator does not need CasADi)."""
     import casadi as ca
 
-    return Ops(ca.sin, ca.cos, ca.exp, ca.log1p, ca.fmax, ca.fmin, ca.if_else)
+    return Ops(ca.sin, ca.cos, ca.exp, ca.log1p, ca.fmax, ca.fmin, ca.if_else, ca.logic_and)
 
 
 @dataclass(frozen=True)

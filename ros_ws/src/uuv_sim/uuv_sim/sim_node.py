@@ -2,9 +2,11 @@
 
 Lockstep (default): state at t is published, and time advances only when the
 command stamped t has arrived (or ``command_timeout_s`` of wall time passed;
-then the gravity trim is applied and it says so). Real time: a wall-clock
-timer advances by one state period per tick (x ``realtime_factor``), applying
-the latest command.
+then the gravity trim is applied and it says so). It is event-driven: the
+command callback integrates one state period and publishes the next state,
+so a step never crosses threads. Real time: a stepping thread advances by
+one state period per wall-clock tick (x ``realtime_factor``), applying the
+latest command.
 """
 from __future__ import annotations
 
@@ -74,8 +76,7 @@ class SimNode(Node):
         self._group = MutuallyExclusiveCallbackGroup()
         topics.subscription(self, JointState, topics.COMMAND, self._on_command, self._group)
         self._lock = threading.Lock()
-        self._answered = threading.Event()
-        self._expected_ns = -1
+        self._expected_ns = -1  # lockstep: the stamp of the state awaiting its command
         self._command = self.sim.params.gravity_trim()
         self._last_command_wall = time.monotonic()
         self.done = threading.Event()
@@ -88,6 +89,10 @@ class SimNode(Node):
         self._events_reported = np.zeros(3, dtype=int)
         self._pub_mission.publish(convert.mission_msg(self.sim.mission_info()))
         self._thread: threading.Thread | None = None
+        self._watchdog = None
+        self._started = False
+        self._ready_since: float | None = None
+        self._wall0 = self._last_publish_wall = math.nan
         self.wall_duration_s = math.nan
 
     # -- lifecycle --------------------------------------------------------------------------
@@ -96,9 +101,57 @@ class SimNode(Node):
                 and (not self.node_cfg.lockstep or self.count_publishers(topics.COMMAND) >= 1))
 
     def start(self) -> None:
-        """Begin stepping in a thread of its own (call once the nodes exist)."""
-        self._thread = threading.Thread(target=self._run, name="uuv_sim_stepper", daemon=True)
+        """Begin stepping (call once the nodes exist).
+
+        Lockstep is event-driven: the command callback integrates and publishes
+        the next state, so a step never crosses threads (a steady-clock
+        watchdog applies the trim if no command comes). Real time runs a
+        wall-paced stepping thread.
+        """
+        if self.node_cfg.lockstep:
+            from rclpy.clock import Clock as RosClock, ClockType
+
+            self._deadline = time.monotonic() + self.node_cfg.peer_timeout_s
+            self._watchdog = self.create_timer(0.02, self._lockstep_watchdog, callback_group=self._group,
+                                               clock=RosClock(clock_type=ClockType.STEADY_TIME))
+            return
+        self._thread = threading.Thread(target=self._run_realtime, name="uuv_sim_stepper", daemon=True)
         self._thread.start()
+
+    def _lockstep_publish(self) -> None:
+        t = self.sim.t_s
+        self._expected_ns = convert.stamp_ns(convert.to_stamp(t))
+        self._last_publish_wall = time.monotonic()
+        self._publish(t)
+        if t + 1e-9 >= self.stop_s:
+            self.wall_duration_s = time.monotonic() - self._wall0
+            self._expected_ns = -1
+            self._watchdog.cancel()
+            self.done.set()
+
+    def _lockstep_step(self, u) -> None:
+        self.sim.advance(u, self.dt)
+        self._lockstep_publish()
+
+    def _lockstep_watchdog(self) -> None:
+        """Start once the peers are there; apply the trim when a command does not come."""
+        if self.done.is_set() or self._stop.is_set():
+            return
+        now = time.monotonic()
+        if not self._started:
+            if self.peers_ready() or now > self._deadline:
+                if self._ready_since is None:
+                    self._ready_since = now  # matched publishers still need a moment to match back
+                if now - self._ready_since >= 0.2:
+                    self._started = True
+                    self._wall0 = now
+                    self._lockstep_publish()
+            return
+        if now - self._last_publish_wall > self.node_cfg.command_timeout_s:
+            self.command_timeouts += 1
+            self.get_logger().error(f"no command for the state at t = {self.sim.t_s:.3f} s within "
+                                    f"{self.node_cfg.command_timeout_s} s: applying the gravity trim")
+            self._lockstep_step(self.sim.params.gravity_trim())
 
     def stop(self) -> None:
         self._stop.set()
@@ -112,13 +165,12 @@ class SimNode(Node):
         self.history_x.append(x_true)
         self._pub_clock.publish(Clock(clock=convert.to_stamp(t)))
         if t + 1e-9 >= self._next_estimate_s:
-            est, unc = self.sim.obstacle_estimate()
-            self._pub_estimate.publish(convert.obstacle_estimate_msg(
-                convert.ObstacleEstimate(est, unc.position_halfwidth_m, unc.size_rel), t))
-            # at 0, then half a period off the planner's whole-second ticks, so an
-            # estimate is never published together with a tick's state
+            # at 0, then half a period off the planner's whole-second ticks
             period = self.node_cfg.estimate_period_s
             self._next_estimate_s = 0.5 * period if t < 1e-9 else self._next_estimate_s + period
+            est, unc = self.sim.obstacle_estimate()
+            self._pub_estimate.publish(convert.obstacle_estimate_msg(convert.ObstacleEstimate(
+                est, unc.position_halfwidth_m, unc.size_rel, next_update_s=self._next_estimate_s), t))
         self._pub_truth.publish(convert.state_to_msg(x_true, t))
         self._pub_state.publish(convert.state_to_msg(self.sim.measured_state(), t))
         if t + 1e-9 >= self._next_marker_s:
@@ -143,20 +195,19 @@ class SimNode(Node):
         except convert.MessageError as exc:
             self.get_logger().error(f"rejected command: {exc}; holding the previous one")
             return
+        if self.node_cfg.lockstep:
+            if convert.stamp_ns(msg.header.stamp) != self._expected_ns or self.done.is_set():
+                return  # an answer to another state (e.g. a watchdog hold): not ours to apply
+            self._lockstep_step(u)
+            return
         with self._lock:
-            if self.node_cfg.lockstep:
-                if convert.stamp_ns(msg.header.stamp) != self._expected_ns:
-                    return  # an answer to another state (e.g. a watchdog hold): not ours to apply
-                self._command = u
-                self._answered.set()
-            else:
-                self._command = u
-                self._last_command_wall = time.monotonic()
+            self._command = u
+            self._last_command_wall = time.monotonic()
 
-    # -- stepping ------------------------------------------------------------------------------------
-    def _run(self) -> None:
+    # -- real time ------------------------------------------------------------------------------------
+    def _run_realtime(self) -> None:
+        """Zero-order hold of the latest command over each wall-clock tick."""
         trim = self.sim.params.gravity_trim()
-        lockstep = self.node_cfg.lockstep
         deadline = time.monotonic() + self.node_cfg.peer_timeout_s
         while not self.peers_ready() and time.monotonic() < deadline and not self._stop.is_set():
             time.sleep(0.02)
@@ -164,22 +215,16 @@ class SimNode(Node):
         wall0 = time.monotonic()
         while not self._stop.is_set():
             t = self.sim.t_s
-            with self._lock:
-                self._expected_ns = convert.stamp_ns(convert.to_stamp(t))
-                self._answered.clear()
             self._publish(t)
             if t + 1e-9 >= self.stop_s:
                 break
-            if lockstep:
-                answered = self._answered.wait(self.node_cfg.command_timeout_s)
-            else:  # zero-order hold of the latest command over one wall-clock tick
-                delay = wall0 + (t + self.dt) / self.node_cfg.realtime_factor - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
-                answered = time.monotonic() - self._last_command_wall <= self.node_cfg.command_timeout_s
+            delay = wall0 + (t + self.dt) / self.node_cfg.realtime_factor - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
             with self._lock:
                 u = self._command
-            if not answered:
+                fresh = time.monotonic() - self._last_command_wall <= self.node_cfg.command_timeout_s
+            if not fresh:
                 self.command_timeouts += 1
                 self.get_logger().error(f"no command for the state at t = {t:.3f} s within "
                                         f"{self.node_cfg.command_timeout_s} s: applying the gravity trim")
