@@ -17,7 +17,7 @@ import sys
 import numpy as np
 
 from uuv_feedback.law import FeedbackLaw
-from uuv_sim.integrate import HybridPlant
+from uuv_sim.integrate import HybridPlant, run_plant
 from uuv_sim.model import ModelParams, output_map
 from uuv_sim.plotting import trajectory_figure
 from uuv_sim.scenario import generate
@@ -48,14 +48,9 @@ def main(argv=None) -> int:
     plant = HybridPlant(models, x0, noise, rng)
     law = FeedbackLaw(params=params)
     trim = params.gravity_trim()
-    states = [plant.state]
-    events = np.zeros((3, models.n), dtype=int)
-    for _ in range(steps):
-        u = law(trim, x0, plant.state) if args.hold else np.broadcast_to(trim, (models.n, 4))
-        ev = plant.advance(u, args.dt)
-        events += np.stack([ev.slack_onsets, ev.retensions, ev.end_stops])
-        states.append(plant.state)
-    states = np.stack(states, axis=1)
+    hold = lambda k, x: law(trim, x0, x)  # noqa: E731
+    states, ev = run_plant(plant, hold if args.hold else lambda k, x: trim, steps, args.dt)
+    events = np.stack([ev.slack_onsets, ev.retensions, ev.end_stops])
     y = output_map(states)
 
     print(f"scenario {args.seed}: start {np.round(scenario.start_y, 2)}  target {np.round(scenario.target_y, 2)}"

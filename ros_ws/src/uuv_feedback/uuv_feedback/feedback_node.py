@@ -81,9 +81,7 @@ class FeedbackNode(Node):
         topics.subscription(self, JointState, topics.STATE, self._on_state, group)
         topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group)
         topics.subscription(self, DiagnosticArray, topics.PLANNER_STATUS, self._on_planner_status, group)
-        from rclpy.clock import Clock, ClockType
-
-        self.create_timer(0.05, self._watchdog, callback_group=group, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        topics.wall_timer(self, 0.05, self._watchdog, group)
         self._lock = threading.Lock()
         self._next_tick = self.cfg.expect_first_tick_s if self.cfg.lockstep and self.cfg.expect_first_tick_s >= 0 else None
         self._answers: dict = {}  # tick -> (plan t0 or None, next tick or None)

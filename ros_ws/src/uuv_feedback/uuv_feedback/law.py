@@ -45,13 +45,6 @@ class FeedbackGains:
         return not any(self.kp) and not any(self.kd)
 
 
-def measure(x: Sequence, noise: Sequence | None) -> list:
-    """The state as the feedback sees it: ``(q, q_dot)`` plus sensing noise (8 components)."""
-    if noise is None:
-        return list(x)
-    return [x[j] + noise[j] for j in range(2 * N_JOINT)] + list(x[2 * N_JOINT:])
-
-
 class FeedbackLaw:
     """``mu(x, t) = sat(u_ff(t) + K_P (q_nom - q) + K_D (q_dot_nom - q_dot))``."""
 

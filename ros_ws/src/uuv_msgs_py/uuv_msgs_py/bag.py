@@ -63,8 +63,7 @@ class Recorder:
         self._closed = False
         self._last_flush = time.monotonic()
         self.flush_period_s = flush_period_s
-        self._flush_timer = node.create_timer(flush_period_s, self.flush, callback_group=group,
-                                              clock=_wall_clock())
+        self._flush_timer = topics.wall_timer(node, flush_period_s, self.flush, group)
 
     def _callback(self, topic):
         conn = self._connections[topic]
@@ -100,12 +99,6 @@ class Recorder:
             self._flush_timer.cancel()
         except Exception:  # noqa: BLE001 - the node may already be gone
             pass
-
-
-def _wall_clock():
-    from rclpy.clock import Clock, ClockType
-
-    return Clock(clock_type=ClockType.STEADY_TIME)
 
 
 def _msg_class(msgtype: str):
@@ -152,14 +145,19 @@ class Run:
 
 
 def read_run(path: str | Path) -> Run:
-    """Read a closed bag (metadata.yaml present) with rosbags into a :class:`Run`."""
+    """Read a closed bag (metadata.yaml present) with rosbags into a :class:`Run`.
+
+    rosbags' messages have the fields of the ROS ones, so the one set of
+    conversions (:mod:`uuv_msgs_py.convert`, validation included) reads them.
+    """
     from rosbags.highlevel import AnyReader
 
-    from .convert import from_stamp
+    from . import convert
     from .layout import N_STATE
 
     store = typestore()
     out = {"state": [], "truth": [], "command": [], "plans": [], "planner": [], "sim": [], "feedback": []}
+    diagnostics = {topics.PLANNER_STATUS: "planner", topics.SIM_STATUS: "sim", topics.FEEDBACK_STATUS: "feedback"}
     mission = {}
     counts = {}
     raw_states = []
@@ -168,25 +166,20 @@ def read_run(path: str | Path) -> Run:
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
             msg = reader.deserialize(raw, conn.msgtype)
             if conn.topic in (topics.STATE, topics.GROUND_TRUTH):
-                x = np.concatenate([msg.position, msg.velocity, msg.effort])
                 key = "state" if conn.topic == topics.STATE else "truth"
-                out[key].append((from_stamp(msg.header.stamp), x))
+                out[key].append(convert.msg_to_state(msg))
                 if key == "state":
                     raw_states.append(bytes(raw))
             elif conn.topic == topics.COMMAND:
-                out["command"].append((from_stamp(msg.header.stamp), np.asarray(msg.effort), msg.header.frame_id))
+                out["command"].append((*convert.msg_to_command(msg), msg.header.frame_id))
             elif conn.topic == topics.PLAN:
-                out["plans"].append(_plan_from_rosbags(msg))
-            elif conn.topic in (topics.PLANNER_STATUS, topics.SIM_STATUS, topics.FEEDBACK_STATUS):
-                key = {topics.PLANNER_STATUS: "planner", topics.SIM_STATUS: "sim",
-                       topics.FEEDBACK_STATUS: "feedback"}[conn.topic]
-                for status in msg.status:
-                    out[key].append((from_stamp(msg.header.stamp), status.message,
-                                     {kv.key: kv.value for kv in status.values}))
+                out["plans"].append(convert.msg_to_plan(msg))
+            elif conn.topic in diagnostics:
+                t = convert.from_stamp(msg.header.stamp)
+                out[diagnostics[conn.topic]] += [(t, message, values)
+                                                 for _name, _level, message, values in convert.msg_to_diagnostics(msg)]
             elif conn.topic == topics.MISSION:
-                import json
-
-                mission = json.loads(msg.data)
+                mission = convert.msg_to_mission(msg)
 
     def stack(rows, n):
         if not rows:
@@ -198,19 +191,6 @@ def read_run(path: str | Path) -> Run:
     ct, cu = stack(out["command"], 4)
     return Run(st, sx, tt, tx, ct, cu, [r[2] for r in out["command"]], out["plans"], out["planner"], out["sim"],
                out["feedback"], mission, counts, raw_states)
-
-
-def _plan_from_rosbags(msg):
-    """rosbags' deserialized JointTrajectory -> Plan (same rules as convert.msg_to_plan)."""
-    from .convert import from_duration, from_stamp
-    from .types import Plan
-
-    times = np.array([from_duration(p.time_from_start) for p in msg.points])
-    nominal = np.zeros((len(msg.points), 12))
-    for k, p in enumerate(msg.points):
-        nominal[k, 0:4], nominal[k, 4:8] = p.positions, p.velocities
-    u = np.array([p.effort for p in msg.points[:-1]])
-    return Plan(from_stamp(msg.header.stamp) + times[0], round(float(np.diff(times).mean()), 9), u, nominal)
 
 
 def read_mcap_messages(path: str | Path):

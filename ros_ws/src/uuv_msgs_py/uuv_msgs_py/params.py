@@ -64,11 +64,3 @@ def declare_config(node, cls, prefix: str = "", overrides: dict | None = None):
     node.add_on_set_parameters_callback(refuse)
     return config
 
-
-def config_to_yaml_params(config) -> dict:
-    """A dataclass as a params-YAML dict (doubles stay doubles: 1.0, not 1)."""
-    out = {}
-    for f in dataclasses.fields(config):
-        v = getattr(config, f.name)
-        out[f.name] = [float(x) for x in v] if isinstance(v, tuple) else v
-    return out

@@ -6,6 +6,7 @@ After a hard kill, the chunks flushed so far are still readable with the
 """
 from __future__ import annotations
 
+import os
 import signal
 import sys
 
@@ -14,6 +15,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from .bag import Recorder
+from .executors import make_executor, spin_until
 
 
 class RecorderNode(Node):
@@ -43,11 +45,13 @@ def main(args=None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    executor = make_executor(os.environ.get("UUV_EXECUTOR", "events"))
+    executor.add_node(node)
     try:
-        while rclpy.ok() and not stop["flag"]:
-            rclpy.spin_once(node, timeout_sec=0.1)
+        spin_until(executor, done=lambda: stop["flag"])
     finally:
         node.recorder.close()
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

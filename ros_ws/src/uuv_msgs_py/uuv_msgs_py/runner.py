@@ -5,7 +5,7 @@ import os
 import sys
 from typing import Callable
 
-from .executors import make_executor
+from .executors import make_executor, spin_until
 
 
 def run_node(name: str, factory: Callable, args=None, start: Callable | None = None,
@@ -35,9 +35,8 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
     try:
         if start is not None:
             start(node)
-        while rclpy.ok() and not (done is not None and done(node)):
-            executor.spin_once(timeout_sec=0.1)
-        if done is not None:
+        spin_until(executor, done=lambda: done is not None and done(node))
+        if done is not None and rclpy.ok():
             for _ in range(10):  # let the last messages out
                 executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -78,6 +78,14 @@ def publisher(node, msg_type, topic: str):
                                  event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
 
 
+def wall_timer(node, period_s: float, callback, callback_group=None):
+    """A timer on the steady clock: watchdogs and flushes keep wall time under ``use_sim_time`` too."""
+    from rclpy.clock import Clock, ClockType
+
+    return node.create_timer(period_s, callback, callback_group=callback_group,
+                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
 def subscription(node, msg_type, topic: str, callback, callback_group=None, raw: bool = False):
     """A subscription with this topic's QoS and no QoS-event handlers (see :func:`publisher`)."""
     from rclpy.event_handler import SubscriptionEventCallbacks

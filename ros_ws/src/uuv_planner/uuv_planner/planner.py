@@ -13,11 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 from uuv_msgs_py.types import Plan
 
-from uuv_feedback.law import FeedbackLaw, measure
+from uuv_feedback.law import FeedbackLaw
 from uuv_sim.integrate import rollout
 from uuv_sim.model import NUMPY_OPS, ModelParams, output_map
 from uuv_sim.scenario import Scenario
-from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps
+from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps, measure
 
 from .cvar import cvar
 from .evaluation.metrics import signed_clearance
@@ -49,14 +49,8 @@ class Validation:
 
 def closed_loop(plan: Plan, law: FeedbackLaw, models, x0, process, sensing):
     """Roll ``plan`` on ``models`` with the feedback law (numpy, batched)."""
-    n = models.n
-    u_rows = [np.ascontiguousarray(np.broadcast_to(plan.u[:, j][:, None], (plan.steps, n))) for j in range(4)]
-    nominal = plan.nominal
-
-    def policy(k, x):
-        u_ff = [row[k] for row in u_rows]
-        x_ref = [np.full(n, v) for v in nominal[k]]
-        return law.components(u_ff, x_ref, measure(list(x), list(sensing[k])), NUMPY_OPS)
+    def policy(k, x):  # plan entries are scalars shared by all samples: numpy broadcasts them
+        return law.components(plan.u[k], plan.nominal[k], measure(list(x), list(sensing[k])), NUMPY_OPS)
 
     return rollout(x0, policy, models, plan.dt_s, plan.steps, process)
 

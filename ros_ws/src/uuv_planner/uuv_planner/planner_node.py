@@ -94,9 +94,7 @@ class PlannerNode(Node):
         # raw: the stamp is read from the bytes; only a tick's state is deserialized
         topics.subscription(self, JointState, topics.STATE, self._on_state, intake, raw=True)
         topics.subscription(self, MarkerArray, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
-        from rclpy.clock import Clock, ClockType
-
-        self.create_timer(0.05, self._launch, callback_group=intake, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        topics.wall_timer(self, 0.05, self._launch, intake)
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._closing = False

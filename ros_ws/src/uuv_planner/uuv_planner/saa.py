@@ -36,19 +36,21 @@ Engineering (the speed of this module):
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from uuv_msgs_py.types import Plan
 
-from uuv_feedback.law import FeedbackGains, FeedbackLaw, measure
+from uuv_feedback.law import FeedbackGains, FeedbackLaw
 from uuv_sim.integrate import em_step
-from uuv_sim.model import N_INPUT, N_STATE, ModelParams, casadi_ops, output, param_view
+from uuv_sim.model import N_INPUT, N_STATE, ModelParams, casadi_ops, output, param_view, penetration
 from uuv_sim.uncertainty import (
     ModelBatch,
     NoiseConfig,
     ObstacleUncertainty,
+    measure,
     sample_models,
 )
 
@@ -275,11 +277,8 @@ class SaaProblem:
         xs_next = em_step(xs, mu, p_i, dt, ca.vertsplit(dW), ops, params.min_radius_m)
         y_next = output(xs_next, ops)
         energy = dt * sum(m * m for m in mu) / (params.m * params.m)
-        clearance = [
-            obs[3 * j + 2] - ca.sqrt((y_next[0] - obs[3 * j]) ** 2 + (y_next[1] - obs[3 * j + 1]) ** 2)
-            for j in range(Ko)
-        ]
-        collision = ca.mmax(ca.vertcat(*clearance)) if Ko else ca.SX(-1e3)
+        rows = [(obs[3 * j], obs[3 * j + 1], obs[3 * j + 2]) for j in range(Ko)]
+        collision = penetration(y_next[0], y_next[1], rows, ops) if Ko else ca.SX(-1e3)
         sample_step = ca.Function(
             "sample_step",
             [x, x_nom, u, xi, dW, nz, obs, dt],
@@ -333,24 +332,19 @@ class SaaProblem:
         U_steps = ca.mtimes(U, syms["knots"])
         x_nom_traj = nominal_roll(syms["x0"], U_steps, syms["dt"])  # x_1 .. x_S
         x_nom_prev = ca.horzcat(syms["x0"], x_nom_traj[:, : S - 1])
-        energies, sups, sq_errs, sups_b = [], [], [], []
-        for i in range(N):
-            cols = slice(i * S, (i + 1) * S)
-            o = sample_terms(
-                syms["x0"], x_nom_prev, U_steps, syms["xi"][:, i], syms["dW"][:, cols], syms["nz"][:, cols],
-                syms["obs"][:, i], syms["dt"], syms["active"], syms["y_d"],
-            )
-            energies.append(o[0])
-            sups.append(o[1])
-            sq_errs.append(o[2])
-            if seabed is not None:
-                sups_b.append(o[4])
-        sups = ca.vertcat(*sups)
+        # sample i's rollout inputs; its noise sits in columns i*S .. i*S + S - 1
+        rollouts = [
+            (syms["x0"], x_nom_prev, U_steps, syms["xi"][:, i], syms["dW"][:, i * S:(i + 1) * S],
+             syms["nz"][:, i * S:(i + 1) * S], syms["obs"][:, i], syms["dt"])
+            for i in range(N)
+        ]
+        terms = [sample_terms(*args, syms["active"], syms["y_d"]) for args in rollouts]
+        energies, sq_errs, exact = ([o[j] for o in terms] for j in (0, 2, 3))
+        sups = ca.vertcat(*(o[1] for o in terms))
+        sups_b = ca.vertcat(*(o[4] for o in terms)) if seabed is not None else ca.MX(0)
         objective = sum(energies) / N
         d_final = output(ca.vertsplit(x_nom_traj[:, S - 1]), ops)[1]
-        risks = [sups] + ([ca.vertcat(*sups_b)] if seabed is not None else [])
-        if seabed is not None:
-            sups_b = risks[1]
+        risks = [sups] + ([sups_b] if seabed is not None else [])
         g = [sum(sq_errs) / N, config.min_final_depth_m - d_final]
         if self.epigraph:
             for (s_j, z_j), risk in zip(aux, risks):
@@ -379,7 +373,7 @@ class SaaProblem:
             "ipopt.acceptable_iter": 5,
             "ipopt.max_iter": config.max_iter,
             "ipopt.max_wall_time": config.max_wall_time_s,
-            "ipopt.print_level": int(__import__("os").environ.get("UUV_IPOPT_PRINT", "0")),
+            "ipopt.print_level": int(os.environ.get("UUV_IPOPT_PRINT", "0")),
             "ipopt.sb": "yes",
             "print_time": False,
             "error_on_fail": False,
@@ -405,19 +399,8 @@ class SaaProblem:
         self._n_g = nlp.size1_out("g")
         self._n_cvar = n_cvar
         # diagnostics evaluated at a solution: sample rows and trajectories
-        self._terms = ca.Function("terms", [w, p], [sups, ca.vertcat(*[o for o in sq_errs]),
-                                                     sups_b if seabed is not None else ca.MX(0)])
-        exact = [
-            sample_terms(syms["x0"], x_nom_prev, U_steps, syms["xi"][:, i], syms["dW"][:, i * S:(i + 1) * S],
-                         syms["nz"][:, i * S:(i + 1) * S], syms["obs"][:, i], syms["dt"], syms["active"],
-                         syms["y_d"])[3]
-            for i in range(N)
-        ]
-        trajs = [
-            sample_trajectory(syms["x0"], x_nom_prev, U_steps, syms["xi"][:, i], syms["dW"][:, i * S:(i + 1) * S],
-                              syms["nz"][:, i * S:(i + 1) * S], syms["obs"][:, i], syms["dt"])
-            for i in range(N)
-        ]
+        self._terms = ca.Function("terms", [w, p], [sups, ca.vertcat(*sq_errs), sups_b])
+        trajs = [sample_trajectory(*args) for args in rollouts]
         self._report = ca.Function(
             "report", [w, p], [U_steps, x_nom_traj, ca.horzcat(*trajs), ca.vertcat(*exact), objective]
         )

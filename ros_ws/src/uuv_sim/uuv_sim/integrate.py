@@ -333,6 +333,22 @@ def _native_substeps(substeps: int, h: float, min_radius_m: float):
     return NativeFunction(compiled_substeps(h, substeps, min_radius_m))
 
 
+def run_plant(plant: HybridPlant, policy: Callable[[int, np.ndarray], np.ndarray], steps: int, dt_s: float):
+    """Drive ``plant`` for ``steps`` steps of ``dt_s``, holding ``u = policy(k, x)`` over each.
+
+    ``x`` is the true state ``(n, 12)``; the policy measures it as it likes.
+    Returns ``(states (n, steps + 1, 12), total PlantEvents)``.
+    """
+    n = plant.models.n
+    states = [plant.state.reshape(n, N_STATE)]
+    totals = np.zeros((3, n), dtype=int)
+    for k in range(steps):
+        ev = plant.advance(policy(k, states[-1]), dt_s)
+        totals += np.stack([ev.slack_onsets, ev.retensions, ev.end_stops])
+        states.append(plant.state.reshape(n, N_STATE))
+    return np.stack(states, axis=1), PlantEvents(*totals)
+
+
 def simulate_open_loop(
     x0: np.ndarray,
     u: np.ndarray,
@@ -346,11 +362,6 @@ def simulate_open_loop(
 
     Returns ``(states (n, steps + 1, 12), total PlantEvents)``.
     """
+    u = np.asarray(u, dtype=float)
     plant = HybridPlant(models, x0, noise, rng, physics_dt_s)
-    states = [plant.state.reshape(-1, N_STATE)]
-    totals = np.zeros((3, models.n), dtype=int)
-    for uk in np.asarray(u, dtype=float):
-        ev = plant.advance(uk, dt_s)
-        totals += np.stack([ev.slack_onsets, ev.retensions, ev.end_stops])
-        states.append(plant.state.reshape(-1, N_STATE))
-    return np.stack(states, axis=1), PlantEvents(*totals)
+    return run_plant(plant, lambda k, x: u[k], len(u), dt_s)

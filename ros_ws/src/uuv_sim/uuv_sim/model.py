@@ -38,18 +38,20 @@ class Ops(NamedTuple):
     minimum: Callable[[Any, Any], Any]
     where: Callable[[Any, Any, Any], Any]
     logical_and: Callable[[Any, Any], Any]
+    hypot: Callable[[Any, Any], Any]
 
 
-NUMPY_OPS = Ops(np.sin, np.cos, np.exp, np.log1p, np.maximum, np.minimum, np.where, np.logical_and)
+NUMPY_OPS = Ops(np.sin, np.cos, np.exp, np.log1p, np.maximum, np.minimum, np.where, np.logical_and, np.hypot)
 SCALAR_OPS = Ops(math.sin, math.cos, math.exp, math.log1p, max, min, lambda c, a, b: a if c else b,
-                 lambda a, b: a and b)
+                 lambda a, b: a and b, math.hypot)
 
 
 def casadi_ops() -> Ops:
     """The CasADi backend (imported lazily: the simulator does not need CasADi)."""
     import casadi as ca
 
-    return Ops(ca.sin, ca.cos, ca.exp, ca.log1p, ca.fmax, ca.fmin, ca.if_else, ca.logic_and)
+    return Ops(ca.sin, ca.cos, ca.exp, ca.log1p, ca.fmax, ca.fmin, ca.if_else, ca.logic_and,
+               lambda a, b: ca.sqrt(a ** 2 + b ** 2))
 
 
 @dataclass(frozen=True)
@@ -227,6 +229,20 @@ def output(s: Sequence, ops: Ops) -> list:
     """``y = (x, d, X)``: UUV horizontal position and depth, USV position [m]."""
     theta, r, X = s[0], s[1], s[3]
     return [X - r * ops.sin(theta), r * ops.cos(theta), X]
+
+
+def penetration(x, d, obstacles: Sequence[Sequence], ops: Ops):
+    """The paper's collision function C: how deep ``(x, d)`` is in the nearest obstacle [m].
+
+    ``max_k (a_k - |(x, d) - (x_k, d_k)|)`` over ``obstacles``, rows
+    ``(x_k, d_k, a_k)`` of components (broadcast against ``x`` and ``d``);
+    ``> 0`` inside, ``-C`` is the clearance. ``-inf`` without obstacles.
+    """
+    depth = -math.inf
+    for k, (x_k, d_k, a_k) in enumerate(obstacles):
+        into = a_k - ops.hypot(x - x_k, d - d_k)
+        depth = into if k == 0 else ops.maximum(depth, into)
+    return depth
 
 
 def smooth_ramp(z, width: float, ops: Ops):

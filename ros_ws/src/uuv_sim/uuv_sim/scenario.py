@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import ModelParams, rest_state
+from .model import SCALAR_OPS, ModelParams, penetration, rest_state
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,7 @@ def horizon_s(start_y, target_y, ranges: ScenarioRanges = ScenarioRanges()) -> f
 
 def clearance_m(point, obstacle) -> float:
     """Distance from ``point (x, d)`` to the obstacle's surface [m] (negative inside)."""
-    return math.hypot(point[0] - obstacle[0], point[1] - obstacle[1]) - obstacle[2]
+    return -penetration(point[0], point[1], [obstacle], SCALAR_OPS)
 
 
 def generate(seed: int, n_obstacles: int = 1, ranges: ScenarioRanges = ScenarioRanges()) -> Scenario:

@@ -109,11 +109,8 @@ class SimNode(Node):
         wall-paced stepping thread.
         """
         if self.node_cfg.lockstep:
-            from rclpy.clock import Clock as RosClock, ClockType
-
             self._deadline = time.monotonic() + self.node_cfg.peer_timeout_s
-            self._watchdog = self.create_timer(0.02, self._lockstep_watchdog, callback_group=self._group,
-                                               clock=RosClock(clock_type=ClockType.STEADY_TIME))
+            self._watchdog = topics.wall_timer(self, 0.02, self._lockstep_watchdog, self._group)
             return
         self._thread = threading.Thread(target=self._run_realtime, name="uuv_sim_stepper", daemon=True)
         self._thread.start()

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .integrate import HybridPlant, PlantEvents
-from .model import ModelParams, output_map
+from .model import SCALAR_OPS, ModelParams, output_map, penetration
 from .scenario import Scenario, generate
-from .uncertainty import NoiseConfig, ObstacleUncertainty, sample_models
+from .uncertainty import NoiseConfig, ObstacleUncertainty, measure, sample_models
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,7 @@ class Simulation:
         self.config = config
         self.scenario = generate(config.seed) if scenario is None else scenario
         self.params = params
-        self.prior = ObstacleUncertainty(obstacle_uncertainty.position_halfwidth_m, obstacle_uncertainty.size_rel)
+        self.prior = obstacle_uncertainty
         self.rng = np.random.default_rng(config.plant_seed)
         self.truth = sample_models(self.rng, 1, config.eps, self.scenario.obstacle_array, params,
                                    obstacle_uncertainty)
@@ -86,17 +86,13 @@ class Simulation:
 
     def measured_state(self) -> np.ndarray:
         """The state with sensor noise on (q, q_dot), as the feedback and planner see it."""
-        x = self.plant.state
-        std = self.config.sensing_noise_std * math.sqrt(self.config.state_period_s)
-        x[:8] += std * self.rng.standard_normal(8)
-        return x
+        noise = self.noise.sensing_noise(self.rng, 1, 1, self.config.state_period_s)[0, :, 0]
+        return np.array(measure(self.plant.state, noise))
 
     def clearance_m(self) -> float:
+        """Distance of the UUV to the nearest true obstacle's surface [m] (inf without obstacles)."""
         y = output_map(self.plant.state)
-        ob = self.true_obstacles
-        if ob.size == 0:
-            return math.inf
-        return float(np.min(np.hypot(y[0] - ob[:, 0], y[1] - ob[:, 1]) - ob[:, 2]))
+        return -float(penetration(y[0], y[1], self.true_obstacles, SCALAR_OPS))
 
     def estimate_fraction(self) -> float:
         """How much of the prior error and uncertainty remains, in [min_fraction, 1]."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 
@@ -76,6 +77,18 @@ class NoiseConfig:
     def sensing_noise(self, rng: np.random.Generator, steps: int, n: int, dt_s: float) -> np.ndarray:
         """Measurement noise on ``(q, q_dot)`` at each step, shape ``(steps, 8, n)``."""
         return self.sensing_std * math.sqrt(dt_s) * rng.standard_normal((steps, 8, n))
+
+
+def measure(x: Sequence, noise: Sequence | None) -> list:
+    """The state as the feedback sees it: ``(q, q_dot)`` plus sensing noise (8 components).
+
+    Component-wise (floats, numpy rows or CasADi symbols): the simulator's
+    sensor, the campaign's and the planner's sampled closed loops all measure
+    through this.
+    """
+    if noise is None:
+        return list(x)
+    return [x[j] + noise[j] for j in range(8)] + list(x[8:])
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from uuv_sim.model import ModelParams, casadi_ops, output, taut_rhs
+from uuv_sim.model import NUMPY_OPS, ModelParams, casadi_ops, output, penetration, taut_rhs
 from uuv_sim.scenario import Scenario
 
 
@@ -135,10 +135,13 @@ class CbfModel:
         lgh = ca.jacobian(hdot, u)
         lfh = ca.substitute(hdot, u, ca.DM.zeros(4))
         self.fn = ca.Function("cbf", [x, ob], [h, lfh, lgh])
+        self._mapped: dict[int, object] = {}  # batch size -> fn mapped over it, built once
 
     def __call__(self, x: np.ndarray, ob: np.ndarray):
         n = x.shape[0]
-        h, lfh, lgh = self.fn.map(n)(x.T, np.broadcast_to(np.asarray(ob).reshape(3, 1), (3, n)))
+        if n not in self._mapped:
+            self._mapped[n] = self.fn.map(n)
+        h, lfh, lgh = self._mapped[n](x.T, np.broadcast_to(np.asarray(ob).reshape(3, 1), (3, n)))
         # map concatenates horizontally: L_g h of plant i is columns 4i .. 4i + 3
         return np.asarray(h).ravel(), np.asarray(lfh).ravel(), np.asarray(lgh).reshape(n, 4)
 
@@ -213,14 +216,14 @@ class AStarPidCbf:
         nx, nd = int(size[0] / cfg.grid_m) + 1, int(size[1] / cfg.grid_m) + 1
         gx = origin[0] + cfg.grid_m * np.arange(nx)[:, None]
         gd = origin[1] + cfg.grid_m * np.arange(nd)[None, :]
-        blocked = (gd <= 0.1) | (gd >= cfg.seabed_depth_m) | np.zeros((nx, nd), bool)
-        for x_o, d_o, a_o in self.obstacles:
-            blocked |= np.hypot(gx - x_o, gd - d_o) < a_o + cfg.clearance_m
+        inflated = [(x_o, d_o, a_o + cfg.clearance_m) for x_o, d_o, a_o in self.obstacles]
+        blocked = np.zeros((nx, nd), bool) | (gd <= 0.1) | (gd >= cfg.seabed_depth_m)
+        blocked |= penetration(gx, gd, inflated, NUMPY_OPS) > 0.0
 
         def free(p, q):
             pts = np.linspace(p, q, max(2, int(math.hypot(q[0] - p[0], q[1] - p[1]) / (cfg.grid_m / 2))))
-            return all(math.hypot(a - o[0], b - o[1]) >= o[2] + cfg.clearance_m and b > 0.1
-                       for a, b in pts for o in self.obstacles)
+            return bool(np.all(penetration(pts[:, 0], pts[:, 1], inflated, NUMPY_OPS) <= 0.0)
+                        and np.all(pts[:, 1] > 0.1))
 
         raw = astar((x0, d0), (xd, dd), blocked, origin, cfg.grid_m)
         self.path = prune(raw, free)

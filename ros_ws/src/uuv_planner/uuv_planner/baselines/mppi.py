@@ -7,7 +7,7 @@ Euler–Maruyama step), scored, and averaged with weights
 applied, and it is shifted by one step as the next warm start. All plants and
 samples form one numpy batch. Cost (the authors' code): state weight Q on
 ``y - y_d``, terminal weight P, input weight R = I/m², a penalty for being
-inside the expected obstacle.
+inside an expected obstacle.
 """
 from __future__ import annotations
 
@@ -17,8 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uuv_sim.integrate import open_loop, rollout
-from uuv_sim.model import ModelParams, output
-from uuv_sim.model import NUMPY_OPS
+from uuv_sim.model import NUMPY_OPS, ModelParams, output, penetration
 from uuv_sim.scenario import Scenario
 from uuv_sim.uncertainty import ModelBatch
 
@@ -34,7 +33,7 @@ class MppiConfig:
         lambda_: temperature of the importance weights [cost units].
         noise_std_n: exploration std per input (u_theta, u_r, u_l, u_X) [N].
         q_weight, p_weight: running and terminal weights on |y - y_d|² [1/m²].
-        collision_penalty: cost per step inside the expected obstacle.
+        collision_penalty: cost per step inside an expected obstacle.
         smoothing: width of the moving average over the mean sequence [steps].
         noise_hold_steps: each perturbation is held this many steps. White
             noise at 20 Hz is averaged away by the 0.1-1 s actuator lags, so the
@@ -92,9 +91,8 @@ class Mppi:
         err2 = np.sum((y - self.target[:, None, None]) ** 2, axis=0)  # (H+1, B)
         cost = cfg.q_weight * err2[1:-1].sum(axis=0) * cfg.dt_s + cfg.p_weight * err2[-1]
         cost += np.sum(us ** 2, axis=(0, 1)) / self.params.m ** 2 * cfg.dt_s
-        for x_o, d_o, a_o in self.obstacles:
-            inside = np.hypot(y[0, 1:] - x_o, y[1, 1:] - d_o) < a_o
-            cost += cfg.collision_penalty * inside.sum(axis=0)
+        inside = penetration(y[0, 1:], y[1, 1:], self.obstacles, NUMPY_OPS) > 0.0
+        cost += cfg.collision_penalty * np.sum(inside, axis=0)
         return np.where(np.isfinite(cost), cost, np.inf)
 
     def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:

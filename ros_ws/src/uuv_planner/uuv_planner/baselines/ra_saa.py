@@ -36,6 +36,7 @@ class RaSaa:
         planner = Planner(scenario, self.config, self.eps, rng, self.params)
         self.result = planner.plan(scenario.initial_state(self.params), 0.0, warm=False)
         self.plan = self.result.plan
+        self.hold = scenario.initial_state(self.params)  # the start, at rest
         self.offline_time_s = time.perf_counter() - t0
         self.online_time_s = 0.0
 
@@ -43,7 +44,7 @@ class RaSaa:
         t0 = time.perf_counter()
         x = np.asarray(x, dtype=float).reshape(-1, 12)
         if self.plan is None:  # no plan at all: hold the start (the safe fallback)
-            u = self.law(self.params.gravity_trim(), np.broadcast_to(x[0], x.shape), x)
+            u = self.law(self.params.gravity_trim(), np.broadcast_to(self.hold, x.shape), x)
         else:
             u_ff, x_nom = self.plan.sample(t_s)
             u = self.law(np.broadcast_to(u_ff, (x.shape[0], 4)), np.broadcast_to(x_nom, x.shape), x)

@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from uuv_sim.integrate import HybridPlant
-from uuv_sim.model import ModelParams
+from uuv_sim.integrate import HybridPlant, run_plant
+from uuv_sim.model import ModelParams, join, split
 from uuv_sim.scenario import generate
-from uuv_sim.uncertainty import NoiseConfig, sample_models
+from uuv_sim.uncertainty import NoiseConfig, measure, sample_models
 
 from .metrics import run_metrics
 
@@ -83,16 +83,14 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     steps = scenario.steps(dt_s)
     sensing = noise.sensing_noise(sensing_rng, steps, models, dt_s)  # (steps, 8, n)
     trim = params.gravity_trim()
-    states = [plant.state.reshape(models, 12)]
-    for k in range(steps):
-        measured = plant.state.reshape(models, 12)
-        measured[:, :8] += sensing[k].T
-        u = np.asarray(controller.command(k, k * dt_s, measured), dtype=float)
-        bad = ~np.all(np.isfinite(u), axis=1)
-        u[bad] = trim  # a controller that fails for a plant leaves it at trim (counted below)
-        plant.advance(u, dt_s)
-        states.append(plant.state.reshape(models, 12))
-    states = np.stack(states, axis=1)  # (n, steps + 1, 12)
+
+    def policy(k: int, x: np.ndarray) -> np.ndarray:
+        measured = join(measure(split(x), split(sensing[k].T)))
+        u = np.array(controller.command(k, k * dt_s, measured), dtype=float)
+        u[~np.all(np.isfinite(u), axis=1)] = trim  # a controller that fails for a plant leaves it at trim
+        return u
+
+    states, _ = run_plant(plant, policy, steps, dt_s)  # (n, steps + 1, 12)
     times = dt_s * np.arange(steps + 1)
     rows = [run_metrics(times, states[j], scenario.target_y, plants.obstacles[j]).as_dict() for j in range(models)]
     out = {

@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from uuv_sim.model import output_map
+from uuv_sim.model import NUMPY_OPS, output_map, penetration
 
 
 def final_error_m(states: np.ndarray, target_y) -> float:
@@ -25,9 +25,8 @@ def signed_clearance(y: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     ob = np.asarray(obstacles, dtype=float)
     if ob.shape[-2] == 0:
         return np.full(y.shape[:-1], -math.inf)
-    dx = y[..., None, 0] - ob[..., 0]
-    dd = y[..., None, 1] - ob[..., 1]
-    return (ob[..., 2] - np.hypot(dx, dd)).max(axis=-1)
+    rows = [(ob[..., k, 0], ob[..., k, 1], ob[..., k, 2]) for k in range(ob.shape[-2])]
+    return np.asarray(penetration(y[..., 0], y[..., 1], rows, NUMPY_OPS))
 
 
 def clearance_m(states: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
