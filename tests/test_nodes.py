@@ -124,6 +124,22 @@ def test_a_planner_killed_mid_mission_leaves_safe_hold_and_a_readable_bag(tmp_pa
     assert np.max(speed) < 2.0 and speed[hold][-1] < speed[hold][0] + 0.05  # bounded, settling
 
 
+def test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds(tmp_path, monkeypatch):
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.planner import Planner
+
+    def broken(self, x, t_s=0.0, warm=True):
+        raise RuntimeError("solver bug")
+
+    monkeypatch.setattr(Planner, "plan", broken)
+    live = _mission(tmp_path / "bag")
+    run = read_run(tmp_path / "bag")
+    statuses = [values["status"] for _t, _msg, values in run.planner]
+    assert statuses == ["failed"] * 10  # ticks 0..9 s, each answered, so the lockstep never stalled
+    assert live["command_timeouts"] == 0 and live["planner_wait_s"] < 5.0  # never declared dead
+    assert set(live["modes"]) == {"hold:no-plan"} and np.all(np.isfinite(run.commands))
+
+
 def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
     import rclpy
     from rclpy.context import Context

@@ -99,10 +99,9 @@ class PlannerNode(Node):
         self._wake = threading.Event()
         self._closing = False
         self._worker = threading.Thread(target=self._work, name="uuv_planner_solve", daemon=True)
-        self._request: tuple | None = None  # (tick, state stamp, state, wall time taken) until solved
+        self._request: tuple | None = None  # (tick, state stamp, state, wall time taken) until answered
+        self._job: tuple | None = None  # (tick, state, estimate or None) handed to the worker
         self._estimates: list[tuple[float, convert.ObstacleEstimate]] = []  # by stamp, the last few
-        self._estimate = None  # the one the tick in hand plans on: (obstacles, uncertainty) or None (prior)
-        self._solving = False
         self._next_tick: float | None = 0.0
         self.solve_times_s: list[float] = []
         self.results: list[dict] = []
@@ -120,18 +119,17 @@ class PlannerNode(Node):
             self._wake.clear()
             if self._closing:
                 return
+            with self._lock:
+                job = self._job
+            if job is None:
+                continue
             try:
-                self._solve()
+                self._solve(*job)
             except Exception as exc:  # noqa: BLE001 - a solver bug must not kill the node silently
                 self.get_logger().error(f"planning failed: {exc!r}")
-                with self._lock:
-                    tick = self._request[0] if self._request is not None else None
-                    next_tick = None if tick is None else self._schedule_after(tick)
-                    self._request, self._solving, self._next_tick = None, False, next_tick
-                if tick is not None:  # the tick is still answered, so nobody waits for it
-                    self._pub_status.publish(convert.diagnostics_msg("uuv_planner", "error", f"failed: {exc!r}", {
-                        "tick_s": tick, "next_tick_s": -1.0 if next_tick is None else next_tick,
-                        "plan_t0_s": -1.0, "status": "failed", "reason": repr(exc)}, tick))
+                # the tick is still answered, so nobody waits for it
+                self._answer(job[0], "error", f"failed: {exc!r}",
+                             {"plan_t0_s": -1.0, "status": "failed", "reason": repr(exc)})
 
     def _schedule_after(self, tick: float) -> float | None:
         nxt = round(tick + self.cfg.period_s, 9)
@@ -168,7 +166,7 @@ class PlannerNode(Node):
     def _launch(self) -> None:
         """Hand the tick's state to the solver once the estimate in force at it is here."""
         with self._lock:
-            if self._request is None or self._solving:
+            if self._request is None or self._job is not None:
                 return
             tick, t, x, since = self._request
             waited = time.monotonic() - since
@@ -178,19 +176,13 @@ class PlannerNode(Node):
             if waited > self.cfg.estimate_wait_s:
                 self.get_logger().warning(f"tick {tick:.2f} s: no obstacle estimate for t = {t:.3f} s within "
                                           f"{self.cfg.estimate_wait_s} s; planning on the newest one held")
-            self._estimate = None if est is None else (est.obstacles, ObstacleUncertainty(
-                est.position_halfwidth_m, est.size_rel))
-            self._solving = True
+            self._job = (tick, x, est)
         self._wake.set()
 
-    def _solve(self) -> None:
-        with self._lock:
-            request, estimate = self._request, self._estimate
-        if request is None or self._closing:
-            return
-        tick, _, x, _ = request
+    def _solve(self, tick: float, x, estimate: convert.ObstacleEstimate | None) -> None:
         if estimate is not None:
-            self.planner.update_obstacles(*estimate)
+            self.planner.update_obstacles(estimate.obstacles, ObstacleUncertainty(
+                estimate.position_halfwidth_m, estimate.size_rel))
         wall0 = time.perf_counter()
         result = self.planner.plan(x, tick)
         wall = time.perf_counter() - wall0
@@ -200,23 +192,24 @@ class PlannerNode(Node):
         if publish:
             self._pub_plan.publish(convert.plan_to_msg(result.plan))
             self._pub_path.publish(convert.path_msg(output_map(result.plan.nominal), tick))
-        next_tick = self._schedule_after(tick)
         level = "ok" if publish else ("warn" if result.plan is not None else "error")
         message = ("plan published" if publish else
                    f"{'late' if late else result.status}: keeping the last feasible plan in force")
-        values = {
-            "tick_s": tick, "next_tick_s": -1.0 if next_tick is None else next_tick,
+        self._answer(tick, level, message, {
             "plan_t0_s": tick if publish else -1.0, "status": result.status, "reason": result.reason,
             "method": result.method, "solve_time_s": wall, "iterations": result.iterations,
             "cvar_m": _num(result.cvar_m), "objective": _num(result.objective),
             "terminal_mean_sq_error_m2": _num(result.terminal_mean_sq_error_m2), "late": late,
-        }
+        })
+
+    def _answer(self, tick: float, level: str, message: str, values: dict) -> None:
+        """Publish the tick's status (naming the next tick) and take the next tick's state."""
+        next_tick = self._schedule_after(tick)
+        values = {"tick_s": tick, "next_tick_s": -1.0 if next_tick is None else next_tick, **values}
         self.results.append(values)
         self._pub_status.publish(convert.diagnostics_msg("uuv_planner", level, message, values, tick))
         with self._lock:
-            self._next_tick = next_tick
-            self._request = None
-            self._solving = False
+            self._next_tick, self._request, self._job = next_tick, None, None
 
 
 def _num(v: float) -> float:

@@ -275,7 +275,6 @@ class HybridPlant:
             self._x = x0.reshape(-1, N_STATE)[0].copy()
             self._p_vec = np.array(self._p, dtype=float)
             self._slack = False
-            self._compiled: dict[tuple[int, float], object] = {}
         else:
             self._p = models.view()
             self._s = list(np.broadcast_to(x0.reshape(-1, N_STATE).T, (N_STATE, models.n)).copy())
@@ -313,10 +312,7 @@ class HybridPlant:
         return PlantEvents(*counts)
 
     def _advance_single(self, u: np.ndarray, substeps: int, h: float) -> PlantEvents:
-        key = (substeps, round(h, 12))
-        step = self._compiled.get(key)
-        if step is None:
-            step = self._compiled[key] = _native_substeps(*key, self.min_radius_m)
+        step = _native_substeps(substeps, round(h, 12), self.min_radius_m)  # built once per process
         # drawn substep by substep, component by component (the batch's order)
         dW = (self._std * self.rng.standard_normal((substeps, 4))).T if self._std.any() else np.zeros((4, substeps))
         xs, slack, _, _, events = step(self._x, float(self._slack), self._p_vec, u, dW)
