@@ -31,6 +31,7 @@ TARGETS: dict[str, tuple[str, float]] = {
     "plan_warm_median_s": ("<=", 0.5),
     "plan_peak_rss_mb": ("<=", 1500.0),
     "mission_lockstep_rtf": (">=", 5.0),
+    "mission_realtime_wall_over_sim": ("<=", 1.2),  # the old test: within 20 % of the wall clock
     "feedback_latency_p99_ms": ("<=", 2.0),
     "mppi_strong_rate_hz": (">=", 20.0),
     "campaign_paper_scale_estimate_s": ("<=", 3600.0),
@@ -181,7 +182,8 @@ def bench_mission(args) -> dict:
     SingleThreadedExecutor. ``mission_lockstep_rtf_with_planner`` keeps the
     wait in. ``feedback_latency_p99_ms``: state in to command out inside the
     feedback node (conversion, law, publish). ``planner_replan_median_s``:
-    solve time per tick in the node.
+    solve time per tick in the node. ``mission_realtime_wall_over_sim``: wall
+    seconds per simulated second of a real-time mission (seed 5); 1.0 is exact.
     """
     import tempfile
     from pathlib import Path
@@ -204,6 +206,8 @@ def bench_mission(args) -> dict:
 
     runs = missions("events", 3)
     single = missions("single", 1)
+    with tempfile.TemporaryDirectory() as tmp:  # real time: how closely the wall clock is kept (issue 9 moved it here)
+        realtime = run_in_process(MissionOptions(bag=Path(tmp) / "bag", seed=5, plant_seed=3, realtime=True))
     live = runs[0]
     solves = np.concatenate([r["planner_solve_times_s"] for r in runs])
     latencies = np.concatenate([r["feedback_latencies_s"] for r in runs])
@@ -218,6 +222,7 @@ def bench_mission(args) -> dict:
         "feedback_latency_median_ms": float(np.median(latencies) * 1e3),
         "planner_replan_median_s": float(np.median(solves)),
         "planner_replan_max_s": float(np.max(solves)),
+        "mission_realtime_wall_over_sim": realtime["sim_wall_s"] / realtime["t_end_s"],
     }
 
 

@@ -1,11 +1,8 @@
-"""The baselines reach targets, the CBF keeps its barrier, the statistics agree with scipy."""
+"""The baselines reach targets and the CBF keeps its barrier."""
 import numpy as np
-import pytest
-from scipy import stats
 
 from uuv_planner.baselines import AStarPidCbf, Mppi, MppiConfig
 from uuv_planner.baselines.astar_cbf import CbfModel
-from uuv_planner.evaluation.stats import one_sided_ttest
 from uuv_sim.integrate import HybridPlant
 from uuv_sim.model import ModelParams, output_map
 from uuv_sim.scenario import Scenario
@@ -83,16 +80,3 @@ def closed_loop_keep(ctrl, sc):
         plant.advance(ctrl.command(k, k * 0.05, plant.state.reshape(1, 12)), 0.05)
         states.append(plant.state.reshape(1, 12))
     return np.stack(states, axis=1)
-
-
-@pytest.mark.parametrize("shift", [0.0, 0.3, 1.0, -0.5])
-def test_one_sided_ttest_agrees_with_scipy(rng, shift):
-    a = rng.normal(size=30)
-    b = rng.normal(loc=shift, size=25)
-    expected = stats.ttest_ind(a, b, equal_var=True, alternative="less").pvalue
-    assert one_sided_ttest(a, b) == pytest.approx(expected, rel=1e-12)
-    # direction: a clearly lower is significant, clearly higher is not
-    assert one_sided_ttest(a - 5, b) < 0.05 < one_sided_ttest(a + 5, b)
-    # degenerate: both constant (e.g. no collisions anywhere)
-    assert one_sided_ttest(np.zeros(5), np.zeros(5)) == 1.0
-    assert one_sided_ttest(np.zeros(5), np.ones(5)) == 0.0

@@ -11,6 +11,7 @@ from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campa
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = CampaignConfig(locations=2, models=3, eps=(0.2,))
+pytestmark = pytest.mark.slow  # every test here runs (or shares) the 24-cell campaign: ~20-45 s
 
 
 def numbers(summary):
@@ -34,10 +35,15 @@ def test_tiny_campaign_is_complete(tiny):
         assert all(np.isfinite(cell["final_error_m"])) and all(v > 0 for v in cell["energy_n2s"])
     rows = (out / "results.csv").read_text().strip().splitlines()
     assert len(rows) == 1 + 4 * 2 * 3
-    fb = next(r for r in summary["rows"] if r["method"] == "ra-saa-fb")
-    assert fb["collision_mean"] <= 0.5 and fb["final_error_m_mean"] < 1.0
-    for r in summary["rows"]:
-        if r["method"] != "ra-saa-fb":
+    rows = {r["method"]: r for r in summary["rows"]}
+    fb = rows["ra-saa-fb"]
+    # measured on these 6 plants: 0.51 m, no collision, 6.0e6 N²s; the others 0.73-1.62 m and 1.3e7-1.9e7 N²s
+    assert fb["collision_mean"] == 0.0 and fb["final_error_m_mean"] < 0.6
+    assert all(fb["energy_n2s_mean"] < 0.7 * r["energy_n2s_mean"] for m, r in rows.items() if m != "ra-saa-fb")
+    for m, r in rows.items():
+        cells = [json.loads(cell_file(out, m, 0.2, loc).read_text()) for loc in range(2)]
+        assert r["final_error_m_mean"] == pytest.approx(np.mean([np.mean(c["final_error_m"]) for c in cells]))
+        if m != "ra-saa-fb":
             assert 0.0 <= r["final_error_m_p"] <= 1.0
 
 
@@ -52,7 +58,6 @@ def test_a_killed_campaign_resumes_without_redoing_cells(tiny, tmp_path):
     assert numbers(resumed) == numbers(ref)  # and the same numbers as one uninterrupted run
 
 
-@pytest.mark.slow
 def test_dask_gives_the_same_numbers_as_the_local_pool(tiny, tmp_path):
     from dask.distributed import Client, LocalCluster
 

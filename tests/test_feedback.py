@@ -122,3 +122,40 @@ def test_state_messages_are_validated():
     from rclpy.serialization import serialize_message
 
     assert convert.raw_header_stamp_s(serialize_message(convert.state_to_msg(x, 12.345))) == pytest.approx(12.345)
+
+
+def ramp_plan(t0=2.0, steps=10, dt=0.1):
+    u = np.zeros((steps, 4))
+    u[:, 2] = np.arange(steps)  # u_k = k on the winch
+    nominal = np.tile(rest_state((0.0, 3.0, 0.0)), (steps + 1, 1))
+    nominal[:, 3] = np.arange(steps + 1) * 10.0  # X_k = 10 k
+    return Plan(t0, dt, u, nominal)
+
+
+def test_plan_sampling_holds_the_feedforward_and_interpolates_the_nominal():
+    plan = ramp_plan()
+    for t, k, X in ((2.0, 0, 0.0), (2.05, 0, 5.0), (2.1, 1, 10.0), (2.149, 1, 14.9), (2.95, 9, 95.0)):
+        u_ff, x_nom = plan.sample(t)
+        assert u_ff[2] == k, (t, u_ff)  # zero-order hold: the step's own input, not the next one's
+        assert x_nom[3] == pytest.approx(X, abs=1e-9)
+    # outside the plan both are held at its ends
+    assert plan.sample(1.0)[0][2] == 0 and plan.sample(1.0)[1][3] == 0.0
+    assert plan.sample(3.5)[0][2] == 9 and plan.sample(3.5)[1][3] == 100.0
+    assert plan.t_end_s == pytest.approx(3.0) and np.allclose(plan.times_s, 2.0 + 0.1 * np.arange(11))
+    # the warm-start shift takes the input in force at each new step's midpoint
+    assert plan.shifted_inputs(2.3, 4)[:, 2].tolist() == [3, 4, 5, 6]
+    assert plan.shifted_inputs(2.85, 3)[:, 2].tolist() == [8, 9, 9]
+
+
+def test_tracking_commands_are_the_law_on_the_plan_at_the_state_time():
+    """The command of each state is computed from that state and that instant, nothing else."""
+    plan = ramp_plan(t0=0.0)
+    tr = PlanTracker(TrackerConfig(activation_latency_s=0.0))
+    tr.offer(plan, 0.0)
+    law = FeedbackLaw()
+    rng = np.random.default_rng(3)
+    for t in (0.05, 0.31, 0.77):
+        x = rest_state((0.1, 3.2, 0.0)) + rng.normal(0.0, 0.01, 12)
+        u, mode = tr.command(x, t)
+        u_ff, x_nom = plan.sample(t)
+        assert mode == TRACK and np.array_equal(u, law(u_ff, x_nom, x))

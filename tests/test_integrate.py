@@ -1,5 +1,6 @@
 """Batched SDE rollouts and the hybrid (slack/taut) plant."""
 import dataclasses
+import os
 
 import numpy as np
 import pytest
@@ -41,8 +42,17 @@ def test_noise_spreads_and_noise_free_is_deterministic(rng):
     pol = open_loop(np.tile(P.gravity_trim(), (100, 1)))
     quiet = rollout(x0, pol, models, 0.05, 100)
     assert np.allclose(quiet.states, x0, atol=1e-12)
-    noisy = rollout(x0, pol, models, 0.05, 100, NoiseConfig().process_increments(rng, 100, 50, 0.05))
-    assert noisy.states[:, -1, 0].std() > 1e-3
+    inc = NoiseConfig().process_increments(rng, 100, 50, 0.05)
+    noisy = rollout(x0, pol, models, 0.05, 100, inc)
+    # every step is the noise-free Euler step plus exactly the increment D dW (the winch takes r_dot's)
+    for k in (0, 37, 99):
+        xk = list(noisy.xs[k])
+        quiet_step = np.array(em_step(xk, list(noisy.us[k]), models.view(), 0.05, None, NUMPY_OPS))
+        jump = noisy.xs[k + 1] - quiet_step
+        assert np.allclose(jump[[4, 5, 6, 7]], inc[k][[0, 1, 1, 3]], rtol=0, atol=1e-15)
+        assert np.all(jump[[0, 1, 2, 3, 8, 9, 10, 11]] == 0.0)
+    # and the spread of theta after 5 s is the size this diffusion makes, not zero
+    assert 0.002 < noisy.states[:, -1, 0].std() < 0.01  # measured: 0.0047 rad
 
 
 def test_hybrid_plant_holds_trim_and_matches_taut_model():
@@ -124,6 +134,7 @@ def test_simulate_open_loop_reports_events(rng):
     assert np.all(events.slack_onsets >= 1)
 
 
+@pytest.mark.skipif(os.environ.get("UUV_PLANNER_COMPILE") == "0", reason="compiling is switched off (mutation runs)")
 def test_the_native_plant_step_equals_casadi_and_the_batched_numpy_code(monkeypatch):
     from uuv_sim.codegen import NativeFunction
     from uuv_sim.integrate import compiled_substeps

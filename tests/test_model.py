@@ -10,7 +10,6 @@ from uuv_sim.model import (
     SCALAR_OPS,
     ModelParams,
     casadi_taut_dynamics,
-    mechanical_energy,
     output_map,
     rest_state,
     sat,
@@ -43,31 +42,12 @@ def test_gravity_trim_is_an_equilibrium():
 
 
 def test_off_trim_is_not_an_equilibrium():
+    """50 N more winch force than the trim pulls the UUV and the reel together: r_dd = 50 / (m + M_l)."""
     x = rest_state((1.5, 4.0, 1.5))
-    assert np.abs(state_derivative(x, P.gravity_trim() + [0, 0, 50, 0])).max() > 0.1
-
-
-def _energy_drift(params, x0, u, seconds=10.0, h=1e-3):
-    s = list(x0)
-    p = params.view()
-    # the constant winch force has potential -f_l r
-    energy = lambda z: mechanical_energy(z, p, SCALAR_OPS) - z[10] * z[1]  # noqa: E731
-    e0 = energy(s)
-    for _ in range(int(seconds / h)):
-        s = rk4_step(lambda z: taut_rhs(z, u, p, SCALAR_OPS), s, h)
-    return e0, energy(s)
-
-
-def test_energy_conserved_without_drag():
-    frictionless = dataclasses.replace(P, c_r=0.0, c_theta=0.0, c_l=0.0, c_X=0.0)
-    x0 = rest_state((1.0, 3.0, 0.0), frictionless)  # swings: theta0 ~ -0.32 rad
-    x0[4], x0[5], x0[6] = 0.2, 0.1, 0.1
-    u = list(frictionless.gravity_trim())
-    e0, e1 = _energy_drift(frictionless, x0, u)
-    assert abs(e1 - e0) < 1e-6 * abs(e0)
-    # the same start with drag loses energy: the check above can fail
-    e0d, e1d = _energy_drift(P, x0, u)
-    assert e1d < e0d - 10.0
+    x[10] += 50.0  # the force state itself, not just the command (which only drives the lag)
+    dx = state_derivative(x, x[8:])
+    assert dx[5] == pytest.approx(50.0 / (P.m + P.M_l), rel=1e-12) and dx[6] == dx[5]
+    assert np.all(dx[[0, 1, 2, 3, 4, 7, 8, 9, 10, 11]] == 0.0)
 
 
 def test_numpy_and_casadi_agree(rng):

@@ -103,6 +103,56 @@ def test_the_same_seed_twice_records_identical_state_messages(mission, tmp_path)
     assert np.array_equal(first.commands, second.commands)
 
 
+def test_the_bag_holds_every_state_the_simulator_made_and_every_plan_the_planner_published(mission):
+    from uuv_msgs_py import topics
+    from uuv_msgs_py.bag import read_run
+
+    bag, live = mission
+    run = read_run(bag)
+    assert run.counts[topics.STATE] == run.counts[topics.GROUND_TRUTH] == len(live["history_t"])
+    assert np.allclose(run.truth_t, live["history_t"], rtol=0, atol=1e-9)  # stamps: integer nanoseconds
+    assert np.array_equal(run.truth, live["history_x"])  # the recorded truth is the integrated one, bit for bit
+    published = sorted(float(v["plan_t0_s"]) for _t, _m, v in run.planner if float(v["plan_t0_s"]) >= 0)
+    feasible = [r for r in live["planner_results"] if r["status"] == "feasible"]
+    assert len(published) == len(feasible) == len(run.plans) == 10
+    assert [p.t0_s for p in run.plans] == pytest.approx(published, abs=1e-9)
+
+
+def test_the_measured_state_carries_the_configured_sensing_noise(mission):
+    from uuv_msgs_py.bag import read_run
+
+    bag, _ = mission
+    run = read_run(bag)
+    assert np.array_equal(run.state_t, run.truth_t)
+    residual = run.states - run.truth
+    expected = 0.2 * np.sqrt(1.0 / 200.0)  # 0.2 per sqrt(s) at the 200 Hz state rate
+    assert residual[:, :8].std(axis=0) == pytest.approx(np.full(8, expected), rel=0.06)
+    assert np.all(residual[:, 8:] == 0.0)
+
+
+def test_every_recorded_command_is_the_tracker_on_the_recorded_state_and_plan(mission):
+    """Recompute the feedback offline from the bag alone: same effort, same mode, for every state."""
+    from uuv_msgs_py.bag import read_run
+
+    from uuv_feedback.tracker import PlanTracker, TrackerConfig
+
+    bag, _ = mission
+    run = read_run(bag)
+    tracker = PlanTracker(TrackerConfig(activation_latency_s=0.3))  # MissionOptions.latency
+    for plan in run.plans:
+        assert tracker.offer(plan, -1.0) == ""
+    by_stamp = {round(t, 9): (u, mode) for t, u, mode in zip(run.command_t, run.commands, run.command_modes)}
+    assert len(by_stamp) >= len(run.state_t) - 1
+    checked = 0
+    for t, x in zip(run.state_t, run.states):
+        if round(t, 9) not in by_stamp:
+            continue  # the last state of the run may go unanswered
+        u, mode = tracker.command(x, float(t))
+        assert (mode, u.tolist()) == (by_stamp[round(t, 9)][1], by_stamp[round(t, 9)][0].tolist()), t
+        checked += 1
+    assert checked > 2000
+
+
 def test_a_planner_killed_mid_mission_leaves_safe_hold_and_a_readable_bag(tmp_path):
     from uuv_msgs_py.bag import read_run
     from uuv_planner.evaluation.score import score_run
@@ -136,7 +186,8 @@ def test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds(tm
     run = read_run(tmp_path / "bag")
     statuses = [values["status"] for _t, _msg, values in run.planner]
     assert statuses == ["failed"] * 10  # ticks 0..9 s, each answered, so the lockstep never stalled
-    assert live["command_timeouts"] == 0 and live["planner_wait_s"] < 5.0  # never declared dead
+    assert live["command_timeouts"] == 0
+    assert not any("presumed dead" in message for _t, message, _v in run.feedback)  # answered, so never dead
     assert set(live["modes"]) == {"hold:no-plan"} and np.all(np.isfinite(run.commands))
 
 
@@ -191,9 +242,18 @@ def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
             ex.spin_once(timeout_sec=0.05)
             assert time.monotonic() < deadline
         pub_state.publish(convert.state_to_msg(x, 0.5))
+        deadline = time.monotonic() + 10
         while len(commands) < 4:
             ex.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline
         assert commands[3].header.frame_id == "track"
+        # the effort is this state's command, not the previous one's: the law on the plan at t = 0.5 s
+        from uuv_feedback.tracker import PlanTracker
+
+        offline = PlanTracker()
+        offline.offer(plan, 0.0)
+        assert np.array_equal(commands[3].effort, offline.command(x, 0.5)[0])
+        assert commands[3].header.stamp.nanosec == 500_000_000
         ex.shutdown()
         fb.destroy_node()
         probe.destroy_node()
@@ -233,8 +293,8 @@ def test_processes_mode_runs_a_short_mission(tmp_path, isolated_domain):
     import json
 
     summary = json.loads(out.stdout.strip().splitlines()[-1])
-    assert summary["replans_feasible"] >= 1 and summary["messages"]["/uuv/state"] > 700
-    assert not summary["metrics"]["collision"]
+    assert summary["replans_feasible"] == summary["replans"] >= 3 and summary["messages"]["/uuv/state"] > 700
+    assert not summary["metrics"]["collision"] and summary["metrics"]["final_error_m"] < 0.7  # in process: 0.54 m
     assert (tmp_path / "p.png").exists()
 
 
@@ -243,7 +303,9 @@ def test_realtime_mode_keeps_to_the_wall_clock(tmp_path):
     live = _mission(tmp_path / "bag", seed=5, realtime=True)
     simulated = live["t_end_s"]
     assert simulated >= 4.9
-    assert abs(live["sim_wall_s"] - simulated) <= 0.2 * simulated, (live["sim_wall_s"], simulated)
+    # paced by the wall clock, never ahead of it (how closely it keeps up is bench.py's realtime figure)
+    assert live["sim_wall_s"] >= 0.95 * simulated, (live["sim_wall_s"], simulated)
+    assert live["command_timeouts"] == 0
 
 
 def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, isolated_domain):
@@ -270,8 +332,13 @@ def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, iso
         x = rest_state((0.0, 3.0, 0.0))
         for k in range(200):
             pub.publish(convert.state_to_msg(x, k * 0.01))
-            time.sleep(0.005)
-        time.sleep(0.6)  # at least two flush periods
+        # wait (bounded) until the recorder's periodic flush has put them on disk, then kill it mid-run
+        deadline = time.monotonic() + 30
+        while sum(1 for topic, _t, _d in read_mcap_messages(bag) if topic == topics.STATE) < 200:
+            time.sleep(0.1)
+            assert time.monotonic() < deadline, "the recorder never flushed"
+        for k in range(200, 210):  # and a few more that may or may not make it
+            pub.publish(convert.state_to_msg(x, k * 0.01))
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
         node.destroy_node()
@@ -279,8 +346,9 @@ def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, iso
         rclpy.try_shutdown(context=ctx)
     assert not (bag / "metadata.yaml").exists()  # never closed
     states = [data for topic, _t, data in read_mcap_messages(bag) if topic == topics.STATE]
-    assert len(states) >= 150
-    assert convert.raw_header_stamp_s(states[-1]) > 1.0
+    assert 200 <= len(states) <= 210
+    stamps = [convert.raw_header_stamp_s(d) for d in states]
+    assert stamps[:200] == pytest.approx([k * 0.01 for k in range(200)])  # in order, none lost
 
 
 def test_player_replays_a_bag_with_clock(mission):
@@ -307,17 +375,22 @@ def test_player_replays_a_bag_with_clock(mission):
         ex.add_node(sink)
         spin = threading.Thread(target=ex.spin, daemon=True)
         spin.start()
-        time.sleep(1.0)
+        deadline = time.monotonic() + 10
+        while source.count_subscribers(topics.GROUND_TRUTH) < 1 or source.count_subscribers(topics.CLOCK) < 1:
+            time.sleep(0.02)
+            assert time.monotonic() < deadline, "the sink never matched"
         t0 = time.monotonic()
         sent = player.play()
         elapsed = time.monotonic() - t0
-        time.sleep(1.0)
-        ex.shutdown()
         expected = sum(1 for m in player.messages if m[1] == topics.GROUND_TRUTH)
-        assert sent > 0 and len(states) >= 0.95 * expected
+        deadline = time.monotonic() + 10
+        while len(states) < expected and time.monotonic() < deadline:
+            time.sleep(0.02)
+        ex.shutdown()
+        assert sent > 0 and len(states) == expected  # reliable, deep queue: all of them
         stamps = [c.clock.sec + c.clock.nanosec * 1e-9 for c in clocks]
         assert len(stamps) > 100 and np.all(np.diff(stamps) >= 0) and stamps[-1] > 10.0
-        assert elapsed < 11.0 / 5.0 * 1.5  # about 5x faster than the 11 s recorded
+        assert elapsed >= 0.9 * 11.0 / 5.0  # paced at 5x the 11 s recorded, not dumped at once
         source.destroy_node()
         sink.destroy_node()
     finally:
@@ -334,7 +407,9 @@ def test_every_method_runs_in_the_graph(tmp_path, method):
     scores = score_run(read_run(tmp_path / "bag"))
     assert live["t_end_s"] >= 4.9 and live["command_timeouts"] == 0
     assert scores["command_modes"] == {method: len(read_run(tmp_path / "bag").command_t)}
-    assert np.isfinite(scores["metrics"]["final_error_m"])
+    # seed 5 starts 2.10 m from its target and gives 4 s; measured at t_f: A* 1.50 m, MPPI 0.99 m
+    m = scores["metrics"]
+    assert not m["collision"] and m["final_error_m"] < 0.75 * 2.104, m
 
 
 def test_the_estimate_a_tick_plans_on_is_chosen_by_stamps_not_arrival_order():

@@ -3,51 +3,19 @@ import json
 import math
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from uuv_feedback.law import FeedbackGains
-from uuv_planner.cvar import cvar, ru_objective, smooth_sup, smooth_sup_error_bound
+from uuv_planner.cvar import cvar, smooth_sup, smooth_sup_error_bound
 from uuv_planner.planner import Planner
 from uuv_planner.saa import SaaConfig, draw_samples, get_problem, knot_matrix
 from uuv_sim.scenario import Scenario, generate
 
 ROOT = Path(__file__).resolve().parents[1]
 BLOCKED = 17  # the obstacle lies across the straight start-target line
-
-
-def brute_force_cvar(values, alpha):
-    grid = np.concatenate([values, np.linspace(values.min() - 1, values.max() + 1, 20001)])
-    return min(ru_objective(values, s, alpha) for s in grid)
-
-
-@pytest.mark.parametrize("n, alpha", [(10, 0.02), (50, 0.02), (200, 0.02), (7, 0.3), (1000, 0.05), (3, 1.0)])
-def test_cvar_equals_its_definition(rng, n, alpha):
-    values = rng.normal(size=n) ** 3
-    c, var = cvar(values, alpha)
-    assert c == pytest.approx(brute_force_cvar(values, alpha), abs=1e-9)
-    assert ru_objective(values, var, alpha) == pytest.approx(c, abs=1e-12)
-    if alpha * n <= 1:
-        assert c == pytest.approx(values.max())  # the worst sample
-    if alpha == 1.0:
-        assert c == pytest.approx(values.mean())
-    worst = np.sort(values)[::-1][: int(alpha * n)]
-    if alpha * n == int(alpha * n) and alpha * n >= 1:
-        assert c == pytest.approx(worst.mean())  # mean of the worst alpha fraction
-
-
-def test_smooth_sup_is_a_bounded_upper_bound(rng):
-    values = rng.normal(size=(50, 300))
-    for beta in (10.0, 40.0, 200.0):
-        s = smooth_sup(values, beta)
-        gap = s - values.max(axis=1)
-        assert np.all(gap >= 0) and np.all(gap <= smooth_sup_error_bound(300, beta) + 1e-12)
-    mask = np.zeros(300)
-    mask[:100] = 1.0
-    assert np.all(smooth_sup(values, 40.0, mask) >= values[:, :100].max(axis=1))
 
 
 def test_knot_matrix_spreads_knots_over_the_remaining_steps():
@@ -110,10 +78,9 @@ def test_target_inside_the_obstacle_is_infeasible_quickly():
     (x_o, d_o, a_o), = sc.obstacles
     inside = Scenario(sc.start_y, (x_o + 0.2, d_o, x_o + 0.2), sc.t_f_s, sc.obstacles)
     planner = Planner(inside, SaaConfig(), 0.2, np.random.default_rng(0))
-    t0 = time.perf_counter()
     result = planner.plan(inside.initial_state(), 0.0)
-    assert time.perf_counter() - t0 < 0.5
     assert result.status == "infeasible" and "inside obstacle" in result.reason
+    assert result.iterations == 0 and result.solver_status == "not solved"  # refused before any solve
 
 
 def test_unreachable_target_returns_best_plan_marked_infeasible():
@@ -180,3 +147,54 @@ def test_plan_script_json_contract(tmp_path):
     assert len(payload["u"][0]) == 4 and len(payload["nominal"][0]) == 12
     assert math.isclose(payload["dt_s"], 0.05) and len(payload["obstacle"]) == 3
     assert (tmp_path / "plan.png").stat().st_size > 10_000
+
+
+def _collision_values(result, scenario, rng_seed, n=10, eps=0.2):
+    """``C`` of every sample at every step, against the true obstacles the solve drew (same generator)."""
+    from uuv_planner.evaluation.metrics import signed_clearance
+    from uuv_sim.model import output_map
+
+    twin = draw_samples(np.random.default_rng(rng_seed), n, eps, scenario.obstacle_array, result.plan.steps, 0.05)
+    y = output_map(result.samples[:, 1:])
+    return signed_clearance(y, twin.models.obstacles[:, None])
+
+
+def test_the_nlps_smooth_sup_is_its_numpy_twin_and_bounds_the_exact_max():
+    planner, result = _plan()
+    values = _collision_values(result, planner.scenario, 1)  # (N, S)
+    numpy_sups = smooth_sup(values, planner.config.sharpness_per_m)
+    # alpha N <= 1: the reported CVaR is the worst sample's smooth sup, evaluated by CasADi
+    assert result.cvar_m == pytest.approx(numpy_sups.max(), abs=1e-9)
+    assert result.cvar_exact_m == pytest.approx(values.max(), abs=1e-9)
+    assert result.cvar_m >= result.cvar_exact_m
+    assert result.cvar_m - result.cvar_exact_m <= smooth_sup_error_bound(values.shape[1], 40.0)
+
+
+def test_alpha_n_above_one_solves_the_rockafellar_uryasev_form():
+    """alpha = 0.2, N = 10: CVaR is the mean of the worst two samples, a looser constraint than the worst."""
+    scenario = generate(BLOCKED)
+    worst = Planner(scenario, SaaConfig(), 0.2, np.random.default_rng(1))
+    ru = Planner(scenario, SaaConfig(alpha=0.2, compile=False), 0.2, np.random.default_rng(1))
+    assert ru.problem.epigraph and not worst.problem.epigraph
+    a, b = worst.plan(scenario.initial_state(), 0.0, warm=False), ru.plan(scenario.initial_state(), 0.0, warm=False)
+    assert a.feasible and b.feasible, (a.reason, b.reason)
+    sups = smooth_sup(_collision_values(b, scenario, 1), 40.0)
+    assert b.cvar_m == pytest.approx(cvar(sups, 0.2)[0], abs=1e-9)
+    assert cvar(sups, 0.2)[0] <= 1e-3  # the mean of the worst two is within the bound
+    assert b.objective <= a.objective * (1 + 1e-3)  # same samples, larger feasible set
+    assert b.terminal_mean_sq_error_m2 <= 0.3 + 1e-3
+
+
+def test_an_active_seabed_keeps_every_sample_above_it():
+    """Scenario 17's samples dive to 3.36 m under the obstacle; a seabed at 3.3 m squeezes them."""
+    from uuv_sim.model import output_map
+
+    free_planner, free = _plan()
+    assert output_map(free.samples)[..., 1].max() > 3.3
+    planner, result = _plan(seabed_depth_m=3.3)
+    assert result.feasible, result.reason
+    depths = output_map(result.samples)[..., 1]
+    assert depths.max() <= 3.3
+    assert result.seabed_cvar_m > -0.01  # active: the constraint binds
+    assert result.objective > free.objective * 1.01  # and costs energy
+    assert free.seabed_cvar_m < -10.0

@@ -58,5 +58,5 @@ def smooth_sup(values: np.ndarray, sharpness_per_m: float, weights: np.ndarray |
     w = np.ones_like(values) if weights is None else np.broadcast_to(weights, values.shape)
     masked = np.where(w > 0, values, -np.inf)
     top = masked.max(axis=axis, keepdims=True)
-    total = (w * np.exp(sharpness_per_m * (values - top))).sum(axis=axis, keepdims=True)
+    total = (w * np.exp(sharpness_per_m * (masked - top))).sum(axis=axis, keepdims=True)  # masked: no overflow
     return np.squeeze(top + np.log(total) / sharpness_per_m, axis=axis)

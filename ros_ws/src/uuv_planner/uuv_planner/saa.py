@@ -7,17 +7,22 @@ sampled models is rolled out in closed loop with the one feedback law
 fixed per solve). Problem::
 
     min   mean_i  sum_k |mu_ik|²_R dt                       (R = I / m²)
-    s.t.  CVaR_alpha( sup_t C_i ) <= 0                      collision, RU epigraph
+    s.t.  CVaR_alpha( sup_t C_i ) <= 0                      collision
           CVaR_alpha( sup_t d_i - seabed ) <= 0             seabed (optional)
           mean_i |y_i(t_f) - y_d|² <= delta_M
           d_nom(t_f) >= min_final_depth
           u_min <= u <= u_max
 
-CVaR is the exact Rockafellar–Uryasev epigraph (variables ``s``, ``z_i >= 0``,
-``z_i >= sup_t C_i - s``, ``s + sum z_i / (alpha N) <= 0``). ``sup_t`` is a
+CVaR, two exact forms. With ``alpha N <= 1`` (the paper's N = 10 at alpha =
+0.02) the CVaR over N equally likely samples is their maximum: one row per
+sample, ``sup_t C_i <= 0``, no auxiliaries; the seabed joins each row through
+one more smooth max. With ``alpha N > 1`` it is Rockafellar–Uryasev, one
+auxiliary ``s`` per constraint and one row ``s + sum_i ramp(sup_t C_i - s) /
+(alpha N) <= 0``, the ramp ``max(., 0)`` rounded from above over
+``cvar_smoothing_m`` (:func:`uuv_sim.model.smooth_ramp`). ``sup_t`` is a
 log-sum-exp over the active time steps, an upper bound of the true maximum by
 at most ``ln(S) / sharpness`` (see :func:`uuv_planner.cvar.smooth_sup_error_bound`),
-so the smooth constraint is conservative.
+so both smooth constraints are conservative.
 
 Engineering (the speed of this module):
 
@@ -45,7 +50,7 @@ from uuv_msgs_py.types import Plan
 
 from uuv_feedback.law import FeedbackGains, FeedbackLaw
 from uuv_sim.integrate import em_step
-from uuv_sim.model import N_INPUT, N_STATE, ModelParams, casadi_ops, output, param_view, penetration
+from uuv_sim.model import N_INPUT, N_STATE, ModelParams, casadi_ops, output, param_view, penetration, smooth_ramp
 from uuv_sim.uncertainty import (
     ModelBatch,
     NoiseConfig,
@@ -56,6 +61,8 @@ from uuv_sim.uncertainty import (
 
 from .codegen import compiled_nlp
 from .cvar import check_alpha, cvar
+
+_RU_AUX_MM_PER_M = 1000.0
 
 STATUS_FEASIBLE = "feasible"
 STATUS_INFEASIBLE = "infeasible"
@@ -74,6 +81,9 @@ class SaaConfig:
         delta_m2: bound on the mean squared terminal error ``|mean H|`` [m²].
         gains: feedback gains; ``FeedbackGains.open_loop()`` gives RA-SAA.
         sharpness_per_m: log-sum-exp sharpness of ``sup_t`` [1/m].
+        cvar_smoothing_m: with ``alpha N > 1``, the width over which the
+            Rockafellar–Uryasev ``max(v - s, 0)`` is rounded (from above, so
+            the constraint stays conservative) [m].
         min_final_depth_m: the nominal UUV ends below this depth [m].
         seabed_depth_m: second CVaR constraint ``d <= seabed``; ``None`` drops it [m].
         n_obstacles: obstacles in the problem structure.
@@ -93,6 +103,7 @@ class SaaConfig:
     delta_m2: float = 0.3
     gains: FeedbackGains = field(default_factory=FeedbackGains)
     sharpness_per_m: float = 40.0
+    cvar_smoothing_m: float = 0.01
     min_final_depth_m: float = 0.01
     seabed_depth_m: float | None = 20.0
     n_obstacles: int = 1
@@ -116,6 +127,8 @@ class SaaConfig:
             raise ValueError("delta_m2 must be positive")
         if not self.sharpness_per_m > 0.0:
             raise ValueError("sharpness_per_m must be positive")
+        if not (math.isfinite(self.cvar_smoothing_m) and self.cvar_smoothing_m > 0.0):
+            raise ValueError("cvar_smoothing_m must be positive")
         if self.seabed_depth_m is not None and not self.seabed_depth_m > self.min_final_depth_m:
             raise ValueError("seabed_depth_m must be deeper than min_final_depth_m")
         if self.n_obstacles < 0 or self.horizon_bucket_steps < 1 or self.max_iter < 1:
@@ -319,10 +332,13 @@ class SaaProblem:
         self.epigraph = config.alpha * N > 1.0 + 1e-12
         n_cvar = (2 if seabed is not None else 1) if self.epigraph else 0
         aux = []
-        if self.epigraph:  # Rockafellar–Uryasev: s and z_i >= 0 per CVaR constraint
-            aux = [(ca.MX.sym(f"s{j}"), ca.MX.sym(f"z{j}", N)) for j in range(n_cvar)]
-            for s_j, z_j in aux:
-                decision += [s_j, z_j]
+        if self.epigraph:  # Rockafellar–Uryasev: one s per CVaR constraint
+            # s is carried in millimetres: in metres its steps are ~1e3 times
+            # larger than the knots' (N), and IPOPT's limited-memory Hessian,
+            # which starts from one scalar for all variables, did not converge
+            raw = [ca.MX.sym(f"s{j}_mm") for j in range(n_cvar)]
+            decision += raw
+            aux = [s_j / _RU_AUX_MM_PER_M for s_j in raw]
         layout = [
             ("x0", (N_STATE, 1)), ("y_d", (3, 1)), ("knots", (K, S)), ("dt", (1, S)), ("active", (1, S)),
             ("xi", (3, N)), ("dW", (4, S * N)), ("nz", (8, S * N)), ("obs", (3 * Ko, N)),
@@ -347,8 +363,9 @@ class SaaProblem:
         risks = [sups] + ([sups_b] if seabed is not None else [])
         g = [sum(sq_errs) / N, config.min_final_depth_m - d_final]
         if self.epigraph:
-            for (s_j, z_j), risk in zip(aux, risks):
-                g += [risk - s_j - z_j, s_j + ca.sum1(z_j) / (config.alpha * N)]
+            for s_j, risk in zip(aux, risks):
+                excess = smooth_ramp(risk - s_j, config.cvar_smoothing_m, ops)  # >= max(risk - s, 0)
+                g += [s_j + ca.sum1(excess) / (config.alpha * N)]
         else:
             # alpha N <= 1: CVaR_alpha over N equally likely samples is their
             # maximum, so "every sample's sup <= 0" is the same constraint, and
@@ -472,9 +489,9 @@ class SaaProblem:
         if self.epigraph:
             risks = self._terms(np.concatenate([w0[0], np.zeros(self._n_w - w0[0].size)]), p)
             for risk in (risks[0], risks[2])[: self._n_cvar]:  # collision, seabed
-                w0 += [[float(np.max(risk))], np.zeros(N)]
-                lbw += [[-np.inf], np.zeros(N)]
-                ubw += [[np.inf], np.full(N, np.inf)]
+                w0 += [[_RU_AUX_MM_PER_M * float(np.max(np.asarray(risk)))]]
+                lbw += [[-np.inf]]
+                ubw += [[np.inf]]
         lbg = np.full(self._n_g, -np.inf)
         ubg = np.zeros(self._n_g)
         ubg[0] = cfg.delta_m2

@@ -40,13 +40,13 @@ Policy = Callable[[int, np.ndarray], np.ndarray]
 """``policy(k, x) -> u``: step index and state-major batch ``(12, n)`` to inputs ``(4, n)`` [N]."""
 
 
-def add_process_noise(s: list, dW: Sequence, slack=False, ops: Ops = NUMPY_OPS) -> list:
+def add_process_noise(s: list, dW: Sequence, slack, ops: Ops) -> list:
     """Add ``D dW`` (components for theta_dot, r_dot, l_dot, X_dot) to a state.
 
     While taut the winch moves with the UUV, so ``l_dot`` takes ``r_dot``'s
-    increment and ``l = r`` is preserved exactly.
+    increment and ``l = r`` is preserved exactly; slack, it has its own.
     """
-    winch = dW[1] if slack is False else ops.where(slack, dW[2], dW[1])
+    winch = ops.where(slack, dW[2], dW[1])
     out = list(s)
     out[4] = s[4] + dW[0]
     out[5] = s[5] + dW[1]
@@ -227,12 +227,13 @@ def compiled_substeps(h: float, substeps: int, min_radius_m: float):
 
     from .model import ParamView, casadi_ops
 
-    x, slack, u, dW = ca.SX.sym("x", N_STATE), ca.SX.sym("slack"), ca.SX.sym("u", N_INPUT), ca.SX.sym("dW", 4)
-    p = ca.SX.sym("p", len(ParamView._fields))
+    # symbol and function names are labels for printing only
+    x, slack, u, dW = ca.SX.sym("x", N_STATE), ca.SX.sym("slack"), ca.SX.sym("u", N_INPUT), ca.SX.sym("dW", 4)  # pragma: no mutate
+    p = ca.SX.sym("p", len(ParamView._fields))  # pragma: no mutate
     s, slack_next, events = hybrid_substep(ca.vertsplit(x), ca.vertsplit(u), ParamView(*ca.vertsplit(p)), slack,
                                            ca.vertsplit(dW), h, min_radius_m, casadi_ops())
     # p and u ride along as accumulated (unchanged) values, so they are passed once, not per substep
-    one = ca.Function("hybrid_substep", [x, slack, p, u, dW],
+    one = ca.Function("hybrid_substep", [x, slack, p, u, dW],  # pragma: no mutate
                       [ca.vertcat(*s), slack_next, p, u, ca.vertcat(*(ca.if_else(e, 1, 0) for e in events))])
     return one.mapaccum(f"hybrid_substeps_{substeps}", substeps, 4)
 

@@ -173,6 +173,16 @@ def _force_lag(s: Sequence, u: Sequence, p: Any) -> list:
     return [(u[i] - s[8 + i]) / taus[i] for i in range(N_INPUT)]
 
 
+def _taut_radial_acceleration(s: Sequence, p: Any, radial_force):
+    """``r_dd`` of UUV and reel moving as one along a taut tether [m/s²]."""
+    return (radial_force - p.c_l * s[5] + s[10]) / (p.m + p.M_l)
+
+
+def _tension(s: Sequence, p: Any, l_dd):
+    """Tether tension ``f_T = M_l l_dd + c_l l_d - f_l`` for the reel's acceleration ``l_dd`` [N]."""
+    return p.M_l * l_dd + p.c_l * s[6] - s[10]
+
+
 def taut_rhs(s: Sequence, u: Sequence, p: Any, ops: Ops) -> list:
     """Time derivative of the state with a taut tether (paper eq. hybrid_r_geq_l).
 
@@ -184,15 +194,13 @@ def taut_rhs(s: Sequence, u: Sequence, p: Any, ops: Ops) -> list:
     the UUV.
     """
     X_dd, theta_dd, radial_force = _common_terms(s, p, ops)
-    r_d, f_l = s[5], s[10]
-    r_dd = (radial_force - p.c_l * r_d + f_l) / (p.m + p.M_l)
+    r_dd = _taut_radial_acceleration(s, p, radial_force)
     return [s[4], s[5], s[6], s[7], theta_dd, r_dd, r_dd, X_dd, *_force_lag(s, u, p)]
 
 
 def taut_tension(s: Sequence, u: Sequence, p: Any, ops: Ops):
-    """Tether tension ``f_T = M_l l_dd + c_l l_d - f_l`` under the taut model [N]."""
-    r_dd = taut_rhs(s, u, p, ops)[5]
-    return p.M_l * r_dd + p.c_l * s[6] - s[10]
+    """Tether tension under the taut model [N] (> 0: the tether pulls)."""
+    return _tension(s, p, taut_rhs(s, u, p, ops)[6])
 
 
 def hybrid_rhs(s: Sequence, u: Sequence, p: Any, slack, ops: Ops) -> tuple[list, Any]:
@@ -203,11 +211,10 @@ def hybrid_rhs(s: Sequence, u: Sequence, p: Any, slack, ops: Ops) -> tuple[list,
     (``m r_dd = radial force``, ``M_l l_dd = -c_l l_d + f_l``).
     """
     X_dd, theta_dd, radial_force = _common_terms(s, p, ops)
-    r_d, l_d, f_l = s[5], s[6], s[10]
-    r_dd_taut = (radial_force - p.c_l * r_d + f_l) / (p.m + p.M_l)
-    tension = p.M_l * r_dd_taut + p.c_l * l_d - f_l
+    r_dd_taut = _taut_radial_acceleration(s, p, radial_force)
+    tension = _tension(s, p, r_dd_taut)
     r_dd = ops.where(slack, radial_force / p.m, r_dd_taut)
-    l_dd = ops.where(slack, (f_l - p.c_l * l_d) / p.M_l, r_dd_taut)
+    l_dd = ops.where(slack, (s[10] - p.c_l * s[6]) / p.M_l, r_dd_taut)
     return [s[4], s[5], s[6], s[7], theta_dd, r_dd, l_dd, X_dd, *_force_lag(s, u, p)], tension
 
 
@@ -273,24 +280,6 @@ def saturate_inputs(v: Sequence, p: ModelParams, ops: Ops) -> list:
     return [
         saturate(v[i], p.u_min_n[i], p.u_max_n[i], p.sat_softness, ops) for i in range(N_INPUT)
     ]
-
-
-def mechanical_energy(s: Sequence, p: Any, ops: Ops):
-    """UUV kinetic + potential, winch and vessel kinetic energy [J] (taut tether).
-
-    Conserved by the taut model when drag and forces are zero and the vessel
-    is at rest.
-    """
-    theta, r, _l, _X, th_d, r_d, _l_d, X_d = s[:8]
-    x_d = X_d - r_d * ops.sin(theta) - r * th_d * ops.cos(theta)
-    d_d = r_d * ops.cos(theta) - r * th_d * ops.sin(theta)
-    depth = r * ops.cos(theta)
-    return (
-        0.5 * p.m * (x_d * x_d + d_d * d_d)
-        - p.m_bar * p.g * depth
-        + 0.5 * p.M_l * r_d * r_d
-        + 0.5 * p.M * X_d * X_d
-    )
 
 
 # --------------------------------------------------------------------------
@@ -364,14 +353,6 @@ def output_map(x: Any) -> np.ndarray:
     return join(output(split(np.asarray(x, dtype=float)), NUMPY_OPS))
 
 
-def tension(x: Any, u: Any, params: Any = None) -> np.ndarray:
-    """Taut-model tether tension [N] for ``(..., 12)`` states."""
-    params = ModelParams() if params is None else params
-    p = params.view()
-    x = np.asarray(x, dtype=float)
-    return np.asarray(taut_tension(split(x), split(np.asarray(u, float)), p, NUMPY_OPS))
-
-
 def sat(v: Any, params: ModelParams | None = None) -> np.ndarray:
     """Smooth saturation of inputs ``(..., 4)`` into the input bounds [N]."""
     params = ModelParams() if params is None else params
@@ -405,9 +386,9 @@ def casadi_taut_dynamics(params: ModelParams | None = None):
     import casadi as ca
 
     params = ModelParams() if params is None else params
-    x = ca.SX.sym("x", N_STATE)
-    u = ca.SX.sym("u", N_INPUT)
-    xi = ca.SX.sym("xi", 3)
+    x = ca.SX.sym("x", N_STATE)  # pragma: no mutate (a label for printing)
+    u = ca.SX.sym("u", N_INPUT)  # pragma: no mutate
+    xi = ca.SX.sym("xi", 3)  # pragma: no mutate
     p = symbolic_view(params, xi)
     dx = ca.vertcat(*taut_rhs(ca.vertsplit(x), ca.vertsplit(u), p, casadi_ops()))
     return ca.Function("taut_dynamics", [x, u, xi], [dx], ["x", "u", "xi"], ["x_dot"])

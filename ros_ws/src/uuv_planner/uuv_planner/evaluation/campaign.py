@@ -31,6 +31,7 @@ from uuv_sim.scenario import generate
 from uuv_sim.uncertainty import NoiseConfig, measure, sample_models
 
 from .metrics import run_metrics
+from .stats import summary_rows
 
 METRICS = ("final_error_m", "collision", "energy_n2s")
 
@@ -172,32 +173,17 @@ def load_cells(config: CampaignConfig, out: Path) -> dict:
 
 def aggregate(config: CampaignConfig, out: str | Path) -> dict:
     """Mean over models per location; mean and std over locations; t-tests against RA-SAA+FB."""
-    from .stats import one_sided_ttest
-
     out = Path(out)
     cells = load_cells(config, out)
     per_location = {}  # (method, eps, metric) -> array over locations
     for (m, e, loc), cell in cells.items():
         for metric in METRICS:
             per_location.setdefault((m, e, metric), np.zeros(config.locations))[loc] = float(np.mean(cell[metric]))
-    rows = []
-    reference = "ra-saa-fb"
-    for e in config.eps:
-        for m in config.methods:
-            row = {"method": m, "eps": e}
-            for metric in METRICS:
-                v = per_location[(m, e, metric)]
-                row[f"{metric}_mean"] = float(v.mean())
-                row[f"{metric}_std"] = float(v.std(ddof=1)) if v.size > 1 else 0.0
-                if m != reference and reference in config.methods:
-                    p = one_sided_ttest(per_location[(reference, e, metric)], v)
-                    row[f"{metric}_p"] = p
-                    row[f"{metric}_significant"] = bool(p < 0.05)
-            row["offline_time_s_mean"] = float(np.mean([cells[(m, e, loc)]["offline_time_s"]
-                                                        for loc in range(config.locations)]))
-            row["online_time_s_mean"] = float(np.mean([cells[(m, e, loc)]["online_time_s"]
-                                                       for loc in range(config.locations)]))
-            rows.append(row)
+    rows = summary_rows(per_location, config.methods, config.eps, METRICS)
+    for row in rows:
+        m, e = row["method"], row["eps"]
+        for key in ("offline_time_s", "online_time_s"):
+            row[f"{key}_mean"] = float(np.mean([cells[(m, e, loc)][key] for loc in range(config.locations)]))
     summary = {"complete": True, "config": {**config.__dict__, "eps": list(config.eps),
                                             "methods": list(config.methods)}, "rows": rows}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -11,7 +11,7 @@ from uuv_sim.model import NUMPY_OPS, output_map, penetration
 
 def final_error_m(states: np.ndarray, target_y) -> float:
     """``|y(t_f) - y_d|`` of the last state [m]."""
-    return float(np.linalg.norm(output_map(states[-1]) - np.asarray(target_y, dtype=float)))
+    return float(np.linalg.norm(output_map(states[-1]) - np.asarray(target_y)))
 
 
 def signed_clearance(y: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
@@ -21,8 +21,8 @@ def signed_clearance(y: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     (x, d, radius), broadcast against ``y``'s leading axes. This is the
     paper's C of the collision constraint; ``-C`` is the clearance.
     """
-    y = np.asarray(y, dtype=float)
-    ob = np.asarray(obstacles, dtype=float)
+    y = np.asarray(y)
+    ob = np.asarray(obstacles)
     if ob.shape[-2] == 0:
         return np.full(y.shape[:-1], -math.inf)
     rows = [(ob[..., k, 0], ob[..., k, 1], ob[..., k, 2]) for k in range(ob.shape[-2])]

@@ -1,0 +1,251 @@
+"""The SPEC §4 metrics and the campaign's statistics against values computed by hand."""
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from uuv_planner.evaluation import campaign
+from uuv_planner.evaluation.campaign import CampaignConfig, aggregate, cell_file, run_cell
+from uuv_planner.evaluation.metrics import clearance_m, energy_n2s, final_error_m, run_metrics, signed_clearance
+from uuv_planner.evaluation.stats import one_sided_ttest, summary_rows
+from uuv_sim.model import ModelParams, rest_state
+
+P = ModelParams()
+
+
+def uuv_at(points, vessel_x=None):
+    """States at rest with the UUV at each ``(x, d)`` (vessel above it unless given)."""
+    return np.array([rest_state((x, d, x if vessel_x is None else vessel_x)) for x, d in points])
+
+
+# -- metrics -------------------------------------------------------------------------------------------------
+def test_energy_of_a_known_force_history():
+    times = np.array([0.0, 0.5, 1.0, 2.0])  # uneven steps: dt matters
+    states = uuv_at([(0.0, 3.0)] * 4)
+    states[:, 8:12] = [[3.0, 4.0, 0.0, 0.0], [0.0, 0.0, 10.0, 0.0], [0.0, 0.0, 0.0, 2.0], [99.0, 99.0, 99.0, 99.0]]
+    # left Riemann sum: |f_k|² held over [t_k, t_k+1); the last sample closes the interval
+    expected = 25.0 * 0.5 + 100.0 * 0.5 + 4.0 * 1.0
+    assert energy_n2s(times, states) == pytest.approx(expected, rel=1e-15)
+
+
+def test_energy_of_the_gravity_trim_held_for_ten_seconds():
+    times = np.linspace(0.0, 10.0, 201)
+    states = uuv_at([(0.0, 3.0)] * 201)
+    assert energy_n2s(times, states) == pytest.approx((P.m_bar * P.g) ** 2 * 10.0, rel=1e-12)
+
+
+def test_clearance_and_collision_of_a_path_crossing_a_circle():
+    obstacle = np.array([[0.0, 3.0, 1.0]])
+    xs = np.linspace(-3.0, 3.0, 61)
+    through = uuv_at([(x, 3.0) for x in xs])  # straight through the centre
+    c = clearance_m(through, obstacle)
+    assert np.allclose(c, np.abs(xs) - 1.0, atol=1e-12)
+    m = run_metrics(np.arange(61) * 0.1, through, (3.0, 3.0, 3.0), obstacle)
+    assert m.min_clearance_m == pytest.approx(-1.0, abs=1e-12) and m.collision
+    passing = uuv_at([(x, 4.5) for x in xs])  # 0.5 m below the circle's bottom
+    m = run_metrics(np.arange(61) * 0.1, passing, (3.0, 4.5, 3.0), obstacle)
+    assert m.min_clearance_m == pytest.approx(0.5, abs=1e-12) and not m.collision
+    # the nearest of several obstacles counts, and the paper's C is minus the clearance
+    two = np.array([[0.0, 3.0, 1.0], [2.0, 4.5, 0.3]])
+    assert clearance_m(passing, two)[xs.tolist().index(2.0)] == pytest.approx(-0.3, abs=1e-12)
+    assert np.allclose(signed_clearance(np.array([[0.0, 4.5]]), two), -0.5)
+
+
+def test_final_error_and_the_cut_at_t_f():
+    times = np.arange(0.0, 3.01, 0.5)
+    states = uuv_at([(0.0, 3.0), (0.5, 3.0), (1.0, 3.0), (1.5, 3.0), (2.0, 3.0), (-2.0, 3.0), (-2.0, 3.0)])
+    # at t_f = 1 s the UUV is at (1, 3) with the vessel above it (X = 1): error (3, -4, 0), 5 m
+    target = (4.0, -1.0, 1.0)
+    assert final_error_m(states[:3], target) == pytest.approx(5.0, rel=1e-12)
+    obstacle = np.array([[-2.0, 3.0, 0.2]])  # the path ends inside it, after t_f
+    cut = run_metrics(times, states, target, obstacle, t_f_s=1.0)
+    assert cut.final_error_m == pytest.approx(5.0, rel=1e-12)
+    assert cut.duration_s == 1.0 and not cut.collision
+    assert cut.min_clearance_m == pytest.approx(1.8, abs=1e-12)  # the start, 2 m from the centre
+    whole = run_metrics(times, states, target, obstacle)
+    assert whole.collision and whole.duration_s == 3.0
+    assert cut.energy_n2s == pytest.approx(energy_n2s(times[:3], states[:3]))
+    with pytest.raises(ValueError, match="two states"):
+        run_metrics(times, states, target, obstacle, t_f_s=0.2)
+
+
+# -- statistics ------------------------------------------------------------------------------------------------
+CONFIG = CampaignConfig(locations=6, models=4, eps=(0.2,), methods=("ra-saa-fb", "mppi"))
+
+
+def write_cells(out, values):
+    """``values[method]``: ``(locations, models)`` final errors; energy and collision follow from them."""
+    for method, table in values.items():
+        for loc, row in enumerate(table):
+            cell = {"method": method, "eps": 0.2, "location": loc, "models": len(row),
+                    "final_error_m": list(row), "collision": [bool(v > 1.0) for v in row],
+                    "energy_n2s": [1e6 * v for v in row], "min_clearance_m": [1.0 - v for v in row],
+                    "offline_time_s": 0.1, "online_time_s": 0.2}
+            path = cell_file(out, method, 0.2, loc)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(cell))
+
+
+def test_aggregate_is_per_location_means_then_a_one_sided_ttest(tmp_path, rng):
+    ours = rng.uniform(0.3, 0.6, size=(6, 4))
+    theirs = rng.uniform(0.3, 0.9, size=(6, 4)) + np.linspace(0.0, 0.5, 6)[:, None]
+    theirs[2, 0] = 1.6  # one plant dominates its location (pooling per plant would weigh it differently)
+    write_cells(tmp_path, {"ra-saa-fb": ours, "mppi": theirs})
+    summary = aggregate(CONFIG, tmp_path)
+    rows = {r["method"]: r for r in summary["rows"]}
+    per_loc_ours, per_loc_theirs = ours.mean(axis=1), theirs.mean(axis=1)
+    for name, per_loc in (("ra-saa-fb", per_loc_ours), ("mppi", per_loc_theirs)):
+        assert rows[name]["final_error_m_mean"] == pytest.approx(per_loc.mean(), rel=1e-12)
+        assert rows[name]["final_error_m_std"] == pytest.approx(np.std(per_loc, ddof=1), rel=1e-12)
+    expected = stats.ttest_ind(per_loc_ours, per_loc_theirs, equal_var=True, alternative="less").pvalue
+    assert rows["mppi"]["final_error_m_p"] == pytest.approx(expected, rel=1e-12)
+    assert rows["mppi"]["final_error_m_significant"] == (expected < 0.05)
+    # these are different numbers: the test tells the right statistic from its look-alikes
+    pooled = stats.ttest_ind(ours.ravel(), theirs.ravel(), alternative="less").pvalue
+    two_sided = stats.ttest_ind(per_loc_ours, per_loc_theirs).pvalue
+    swapped = stats.ttest_ind(per_loc_theirs, per_loc_ours, alternative="less").pvalue
+    for wrong in (pooled, two_sided, swapped):
+        assert abs(wrong - expected) > 1e-3 * expected
+    assert abs(np.std(per_loc_ours) - np.std(per_loc_ours, ddof=1)) > 1e-3
+    # collision rate per location is the fraction of its plants
+    assert rows["mppi"]["collision_mean"] == pytest.approx(np.mean((theirs > 1.0).mean(axis=1)))
+    assert "final_error_m_p" not in rows["ra-saa-fb"]
+    lines = (tmp_path / "results.csv").read_text().strip().splitlines()
+    assert len(lines) == 1 + 2 * 6 * 4
+
+
+def test_the_reference_clearly_lower_is_significant_and_clearly_higher_is_not(tmp_path, rng):
+    base = rng.uniform(0.4, 0.6, size=(6, 4))
+    write_cells(tmp_path / "lower", {"ra-saa-fb": base, "mppi": base + 0.5})
+    write_cells(tmp_path / "higher", {"ra-saa-fb": base + 0.5, "mppi": base})
+    lower = {r["method"]: r for r in aggregate(CONFIG, tmp_path / "lower")["rows"]}["mppi"]
+    higher = {r["method"]: r for r in aggregate(CONFIG, tmp_path / "higher")["rows"]}["mppi"]
+    assert lower["final_error_m_significant"] and lower["final_error_m_p"] < 1e-6
+    assert not higher["final_error_m_significant"] and higher["final_error_m_p"] > 1 - 1e-6
+
+
+# -- fairness ------------------------------------------------------------------------------------------------
+class RecordingController:
+    """A deterministic controller that records everything it is shown."""
+
+    offline_time_s = 0.0
+    online_time_s = 0.0
+
+    def __init__(self, log):
+        self.log = log
+
+    def reset(self, scenario, n, rng):
+        self.log.append(("reset", scenario, n, rng.random()))
+        self.hold = None
+
+    def command(self, k, t, x):
+        if self.hold is None:
+            self.hold = x.copy()
+        self.log.append(("measured", k, x.copy()))
+        u = np.tile(P.gravity_trim(), (x.shape[0], 1))
+        u[:, 1] += 800.0 * (self.hold[:, 1] - x[:, 1])  # a little PD on r: keeps the plants bounded
+        return u
+
+
+def test_every_method_meets_the_same_plants_and_noise(monkeypatch):
+    logs = {}
+
+    def factory(method, eps):
+        logs[method] = []
+        return RecordingController(logs[method])
+
+    monkeypatch.setattr("uuv_planner.baselines.make_controller", factory)
+    cells = {m: run_cell(m, 0.2, 3, models=3) for m in ("ra-saa-fb", "mppi")}
+    a, b = logs["ra-saa-fb"], logs["mppi"]
+    assert len(a) == len(b) > 100
+    assert a[0][1] == b[0][1] and a[0][3] == b[0][3]  # same scenario, same controller stream
+    for (_, ka, xa), (_, kb, xb) in zip(a[1:], b[1:]):
+        assert ka == kb and np.array_equal(xa, xb)  # same plants, process and sensing noise
+    for metric in ("final_error_m", "energy_n2s", "min_clearance_m"):
+        assert cells["ra-saa-fb"][metric] == cells["mppi"][metric]
+    # and the streams are real: another location, or another eps, meets other plants
+    logs.clear()
+    run_cell("ra-saa-fb", 0.2, 4, models=3)
+    other_location = logs["ra-saa-fb"]
+    logs.clear()
+    run_cell("ra-saa-fb", 0.5, 3, models=3)
+    other_eps = logs["ra-saa-fb"]
+    assert not np.array_equal(other_location[5][2], a[5][2])
+    assert not np.array_equal(other_eps[5][2], a[5][2])
+    # sensing noise is on: what the controllers saw is not the plant's rest start
+    start = a[1][2]
+    assert np.std(start[:, :8] - start[:, :8].mean(axis=0)) > 0.0
+
+
+def test_plant_streams_are_keyed_by_seed_location_and_eps():
+    draw = lambda *key: [g.random() for g in campaign._streams(*key)]  # noqa: E731
+    assert draw(0, 3, 0.2) == draw(0, 3, 0.2)
+    for other in ((1, 3, 0.2), (0, 4, 0.2), (0, 3, 0.05)):
+        assert draw(*other) != draw(0, 3, 0.2)
+    first = draw(0, 3, 0.2)
+    assert len(set(first)) == len(first)  # one independent stream per purpose
+    assert all(math.isfinite(v) for v in first)
+
+
+@pytest.mark.parametrize("shift", [0.0, 0.3, 1.0, -0.5])
+def test_one_sided_ttest_agrees_with_scipy(rng, shift):
+    a = rng.normal(size=30)
+    b = rng.normal(loc=shift, size=25)
+    expected = stats.ttest_ind(a, b, equal_var=True, alternative="less").pvalue
+    assert one_sided_ttest(a, b) == pytest.approx(expected, rel=1e-12)
+    # direction: a clearly lower is significant, clearly higher is not
+    assert one_sided_ttest(a - 5, b) < 0.05 < one_sided_ttest(a + 5, b)
+    # degenerate: both constant (e.g. no collisions anywhere)
+    assert one_sided_ttest(np.zeros(5), np.zeros(5)) == 1.0
+    assert one_sided_ttest(np.zeros(5), np.ones(5)) == 0.0
+
+
+def test_one_sided_ttest_edges():
+    assert math.isnan(one_sided_ttest([1.0], [1.0, 2.0])) and math.isnan(one_sided_ttest([1.0, 2.0], [3.0]))
+    assert one_sided_ttest([1.0, 2.0], [3.0, 4.0]) == pytest.approx(0.0527864045, rel=1e-9)  # two each is enough
+    assert one_sided_ttest([2.0, 2.0], [2.0, 2.0]) == 1.0  # equal constants: not lower
+    # one constant sample, the other not: scipy's test, not the shortcut
+    for ours, other in (([0.0, 0.0, 0.0], [1.0, 2.0, 3.0]), ([0.0, 1.0, 0.0, 1.0], [5.0, 5.0, 5.0, 5.0]),
+                        ([5.0, 5.0, 5.0], [0.0, 1.0, 2.0])):
+        expected = stats.ttest_ind(ours, other, alternative="less").pvalue
+        assert one_sided_ttest(ours, other) == pytest.approx(expected, rel=1e-12)
+    assert one_sided_ttest([0.0, 1.0], [1.0, 2.0]) == pytest.approx(
+        stats.ttest_ind([0, 1], [1, 2], alternative="less").pvalue)
+
+
+def test_summary_rows_layout_and_the_single_location_case():
+    per_location = {("ra-saa-fb", 0.2, "e"): np.array([1.0]), ("mppi", 0.2, "e"): np.array([2.0])}
+    rows = summary_rows(per_location, ("ra-saa-fb", "mppi"), (0.2,), ("e",))
+    assert [(r["method"], r["eps"]) for r in rows] == [("ra-saa-fb", 0.2), ("mppi", 0.2)]
+    assert rows[0] == {"method": "ra-saa-fb", "eps": 0.2, "e_mean": 1.0, "e_std": 0.0}
+    assert rows[1]["e_std"] == 0.0 and math.isnan(rows[1]["e_p"]) and rows[1]["e_significant"] is False
+    # without the reference in the run there is nothing to test against
+    alone = summary_rows({("mppi", 0.2, "e"): np.array([2.0, 3.0])}, ("mppi",), (0.2,), ("e",))
+    assert alone == [{"method": "mppi", "eps": 0.2, "e_mean": 2.5, "e_std": pytest.approx(0.5 ** 0.5)}]
+    # the significance level is the paper's 5 %, strictly
+    two = {("ra-saa-fb", 0.2, "e"): np.array([0.0, 1.0, 2.0]), ("mppi", 0.2, "e"): np.array([1.0, 2.0, 3.0])}
+    p = summary_rows(two, ("ra-saa-fb", "mppi"), (0.2,), ("e",))[1]["e_p"]
+    assert summary_rows(two, ("ra-saa-fb", "mppi"), (0.2,), ("e",), significance=p)[1]["e_significant"] is False
+    assert summary_rows(two, ("ra-saa-fb", "mppi"), (0.2,), ("e",), significance=p * 1.001)[1]["e_significant"]
+
+
+def test_clearance_edges():
+    y = np.zeros((2, 5, 3))
+    none = signed_clearance(y, np.zeros((0, 3)))
+    assert none.shape == (2, 5) and np.all(none == -math.inf)
+    touching = uuv_at([(0.0, 2.0), (1.0, 2.0)])  # the first touches the circle's top
+    m = run_metrics([0.0, 0.1], touching, (1.0, 2.0, 1.0), [0.0, 3.0, 1.0])  # a flat (3,) obstacle is one row
+    assert m.min_clearance_m == 0.0 and not m.collision  # touching is not entering
+    assert clearance_m(touching, [[0.0, 3.0, 1.0]]).tolist() == [0.0, pytest.approx(math.sqrt(2.0) - 1.0)]
+
+
+def test_run_metrics_edges():
+    states = uuv_at([(0.0, 3.0), (1.0, 3.0)])
+    m = run_metrics([2.0, 3.0], states, (1.0, 3.0, 1.0), np.zeros((0, 3)))  # two states are enough
+    assert m.duration_s == 1.0 and m.final_error_m == 0.0 and m.min_clearance_m == math.inf and not m.collision
+    assert m.as_dict() == {"final_error_m": 0.0, "min_clearance_m": math.inf, "collision": False,
+                           "energy_n2s": pytest.approx(882.0 ** 2), "duration_s": 1.0}
+    with pytest.raises(ValueError, match="^a run needs at least two states to be scored$"):
+        run_metrics([0.0], states[:1], (1.0, 3.0, 1.0), np.zeros((0, 3)))
