@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from uuv_planner.baselines import METHODS
+from uuv_planner import methods as registry
 from uuv_planner.evaluation.campaign import CampaignConfig, run_campaign, run_cell
-from uuv_planner.evaluation.figures import LABELS, result_figure, trajectory_panel_figure
+from uuv_planner.evaluation.figures import result_figure, trajectory_panel_figure
 from uuv_sim.scenario import generate
 from uuv_sim.uncertainty import sample_models
 
@@ -33,7 +33,8 @@ def main(argv=None) -> int:
     ap.add_argument("--locations", type=int, default=2, help="N_location: scenario seeds 0..L-1")
     ap.add_argument("--models", type=int, default=3, help="N_model: sampled plants per location")
     ap.add_argument("--eps", default="0.2", help="comma-separated uncertainty levels")
-    ap.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
+    ap.add_argument("--methods", default=",".join(registry.names(campaign_only=True)),
+                    help=f"comma-separated methods of {', '.join(registry.names())}")
     ap.add_argument("--workers", type=int, default=2, help="local worker processes")
     ap.add_argument("--scheduler", default=None, help="Dask scheduler address (runs the cells there)")
     ap.add_argument("--seed", type=int, default=0, help="campaign seed (plants and noise)")
@@ -43,7 +44,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     eps = tuple(float(e) for e in args.eps.split(","))
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
-    config = CampaignConfig(args.locations, args.models, eps, methods, args.seed)
+    try:
+        config = CampaignConfig(args.locations, args.models, eps, methods, args.seed)
+    except ValueError as exc:
+        ap.error(str(exc))
     summary = run_campaign(config, args.out, args.workers, args.scheduler, progress=not args.no_progress)
     result_figure(str(args.out / "result.png"), summary)
     loc = args.figure_location if args.figure_location is not None else args.locations - 1
@@ -60,7 +64,7 @@ def main(argv=None) -> int:
         for metric, fmt in (("final_error_m", "{:.3f}"), ("collision", "{:.3f}"), ("energy_n2s", "{:.3g}")):
             star = "*" if r.get(f"{metric}_significant") else " "
             cols.append(f"{fmt.format(r[metric + '_mean'])} ± {fmt.format(r[metric + '_std'])}{star}")
-        print(f"{LABELS.get(r['method'], r['method']):<14} {r['eps']:>5g} | {cols[0]:>17} | {cols[1]:>15} | {cols[2]:>20}")
+        print(f"{registry.label(r['method']):<14} {r['eps']:>5g} | {cols[0]:>17} | {cols[1]:>15} | {cols[2]:>20}")
     print(f"wrote {args.out}/summary.csv, summary.json, results.csv, result.png, trajectories.png", file=sys.stderr)
     return 0
 

@@ -2,8 +2,10 @@
 """Run a full online mission: simulator, planner and feedback nodes, recorded to an MCAP bag.
 
 This is the launch file (there is no ros2 launch here). By default all nodes
-share one process on a MultiThreadedExecutor; --processes starts one OS
-process per node from a params YAML. Lockstep by default (deterministic);
+share one process, each role (the sim-feedback loop, the planner's intake)
+on an executor and a thread of its own (rclpy's EventsExecutor; see
+uuv_msgs_py.executors), the recorder in a process of its own; --processes
+starts one OS process per node from a params YAML. Lockstep by default (deterministic);
 --realtime paces to the wall clock.
 
 Examples:
@@ -21,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uuv_planner import methods
 from uuv_planner.mission_nodes import MissionOptions, free_domain_id, node_parameters, run_in_process, run_processes
 
 
@@ -28,7 +31,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seed", type=int, default=17, help="scenario seed (SPEC §2 generator)")
     ap.add_argument("--eps", type=float, default=0.2, help="relative model uncertainty of plant and planner")
-    ap.add_argument("--method", default="ra-saa-fb", help="planner method: ra-saa-fb or ra-saa")
+    ap.add_argument("--method", default="ra-saa-fb", choices=methods.names(),
+                    help="a method of the registry (uuv_planner.methods); the planning ones run as planner + feedback")
     ap.add_argument("--samples", type=int, default=10, help="sampled models per solve")
     ap.add_argument("--plant-seed", type=int, default=1, help="seed of the true plant and its noise")
     ap.add_argument("--planner-seed", type=int, default=1, help="seed of the planner's samples")
@@ -76,7 +80,7 @@ def main(argv=None) -> int:
     scored = score_run(run)
     summary = {"mode": mode, "realtime": args.realtime, "wall_s": live["wall_s"], **scored}
     if "history_t" in live:
-        from uuv_planner.evaluation.metrics import run_metrics
+        from uuv_sim.metrics import run_metrics
 
         info = live["mission"]
         inproc = run_metrics(live["history_t"], live["history_x"], info["target_y"], np.array(info["obstacles_true"]),

@@ -22,14 +22,12 @@ import sys
 
 import numpy as np
 
-from uuv_feedback.law import FeedbackGains
+from uuv_planner import methods
 from uuv_planner.planner import Planner
 from uuv_planner.saa import SaaConfig
 from uuv_sim.model import output_map
 from uuv_sim.plotting import trajectory_figure
 from uuv_sim.scenario import generate
-
-METHODS = {"ra-saa-fb": FeedbackGains(), "ra-saa": FeedbackGains.open_loop()}
 
 
 def finite_or_none(value: float):
@@ -41,7 +39,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=17, help="scenario seed (SPEC §2 generator)")
     ap.add_argument("--eps", type=float, default=0.2, help="relative parameter uncertainty in [0, 1)")
     ap.add_argument("--samples", type=int, default=10, help="sampled models N in the SAA problem")
-    ap.add_argument("--method", choices=sorted(METHODS), default="ra-saa-fb")
+    ap.add_argument("--method", choices=methods.names(planning_only=True), default="ra-saa-fb")
     ap.add_argument("--rng-seed", type=int, default=1, help="seed of the sampled models and noise")
     ap.add_argument("--validate", type=int, default=0, metavar="N", help="roll the plan on N fresh samples")
     ap.add_argument("--no-compile", action="store_true", help="use CasADi's interpreter (no gcc codegen)")
@@ -50,7 +48,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     scenario = generate(args.seed)
-    config = SaaConfig(n_samples=args.samples, gains=METHODS[args.method], compile=not args.no_compile)
+    config = SaaConfig(n_samples=args.samples, gains=methods.get(args.method).gains, compile=not args.no_compile)
     planner = Planner(scenario, config, args.eps, np.random.default_rng(args.rng_seed))
     result = planner.plan(scenario.initial_state(), 0.0, warm=False)
     print(f"scenario {args.seed}: t_f {scenario.t_f_s:.0f} s, target {np.round(scenario.target_y, 2).tolist()}, "

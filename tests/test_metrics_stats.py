@@ -8,7 +8,7 @@ from scipy import stats
 
 from uuv_planner.evaluation import campaign
 from uuv_planner.evaluation.campaign import CampaignConfig, aggregate, cell_file, run_cell
-from uuv_planner.evaluation.metrics import clearance_m, energy_n2s, final_error_m, run_metrics, signed_clearance
+from uuv_sim.metrics import clearance_m, energy_n2s, final_error_m, run_metrics, signed_clearance
 from uuv_planner.evaluation.stats import one_sided_ttest, summary_rows
 from uuv_sim.model import ModelParams, rest_state
 
@@ -156,7 +156,7 @@ def test_every_method_meets_the_same_plants_and_noise(monkeypatch):
         logs[method] = []
         return RecordingController(logs[method])
 
-    monkeypatch.setattr("uuv_planner.baselines.make_controller", factory)
+    monkeypatch.setattr("uuv_planner.methods.make_controller", factory)
     cells = {m: run_cell(m, 0.2, 3, models=3) for m in ("ra-saa-fb", "mppi")}
     a, b = logs["ra-saa-fb"], logs["mppi"]
     assert len(a) == len(b) > 100

@@ -58,7 +58,7 @@ def test_lockstep_mission_reaches_the_target_without_collision(mission):
 
 def test_score_bag_equals_the_in_process_metrics(mission):
     from uuv_msgs_py.bag import read_run
-    from uuv_planner.evaluation.metrics import run_metrics
+    from uuv_sim.metrics import run_metrics
     from uuv_planner.evaluation.score import score_run
 
     bag, live = mission

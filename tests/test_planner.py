@@ -151,7 +151,7 @@ def test_plan_script_json_contract(tmp_path):
 
 def _collision_values(result, scenario, rng_seed, n=10, eps=0.2):
     """``C`` of every sample at every step, against the true obstacles the solve drew (same generator)."""
-    from uuv_planner.evaluation.metrics import signed_clearance
+    from uuv_sim.metrics import signed_clearance
     from uuv_sim.model import output_map
 
     twin = draw_samples(np.random.default_rng(rng_seed), n, eps, scenario.obstacle_array, result.plan.steps, 0.05)

@@ -35,7 +35,7 @@ only_mutate =
     src/uuv_feedback/law.py
     src/uuv_feedback/tracker.py
     src/uuv_planner/cvar.py
-    src/uuv_planner/evaluation/metrics.py
+    src/uuv_sim/metrics.py
     src/uuv_planner/evaluation/stats.py
 pytest_add_cli_args_test_selection =
 $(for t in "${TESTS[@]:1}"; do echo "    tests/$t"; done)

@@ -17,5 +17,6 @@ setup(
     maintainer_email="uuv@example.org",
     description="RA-SAA(+FB) risk-aware trajectory optimisation with CVaR constraints (CasADi/IPOPT), baselines, Monte Carlo evaluation, planner node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["uuv_planner_node = uuv_planner.planner_node:main"]},
+    entry_points={"console_scripts": ["uuv_planner_node = uuv_planner.planner_node:main",
+                                      "uuv_method_node = uuv_planner.method_node:main"]},
 )

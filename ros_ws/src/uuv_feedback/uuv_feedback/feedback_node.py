@@ -20,7 +20,6 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
@@ -42,20 +41,12 @@ class FeedbackNodeConfig:
         expect_first_tick_s: lockstep: the first planner tick to wait for; < 0: none [s].
         planner_answer_timeout_s: lockstep: declare the planner dead after this [wall s].
         state_timeout_s: real time: with no state for this long, command the trim [wall s].
-        controller: ``pd`` tracks the planner's plans; a baseline name (``mppi``,
-            ``astar-pid-cbf``) runs that method directly (uuv_planner.baselines).
-        control_period_s: a baseline's control period, held in between [s].
-        seed, eps: scenario seed and uncertainty, for a baseline controller.
     """
 
     lockstep: bool = True
     expect_first_tick_s: float = field(default=0.0, metadata={"range": (-1.0, 1e6)})
     planner_answer_timeout_s: float = field(default=5.0, metadata={"range": (0.01, 600.0)})
     state_timeout_s: float = field(default=0.5, metadata={"range": (0.01, 60.0)})
-    controller: str = "pd"
-    control_period_s: float = field(default=0.05, metadata={"range": (0.001, 10.0)})
-    seed: int = field(default=17, metadata={"range": (0, 2**31 - 1)})
-    eps: float = field(default=0.2, metadata={"range": (0.0, 0.99)})
 
 
 class FeedbackNode(Node):
@@ -64,17 +55,6 @@ class FeedbackNode(Node):
         self.tracker_cfg = declare_config(self, TrackerConfig)
         self.cfg = declare_config(self, FeedbackNodeConfig)
         self.tracker = PlanTracker(self.tracker_cfg)
-        self.baseline = None
-        if self.cfg.controller != "pd":
-            # a whole method behind the one controller interface (imported lazily:
-            # uuv_planner depends on this package, not the other way round)
-            from uuv_planner.baselines import make_controller
-            from uuv_sim.scenario import generate
-
-            self.baseline = make_controller(self.cfg.controller, self.cfg.eps)
-            self.baseline.reset(generate(self.cfg.seed), 1, np.random.default_rng(self.cfg.seed))
-            self._baseline_u = None
-            self._baseline_next_s = 0.0
         group = MutuallyExclusiveCallbackGroup()
         self._pub_cmd = topics.publisher(self, JointState, topics.COMMAND)
         self._pub_status = topics.publisher(self, DiagnosticArray, topics.FEEDBACK_STATUS)
@@ -143,21 +123,10 @@ class FeedbackNode(Node):
         except convert.MessageError as exc:
             self.get_logger().error(f"unusable state at t = {t:.3f} s ({exc}): commanding the gravity trim")
             x = None
-        if self.baseline is not None and x is not None:
-            u, mode = self._baseline_command(x, t)
-        else:
-            u, mode = self.tracker.command(x, t)
+        u, mode = self.tracker.command(x, t)
         self._pub_cmd.publish(convert.command_to_msg(u, t, mode))
         self.latencies_s.append(time.perf_counter() - t0)
         self.modes[mode] = self.modes.get(mode, 0) + 1
-
-    def _baseline_command(self, x: np.ndarray, t: float) -> tuple[np.ndarray, str]:
-        if self._baseline_u is None or t + 1e-9 >= self._baseline_next_s:
-            k = int(round(t / self.cfg.control_period_s))
-            u = np.asarray(self.baseline.command(k, t, x[None]), dtype=float).reshape(4)
-            self._baseline_u = u if np.all(np.isfinite(u)) else self.tracker.trim.copy()
-            self._baseline_next_s = t + self.cfg.control_period_s
-        return self._baseline_u, self.cfg.controller
 
     def _on_plan(self, msg: JointTrajectory) -> None:
         try:

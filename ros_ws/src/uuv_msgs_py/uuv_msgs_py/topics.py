@@ -46,6 +46,11 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=R
 # (see uuv_planner.planner_node.estimate_in_force).
 ESTIMATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The planner's answers: a recorder (or a feedback) that matches late still gets
+# every tick's status (one a tick: 100 is 100 s of mission at 1 Hz). Under load
+# a --processes recorder was seen to match the planner only after a 4 s mission.
+STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 VIS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE,
@@ -58,6 +63,7 @@ TOPIC_QOS = {
     MISSION: LATCHED_QOS,
     MARKERS: VIS_QOS,
     PLAN_PATH: LATCHED_QOS,
+    PLANNER_STATUS: STATUS_QOS,
 }
 
 

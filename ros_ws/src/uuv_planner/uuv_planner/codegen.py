@@ -2,8 +2,8 @@
 
 ``nlpsol.generate_dependencies`` writes C for the NLP's functions and their
 derivatives (f, g, grad_f, jac_g); gcc turns it into a shared object that
-IPOPT loads directly — about 5x faster than CasADi's virtual machine on
-these rollouts. The cache (content-addressed, atomic, ``$UUV_CACHE_DIR``,
+IPOPT loads directly — 3.6x faster than CasADi's virtual machine on
+these rollouts (cold N = 10 solve: 0.36 s against 1.63 s, scripts/bench.py). The cache (content-addressed, atomic, ``$UUV_CACHE_DIR``,
 ``UUV_PLANNER_COMPILE=0`` to turn it off) is :mod:`uuv_sim.codegen`'s.
 """
 from __future__ import annotations

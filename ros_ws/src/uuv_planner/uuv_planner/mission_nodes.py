@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import methods
+
 
 @dataclass
 class MissionOptions:
@@ -46,23 +48,37 @@ class MissionOptions:
 
 
 def node_parameters(args: MissionOptions) -> dict[str, dict]:
+    """Every node's parameters (the params YAML of ``--processes``), by node name.
+
+    A planning method (``methods.Method.publishes_plan``) runs as planner +
+    feedback node, the feedback on the registry's gains of that method (all
+    zero for RA-SAA: its plan is flown open loop); any other method runs in
+    the method node.
+    """
     lockstep = not args.realtime
-    direct = args.method not in ("ra-saa-fb", "ra-saa")  # a baseline runs in the feedback node
-    return {
+    method = methods.get(args.method)
+    params = {
         "uuv_sim": {"seed": args.seed, "eps": args.eps, "plant_seed": args.plant_seed,
                     "physics_rate_hz": float(args.physics_rate), "state_rate_hz": float(args.state_rate),
                     "lockstep": lockstep, "stop_margin_s": float(args.margin),
-                    "min_state_subscribers": 2 if direct else 3, "command_timeout_s": float(args.command_timeout)},
-        # feedback and planner run on message stamps; only the recorder times by /clock
-        "uuv_feedback": {"use_sim_time": not lockstep, "lockstep": lockstep,
-                         "activation_latency_s": float(args.latency) if lockstep else 0.0,
-                         "expect_first_tick_s": 0.0 if lockstep and not direct else -1.0,
-                         "controller": args.method if direct else "pd", "seed": args.seed, "eps": args.eps},
-        "uuv_planner": {"use_sim_time": not lockstep, "seed": args.seed, "eps": args.eps, "method": args.method,
-                        "n_samples": args.samples, "rng_seed": args.planner_seed, "realtime": args.realtime,
-                        "period_s": float(args.period), "compile": not args.no_compile},
+                    "min_state_subscribers": 3 if method.publishes_plan else 2,
+                    "command_timeout_s": float(args.command_timeout)},
         "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag)},
     }
+    if method.publishes_plan:
+        # feedback and planner run on message stamps; only the recorder times by /clock
+        params["uuv_feedback"] = {"use_sim_time": not lockstep, "lockstep": lockstep,
+                                  "activation_latency_s": float(args.latency) if lockstep else 0.0,
+                                  "expect_first_tick_s": 0.0 if lockstep else -1.0,
+                                  "kp": [float(g) for g in method.gains.kp], "kd": [float(g) for g in method.gains.kd]}
+        params["uuv_planner"] = {"use_sim_time": not lockstep, "seed": args.seed, "eps": args.eps,
+                                 "method": args.method, "n_samples": args.samples, "rng_seed": args.planner_seed,
+                                 "realtime": args.realtime, "period_s": float(args.period),
+                                 "compile": not args.no_compile}
+    else:
+        params["uuv_method"] = {"use_sim_time": not lockstep, "method": args.method, "seed": args.seed,
+                                "eps": args.eps}
+    return params
 
 
 def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
@@ -74,6 +90,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
     from uuv_feedback.feedback_node import FeedbackNode
     from uuv_msgs_py.executors import make_executor, spin_in_thread
     from uuv_msgs_py.recorder_node import RecorderNode
+    from uuv_planner.method_node import MethodNode
     from uuv_planner.planner_node import PlannerNode
     from uuv_sim.sim_node import SimNode
 
@@ -98,9 +115,11 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
                                              env={**os.environ, "UUV_EXECUTOR": args.executor})
         else:
             nodes["recorder"] = RecorderNode(**quiet, parameter_overrides=overrides("uuv_recorder"))
-        if params["uuv_feedback"]["controller"] == "pd":
+        if "uuv_planner" in params:
             nodes["planner"] = PlannerNode(**quiet, parameter_overrides=overrides("uuv_planner"))
-        nodes["feedback"] = FeedbackNode(**quiet, parameter_overrides=overrides("uuv_feedback"))
+            nodes["feedback"] = FeedbackNode(**quiet, parameter_overrides=overrides("uuv_feedback"))
+        else:
+            nodes["feedback"] = MethodNode(**quiet, parameter_overrides=overrides("uuv_method"))
         nodes["sim"] = SimNode(**quiet, parameter_overrides=overrides("uuv_sim"))
         executors["loop"].add_node(nodes["sim"])
         executors["loop"].add_node(nodes["feedback"])
@@ -141,7 +160,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
             "mission": sim.sim.mission_info(), "events": sim.sim.events.tolist(),
             "command_timeouts": sim.command_timeouts, "modes": dict(fb.modes),
             "feedback_latencies_s": np.array(fb.latencies_s),
-            "planner_wait_s": fb.planner_wait_s,
+            "planner_wait_s": getattr(fb, "planner_wait_s", 0.0),  # the method node waits for no planner
             "planner_solve_times_s": np.array(planner.solve_times_s if planner else []),
             "planner_results": list(planner.results) if planner else [],
         }
@@ -176,8 +195,9 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
         "recorder": "uuv_recorder", "planner": "uuv_planner_node", "feedback": "uuv_feedback_node",
         "sim": "uuv_sim_node",
     }
-    if params["uuv_feedback"]["controller"] != "pd":
+    if "uuv_planner" not in params:
         commands.pop("planner")
+        commands["feedback"] = "uuv_method_node"
     procs = {}
     wall0 = time.monotonic()
     try:

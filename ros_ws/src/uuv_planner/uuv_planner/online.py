@@ -5,13 +5,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uuv_feedback.law import FeedbackGains
 from uuv_sim.scenario import Scenario
 
+from . import methods
 from .planner import Planner
 from .saa import SaaConfig
-
-METHOD_GAINS = {"ra-saa-fb": FeedbackGains(), "ra-saa": FeedbackGains.open_loop()}
 
 
 @dataclass(frozen=True)
@@ -21,7 +19,7 @@ class OnlineConfig:
     Attributes:
         seed: scenario seed (SPEC §2 generator), the same as the simulator's.
         eps: relative model uncertainty the planner samples with.
-        method: ra-saa-fb or ra-saa.
+        method: a planning method of the registry (ra-saa-fb, ra-saa).
         n_samples: sampled models per solve.
         n_knots: knots of the feedforward over the remaining horizon.
         rng_seed: seed of the planner's samples (reproducible replans).
@@ -39,11 +37,12 @@ class OnlineConfig:
     realtime: bool = False
 
     def __post_init__(self) -> None:
-        if self.method not in METHOD_GAINS:
-            raise ValueError(f"method must be one of {sorted(METHOD_GAINS)}, got {self.method!r}")
+        if not methods.get(self.method).publishes_plan:
+            raise ValueError(f"method {self.method!r} does not plan; planning methods: "
+                             f"{', '.join(methods.names(planning_only=True))}")
 
 
 def make_online_planner(cfg: OnlineConfig, scenario: Scenario) -> Planner:
-    saa = SaaConfig(n_samples=cfg.n_samples, n_knots=cfg.n_knots, gains=METHOD_GAINS[cfg.method],
+    saa = SaaConfig(n_samples=cfg.n_samples, n_knots=cfg.n_knots, gains=methods.get(cfg.method).gains,
                     compile=cfg.compile, n_obstacles=len(scenario.obstacles))
     return Planner(scenario, saa, cfg.eps, np.random.default_rng(cfg.rng_seed))

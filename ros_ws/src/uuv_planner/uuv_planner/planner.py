@@ -15,12 +15,12 @@ from uuv_msgs_py.types import Plan
 
 from uuv_feedback.law import FeedbackLaw
 from uuv_sim.integrate import rollout
+from uuv_sim.metrics import signed_clearance
 from uuv_sim.model import NUMPY_OPS, ModelParams, output_map
 from uuv_sim.scenario import Scenario
 from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps, measure
 
 from .cvar import cvar
-from .evaluation.metrics import signed_clearance
 from .saa import PlanResult, SaaConfig, draw_samples, get_problem
 
 

@@ -148,9 +148,9 @@ class ModelParams:
 def _common_terms(s: Sequence, p: Any, ops: Ops):
     """Terms shared by the taut and slack dynamics.
 
-    Returns ``(sin_th, cos_th, X_dd, theta_dd, r_dd_free)`` where
-    ``r_dd_free * m`` is the radial force balance on the UUV alone (no winch,
-    no tension), i.e. everything on the right of the UUV's r equation.
+    Returns ``(X_dd, theta_dd, radial_force)``: the vessel's and the swing's
+    accelerations, and the radial force balance on the UUV alone (no winch,
+    no tension) [N], everything on the right of the UUV's r equation.
     """
     theta, r, _l, _X, th_d, r_d, _l_d, X_d, f_th, f_r, _f_l, f_X = s
     sin_th = ops.sin(theta)

@@ -19,11 +19,13 @@ from ..saa import SaaConfig
 
 
 class RaSaa:
-    def __init__(self, feedback: bool = True, eps: float = 0.2, config: SaaConfig | None = None,
+    """``gains``: the feedback's PD gains, in the plan's closed-loop samples and in tracking (zero: RA-SAA)."""
+
+    def __init__(self, gains: FeedbackGains = FeedbackGains(), eps: float = 0.2, config: SaaConfig | None = None,
                  params: ModelParams = ModelParams()):
-        gains = FeedbackGains() if feedback else FeedbackGains.open_loop()
-        self.name = "ra-saa-fb" if feedback else "ra-saa"
         self.config = SaaConfig(gains=gains) if config is None else config
+        gains = self.config.gains
+        self.name = self.config.method
         self.eps = eps
         self.params = params
         self.law = FeedbackLaw(gains, params)

@@ -20,17 +20,18 @@ import os
 import resource
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from uuv_sim.integrate import HybridPlant, run_plant
+from uuv_sim.metrics import run_metrics
 from uuv_sim.model import ModelParams, join, split
 from uuv_sim.scenario import generate
 from uuv_sim.uncertainty import NoiseConfig, measure, sample_models
 
-from .metrics import run_metrics
+from .. import methods as methods_registry
 from .stats import summary_rows
 
 METRICS = ("final_error_m", "collision", "energy_n2s")
@@ -44,7 +45,7 @@ class CampaignConfig:
         locations: scenario seeds are 0 .. locations - 1 (the SPEC §2 generator).
         models: sampled plants per location (N_model).
         eps: the uncertainty levels.
-        methods: method names (``baselines.METHODS``).
+        methods: method names (``uuv_planner.methods``).
         seed: the campaign's seed (plants and noise).
         dt_s: control step [s]; physics_dt_s: plant RK4 step [s].
     """
@@ -52,10 +53,14 @@ class CampaignConfig:
     locations: int = 2
     models: int = 3
     eps: tuple = (0.2,)
-    methods: tuple = ("ra-saa-fb", "ra-saa", "astar-pid-cbf", "mppi")
+    methods: tuple = field(default_factory=lambda: methods_registry.names(campaign_only=True))
     seed: int = 0
     dt_s: float = 0.05
     physics_dt_s: float = 0.01
+
+    def __post_init__(self) -> None:
+        for m in self.methods:
+            methods_registry.get(m)  # an unknown name is refused with the valid ones
 
     def cells(self):
         return [(m, e, loc) for e in self.eps for loc in range(self.locations) for m in self.methods]
@@ -69,8 +74,6 @@ def _streams(seed: int, location: int, eps: float):
 def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0, dt_s: float = 0.05,
              physics_dt_s: float = 0.01, keep_paths: bool = False) -> dict:
     """Run one method on the sampled plants of one (eps, location); returns per-plant metrics."""
-    from ..baselines import make_controller
-
     t0 = time.perf_counter()
     params = ModelParams()
     scenario = generate(location)
@@ -79,7 +82,7 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     noise = NoiseConfig()
     x0 = scenario.initial_state(params)
     plant = HybridPlant(plants, x0, noise, process_rng, physics_dt_s)
-    controller = make_controller(method, eps)
+    controller = methods_registry.make_controller(method, eps)
     controller.reset(scenario, models, ctrl_rng)
     steps = scenario.steps(dt_s)
     sensing = noise.sensing_noise(sensing_rng, steps, models, dt_s)  # (steps, 8, n)

@@ -7,6 +7,8 @@ from uuv_sim.model import output_map
 from uuv_sim.plotting import _pyplot, draw_scene, finish_axes, save
 from uuv_sim.scenario import Scenario
 
+from ..methods import label
+
 
 def scenario_from_mission(info: dict) -> Scenario:
     return Scenario(tuple(info["start_y"]), tuple(info["target_y"]), float(info["t_f_s"]),
@@ -60,8 +62,6 @@ def mission_figure(path: str, run, title: str) -> None:
     plt.close(fig)
 
 
-LABELS = {"ra-saa-fb": "RA-SAA+FB", "ra-saa": "RA-SAA", "astar-pid-cbf": "A*+PID+CBF", "mppi": "MPPI",
-          "mppi-authors": "MPPI (20 samples)"}
 PANELS = (("final_error_m", "Final position error [m]"), ("collision", "Collision rate"),
           ("energy_n2s", "Energy consumption [N² s]"))
 
@@ -74,21 +74,21 @@ def result_figure(path: str, summary: dict) -> None:
     methods = summary["config"]["methods"]
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), dpi=110)
     width = 0.8 / len(methods)
-    for ax, (metric, label) in zip(axes, PANELS):
+    for ax, (metric, title) in zip(axes, PANELS):
         for i, m in enumerate(methods):
             vals = [next(r for r in rows if r["method"] == m and r["eps"] == e) for e in eps_list]
             x = np.arange(len(eps_list)) + (i - (len(methods) - 1) / 2) * width
             mean = np.array([v[f"{metric}_mean"] for v in vals])
             std = np.array([v[f"{metric}_std"] for v in vals])
             # upper whiskers only, as in the paper (a rate or an energy is never negative)
-            ax.bar(x, mean, width, yerr=[np.zeros_like(std), std], capsize=2, label=LABELS.get(m, m), color=f"C{i}")
+            ax.bar(x, mean, width, yerr=[np.zeros_like(std), std], capsize=2, label=label(m), color=f"C{i}")
             for xi, v, top in zip(x, vals, mean + std):
                 if v.get(f"{metric}_significant"):
                     ax.text(xi, top * 1.02 + 1e-9, "*", ha="center", va="bottom", fontsize=12)
         ax.set_xticks(np.arange(len(eps_list)))
         ax.set_xticklabels([f"{e:g}" for e in eps_list])
         ax.set_xlabel("uncertainty ε")
-        ax.set_title(label, fontsize=10)
+        ax.set_title(title, fontsize=10)
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.suptitle("* : RA-SAA+FB significantly lower (one-sided t-test, 5 %)", fontsize=9, y=0.995)
@@ -109,7 +109,7 @@ def trajectory_panel_figure(path: str, scenario: Scenario, cells: dict, true_obs
         paths = np.asarray(cell["paths"])
         draw_paths(ax, output_map(paths), label="sampled plants")
         collided = np.mean(cell["collision"])
-        finish_axes(ax, f"{LABELS.get(method, method)}: mean error {np.mean(cell['final_error_m']):.2f} m, "
+        finish_axes(ax, f"{label(method)}: mean error {np.mean(cell['final_error_m']):.2f} m, "
                         f"collisions {collided:.0%}")
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()

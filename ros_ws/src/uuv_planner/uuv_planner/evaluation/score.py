@@ -5,7 +5,7 @@ import statistics
 
 import numpy as np
 
-from .metrics import run_metrics
+from uuv_sim.metrics import run_metrics
 
 
 def score_run(run) -> dict:

@@ -1,4 +1,9 @@
-"""The SPEC §4 metrics, one function each, shared by the Monte Carlo and ``score_bag``."""
+"""The SPEC §4 metrics of a plant trajectory, one function each.
+
+Plant-level facts (clearance, collision, energy, final error), so they live
+with the plant: the planner's validation, the Monte Carlo and ``score_bag``
+all score through them.
+"""
 from __future__ import annotations
 
 import math
@@ -6,7 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from uuv_sim.model import NUMPY_OPS, output_map, penetration
+from .model import NUMPY_OPS, output_map, penetration
 
 
 def final_error_m(states: np.ndarray, target_y) -> float:

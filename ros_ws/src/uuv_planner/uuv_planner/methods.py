@@ -1,0 +1,84 @@
+"""The method registry: every method's name, label, feedback gains and controller, defined once.
+
+Every script, the launcher, the planner node, the campaign and the figures
+look methods up here; a name that is not here is refused with the list of
+valid ones. A new method is one file under ``baselines/`` and one entry below.
+
+* ``gains``: the PD gains of the method's feedback, for the methods that plan
+  (the planner's closed-loop samples and the feedback node both use exactly
+  these; all zero is open loop); ``None`` for state-feedback controllers.
+* ``publishes_plan``: online, the method runs as planner node + feedback node;
+  otherwise it runs in the method node (``/uuv/state`` -> ``/uuv/command``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from uuv_feedback.law import FeedbackGains
+
+from .baselines.astar_cbf import AStarPidCbf
+from .baselines.base import Controller
+from .baselines.mppi import Mppi, MppiConfig
+from .baselines.ra_saa import RaSaa
+
+
+@dataclass(frozen=True)
+class Method:
+    """One method of the comparison.
+
+    Attributes:
+        name: the key used on the command line, in parameters and in cell files.
+        label: how figures and tables name it.
+        make: ``make(eps) -> Controller``, a fresh controller for the campaign
+            (batched over plants) and the method node.
+        gains: PD gains of its feedback if it plans, else ``None``.
+        publishes_plan: online it is a planner publishing plans (else a controller node).
+        in_campaign: part of the default comparison (the paper's four).
+    """
+
+    name: str
+    label: str
+    make: Callable[[float], Controller]
+    gains: FeedbackGains | None = None
+    publishes_plan: bool = False
+    in_campaign: bool = True
+
+
+REGISTRY: dict[str, Method] = {}
+
+
+def register(method: Method) -> Method:
+    REGISTRY[method.name] = method
+    return method
+
+
+register(Method("ra-saa-fb", "RA-SAA+FB", lambda eps: RaSaa(REGISTRY["ra-saa-fb"].gains, eps), FeedbackGains(),
+                publishes_plan=True))
+register(Method("ra-saa", "RA-SAA", lambda eps: RaSaa(REGISTRY["ra-saa"].gains, eps), FeedbackGains.open_loop(),
+                publishes_plan=True))
+register(Method("astar-pid-cbf", "A*+PID+CBF", lambda eps: AStarPidCbf()))
+register(Method("mppi", "MPPI", lambda eps: Mppi(MppiConfig(samples=64, horizon=100))))
+register(Method("mppi-authors", "MPPI (20 samples)", lambda eps: Mppi(MppiConfig.authors()), in_campaign=False))
+
+
+def get(name: str) -> Method:
+    """The method called ``name``; a ``ValueError`` naming the valid ones otherwise."""
+    try:
+        return REGISTRY[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown method {name!r}; choose from {', '.join(REGISTRY)}") from None
+
+
+def names(campaign_only: bool = False, planning_only: bool = False) -> tuple[str, ...]:
+    return tuple(m.name for m in REGISTRY.values()
+                 if (m.in_campaign or not campaign_only) and (m.publishes_plan or not planning_only))
+
+
+def label(name: str) -> str:
+    return REGISTRY[name].label if name in REGISTRY else name
+
+
+def make_controller(name: str, eps: float) -> Controller:
+    """A fresh controller for method ``name``."""
+    return get(name).make(eps)
