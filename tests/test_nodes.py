@@ -413,7 +413,7 @@ def test_every_method_runs_in_the_graph(tmp_path, method):
 
 
 def test_the_estimate_a_tick_plans_on_is_chosen_by_stamps_not_arrival_order():
-    from uuv_msgs_py.convert import ObstacleEstimate
+    from uuv_msgs_py.types import ObstacleEstimate
     from uuv_planner.planner_node import estimate_in_force
 
     def est(stamp, nxt):

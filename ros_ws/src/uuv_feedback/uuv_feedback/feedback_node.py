@@ -145,16 +145,15 @@ class FeedbackNode(Node):
         self._release()
 
     def _on_planner_status(self, msg: DiagnosticArray) -> None:
-        for _name, _level, _message, values in convert.msg_to_diagnostics(msg):
-            if "tick_s" not in values:
-                continue
-            tick = float(values["tick_s"])
-            plan_t0 = float(values.get("plan_t0_s", "-1"))
-            next_tick = float(values.get("next_tick_s", "-1"))
-            if self._next_tick is not None and tick > self._next_tick + 1e-9:
-                self._next_tick = tick  # ticks were missed (planner was down): resume from this one
-            self._answers[round(tick, 6)] = (plan_t0 if plan_t0 >= 0 else None,
-                                             next_tick if next_tick >= 0 else None)
+        try:
+            answers = convert.msg_to_tick_answers(msg)
+        except convert.MessageError as exc:
+            self.get_logger().error(f"ignored planner status: {exc}")
+            return
+        for answer in answers:
+            if self._next_tick is not None and answer.tick_s > self._next_tick + 1e-9:
+                self._next_tick = answer.tick_s  # ticks were missed (planner was down): resume from this one
+            self._answers[round(answer.tick_s, 6)] = (answer.plan_t0_s, answer.next_tick_s)
         self.planner_alive = True
         self._release()
 

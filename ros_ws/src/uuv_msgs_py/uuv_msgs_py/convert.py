@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -23,7 +22,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .layout import JOINT_NAMES, N_JOINT, N_STATE
-from .types import Plan
+from .types import ObstacleEstimate, Plan, TickAnswer
 
 FRAME = "world"
 
@@ -202,23 +201,34 @@ def msg_to_diagnostics(msg: DiagnosticArray) -> list[tuple[str, int, str, dict]]
              {kv.key: kv.value for kv in s.values}) for s in msg.status]
 
 
+# -- the planner's lockstep answers ------------------------------------------------------
+_NONE_TIME = -1.0  # on the wire, "no such tick / no plan" (DiagnosticArray values are strings)
+
+
+def tick_answer_values(answer: TickAnswer) -> dict:
+    """The answer as the key-values of the planner's status (decoded by :func:`msg_to_tick_answers`)."""
+    def wire(v):
+        return _NONE_TIME if v is None else float(v)
+
+    return {"tick_s": float(answer.tick_s), "next_tick_s": wire(answer.next_tick_s), "plan_t0_s": wire(answer.plan_t0_s)}
+
+
+def msg_to_tick_answers(msg: DiagnosticArray) -> list[TickAnswer]:
+    """Every tick answer in a status message (statuses without ``tick_s`` are not answers)."""
+    answers = []
+    for _name, _level, _message, values in msg_to_diagnostics(msg):
+        if "tick_s" not in values:
+            continue
+        try:
+            times = [float(values.get(key, _NONE_TIME)) for key in ("tick_s", "next_tick_s", "plan_t0_s")]
+            tick, nxt, plan = (None if v == _NONE_TIME else v for v in times)
+            answers.append(TickAnswer(tick, nxt, plan))
+        except (TypeError, ValueError) as exc:
+            raise MessageError(f"planner status: bad tick answer {values!r}: {exc}") from exc
+    return answers
+
+
 # -- obstacles ------------------------------------------------------------------------
-@dataclass(frozen=True)
-class ObstacleEstimate:
-    """Estimated obstacles ``(K, 3)`` (x, d, radius) [m] and their uncertainty.
-
-    ``next_update_s`` is the sim time of the next estimate (inf: none is
-    scheduled): this one is the estimate in force over [stamp, next_update_s),
-    which lets a reader pick the estimate for a given instant by stamps, not
-    by the order in which messages of different topics happen to arrive.
-    """
-
-    obstacles: np.ndarray
-    position_halfwidth_m: float
-    size_rel: float
-    next_update_s: float = math.inf
-
-
 def obstacle_estimate_msg(est: ObstacleEstimate, t_s: float) -> MarkerArray:
     """One SPHERE per obstacle, ns ``estimate``; the uncertainty travels as JSON in ``text``."""
     arr = MarkerArray()
@@ -255,9 +265,14 @@ def msg_to_obstacle_estimate(msg: MarkerArray) -> tuple[float, ObstacleEstimate]
         t = from_stamp(m.header.stamp)
     if info is None:
         raise MessageError("obstacle estimate: no 'estimate' markers")
-    nxt = float(info.get("next_update_s", -1.0))
-    return t, ObstacleEstimate(np.array(rows), float(info["position_halfwidth_m"]), float(info["size_rel"]),
-                               nxt if nxt >= 0.0 else math.inf)
+    try:
+        nxt = float(info.get("next_update_s", -1.0))
+        halfwidth, size_rel = float(info["position_halfwidth_m"]), float(info["size_rel"])
+    except (AttributeError, KeyError, TypeError, ValueError) as exc:
+        raise MessageError(f"obstacle estimate: bad uncertainty {info!r}") from exc
+    if not (math.isfinite(halfwidth) and halfwidth >= 0.0 and math.isfinite(size_rel) and 0.0 <= size_rel < 1.0):
+        raise MessageError(f"obstacle estimate: uncertainty out of range {info!r}")
+    return t, ObstacleEstimate(np.array(rows), halfwidth, size_rel, nxt if nxt >= 0.0 else math.inf)
 
 
 # -- visualisation ------------------------------------------------------------------------

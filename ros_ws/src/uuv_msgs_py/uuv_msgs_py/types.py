@@ -78,3 +78,40 @@ class Plan:
         times = t_s + self.dt_s * (np.arange(steps) + 0.5)
         idx = np.clip(((times - self.t0_s) / self.dt_s).astype(int), 0, self.steps - 1)
         return self.u[idx]
+
+
+@dataclass(frozen=True)
+class ObstacleEstimate:
+    """Estimated obstacles ``(K, 3)`` (x, d, radius) [m] and their uncertainty.
+
+    ``next_update_s`` is the sim time of the next estimate (inf: none is
+    scheduled): this one is the estimate in force over [stamp, next_update_s),
+    which lets a reader pick the estimate for a given instant by stamps, not
+    by the order in which messages of different topics happen to arrive.
+    """
+
+    obstacles: np.ndarray
+    position_halfwidth_m: float
+    size_rel: float
+    next_update_s: float = math.inf
+
+
+@dataclass(frozen=True)
+class TickAnswer:
+    """The planner's answer to one replan tick: the lockstep handshake (ROS-free).
+
+    Attributes:
+        tick_s: the tick answered [s, sim time].
+        next_tick_s: the next tick the planner will answer, or ``None`` (no more) [s].
+        plan_t0_s: the start of the plan published for this tick, or ``None`` (none) [s].
+    """
+
+    tick_s: float
+    next_tick_s: float | None = None
+    plan_t0_s: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("tick_s", "next_tick_s", "plan_t0_s"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"TickAnswer.{name} must be a finite time >= 0 or None, got {value!r}")

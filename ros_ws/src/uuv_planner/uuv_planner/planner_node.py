@@ -34,6 +34,7 @@ from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
 from uuv_msgs_py.runner import run_node
+from uuv_msgs_py.types import ObstacleEstimate, TickAnswer
 from visualization_msgs.msg import MarkerArray
 
 from uuv_sim.model import output_map
@@ -61,7 +62,7 @@ class PlannerNodeConfig:
     estimate_wait_s: float = field(default=2.0, metadata={"range": (0.0, 600.0)})
 
 
-def estimate_in_force(estimates: list[tuple[float, convert.ObstacleEstimate]], t_s: float, give_up: bool = False):
+def estimate_in_force(estimates: list[tuple[float, ObstacleEstimate]], t_s: float, give_up: bool = False):
     """The obstacle estimate in force at sim time ``t_s``, once it is known to be the one.
 
     ``estimates`` are ``(stamp, estimate)`` pairs sorted by stamp. The one in
@@ -101,7 +102,7 @@ class PlannerNode(Node):
         self._worker = threading.Thread(target=self._work, name="uuv_planner_solve", daemon=True)
         self._request: tuple | None = None  # (tick, state stamp, state, wall time taken) until answered
         self._job: tuple | None = None  # (tick, state, estimate or None) handed to the worker
-        self._estimates: list[tuple[float, convert.ObstacleEstimate]] = []  # by stamp, the last few
+        self._estimates: list[tuple[float, ObstacleEstimate]] = []  # by stamp, the last few
         self._next_tick: float | None = 0.0
         self.solve_times_s: list[float] = []
         self.results: list[dict] = []
@@ -128,8 +129,7 @@ class PlannerNode(Node):
             except Exception as exc:  # noqa: BLE001 - a solver bug must not kill the node silently
                 self.get_logger().error(f"planning failed: {exc!r}")
                 # the tick is still answered, so nobody waits for it
-                self._answer(job[0], "error", f"failed: {exc!r}",
-                             {"plan_t0_s": -1.0, "status": "failed", "reason": repr(exc)})
+                self._answer(job[0], "error", f"failed: {exc!r}", None, {"status": "failed", "reason": repr(exc)})
 
     def _schedule_after(self, tick: float) -> float | None:
         nxt = round(tick + self.cfg.period_s, 9)
@@ -179,7 +179,7 @@ class PlannerNode(Node):
             self._job = (tick, x, est)
         self._wake.set()
 
-    def _solve(self, tick: float, x, estimate: convert.ObstacleEstimate | None) -> None:
+    def _solve(self, tick: float, x, estimate: ObstacleEstimate | None) -> None:
         if estimate is not None:
             self.planner.update_obstacles(estimate.obstacles, ObstacleUncertainty(
                 estimate.position_halfwidth_m, estimate.size_rel))
@@ -195,17 +195,17 @@ class PlannerNode(Node):
         level = "ok" if publish else ("warn" if result.plan is not None else "error")
         message = ("plan published" if publish else
                    f"{'late' if late else result.status}: keeping the last feasible plan in force")
-        self._answer(tick, level, message, {
-            "plan_t0_s": tick if publish else -1.0, "status": result.status, "reason": result.reason,
+        self._answer(tick, level, message, tick if publish else None, {
+            "status": result.status, "reason": result.reason,
             "method": result.method, "solve_time_s": wall, "iterations": result.iterations,
             "cvar_m": _num(result.cvar_m), "objective": _num(result.objective),
             "terminal_mean_sq_error_m2": _num(result.terminal_mean_sq_error_m2), "late": late,
         })
 
-    def _answer(self, tick: float, level: str, message: str, values: dict) -> None:
-        """Publish the tick's status (naming the next tick) and take the next tick's state."""
+    def _answer(self, tick: float, level: str, message: str, plan_t0_s: float | None, values: dict) -> None:
+        """Publish the tick's status (naming the next tick and the plan, if any) and take the next tick's state."""
         next_tick = self._schedule_after(tick)
-        values = {"tick_s": tick, "next_tick_s": -1.0 if next_tick is None else next_tick, **values}
+        values = {**convert.tick_answer_values(TickAnswer(tick, next_tick, plan_t0_s)), **values}
         self.results.append(values)
         self._pub_status.publish(convert.diagnostics_msg("uuv_planner", level, message, values, tick))
         with self._lock:

@@ -41,7 +41,6 @@ Engineering (the speed of this module):
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field
 
@@ -90,6 +89,7 @@ class SaaConfig:
         horizon_bucket_steps: problems are built for step caps rounded up to this.
         max_iter, tol, acceptable_tol: IPOPT termination.
         max_wall_time_s: IPOPT wall-clock limit per solve [s].
+        ipopt_print_level: IPOPT's console output, 0 (none) to 12 (5: one line per iteration).
         feasibility_tol: slack allowed when classifying a solution feasible
             [m for CVaR, m² for the terminal bound].
         compile: generate C for the NLP and load it compiled (cached on disk,
@@ -112,6 +112,7 @@ class SaaConfig:
     tol: float = 1e-4
     acceptable_tol: float = 1e-3
     max_wall_time_s: float = 60.0
+    ipopt_print_level: int = 0
     feasibility_tol: float = 1e-3
     compile: bool = True
 
@@ -131,6 +132,8 @@ class SaaConfig:
             raise ValueError("cvar_smoothing_m must be positive")
         if self.seabed_depth_m is not None and not self.seabed_depth_m > self.min_final_depth_m:
             raise ValueError("seabed_depth_m must be deeper than min_final_depth_m")
+        if not 0 <= self.ipopt_print_level <= 12:
+            raise ValueError("ipopt_print_level must be in 0..12")
         if self.n_obstacles < 0 or self.horizon_bucket_steps < 1 or self.max_iter < 1:
             raise ValueError("n_obstacles >= 0, horizon_bucket_steps >= 1 and max_iter >= 1 required")
 
@@ -390,7 +393,7 @@ class SaaProblem:
             "ipopt.acceptable_iter": 5,
             "ipopt.max_iter": config.max_iter,
             "ipopt.max_wall_time": config.max_wall_time_s,
-            "ipopt.print_level": int(os.environ.get("UUV_IPOPT_PRINT", "0")),
+            "ipopt.print_level": config.ipopt_print_level,
             "ipopt.sb": "yes",
             "print_time": False,
             "error_on_fail": False,
@@ -534,8 +537,11 @@ class SaaProblem:
 
     def _no_plan(self, status, reason, target_y, obstacles, started) -> PlanResult:
         nan = math.nan
-        return PlanResult(status, reason, self.config.method, None, None, None, time.perf_counter() - started,
-                          0, nan, nan, nan, nan, nan, nan, "not solved", False, target_y, obstacles)
+        return PlanResult(
+            status=status, reason=reason, method=self.config.method, plan=None, samples=None, knots=None,
+            solve_time_s=time.perf_counter() - started, iterations=0, objective=nan, cvar_m=nan, var_m=nan,
+            cvar_exact_m=nan, seabed_cvar_m=nan, terminal_mean_sq_error_m2=nan, solver_status="not solved",
+            warm_started=False, target_y=target_y, obstacles=obstacles)
 
     def _classify(self, w_opt, p, stats, steps, target_y, obstacles, started, warm, t0_s) -> PlanResult:
         cfg = self.config
@@ -575,10 +581,12 @@ class SaaProblem:
             status, reason = STATUS_FEASIBLE, "" if stats.get("success", False) else f"constraints met, {solver_status}"
         plan = Plan(t0_s, cfg.dt_s, u, nominal) if finite else None
         return PlanResult(
-            status, reason, cfg.method, plan, samples, w_opt[: N_INPUT * cfg.n_knots].reshape(cfg.n_knots, N_INPUT),
-            time.perf_counter() - started, int(stats.get("iter_count", 0)), float(objective.item()), cvar_c, var_c,
-            cvar_x, cvar_b, mean_sq, solver_status, warm, target_y, obstacles,
-        )
+            status=status, reason=reason, method=cfg.method, plan=plan, samples=samples,
+            knots=w_opt[: N_INPUT * cfg.n_knots].reshape(cfg.n_knots, N_INPUT),
+            solve_time_s=time.perf_counter() - started, iterations=int(stats.get("iter_count", 0)),
+            objective=float(objective.item()), cvar_m=cvar_c, var_m=var_c, cvar_exact_m=cvar_x, seabed_cvar_m=cvar_b,
+            terminal_mean_sq_error_m2=mean_sq, solver_status=solver_status, warm_started=warm, target_y=target_y,
+            obstacles=obstacles)
 
 
 _CACHE: dict = {}

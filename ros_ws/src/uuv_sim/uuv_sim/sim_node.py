@@ -24,6 +24,7 @@ from sensor_msgs.msg import JointState
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
 from uuv_msgs_py.runner import run_node
+from uuv_msgs_py.types import ObstacleEstimate
 
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import String
@@ -166,7 +167,7 @@ class SimNode(Node):
             period = self.node_cfg.estimate_period_s
             self._next_estimate_s = 0.5 * period if t < 1e-9 else self._next_estimate_s + period
             est, unc = self.sim.obstacle_estimate()
-            self._pub_estimate.publish(convert.obstacle_estimate_msg(convert.ObstacleEstimate(
+            self._pub_estimate.publish(convert.obstacle_estimate_msg(ObstacleEstimate(
                 est, unc.position_halfwidth_m, unc.size_rel, next_update_s=self._next_estimate_s), t))
         self._pub_truth.publish(convert.state_to_msg(x_true, t))
         self._pub_state.publish(convert.state_to_msg(self.sim.measured_state(), t))

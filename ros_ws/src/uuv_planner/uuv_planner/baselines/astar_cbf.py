@@ -53,6 +53,16 @@ class AStarCbfConfig:
     slack_weight: float = 1e6
     dt_s: float = 0.05
 
+    def __post_init__(self) -> None:
+        for name in ("grid_m", "seabed_depth_m", "slack_weight", "dt_s"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
+                raise ValueError(f"AStarCbfConfig.{name} must be positive, got {getattr(self, name)!r}")
+        for name in ("clearance_m", "kp", "kd", "ki"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f"AStarCbfConfig.{name} must be finite and >= 0, got {getattr(self, name)!r}")
+        if len(self.gammas) != 3 or not all(math.isfinite(g) and g > 0.0 for g in self.gammas):
+            raise ValueError(f"AStarCbfConfig.gammas needs 3 positive gains (g0, g1, g2) [1/s], got {self.gammas!r}")
+
 
 def astar(start, goal, blocked: np.ndarray, origin, cell: float) -> list[tuple[float, float]]:
     """8-connected A* on the boolean grid ``blocked[i, j]`` (i along x, j along d)."""

@@ -11,6 +11,7 @@ inside an expected obstacle.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -50,6 +51,20 @@ class MppiConfig:
     collision_penalty: float = 1000.0 ** 2
     smoothing: int = 5
     noise_hold_steps: int = 10
+
+    def __post_init__(self) -> None:
+        for name in ("samples", "horizon", "smoothing", "noise_hold_steps"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= 1):
+                raise ValueError(f"MppiConfig.{name} must be a positive integer, got {value!r}")
+        for name in ("dt_s", "lambda_"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
+                raise ValueError(f"MppiConfig.{name} must be positive, got {getattr(self, name)!r}")
+        for name in ("q_weight", "p_weight", "collision_penalty"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f"MppiConfig.{name} must be finite and >= 0, got {getattr(self, name)!r}")
+        if len(self.noise_std_n) != 4 or not all(math.isfinite(v) and v >= 0.0 for v in self.noise_std_n):
+            raise ValueError(f"MppiConfig.noise_std_n needs 4 finite stds >= 0 [N], got {self.noise_std_n!r}")
 
     @staticmethod
     def authors() -> "MppiConfig":
