@@ -17,7 +17,7 @@ import sys
 import numpy as np
 
 from uuv_feedback.law import FeedbackLaw
-from uuv_sim.integrate import HybridPlant, run_plant
+from uuv_sim.plant import HybridPlant, run_plant
 from uuv_sim.model import ModelParams, output_map
 from uuv_sim.plotting import trajectory_figure
 from uuv_sim.scenario import generate

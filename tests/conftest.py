@@ -21,7 +21,7 @@ def _trace_the_plant_afresh_in_mutation_runs():
     from that cache would never be mapped to the code it depends on.
     """
     if os.environ.get("UUV_MUTATION") == "1":
-        from uuv_sim.integrate import _native_substeps
+        from uuv_sim.plant import _native_substeps
 
         _native_substeps.cache_clear()
     yield

@@ -3,7 +3,7 @@ import numpy as np
 
 from uuv_planner.baselines import AStarPidCbf, Mppi, MppiConfig
 from uuv_planner.baselines.astar_cbf import CbfModel
-from uuv_sim.integrate import HybridPlant
+from uuv_sim.plant import HybridPlant
 from uuv_sim.model import ModelParams, output_map
 from uuv_sim.scenario import Scenario
 from uuv_sim.uncertainty import ModelBatch, NoiseConfig

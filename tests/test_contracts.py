@@ -9,7 +9,8 @@ import pytest
 from uuv_feedback.law import FeedbackGains, FeedbackLaw
 from uuv_feedback.tracker import HOLD_BAD_STATE, HOLD_STALE_PLAN, TRACK, PlanTracker, TrackerConfig
 from uuv_msgs_py.types import Plan
-from uuv_sim.integrate import HybridPlant, add_process_noise, em_step, open_loop, rollout, run_plant, simulate_open_loop
+from uuv_sim.integrate import add_process_noise, em_step, open_loop, rollout
+from uuv_sim.plant import HybridPlant, run_plant, simulate_open_loop
 from uuv_sim.model import (
     NUMPY_OPS,
     SCALAR_OPS,
@@ -455,7 +456,7 @@ def test_the_law_broadcasts_mixed_shapes():
 
 
 # -- the hybrid tether, event by event ----------------------------------------------------------------------------
-from uuv_sim.integrate import catch_tether, compiled_substeps, hybrid_substep  # noqa: E402
+from uuv_sim.plant import catch_tether, compiled_substeps, hybrid_substep  # noqa: E402
 
 
 def _slack_pair():

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from uuv_feedback.law import FeedbackLaw
-from uuv_sim.integrate import HybridPlant, catch_tether, em_step, open_loop, rollout, simulate_open_loop
+from uuv_sim.integrate import em_step, open_loop, rollout
+from uuv_sim.plant import HybridPlant, catch_tether, simulate_open_loop
 from uuv_sim.model import NUMPY_OPS, SCALAR_OPS, ModelParams, rest_state, state_derivative
 from uuv_sim.uncertainty import ModelBatch, NoiseConfig, sample_models
 
@@ -134,10 +135,10 @@ def test_simulate_open_loop_reports_events(rng):
     assert np.all(events.slack_onsets >= 1)
 
 
-@pytest.mark.skipif(os.environ.get("UUV_PLANNER_COMPILE") == "0", reason="compiling is switched off (mutation runs)")
+@pytest.mark.skipif(os.environ.get("UUV_COMPILE") == "0", reason="compiling is switched off (mutation runs)")
 def test_the_native_plant_step_equals_casadi_and_the_batched_numpy_code(monkeypatch):
     from uuv_sim.codegen import NativeFunction
-    from uuv_sim.integrate import compiled_substeps
+    from uuv_sim.plant import compiled_substeps
 
     fn = compiled_substeps(1e-3, 5, P.min_radius_m)
     native = NativeFunction(fn)
@@ -149,7 +150,7 @@ def test_the_native_plant_step_equals_casadi_and_the_batched_numpy_code(monkeypa
     for a, b in zip(native(*args), fn.call([np.asarray(v, dtype=float) for v in args])):
         assert np.array_equal(a, np.asarray(b))
     # with compiling off it falls back to CasADi's own call, same numbers
-    monkeypatch.setenv("UUV_PLANNER_COMPILE", "0")
+    monkeypatch.setenv("UUV_COMPILE", "0")
     interpreted = NativeFunction(fn)
     assert not interpreted.native
     for a, b in zip(native(*args), interpreted(*args)):

@@ -17,7 +17,8 @@ import math
 import numpy as np
 import pytest
 
-from uuv_sim.integrate import HybridPlant, rk4_step
+from uuv_sim.integrate import rk4_step
+from uuv_sim.plant import HybridPlant
 from uuv_sim.model import (
     NUMPY_OPS,
     SCALAR_OPS,

@@ -11,7 +11,7 @@
 # feedback law and tracker, CVaR, the metrics and the statistics; the tests
 # that judge them are the fast core files listed below (no ROS graph, no
 # solver: a mutant is judged in seconds). Compiling is off in the mutants
-# (UUV_PLANNER_COMPILE=0): CasADi's own call evaluates the mutated code
+# (UUV_COMPILE=0): CasADi's own call evaluates the mutated code
 # without a gcc run per mutant. Results: build/mutation/mutants/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -32,6 +32,7 @@ source_paths = src
 only_mutate =
     src/uuv_sim/model.py
     src/uuv_sim/integrate.py
+    src/uuv_sim/plant.py
     src/uuv_feedback/law.py
     src/uuv_feedback/tracker.py
     src/uuv_planner/cvar.py
@@ -49,7 +50,7 @@ testpaths = tests
 markers =
     slow: slow
 EOF
-export UUV_PLANNER_COMPILE=0 UUV_MUTATION=1
+export UUV_COMPILE=0 UUV_MUTATION=1
 cd "$STAGE"
 case "${1:-}" in
   --report) ;;

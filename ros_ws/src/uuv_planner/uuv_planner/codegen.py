@@ -4,7 +4,7 @@
 derivatives (f, g, grad_f, jac_g); gcc turns it into a shared object that
 IPOPT loads directly — 3.6x faster than CasADi's virtual machine on
 these rollouts (cold N = 10 solve: 0.36 s against 1.63 s, scripts/bench.py). The cache (content-addressed, atomic, ``$UUV_CACHE_DIR``,
-``UUV_PLANNER_COMPILE=0`` to turn it off) is :mod:`uuv_sim.codegen`'s.
+``UUV_COMPILE=0`` to turn it off) is :mod:`uuv_sim.codegen`'s.
 """
 from __future__ import annotations
 

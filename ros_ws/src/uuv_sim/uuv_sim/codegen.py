@@ -7,8 +7,8 @@ atomic, so parallel workers can share the cache. The planner's NLPs
 (``uuv_planner.codegen``) and the simulator's plant step
 (:class:`NativeFunction`) both build through :func:`build_shared`.
 
-Cache folder: ``$UUV_CACHE_DIR`` or ``~/.cache/uuv_planner``. Set
-``UUV_PLANNER_COMPILE=0`` to use CasADi's interpreter instead.
+Cache folder: ``$UUV_CACHE_DIR`` or ``~/.cache/uuv_usv``. Set
+``UUV_COMPILE=0`` to use CasADi's interpreter instead.
 """
 from __future__ import annotations
 
@@ -28,11 +28,11 @@ CFLAGS = ("-O2", "-fPIC", "-shared")
 
 
 def compile_enabled() -> bool:
-    return os.environ.get("UUV_PLANNER_COMPILE", "1") not in ("0", "false", "no") and shutil.which("gcc") is not None
+    return os.environ.get("UUV_COMPILE", "1") not in ("0", "false", "no") and shutil.which("gcc") is not None
 
 
 def cache_dir() -> Path:
-    root = os.environ.get("UUV_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "uuv_planner")
+    root = os.environ.get("UUV_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "uuv_usv")
     path = Path(root)
     path.mkdir(parents=True, exist_ok=True)
     return path

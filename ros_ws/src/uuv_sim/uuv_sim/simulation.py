@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .integrate import HybridPlant, PlantEvents
+from .plant import HybridPlant, PlantEvents
 from .model import SCALAR_OPS, ModelParams, output_map, penetration
 from .scenario import Scenario, generate
 from .uncertainty import NoiseConfig, ObstacleUncertainty, measure, sample_models

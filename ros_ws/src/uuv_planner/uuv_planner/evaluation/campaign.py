@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uuv_sim.integrate import HybridPlant, run_plant
+from uuv_sim.plant import HybridPlant, run_plant
 from uuv_sim.metrics import run_metrics
 from uuv_sim.model import ModelParams, join, split
 from uuv_sim.scenario import generate

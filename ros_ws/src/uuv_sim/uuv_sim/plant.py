@@ -1,0 +1,232 @@
+"""The simulator's plant: the hybrid tether model, substepped, with process noise.
+
+* :func:`hybrid_substep` — one physics substep, backend-generic: the tether
+  goes slack when the taut-model tension is <= 0 and catches the UUV again
+  with momentum conserved (:func:`catch_tether`); RK4; noise; the hull stop.
+* :class:`HybridPlant` — a batch of sampled plants on numpy rows, or one plant
+  traced once into a compiled CasADi function (:func:`compiled_substeps`).
+* :func:`run_plant` — the one plant loop (campaign, scripts): a policy
+  ``(k, x (n, 12)) -> u (n, 4)`` held over each control step.
+
+The batched taut-model rollouts of the planner and MPPI are
+:mod:`uuv_sim.integrate`'s; the plant shares its RK4 and noise with them.
+"""
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .integrate import add_process_noise, rk4_step
+from .model import N_INPUT, N_STATE, NUMPY_OPS, Ops, check_state, hull_stop, hybrid_rhs
+from .uncertainty import ModelBatch, NoiseConfig
+
+
+def catch_tether(s: list, slack, p, ops: Ops):
+    """Re-tension a slack tether that the UUV has run out to.
+
+    When ``r >= l`` and ``r_dot > l_dot`` the tether catches the UUV: a
+    perfectly inelastic impact, so ``m r_dot + M_l l_dot`` is conserved and
+    both move on at the common speed; ``r`` is put back on the tether length.
+    Returns ``(state, caught)``.
+    """
+    caught = ops.where(slack, ops.logical_and(s[1] >= s[2], s[5] > s[6]), False)
+    v_common = (p.m * s[5] + p.M_l * s[6]) / (p.m + p.M_l)
+    s = list(s)
+    s[1] = ops.where(caught, s[2], s[1])
+    s[5] = ops.where(caught, v_common, s[5])
+    s[6] = ops.where(caught, v_common, s[6])
+    return s, caught
+
+
+@dataclass(frozen=True)
+class PlantEvents:
+    """Hybrid events during one :meth:`HybridPlant.advance` (substep counts per model).
+
+    Attributes:
+        slack_onsets: the tether went slack (tension <= 0).
+        retensions: the tether caught the UUV again.
+        end_stops: substeps the UUV spent held at the vessel (``r`` at ``min_radius_m``).
+    """
+
+    slack_onsets: np.ndarray
+    retensions: np.ndarray
+    end_stops: np.ndarray
+
+
+def hybrid_substep(s: list, u: Sequence, p, slack, dW: Sequence | None, h: float, min_radius_m: float, ops: Ops):
+    """One physics substep of the hybrid plant, backend-generic.
+
+    The tether goes slack when the taut-model tension is <= 0; RK4 of the
+    hybrid dynamics over ``h`` [s]; process noise ``dW`` (4 components:
+    theta_dot, r_dot, l_dot, X_dot increments, or ``None``); re-tension by
+    :func:`catch_tether`; the hull stop. Returns ``(state, slack, (went_slack,
+    caught, stopped))``.
+    """
+    _, tension = hybrid_rhs(s, u, p, slack, ops)
+    went_slack = ops.where(slack, False, tension <= 0.0)
+    slack = ops.where(went_slack, True, slack)
+    s = rk4_step(lambda z: hybrid_rhs(z, u, p, slack, ops)[0], s, h)
+    if dW is not None:
+        s = add_process_noise(s, dW, slack, ops)
+    s, caught = catch_tether(s, slack, p, ops)
+    slack = ops.where(caught, False, slack)
+    s, stopped = hull_stop(s, min_radius_m, ops)
+    s[2] = ops.where(slack, s[2], s[1])  # taut: the winch moves with the UUV
+    s[6] = ops.where(slack, s[6], s[5])
+    return s, slack, (went_slack, caught, stopped)
+
+
+def compiled_substeps(h: float, substeps: int, min_radius_m: float):
+    """:func:`hybrid_substep` for one model as a CasADi function of ``substeps`` substeps.
+
+    ``(x[12], slack, p[13], u[4], dW[4, substeps]) -> (x[12, substeps],
+    slack[1, substeps], p, u, events[3, substeps])``: the state and flag after
+    each substep, and its slack onset, catch and hull stop (0/1);
+    ``p`` holds the :class:`~uuv_sim.model.ParamView` fields in order, so one
+    function serves every sampled plant. The equations are the same code as
+    every other backend's; tracing them once takes the Python interpreter out
+    of the 1 kHz loop.
+    """
+    import casadi as ca
+
+    from .model import ParamView, casadi_ops
+
+    # symbol and function names are labels for printing only
+    x, slack, u, dW = ca.SX.sym("x", N_STATE), ca.SX.sym("slack"), ca.SX.sym("u", N_INPUT), ca.SX.sym("dW", 4)  # pragma: no mutate
+    p = ca.SX.sym("p", len(ParamView._fields))  # pragma: no mutate
+    s, slack_next, events = hybrid_substep(ca.vertsplit(x), ca.vertsplit(u), ParamView(*ca.vertsplit(p)), slack,
+                                           ca.vertsplit(dW), h, min_radius_m, casadi_ops())
+    # p and u ride along as accumulated (unchanged) values, so they are passed once, not per substep
+    one = ca.Function("hybrid_substep", [x, slack, p, u, dW],  # pragma: no mutate
+                      [ca.vertcat(*s), slack_next, p, u, ca.vertcat(*(ca.if_else(e, 1, 0) for e in events))])
+    return one.mapaccum(f"hybrid_substeps_{substeps}", substeps, 4)
+
+
+class HybridPlant:
+    """The simulated plant: hybrid tether model, RK4 substeps, process noise.
+
+    A batch runs vectorised on numpy rows; one model runs the same
+    :func:`hybrid_substep` traced into a CasADi function
+    (:func:`compiled_substeps`, built once per substep count), which is what
+    lets the simulator keep a 1 kHz physics rate far faster than real time.
+
+    The winch cannot reel the UUV in through the hull: ``r`` stops at
+    ``ModelParams.min_radius_m`` with its inward speed removed (an
+    ``end_stop`` event, :func:`uuv_sim.model.hull_stop`), which keeps the
+    simulation finite under any command.
+    """
+
+    def __init__(
+        self,
+        models: ModelBatch,
+        x0: np.ndarray,
+        noise: NoiseConfig,
+        rng: np.random.Generator,
+        physics_dt_s: float = 1e-3,
+    ) -> None:
+        self.min_radius_m = models.nominal.min_radius_m
+        if not (math.isfinite(physics_dt_s) and 0.0 < physics_dt_s <= 0.05):
+            raise ValueError("physics_dt_s must be in (0, 0.05] s")
+        x0 = check_state(x0, "x0")
+        self.models = models
+        self.noise = noise
+        self.rng = rng
+        self.physics_dt_s = float(physics_dt_s)
+        self._single = models.n == 1
+        self.time_s = 0.0
+        self._std = np.asarray(noise.process_std) * math.sqrt(self.physics_dt_s)
+        if self._single:
+            self._p = type(models.view())(*(float(np.asarray(v).reshape(-1)[0]) for v in models.view()))
+            self._x = x0.reshape(-1, N_STATE)[0].copy()
+            self._p_vec = np.array(self._p, dtype=float)
+            self._slack = False
+        else:
+            self._p = models.view()
+            self._s = list(np.broadcast_to(x0.reshape(-1, N_STATE).T, (N_STATE, models.n)).copy())
+            self._slack = np.zeros(models.n, dtype=bool)
+
+    @property
+    def state(self) -> np.ndarray:
+        """``(12,)`` for one model, ``(n, 12)`` for a batch."""
+        return self._x.copy() if self._single else np.stack(self._s, axis=-1)
+
+    @property
+    def slack(self):
+        return self._slack
+
+    def advance(self, u: np.ndarray, duration_s: float) -> PlantEvents:
+        """Hold input ``u`` [N] (``(4,)`` or ``(n, 4)``) for ``duration_s``."""
+        u = np.asarray(u, dtype=float)
+        if not np.all(np.isfinite(u)):
+            raise ValueError("plant input contains NaN or inf")
+        substeps = max(1, int(round(duration_s / self.physics_dt_s)))
+        h = duration_s / substeps
+        self.time_s += duration_s
+        if self._single:
+            return self._advance_single(u.reshape(-1), substeps, h)
+        uc = list(np.broadcast_to(u.reshape(-1, N_INPUT).T, (N_INPUT, self.models.n)))
+        counts = np.zeros((3, self.models.n), dtype=int)
+        for _ in range(substeps):
+            dW = None
+            if self._std.any():
+                dW = [self._std[i] * self.rng.standard_normal(self.models.n) for i in range(4)]
+            self._s, self._slack, events = hybrid_substep(self._s, uc, self._p, self._slack, dW, h,
+                                                          self.min_radius_m, NUMPY_OPS)
+            for row, event in zip(counts, events):
+                row += np.asarray(event, dtype=int)
+        return PlantEvents(*counts)
+
+    def _advance_single(self, u: np.ndarray, substeps: int, h: float) -> PlantEvents:
+        step = _native_substeps(substeps, round(h, 12), self.min_radius_m)  # built once per process
+        # drawn substep by substep, component by component (the batch's order)
+        dW = (self._std * self.rng.standard_normal((substeps, 4))).T if self._std.any() else np.zeros((4, substeps))
+        xs, slack, _, _, events = step(self._x, float(self._slack), self._p_vec, u, dW)
+        self._x = xs[:, -1].copy()
+        self._slack = bool(slack[0, -1] > 0.5)
+        counts = events.sum(axis=1).round().astype(int)
+        return PlantEvents(*(c.reshape(1) for c in counts))
+
+
+@functools.lru_cache(maxsize=16)
+def _native_substeps(substeps: int, h: float, min_radius_m: float):
+    from .codegen import NativeFunction
+
+    return NativeFunction(compiled_substeps(h, substeps, min_radius_m))
+
+
+def run_plant(plant: HybridPlant, policy: Callable[[int, np.ndarray], np.ndarray], steps: int, dt_s: float):
+    """Drive ``plant`` for ``steps`` steps of ``dt_s``, holding ``u = policy(k, x)`` over each.
+
+    ``x`` is the true state ``(n, 12)``; the policy measures it as it likes.
+    Returns ``(states (n, steps + 1, 12), total PlantEvents)``.
+    """
+    n = plant.models.n
+    states = [plant.state.reshape(n, N_STATE)]
+    totals = np.zeros((3, n), dtype=int)
+    for k in range(steps):
+        ev = plant.advance(policy(k, states[-1]), dt_s)
+        totals += np.stack([ev.slack_onsets, ev.retensions, ev.end_stops])
+        states.append(plant.state.reshape(n, N_STATE))
+    return np.stack(states, axis=1), PlantEvents(*totals)
+
+
+def simulate_open_loop(
+    x0: np.ndarray,
+    u: np.ndarray,
+    models: ModelBatch,
+    noise: NoiseConfig,
+    rng: np.random.Generator,
+    dt_s: float = 0.05,
+    physics_dt_s: float = 1e-3,
+):
+    """Play an input sequence ``(steps, 4)`` on the hybrid plant of every model.
+
+    Returns ``(states (n, steps + 1, 12), total PlantEvents)``.
+    """
+    u = np.asarray(u, dtype=float)
+    plant = HybridPlant(models, x0, noise, rng, physics_dt_s)
+    return run_plant(plant, lambda k, x: u[k], len(u), dt_s)
