@@ -188,7 +188,7 @@ def bench_mission(args) -> dict:
     import tempfile
     from pathlib import Path
 
-    from uuv_planner.mission_nodes import MissionOptions, free_domain_id, run_in_process
+    from uuv_bringup.mission_nodes import MissionOptions, free_domain_id, run_in_process
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ["ROS_DOMAIN_ID"] = str(free_domain_id())

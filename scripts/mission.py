@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from uuv_planner import methods
-from uuv_planner.mission_nodes import MissionOptions, free_domain_id, node_parameters, run_in_process, run_processes
+from uuv_bringup.mission_nodes import MissionOptions, free_domain_id, node_parameters, run_in_process, run_processes
 
 
 def main(argv=None) -> int:

@@ -9,7 +9,7 @@ import pytest
 from uuv_feedback.law import FeedbackGains, FeedbackLaw
 from uuv_planner import methods
 from uuv_planner.evaluation.campaign import CampaignConfig
-from uuv_planner.mission_nodes import MissionOptions, node_parameters
+from uuv_bringup.mission_nodes import MissionOptions, node_parameters
 from uuv_planner.online import OnlineConfig, make_online_planner
 from uuv_planner.planner import closed_loop
 from uuv_planner.saa import draw_samples
@@ -98,3 +98,68 @@ def test_no_import_climbs_the_layers_not_even_a_lazy_one():
                 if top in LAYERS and LAYERS.index(top) > i:
                     climbs.append(f"{path.relative_to(ROOT)}:{line} imports {name}")
     assert climbs == []
+
+
+# import name -> (package.xml key, setup.py requirement or None for ROS packages)
+DEPENDENCY_KEYS = {
+    "numpy": ("python3-numpy", "numpy"), "scipy": ("python3-scipy", "scipy"), "casadi": ("python3-casadi", "casadi"),
+    "matplotlib": ("python3-matplotlib", "matplotlib"), "tqdm": ("python3-tqdm", "tqdm"),
+    "yaml": ("python3-yaml", "PyYAML"), "rosbags": ("python3-rosbags", "rosbags"), "mcap": ("python3-mcap", "mcap"),
+    "osqp": ("python3-osqp", "osqp"), "dask": ("python3-dask", "dask"), "distributed": ("python3-distributed", "distributed"),
+    "psutil": ("python3-psutil", "psutil"),
+}
+
+
+def _declared(package: str):
+    import re
+
+    xml = (ROOT / "ros_ws" / "src" / package / "package.xml").read_text()
+    keys = set(re.findall(r"<(?:exec_)?depend>([^<]+)</(?:exec_)?depend>", xml))
+    setup = (ROOT / "ros_ws" / "src" / package / "setup.py").read_text()
+    requires = set(re.findall(r'"([A-Za-z0-9_.-]+)"', setup[setup.index("install_requires"):].split("]")[0]))
+    return keys, requires
+
+
+def test_every_import_of_a_package_is_declared_in_its_manifests():
+    import sys
+
+    missing = []
+    for package in LAYERS:
+        src = ROOT / "ros_ws" / "src" / package
+        if not src.exists():
+            continue
+        keys, requires = _declared(package)
+        for path in (src / package).rglob("*.py"):
+            for name, line in _imports(path):
+                top = name.split(".")[0]
+                if top in sys.stdlib_module_names or top == package:
+                    continue
+                where = f"{path.relative_to(ROOT)}:{line} imports {name}"
+                if top in LAYERS:
+                    want_xml, want_py = top, top
+                elif top in DEPENDENCY_KEYS:
+                    want_xml, want_py = DEPENDENCY_KEYS[top]
+                else:  # a ROS package (rclpy, the message packages): package.xml only
+                    want_xml, want_py = top, None
+                if want_xml not in keys:
+                    missing.append(f"{where}: package.xml of {package} lacks {want_xml}")
+                if want_py is not None and want_py not in requires:
+                    missing.append(f"{where}: setup.py of {package} lacks {want_py}")
+    assert sorted(set(m.split(": ", 1)[1] for m in missing)) == [], "\n".join(missing)
+
+
+def test_the_launch_file_the_installed_params_and_the_python_launcher_agree():
+    import yaml
+
+    from uuv_bringup.mission_nodes import PROCESS_NODES, params_file
+
+    launch = ast.parse((ROOT / "ros_ws" / "src" / "uuv_bringup" / "launch" / "mission.launch.py").read_text())
+    constants = {t.id: ast.literal_eval(node.value) for node in launch.body if isinstance(node, ast.Assign)
+                 for t in node.targets if isinstance(t, ast.Name)}
+    assert list(constants["NODES"]) == list(PROCESS_NODES.values())
+    assert Path(*constants["PARAMS_FILE"]) == Path(params_file()).relative_to(Path(params_file()).parents[1])
+    installed = yaml.safe_load(params_file().read_text())
+    expected = {name: {"ros__parameters": values}
+                for name, values in node_parameters(MissionOptions(bag=Path("out/bag"))).items()}
+    assert installed == expected
+    assert set(installed) == {name for _pkg, _exe, name in PROCESS_NODES.values()}  # every node has its section

@@ -25,7 +25,7 @@ def isolated_domain(monkeypatch):
 
 
 def _mission(bag, **kw):
-    from uuv_planner.mission_nodes import MissionOptions, run_in_process
+    from uuv_bringup.mission_nodes import MissionOptions, run_in_process
 
     return run_in_process(MissionOptions(bag=bag, seed=kw.pop("seed", 17), plant_seed=kw.pop("plant_seed", PLANT_SEED),
                                          **kw))

@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Create .venv in the repository root if absent and install the pinned
-# dependencies and the four ament_python packages (editable) into it.
+# dependencies and the five ament_python packages (editable) into it.
 # Idempotent: a stamp of requirements.txt and the package manifests skips the
 # install when nothing changed. Sourced by ./run-mission and ./run-tests.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
 PYTHON_BIN="${PYTHON:-python3}"
-PACKAGES=(uuv_msgs_py uuv_sim uuv_feedback uuv_planner)
+PACKAGES=(uuv_msgs_py uuv_sim uuv_feedback uuv_planner uuv_bringup)
 
 stamp="$(cd "$ROOT" && cat requirements.txt ros_ws/src/*/setup.py ros_ws/src/*/package.xml | sha256sum | cut -d' ' -f1)"
 if [ ! -x "$VENV/bin/python" ]; then

@@ -11,7 +11,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
     ],
     package_data={package_name: ["config/*.yaml"]},
-    install_requires=["setuptools", "numpy", "scipy", "casadi", "matplotlib", "tqdm", "uuv_sim", "uuv_feedback", "uuv_msgs_py"],
+    install_requires=["setuptools", "numpy", "scipy", "casadi", "matplotlib", "tqdm", "uuv_sim", "uuv_feedback", "uuv_msgs_py", "PyYAML", "osqp", "dask", "distributed"],
     zip_safe=True,
     maintainer="UUV-USV risk-aware control maintainers",
     maintainer_email="uuv@example.org",

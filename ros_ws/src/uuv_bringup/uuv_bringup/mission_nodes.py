@@ -1,7 +1,11 @@
 """Launching the graph: all nodes in one process, or one OS process each (the launch file).
 
 There is no ``ros2 launch`` here (SPEC §7); this module is what
-``scripts/mission.py`` and the tests call. In one process each role gets an
+``scripts/mission.py`` and the tests call. Users with a full ROS 2 install
+have ``launch/mission.launch.py``, which starts the same executables
+(:data:`PROCESS_NODES`) with the installed params file (:func:`params_file`,
+``config/mission.yaml``, the defaults of :func:`node_parameters`); a test
+keeps the three in agreement. In one process each role gets an
 executor of its own on its own thread (the 200 Hz sim-feedback loop, the
 planner's intake, the recorder if it is not a process of its own); see
 :mod:`uuv_msgs_py.executors` for which executor and why.
@@ -18,8 +22,31 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from uuv_planner import methods
 
-from . import methods
+# role -> (package, executable, node name) of the graph of a planning method; a
+# method that does not plan runs the method node in the feedback's place
+PROCESS_NODES = {
+    "recorder": ("uuv_msgs_py", "uuv_recorder", "uuv_recorder"),
+    "planner": ("uuv_planner", "uuv_planner_node", "uuv_planner"),
+    "feedback": ("uuv_feedback", "uuv_feedback_node", "uuv_feedback"),
+    "sim": ("uuv_sim", "uuv_sim_node", "uuv_sim"),
+}
+METHOD_NODE = ("uuv_planner", "uuv_method_node", "uuv_method")
+
+
+def params_file() -> Path:
+    """The installed params YAML (``node: ros__parameters:``) of the default mission."""
+    from importlib.resources import files
+
+    return Path(str(files("uuv_bringup") / "config" / "mission.yaml"))
+
+
+def params_yaml(params: dict) -> str:
+    """``params`` (by node name) as a ROS 2 params file."""
+    import yaml
+
+    return yaml.safe_dump({name: {"ros__parameters": values} for name, values in params.items()}, sort_keys=True)
 
 
 @dataclass
@@ -185,19 +212,14 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
 def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
     """One OS process per node (console scripts, a params YAML)."""
     params = node_parameters(args) if params is None else params
-    import yaml
-
     with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as fh:
-        yaml.safe_dump({name: {"ros__parameters": values} for name, values in params.items()}, fh)
+        fh.write(params_yaml(params))
         params_file = fh.name
     bindir = Path(sys.executable).parent
-    commands = {
-        "recorder": "uuv_recorder", "planner": "uuv_planner_node", "feedback": "uuv_feedback_node",
-        "sim": "uuv_sim_node",
-    }
+    commands = {role: exe for role, (_pkg, exe, _name) in PROCESS_NODES.items()}
     if "uuv_planner" not in params:
         commands.pop("planner")
-        commands["feedback"] = "uuv_method_node"
+        commands["feedback"] = METHOD_NODE[1]
     procs = {}
     wall0 = time.monotonic()
     try:

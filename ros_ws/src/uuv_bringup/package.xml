@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>uuv_bringup</name>
+  <version>0.1.0</version>
+  <description>Launcher, installed parameters and launch file of the UUV-USV risk-aware control graph.</description>
+  <maintainer email="uuv@example.org">UUV-USV risk-aware control maintainers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>uuv_msgs_py</exec_depend>
+  <exec_depend>uuv_sim</exec_depend>
+  <exec_depend>uuv_feedback</exec_depend>
+  <exec_depend>uuv_planner</exec_depend>
+  <exec_depend>domain_coordinator</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
