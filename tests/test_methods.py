@@ -163,3 +163,20 @@ def test_the_launch_file_the_installed_params_and_the_python_launcher_agree():
                 for name, values in node_parameters(MissionOptions(bag=Path("out/bag"))).items()}
     assert installed == expected
     assert set(installed) == {name for _pkg, _exe, name in PROCESS_NODES.values()}  # every node has its section
+
+
+def test_the_evaluation_sits_on_top_of_the_planner():
+    planner = ROOT / "ros_ws" / "src" / "uuv_planner" / "uuv_planner"
+    offenders = []
+    for path in planner.rglob("*.py"):
+        if "evaluation" in path.relative_to(planner).parts:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.ImportFrom):
+                names = [("." * node.level) + (node.module or "")] + [a.name for a in node.names]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            if any("evaluation" in n.split(".") for n in names):
+                offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert offenders == []
