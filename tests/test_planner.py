@@ -198,3 +198,16 @@ def test_an_active_seabed_keeps_every_sample_above_it():
     assert result.seabed_cvar_m > -0.01  # active: the constraint binds
     assert result.objective > free.objective * 1.01  # and costs energy
     assert free.seabed_cvar_m < -10.0
+
+
+def test_the_nlp_names_its_variables_and_rows():
+    worst = get_problem(SaaConfig(), 200)
+    assert list(worst.variables.blocks) == ["knots_n"] and worst.variables.size == 4 * 25
+    assert list(worst.rows.blocks) == ["terminal_mean_sq_error_m2", "final_depth_m", "sample_risk_m"]
+    assert worst.rows["sample_risk_m"] == slice(2, 12)  # one row per sample
+    ru = get_problem(SaaConfig(alpha=0.2, compile=False), 200)
+    assert list(ru.variables.blocks) == ["knots_n", "s_collision_mm", "s_seabed_mm"]
+    assert list(ru.rows.blocks) == ["terminal_mean_sq_error_m2", "final_depth_m", "cvar_collision_m", "cvar_seabed_m"]
+    assert ru.rows.fill({"terminal_mean_sq_error_m2": 0.3}, 0.0).tolist() == [0.3, 0.0, 0.0, 0.0]
+    with pytest.raises(KeyError):
+        ru.rows.fill({"collision": 1.0}, 0.0)

@@ -24,6 +24,13 @@ log-sum-exp over the active time steps, an upper bound of the true maximum by
 at most ``ln(S) / sharpness`` (see :func:`uuv_planner.cvar.smooth_sup_error_bound`),
 so both smooth constraints are conservative.
 
+Two parts, after acados' model -> problem -> solver split:
+:class:`SaaTranscription` builds the symbolic problem once per structure and
+names its variables, parameters and constraint rows (:class:`Layout`);
+:class:`SaaProblem` is its solver: it packs parameters, guesses, sets every
+bound by name, keeps the previous primal-dual point (:class:`WarmStart`) and
+classifies the result (:class:`PlanResult`).
+
 Engineering (the speed of this module):
 
 * the graph is built from two small SX step functions (nominal, one sample),
@@ -246,6 +253,44 @@ class PlanResult:
         }
 
 
+class Layout:
+    """Named consecutive blocks of a vector: the NLP's variables or its constraint rows.
+
+    Bounds and guesses are set by name (:meth:`fill`), so no value is matched
+    to its row by position, and adding a row cannot shift another's bound.
+    """
+
+    def __init__(self) -> None:
+        self.blocks: dict[str, slice] = {}
+        self.size = 0
+
+    def add(self, name: str, size: int) -> slice:
+        if name in self.blocks:
+            raise ValueError(f"block {name!r} twice")
+        self.blocks[name] = slice(self.size, self.size + int(size))
+        self.size += int(size)
+        return self.blocks[name]
+
+    def __getitem__(self, name: str) -> slice:
+        return self.blocks[name]
+
+    def fill(self, values: dict, default: float) -> np.ndarray:
+        """A vector of ``default`` with the named blocks set (an unknown name is a ``KeyError``)."""
+        out = np.full(self.size, default, dtype=float)
+        for name, value in values.items():
+            out[self.blocks[name]] = value
+        return out
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """A solve's primal-dual point, the next solve's IPOPT warm start."""
+
+    w: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+
+
 def knot_matrix(n_knots: int, steps_cap: int, steps: int) -> np.ndarray:
     """``(K, S_cap)`` 0/1 matrix spreading the knots over the first ``steps`` steps."""
     P = np.zeros((n_knots, steps_cap))
@@ -255,17 +300,19 @@ def knot_matrix(n_knots: int, steps_cap: int, steps: int) -> np.ndarray:
     return P
 
 
-class SaaProblem:
-    """The NLP of :class:`SaaConfig` for horizons up to ``steps_cap`` steps.
+class SaaTranscription:
+    """The symbolic problem of :class:`SaaConfig` for horizons up to ``steps_cap`` steps.
 
-    Build once; :meth:`solve` re-solves with a new start state, target,
-    horizon, obstacles, sampled models and noise, and an optional warm start.
+    Builds the step functions (nominal, one closed-loop sample), rolls them
+    over time, and names every block: the variables (:attr:`variables`), the
+    parameters (:attr:`parameters`) and the constraint rows (:attr:`rows`).
+    ``nlp(w, p) -> (f, g)`` is what the solver solves; ``terms`` and
+    ``report`` evaluate a solution's sample rows and trajectories.
     """
 
     def __init__(self, config: SaaConfig, steps_cap: int, params: ModelParams = ModelParams()):
         import casadi as ca
 
-        t0 = time.perf_counter()
         self.config = config
         self.params = params
         self.steps_cap = S = int(steps_cap)
@@ -331,15 +378,19 @@ class SaaProblem:
 
         # --- the NLP (MX)
         U = ca.MX.sym("U", N_INPUT, K)
+        self.variables = Layout()
+        self.variables.add("knots_n", N_INPUT * K)
         decision = [ca.vec(U)]
         self.epigraph = config.alpha * N > 1.0 + 1e-12
-        n_cvar = (2 if seabed is not None else 1) if self.epigraph else 0
+        cvar_names = (["collision"] + (["seabed"] if seabed is not None else [])) if self.epigraph else []
         aux = []
         if self.epigraph:  # Rockafellar–Uryasev: one s per CVaR constraint
             # s is carried in millimetres: in metres its steps are ~1e3 times
             # larger than the knots' (N), and IPOPT's limited-memory Hessian,
             # which starts from one scalar for all variables, did not converge
-            raw = [ca.MX.sym(f"s{j}_mm") for j in range(n_cvar)]
+            raw = [ca.MX.sym(f"s_{name}_mm") for name in cvar_names]
+            for name in cvar_names:
+                self.variables.add(f"s_{name}_mm", 1)
             decision += raw
             aux = [s_j / _RU_AUX_MM_PER_M for s_j in raw]
         layout = [
@@ -347,7 +398,7 @@ class SaaProblem:
             ("xi", (3, N)), ("dW", (4, S * N)), ("nz", (8, S * N)), ("obs", (3 * Ko, N)),
         ]
         syms = {name: ca.MX.sym(name, *shape) for name, shape in layout}
-        self._layout = layout
+        self.parameters = layout  # (name, shape) of each block of p, in order
         U_steps = ca.mtimes(U, syms["knots"])
         x_nom_traj = nominal_roll(syms["x0"], U_steps, syms["dt"])  # x_1 .. x_S
         x_nom_prev = ca.horzcat(syms["x0"], x_nom_traj[:, : S - 1])
@@ -364,11 +415,19 @@ class SaaProblem:
         objective = sum(energies) / N
         d_final = output(ca.vertsplit(x_nom_traj[:, S - 1]), ops)[1]
         risks = [sups] + ([sups_b] if seabed is not None else [])
-        g = [sum(sq_errs) / N, config.min_final_depth_m - d_final]
+        self.rows = Layout()
+        g = []
+
+        def row(name, expr):
+            self.rows.add(name, expr.shape[0])
+            g.append(expr)
+
+        row("terminal_mean_sq_error_m2", sum(sq_errs) / N)
+        row("final_depth_m", config.min_final_depth_m - d_final)  # <= 0: below the surface limit
         if self.epigraph:
-            for s_j, risk in zip(aux, risks):
+            for name, s_j, risk in zip(cvar_names, aux, risks):
                 excess = smooth_ramp(risk - s_j, config.cvar_smoothing_m, ops)  # >= max(risk - s, 0)
-                g += [s_j + ca.sum1(excess) / (config.alpha * N)]
+                row(f"cvar_{name}_m", s_j + ca.sum1(excess) / (config.alpha * N))
         else:
             # alpha N <= 1: CVaR_alpha over N equally likely samples is their
             # maximum, so "every sample's sup <= 0" is the same constraint, and
@@ -378,7 +437,7 @@ class SaaProblem:
             if seabed is not None:
                 top = ca.fmax(risks[0], risks[1])
                 joint = top + ca.log(ca.exp(beta * (risks[0] - top)) + ca.exp(beta * (risks[1] - top))) / beta
-            g += [joint]
+            row("sample_risk_m", joint)  # one row per sample
         w = ca.vertcat(*decision)
         p = ca.vertcat(*[ca.vec(syms[name]) for name, _ in layout])
         # Reverse mode for every derivative: rows are few (N + 2), columns are
@@ -386,6 +445,35 @@ class SaaProblem:
         # N ~ 30, which costs 100 sweeps through every sample.
         nlp = ca.Function("nlp", [w, p], [objective, ca.vertcat(*g)], ["x", "p"], ["f", "g"],
                           {"ad_weight": 1.0, "ad_weight_sp": 1.0})
+        if self.variables.size != w.shape[0] or self.rows.size != nlp.size1_out("g"):
+            raise RuntimeError("the variable or row layout does not match the NLP it names")
+        self.cvar_names = cvar_names
+        self.nlp = nlp
+        # diagnostics evaluated at a solution: sample rows and trajectories
+        self.terms = ca.Function("terms", [w, p], [sups, ca.vertcat(*sq_errs), sups_b])
+        trajs = [sample_trajectory(*args) for args in rollouts]
+        self.report = ca.Function(
+            "report", [w, p], [U_steps, x_nom_traj, ca.horzcat(*trajs), ca.vertcat(*exact), objective]
+        )
+
+
+class SaaProblem:
+    """The solver of a :class:`SaaTranscription`: built once, solved many times.
+
+    :meth:`solve` packs a new start state, target, horizon, obstacles, sampled
+    models and noise into the parameters, guesses (from a plan on the step
+    grid), keeps the previous primal-dual point as a typed
+    :class:`WarmStart`, and classifies every result (:class:`PlanResult`).
+    """
+
+    def __init__(self, config: SaaConfig, steps_cap: int, params: ModelParams = ModelParams()):
+        import casadi as ca
+
+        t0 = time.perf_counter()
+        self.transcription = t = SaaTranscription(config, steps_cap, params)
+        self.config, self.params, self.steps_cap, self.law = config, params, t.steps_cap, t.law
+        self.variables, self.rows, self.epigraph = t.variables, t.rows, t.epigraph
+        nlp = t.nlp
         opts = {
             "ipopt.hessian_approximation": "limited-memory",
             "ipopt.tol": config.tol,
@@ -415,22 +503,14 @@ class SaaProblem:
             "ipopt.mu_init": 1e-4,
         })
         self._warm_solver = ca.nlpsol(f"{name}_warm", "ipopt", source, warm)
-        self._n_w = w.shape[0]
-        self._n_g = nlp.size1_out("g")
-        self._n_cvar = n_cvar
-        # diagnostics evaluated at a solution: sample rows and trajectories
-        self._terms = ca.Function("terms", [w, p], [sups, ca.vertcat(*sq_errs), sups_b])
-        trajs = [sample_trajectory(*args) for args in rollouts]
-        self._report = ca.Function(
-            "report", [w, p], [U_steps, x_nom_traj, ca.horzcat(*trajs), ca.vertcat(*exact), objective]
-        )
         self.build_time_s = time.perf_counter() - t0
-        self._last = None  # previous (w, lam_x, lam_g) for warm starts
+        self._warm: WarmStart | None = None
+
 
     # -- parameter packing -------------------------------------------------
     def _pack(self, values: dict) -> np.ndarray:
         parts = []
-        for name, shape in self._layout:
+        for name, shape in self.transcription.parameters:
             a = np.asarray(values[name], dtype=float).reshape(shape)
             parts.append(a.ravel(order="F"))
         return np.concatenate(parts)
@@ -488,28 +568,29 @@ class SaaProblem:
         ubU = np.tile(self.params.u_max[:, None], (1, K))
         lbU[:, ~used] = ubU[:, ~used] = trim[:, None]  # unused knots are fixed
         U0 = np.clip(U0, lbU, ubU)
-        w0, lbw, ubw = [U0.ravel(order="F")], [lbU.ravel(order="F")], [ubU.ravel(order="F")]
-        if self.epigraph:
-            risks = self._terms(np.concatenate([w0[0], np.zeros(self._n_w - w0[0].size)]), p)
-            for risk in (risks[0], risks[2])[: self._n_cvar]:  # collision, seabed
-                w0 += [[_RU_AUX_MM_PER_M * float(np.max(np.asarray(risk)))]]
-                lbw += [[-np.inf]]
-                ubw += [[np.inf]]
-        lbg = np.full(self._n_g, -np.inf)
-        ubg = np.zeros(self._n_g)
-        ubg[0] = cfg.delta_m2
-        args = dict(x0=np.concatenate(w0), p=p, lbx=np.concatenate(lbw), ubx=np.concatenate(ubw), lbg=lbg, ubg=ubg)
-        use_warm = warm and self._last is not None
+        knots_n = {"knots_n": U0.ravel(order="F")}
+        w0 = self.variables.fill(knots_n, 0.0)
+        if self.epigraph:  # s starts at the worst sample's risk (the RU row is then met)
+            sups, _, sups_b = self.transcription.terms(w0, p)
+            worst = {"collision": sups, "seabed": sups_b}
+            w0 = self.variables.fill({**knots_n, **{f"s_{name}_mm": _RU_AUX_MM_PER_M * float(np.max(np.asarray(
+                worst[name]))) for name in self.transcription.cvar_names}}, 0.0)
+        lbw = self.variables.fill({"knots_n": lbU.ravel(order="F")}, -np.inf)
+        ubw = self.variables.fill({"knots_n": ubU.ravel(order="F")}, np.inf)
+        lbg = self.rows.fill({}, -np.inf)
+        ubg = self.rows.fill({"terminal_mean_sq_error_m2": cfg.delta_m2}, 0.0)  # every other row: <= 0
+        args = dict(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+        use_warm = warm and self._warm is not None
         solver = self._warm_solver if use_warm else self._solver
         if use_warm:
-            args["lam_x0"], args["lam_g0"] = self._last[1], self._last[2]
+            args["lam_x0"], args["lam_g0"] = self._warm.lam_x, self._warm.lam_g
         try:
             sol = solver(**args)
         except RuntimeError as exc:  # CasADi raises on NaN in evaluation etc.
             return self._no_plan(STATUS_FAILED, f"solver error: {exc}", target_y, obstacles, started)
         stats = solver.stats()
         w_opt = np.asarray(sol["x"]).ravel()
-        self._last = (w_opt, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+        self._warm = WarmStart(w_opt, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
         return self._classify(w_opt, p, stats, steps, target_y, obstacles, started, use_warm, t0_s)
 
     def _precheck(self, x0, target_y, steps, samples, obstacles) -> str:
@@ -546,8 +627,8 @@ class SaaProblem:
     def _classify(self, w_opt, p, stats, steps, target_y, obstacles, started, warm, t0_s) -> PlanResult:
         cfg = self.config
         N = cfg.n_samples
-        u_steps, x_nom, trajs, exact, objective = (np.asarray(v) for v in self._report(w_opt, p))
-        sups, sq_errs, sups_b = (np.asarray(v).ravel() for v in self._terms(w_opt, p))
+        u_steps, x_nom, trajs, exact, objective = (np.asarray(v) for v in self.transcription.report(w_opt, p))
+        sups, sq_errs, sups_b = (np.asarray(v).ravel() for v in self.transcription.terms(w_opt, p))
         # IPOPT relaxes bounds by ~1e-8 relative; what is published is within them
         u = np.clip(u_steps[:, :steps].T, self.params.u_min, self.params.u_max)
         nominal = np.vstack([np.asarray(p[:N_STATE]).ravel(), x_nom[:, :steps].T])
@@ -582,7 +663,7 @@ class SaaProblem:
         plan = Plan(t0_s, cfg.dt_s, u, nominal) if finite else None
         return PlanResult(
             status=status, reason=reason, method=cfg.method, plan=plan, samples=samples,
-            knots=w_opt[: N_INPUT * cfg.n_knots].reshape(cfg.n_knots, N_INPUT),
+            knots=w_opt[self.variables["knots_n"]].reshape(cfg.n_knots, N_INPUT),
             solve_time_s=time.perf_counter() - started, iterations=int(stats.get("iter_count", 0)),
             objective=float(objective.item()), cvar_m=cvar_c, var_m=var_c, cvar_exact_m=cvar_x, seabed_cvar_m=cvar_b,
             terminal_mean_sq_error_m2=mean_sq, solver_status=solver_status, warm_started=warm, target_y=target_y,
