@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import run_node
+from uuv_msgs_py.runner import answer_state, run_node
 
 from .tracker import HOLD_BAD_STATE, PlanTracker, TrackerConfig
 
@@ -116,17 +116,7 @@ class FeedbackNode(Node):
         self._answer(msg)
 
     def _answer(self, msg: JointState) -> None:
-        t0 = time.perf_counter()
-        t = convert.from_stamp(msg.header.stamp)
-        try:
-            _, x = convert.msg_to_state(msg)
-        except convert.MessageError as exc:
-            self.get_logger().error(f"unusable state at t = {t:.3f} s ({exc}): commanding the gravity trim")
-            x = None
-        u, mode = self.tracker.command(x, t)
-        self._pub_cmd.publish(convert.command_to_msg(u, t, mode))
-        self.latencies_s.append(time.perf_counter() - t0)
-        self.modes[mode] = self.modes.get(mode, 0) + 1
+        answer_state(self, msg, self.tracker.command, self._pub_cmd)
 
     def _on_plan(self, msg: JointTrajectory) -> None:
         try:

@@ -1,10 +1,13 @@
-"""``main()`` of every node: init, build, report bad parameters, spin, shut down cleanly."""
+"""What every node shares: ``main()`` (init, build, report bad parameters, spin, shut down
+cleanly) and the answer to a state (:func:`answer_state`)."""
 from __future__ import annotations
 
 import os
 import sys
+import time
 from typing import Callable
 
+from . import convert
 from .executors import make_executor, spin_until
 
 
@@ -49,3 +52,24 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def answer_state(node, msg, command: Callable, publisher) -> str:
+    """Answer one ``/uuv/state`` message with one ``/uuv/command`` of the same stamp; returns the mode.
+
+    ``command(x, t_s) -> (u, mode)`` gets the decoded state, or ``None`` for
+    an unusable one (logged here; the command's safe fallback decides). The
+    wall latency goes to ``node.latencies_s``, the mode count to ``node.modes``.
+    """
+    started = time.perf_counter()
+    t = convert.from_stamp(msg.header.stamp)
+    try:
+        _, x = convert.msg_to_state(msg)
+    except convert.MessageError as exc:
+        node.get_logger().error(f"unusable state at t = {t:.3f} s ({exc}): commanding the safe fallback")
+        x = None
+    u, mode = command(x, t)
+    publisher.publish(convert.command_to_msg(u, t, mode))
+    node.latencies_s.append(time.perf_counter() - started)
+    node.modes[mode] = node.modes.get(mode, 0) + 1
+    return mode

@@ -10,15 +10,14 @@ plus feedback node instead.
 from __future__ import annotations
 
 import sys
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from uuv_msgs_py import convert, topics
+from uuv_msgs_py import topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import run_node
+from uuv_msgs_py.runner import answer_state, run_node
 
 from uuv_feedback.tracker import HOLD_BAD_STATE
 from uuv_sim.model import ModelParams
@@ -73,17 +72,7 @@ class MethodNode(Node):
         return self._held, self.cfg.method
 
     def _on_state(self, msg: JointState) -> None:
-        started = time.perf_counter()
-        t = convert.from_stamp(msg.header.stamp)
-        try:
-            _, x = convert.msg_to_state(msg)
-        except convert.MessageError as exc:
-            self.get_logger().error(f"unusable state at t = {t:.3f} s ({exc}): commanding the gravity trim")
-            x = None
-        u, mode = self.command(x, t)
-        self._pub_cmd.publish(convert.command_to_msg(u, t, mode))
-        self.latencies_s.append(time.perf_counter() - started)
-        self.modes[mode] = self.modes.get(mode, 0) + 1
+        answer_state(self, msg, self.command, self._pub_cmd)
 
 
 def main(args=None) -> int:
