@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     plant = HybridPlant(models, x0, noise, rng)
     law = FeedbackLaw(params=params)
     trim = params.gravity_trim()
-    hold = lambda k, x: law(trim, x0, x)  # noqa: E731
+    hold = lambda k, x: law(trim, x0, x.T).T  # noqa: E731 - state-major (12, n) -> (4, n)
     states, ev = run_plant(plant, hold if args.hold else lambda k, x: trim, steps, args.dt)
     events = np.stack([ev.slack_onsets, ev.retensions, ev.end_stops])
     y = output_map(states)

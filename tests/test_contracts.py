@@ -317,13 +317,13 @@ def test_run_plant_and_simulate_open_loop_hold_each_input_for_a_step():
     models = ModelBatch.expected(P, np.zeros((0, 3)), 2)
     seen = []
 
-    def policy(k, x):
+    def policy(k, x):  # the rollouts' shape: state-major in, (4, n) out
         seen.append((k, x.shape))
-        return np.tile(P.gravity_trim() + [0.0, 0.0, 100.0 * k, 0.0], (2, 1))
+        return np.tile((P.gravity_trim() + [0.0, 0.0, 100.0 * k, 0.0])[:, None], (1, 2))
 
     plant = HybridPlant(models, X0, NoiseConfig.off(), np.random.default_rng(0), 1e-3)
     states, events = run_plant(plant, policy, 3, 0.1)
-    assert seen == [(0, (2, 12)), (1, (2, 12)), (2, (2, 12))] and states.shape == (2, 4, 12)
+    assert seen == [(0, (12, 2)), (1, (12, 2)), (2, (12, 2))] and states.shape == (2, 4, 12)
     assert plant.time_s == pytest.approx(0.3) and events.slack_onsets.dtype.kind == "i"
     u = np.tile(P.gravity_trim() + [0.0, 0.0, 100.0, 0.0], (3, 1))
     a, _ = simulate_open_loop(X0, u, models, NoiseConfig.off(), np.random.default_rng(0))

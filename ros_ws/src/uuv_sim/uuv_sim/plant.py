@@ -5,8 +5,8 @@
   with momentum conserved (:func:`catch_tether`); RK4; noise; the hull stop.
 * :class:`HybridPlant` — a batch of sampled plants on numpy rows, or one plant
   traced once into a compiled CasADi function (:func:`compiled_substeps`).
-* :func:`run_plant` — the one plant loop (campaign, scripts): a policy
-  ``(k, x (n, 12)) -> u (n, 4)`` held over each control step.
+* :func:`run_plant` — the one plant loop (campaign, scripts): a policy of the
+  rollouts' shape, ``(k, x (12, n)) -> u (4, n)``, held over each control step.
 
 The batched taut-model rollouts of the planner and MPPI are
 :mod:`uuv_sim.integrate`'s; the plant shares its RK4 and noise with them.
@@ -16,11 +16,11 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
-from .integrate import add_process_noise, rk4_step
+from .integrate import Policy, add_process_noise, open_loop, rk4_step
 from .model import N_INPUT, N_STATE, NUMPY_OPS, Ops, check_state, hull_stop, hybrid_rhs
 from .uncertainty import ModelBatch, NoiseConfig
 
@@ -198,17 +198,20 @@ def _native_substeps(substeps: int, h: float, min_radius_m: float):
     return NativeFunction(compiled_substeps(h, substeps, min_radius_m))
 
 
-def run_plant(plant: HybridPlant, policy: Callable[[int, np.ndarray], np.ndarray], steps: int, dt_s: float):
+def run_plant(plant: HybridPlant, policy: Policy, steps: int, dt_s: float):
     """Drive ``plant`` for ``steps`` steps of ``dt_s``, holding ``u = policy(k, x)`` over each.
 
-    ``x`` is the true state ``(n, 12)``; the policy measures it as it likes.
-    Returns ``(states (n, steps + 1, 12), total PlantEvents)``.
+    The policy has the rollouts' shape (:data:`uuv_sim.integrate.Policy`): the
+    true states state-major ``(12, n)`` in, inputs ``(4, n)`` (or ``(4,)``,
+    shared) out [N]; it measures the state as it likes. Returns ``(states
+    (n, steps + 1, 12), total PlantEvents)``.
     """
     n = plant.models.n
     states = [plant.state.reshape(n, N_STATE)]
     totals = np.zeros((3, n), dtype=int)
     for k in range(steps):
-        ev = plant.advance(policy(k, states[-1]), dt_s)
+        u = np.asarray(policy(k, states[-1].T), dtype=float)
+        ev = plant.advance(np.broadcast_to(u.reshape(N_INPUT, -1), (N_INPUT, n)).T, dt_s)
         totals += np.stack([ev.slack_onsets, ev.retensions, ev.end_stops])
         states.append(plant.state.reshape(n, N_STATE))
     return np.stack(states, axis=1), PlantEvents(*totals)
@@ -227,6 +230,5 @@ def simulate_open_loop(
 
     Returns ``(states (n, steps + 1, 12), total PlantEvents)``.
     """
-    u = np.asarray(u, dtype=float)
     plant = HybridPlant(models, x0, noise, rng, physics_dt_s)
-    return run_plant(plant, lambda k, x: u[k], len(u), dt_s)
+    return run_plant(plant, open_loop(u), len(u), dt_s)

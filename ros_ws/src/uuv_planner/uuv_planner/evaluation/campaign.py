@@ -27,7 +27,7 @@ import numpy as np
 
 from uuv_sim.plant import HybridPlant, run_plant
 from uuv_sim.metrics import run_metrics
-from uuv_sim.model import ModelParams, join, split
+from uuv_sim.model import ModelParams, join
 from uuv_sim.scenario import generate
 from uuv_sim.uncertainty import NoiseConfig, measure, sample_models
 
@@ -88,11 +88,11 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     sensing = noise.sensing_noise(sensing_rng, steps, models, dt_s)  # (steps, 8, n)
     trim = params.gravity_trim()
 
-    def policy(k: int, x: np.ndarray) -> np.ndarray:
-        measured = join(measure(split(x), split(sensing[k].T)))
+    def policy(k: int, x: np.ndarray) -> np.ndarray:  # state-major (12, n) -> (4, n)
+        measured = join(measure(list(x), list(sensing[k])))  # (n, 12), as the controllers take it
         u = np.array(controller.command(k, k * dt_s, measured), dtype=float)
         u[~np.all(np.isfinite(u), axis=1)] = trim  # a controller that fails for a plant leaves it at trim
-        return u
+        return u.T
 
     states, _ = run_plant(plant, policy, steps, dt_s)  # (n, steps + 1, 12)
     times = dt_s * np.arange(steps + 1)
