@@ -438,3 +438,71 @@ def test_the_estimate_a_tick_plans_on_is_chosen_by_stamps_not_arrival_order():
     assert stamp == 0.25 and back.next_update_s == 0.75
     _, none_next = msg_to_obstacle_estimate(obstacle_estimate_msg(ObstacleEstimate(np.zeros((1, 3)) + 1, 0.1, 0.1), 0))
     assert none_next.next_update_s == float("inf")
+
+
+def test_every_node_publishes_exactly_what_it_declares_so_the_recorder_gate_expects_the_right_topics(tmp_path):
+    import rclpy
+    from rclpy.context import Context
+    from uuv_msgs_py import topics
+
+    from uuv_bringup.mission_nodes import published_topics
+    from uuv_feedback.feedback_node import FeedbackNode
+    from uuv_planner.method_node import MethodNode
+    from uuv_planner.planner_node import PlannerNode
+    from uuv_sim.sim_node import SimNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        for cls in (SimNode, FeedbackNode, PlannerNode, MethodNode):
+            node = cls(context=ctx)
+            try:
+                names = {topic for topic, _types in node.get_publisher_names_and_types_by_node(node.get_name(), "/")}
+                assert names - {"/rosout", "/parameter_events"} == set(cls.PUBLISHES), cls.__name__
+            finally:
+                node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert set(published_topics(True)) <= set(topics.TOPIC_TYPES) and topics.PLAN not in published_topics(False)
+
+
+def test_the_recorder_says_ready_only_once_every_expected_publisher_is_matched(tmp_path):
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from trajectory_msgs.msg import JointTrajectory
+    from uuv_msgs_py import convert, topics
+    from uuv_msgs_py.recorder_node import RecorderNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        recorder = RecorderNode(context=ctx, parameter_overrides=[
+            rclpy.Parameter("bag", value=str(tmp_path / "bag")),
+            rclpy.Parameter("expect_publishers", value=[topics.PLAN, topics.PLANNER_STATUS])])
+        probe = rclpy.create_node("probe", context=ctx)
+        said = []
+        topics.subscription(probe, DiagnosticArray, topics.RECORDER_STATUS,
+                            lambda m: said.extend(convert.msg_to_diagnostics(m)))
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(recorder)
+        ex.add_node(probe)
+        end = time.monotonic() + 1.0
+        topics.publisher(probe, DiagnosticArray, topics.PLANNER_STATUS)  # one of the two
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+        assert not recorder.ready and not said
+        topics.publisher(probe, JointTrajectory, topics.PLAN)
+        deadline = time.monotonic() + 10
+        while not said:
+            ex.spin_once(timeout_sec=0.02)
+            assert time.monotonic() < deadline, "the recorder never said ready"
+        assert recorder.ready and said[0][0] == "uuv_recorder" and said[0][2] == "ready"
+        recorder.recorder.close()
+        ex.shutdown()
+        with pytest.raises(ValueError, match="not recorded"):
+            RecorderNode(context=ctx, parameter_overrides=[rclpy.Parameter("bag", value=str(tmp_path / "bag2")),
+                                                           rclpy.Parameter("expect_publishers", value=["/nope"])])
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -89,8 +89,9 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
                     "physics_rate_hz": float(args.physics_rate), "state_rate_hz": float(args.state_rate),
                     "lockstep": lockstep, "stop_margin_s": float(args.margin),
                     "min_state_subscribers": 3 if method.publishes_plan else 2,
-                    "command_timeout_s": float(args.command_timeout)},
-        "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag)},
+                    "wait_for_recorder": True, "command_timeout_s": float(args.command_timeout)},
+        "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag),
+                         "expect_publishers": published_topics(method.publishes_plan)},
     }
     if method.publishes_plan:
         # feedback and planner run on message stamps; only the recorder times by /clock
@@ -106,6 +107,17 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
         params["uuv_method"] = {"use_sim_time": not lockstep, "method": args.method, "seed": args.seed,
                                 "eps": args.eps}
     return params
+
+
+def published_topics(planning: bool) -> list[str]:
+    """Every topic the nodes of the graph publish (the recorder's start gate waits to have matched them)."""
+    from uuv_feedback.feedback_node import FeedbackNode
+    from uuv_planner.method_node import MethodNode
+    from uuv_planner.planner_node import PlannerNode
+    from uuv_sim.sim_node import SimNode
+
+    roles = (SimNode, PlannerNode, FeedbackNode) if planning else (SimNode, MethodNode)
+    return sorted({topic for role in roles for topic in role.PUBLISHES})
 
 
 def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
@@ -137,8 +149,10 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
     recorder_proc = None
     try:
         if args.recorder_process:
+            recorder_params = params["uuv_recorder"]
             recorder_proc = subprocess.Popen([str(Path(sys.executable).parent / "uuv_recorder"), "--ros-args",
-                                              "-p", f"bag:={args.bag}", "-p", "use_sim_time:=true"],
+                                              "-p", f"bag:={recorder_params['bag']}", "-p", "use_sim_time:=true",
+                                              "-p", f"expect_publishers:={recorder_params['expect_publishers']!r}"],
                                              env={**os.environ, "UUV_EXECUTOR": args.executor})
         else:
             nodes["recorder"] = RecorderNode(**quiet, parameter_overrides=overrides("uuv_recorder"))

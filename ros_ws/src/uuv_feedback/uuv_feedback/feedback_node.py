@@ -50,6 +50,8 @@ class FeedbackNodeConfig:
 
 
 class FeedbackNode(Node):
+    PUBLISHES = (topics.COMMAND, topics.FEEDBACK_STATUS)
+
     def __init__(self, **kwargs):
         super().__init__("uuv_feedback", **kwargs)
         self.tracker_cfg = declare_config(self, TrackerConfig)

@@ -52,6 +52,7 @@ class Recorder:
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
         self._connections = {}
+        self._subscriptions = {}
         self.counts = {t: 0 for t in self.topic_types}
         group = callback_group or MutuallyExclusiveCallbackGroup()
         store = typestore()
@@ -59,7 +60,8 @@ class Recorder:
             qos = topics.qos_for(topic)
             self._connections[topic] = self._writer.add_connection(
                 topic, msgtype, typestore=store, offered_qos_profiles=[_to_rosbags_qos(qos)])
-            topics.subscription(node, _msg_class(msgtype), topic, self._callback(topic), group, raw=True)
+            self._subscriptions[topic] = topics.subscription(node, _msg_class(msgtype), topic, self._callback(topic),
+                                                             group, raw=True)
         self._closed = False
         self._last_flush = time.monotonic()
         self.flush_period_s = flush_period_s
@@ -77,6 +79,10 @@ class Recorder:
                 self.counts[topic] += 1
 
         return write
+
+    def unmatched(self, expected) -> list[str]:
+        """The topics of ``expected`` with no publisher matched yet (unknown topics count as unmatched)."""
+        return [t for t in expected if t not in self._subscriptions or self._subscriptions[t].get_publisher_count() < 1]
 
     def flush(self) -> None:
         """Close the pending chunk and push it to disk (bounded loss on a hard kill)."""

@@ -1,5 +1,11 @@
 """uuv_recorder: record every topic of the graph into an MCAP bag (``--ros-args -p bag:=DIR``).
 
+With ``expect_publishers`` (topics), it publishes a latched "ready" on
+``/uuv/recorder/status`` once each of them has a publisher matched to it, so
+that a simulator gated on it (``wait_for_recorder``) starts only when nothing
+it and its peers publish can be missed. Under load, DDS discovery between
+one pair of processes was seen to take longer than a whole mission.
+
 SIGINT and SIGTERM close the bag cleanly (summary, footer, metadata.yaml).
 After a hard kill, the chunks flushed so far are still readable with the
 ``mcap`` library (:func:`uuv_msgs_py.bag.read_mcap_messages`).
@@ -11,9 +17,12 @@ import signal
 import sys
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
+from . import convert, topics
 from .bag import Recorder
 from .executors import make_executor, spin_until
 
@@ -24,10 +33,27 @@ class RecorderNode(Node):
         path = self.declare_parameter("bag", "", ParameterDescriptor(description="output bag folder (must not exist)")).value
         flush = self.declare_parameter("flush_period_s", 0.5, ParameterDescriptor(
             description="close the MCAP chunk and flush this often [wall s]")).value
+        expected = self.declare_parameter("expect_publishers", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description="announce ready once each of these topics has a publisher matched")).value
         if not path:
             raise ValueError("parameter 'bag' (output folder) is required")
         self.recorder = Recorder(self, path, flush_period_s=flush)
+        self.expected = list(expected or [])
+        unknown = [t for t in self.expected if t not in self.recorder.topic_types]
+        if unknown:
+            raise ValueError(f"expect_publishers names topics that are not recorded: {unknown}")
+        self.ready = False
+        self._pub_status = topics.publisher(self, DiagnosticArray, topics.RECORDER_STATUS)
+        self._ready_timer = topics.wall_timer(self, 0.02, self._check_ready)
         self.get_logger().info(f"recording to {path}")
+
+    def _check_ready(self) -> None:
+        if self.recorder.unmatched(self.expected):
+            return
+        self.ready = True
+        self._ready_timer.cancel()
+        self._pub_status.publish(convert.diagnostics_msg(
+            "uuv_recorder", "ok", "ready", {"matched_topics": len(self.expected)}, 0.0))
 
 
 def main(args=None) -> int:

@@ -15,6 +15,9 @@ SIM_STATUS = "/uuv/sim/status"  # slack events, hull stops, sim time
 OBSTACLE_ESTIMATE = "/uuv/obstacles/estimate"  # visualization_msgs/MarkerArray (contract in convert.py)
 MARKERS = "/uuv/markers"  # vessel, UUV, tether, true obstacle for Foxglove
 MISSION = "/uuv/mission"  # std_msgs/String, JSON: scenario, true obstacle, seeds (latched)
+# diagnostic_msgs/DiagnosticArray (latched): "ready" once the recorder has matched every
+# publisher it was told to expect; the simulator's start gate waits for it
+RECORDER_STATUS = "/uuv/recorder/status"
 
 TOPIC_TYPES = {
     CLOCK: "rosgraph_msgs/msg/Clock",
@@ -64,6 +67,7 @@ TOPIC_QOS = {
     MARKERS: VIS_QOS,
     PLAN_PATH: LATCHED_QOS,
     PLANNER_STATUS: STATUS_QOS,
+    RECORDER_STATUS: LATCHED_QOS,
 }
 
 

@@ -47,6 +47,8 @@ class MethodNodeConfig:
 
 
 class MethodNode(Node):
+    PUBLISHES = (topics.COMMAND,)
+
     def __init__(self, **kwargs):
         super().__init__("uuv_method", **kwargs)
         self.cfg = declare_config(self, MethodNodeConfig)

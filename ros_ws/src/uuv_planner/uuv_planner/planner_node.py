@@ -82,6 +82,8 @@ def estimate_in_force(estimates: list[tuple[float, ObstacleEstimate]], t_s: floa
 
 
 class PlannerNode(Node):
+    PUBLISHES = (topics.PLAN, topics.PLAN_PATH, topics.PLANNER_STATUS)
+
     def __init__(self, **kwargs):
         super().__init__("uuv_planner", **kwargs)
         self.cfg = declare_config(self, PlannerNodeConfig)

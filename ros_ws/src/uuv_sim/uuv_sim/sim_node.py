@@ -46,6 +46,8 @@ class SimNodeConfig:
         marker_rate_hz: rate of the Foxglove scene markers [Hz, sim time].
         estimate_period_s: period of the obstacle estimate [s, sim time].
         min_state_subscribers: wait for this many /uuv/state subscribers before starting.
+        wait_for_recorder: also wait for the recorder's "ready" (every publisher of the
+            graph matched to it), so a bag holds the run from its first message.
         peer_timeout_s: how long to wait for them [wall s].
     """
 
@@ -56,10 +58,15 @@ class SimNodeConfig:
     marker_rate_hz: float = field(default=10.0, metadata={"range": (0.1, 100.0)})
     estimate_period_s: float = field(default=0.5, metadata={"range": (0.05, 60.0)})
     min_state_subscribers: int = field(default=1, metadata={"range": (0, 100)})
+    wait_for_recorder: bool = False
     peer_timeout_s: float = field(default=30.0, metadata={"range": (0.0, 600.0)})
 
 
 class SimNode(Node):
+    #: the topics this node publishes (a recorder waits to have matched them all)
+    PUBLISHES = (topics.CLOCK, topics.STATE, topics.GROUND_TRUTH, topics.SIM_STATUS, topics.MARKERS,
+                 topics.OBSTACLE_ESTIMATE, topics.MISSION)
+
     def __init__(self, **kwargs):
         super().__init__("uuv_sim", **kwargs)
         self.cfg = declare_config(self, SimConfig)
@@ -76,6 +83,8 @@ class SimNode(Node):
         self._pub_mission = topics.publisher(self, String, topics.MISSION)
         self._group = MutuallyExclusiveCallbackGroup()
         topics.subscription(self, JointState, topics.COMMAND, self._on_command, self._group)
+        self._recorder_ready = not self.node_cfg.wait_for_recorder
+        topics.subscription(self, DiagnosticArray, topics.RECORDER_STATUS, self._on_recorder_status, self._group)
         self._lock = threading.Lock()
         self._expected_ns = -1  # lockstep: the stamp of the state awaiting its command
         self._command = self.sim.params.gravity_trim()
@@ -97,9 +106,30 @@ class SimNode(Node):
         self.wall_duration_s = math.nan
 
     # -- lifecycle --------------------------------------------------------------------------
+    def missing_peers(self) -> list[str]:
+        """What the start gate still waits for (empty: start)."""
+        missing = []
+        n = self._pub_state.get_subscription_count()
+        if n < self.node_cfg.min_state_subscribers:
+            missing.append(f"{topics.STATE} subscribers {n} of {self.node_cfg.min_state_subscribers}")
+        if self.node_cfg.lockstep and self.count_publishers(topics.COMMAND) < 1:
+            missing.append(f"a {topics.COMMAND} publisher")
+        if not self._recorder_ready:
+            missing.append("the recorder's ready")
+        return missing
+
     def peers_ready(self) -> bool:
-        return (self._pub_state.get_subscription_count() >= self.node_cfg.min_state_subscribers
-                and (not self.node_cfg.lockstep or self.count_publishers(topics.COMMAND) >= 1))
+        return not self.missing_peers()
+
+    def _warn_if_timed_out(self) -> None:
+        missing = self.missing_peers()
+        if missing:
+            self.get_logger().warning(f"starting after {self.node_cfg.peer_timeout_s} s without "
+                                      f"{', '.join(missing)}")
+
+    def _on_recorder_status(self, msg: DiagnosticArray) -> None:
+        if any(name == "uuv_recorder" and message == "ready" for name, _l, message, _v in convert.msg_to_diagnostics(msg)):
+            self._recorder_ready = True
 
     def start(self) -> None:
         """Begin stepping (call once the nodes exist).
@@ -140,6 +170,8 @@ class SimNode(Node):
             if self.peers_ready() or now > self._deadline:
                 if self._ready_since is None:
                     self._ready_since = now  # matched publishers still need a moment to match back
+                    if now > self._deadline:
+                        self._warn_if_timed_out()
                 if now - self._ready_since >= 0.2:
                     self._started = True
                     self._wall0 = now
@@ -209,6 +241,8 @@ class SimNode(Node):
         deadline = time.monotonic() + self.node_cfg.peer_timeout_s
         while not self.peers_ready() and time.monotonic() < deadline and not self._stop.is_set():
             time.sleep(0.02)
+        if time.monotonic() >= deadline:
+            self._warn_if_timed_out()
         time.sleep(0.2)  # matched publishers still need a moment to match back (DDS discovery)
         wall0 = time.monotonic()
         while not self._stop.is_set():
