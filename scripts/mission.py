@@ -1,5 +1,8 @@
 #!/usr/bin/env python3
-"""Run a full online mission: simulator, planner and feedback nodes, recorded to an MCAP bag.
+"""Run a full online mission: mission, simulator, planner and feedback nodes, recorded to an MCAP bag.
+
+The mission is the generator's scenario --seed flown by --method at --eps,
+or a mission YAML (--mission FILE; examples in ros_ws/src/uuv_bringup/uuv_bringup/missions/).
 
 This is the launch file (there is no ros2 launch here). By default all nodes
 share one process, each role (the sim-feedback loop, the planner's intake)
@@ -12,6 +15,8 @@ Examples:
     python scripts/mission.py --seed 17 --eps 0.2 --bag out/bag17 --plot out/mission17.png
     python scripts/mission.py --seed 17 --processes --bag out/bag17p
     python scripts/mission.py --seed 17 --realtime --bag out/bag17rt
+    python scripts/mission.py --mission ros_ws/src/uuv_bringup/uuv_bringup/missions/harbour_two_obstacles.yaml \
+        --bag out/harbour --plot out/harbour.png
 """
 from __future__ import annotations
 
@@ -24,15 +29,19 @@ from pathlib import Path
 import numpy as np
 
 from uuv_planner import methods
-from uuv_bringup.mission_nodes import MissionOptions, free_domain_id, node_parameters, run_in_process, run_processes
+from uuv_bringup.mission_nodes import (MissionOptions, free_domain_id, mission_of, node_parameters, run_in_process,
+                                       run_processes)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seed", type=int, default=17, help="scenario seed (SPEC §2 generator)")
-    ap.add_argument("--eps", type=float, default=0.2, help="relative model uncertainty of plant and planner")
-    ap.add_argument("--method", default="ra-saa-fb", choices=methods.names(),
-                    help="a method of the registry (uuv_planner.methods); the planning ones run as planner + feedback")
+    ap.add_argument("--mission", dest="mission_file", type=Path, default=None,
+                    help="a mission YAML (instead of --seed, --eps and --method)")
+    ap.add_argument("--seed", type=int, default=None, help="scenario seed (SPEC §2 generator; default 17)")
+    ap.add_argument("--eps", type=float, default=None, help="relative model uncertainty of plant and planner (0.2)")
+    ap.add_argument("--method", default=None, choices=methods.names(),
+                    help="a method of the registry (uuv_planner.methods; default ra-saa-fb); "
+                         "the planning ones run as planner + feedback")
     ap.add_argument("--samples", type=int, default=10, help="sampled models per solve")
     ap.add_argument("--plant-seed", type=int, default=1, help="seed of the true plant and its noise")
     ap.add_argument("--planner-seed", type=int, default=1, help="seed of the planner's samples")
@@ -55,8 +64,23 @@ def main(argv=None) -> int:
                     help="record from this process too (default: the recorder runs as a process of its own)")
     ap.add_argument("--executor", choices=("events", "single"), default="events",
                     help="rclpy executor of every node (see uuv_msgs_py.executors)")
+    ap.add_argument("--goal", dest="goals", nargs=3, type=float, action="append", default=[],
+                    metavar=("T", "X", "DEPTH"),
+                    help="operator: at sim time T, send the vehicle on to (X, DEPTH) [s, m, m]; repeatable")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON on the last line")
     args = ap.parse_args(argv)
+    given = [f"--{k}" for k in ("seed", "eps", "method") if getattr(args, k) is not None]
+    if args.mission_file is not None and given:
+        ap.error(f"--mission describes the whole mission; drop {', '.join(given)}")
+    for key, default in (("seed", 17), ("eps", 0.2), ("method", "ra-saa-fb")):
+        if getattr(args, key) is None:
+            setattr(args, key, default)
+    args.goals = tuple((t, (x, d)) for t, x, d in args.goals)
+    options = MissionOptions(**{k: getattr(args, k) for k in MissionOptions.__dataclass_fields__})
+    try:
+        mission = mission_of(options)
+    except ValueError as exc:
+        ap.error(str(exc))
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if args.domain_id is None:
@@ -65,12 +89,11 @@ def main(argv=None) -> int:
     if args.bag.exists():
         ap.error(f"bag folder {args.bag} exists; choose a new one")
     args.bag.parent.mkdir(parents=True, exist_ok=True)
-    params = node_parameters(MissionOptions(**{k: getattr(args, k) for k in MissionOptions.__dataclass_fields__}))
+    params = node_parameters(options)
     mode = "processes" if args.processes else "in-process"
-    print(f"[mission] seed {args.seed}, eps {args.eps}, {args.method}, "
+    print(f"[mission] {mission.name or 'mission'}, eps {mission.eps}, {mission.method}, "
           f"{'real time' if args.realtime else 'lockstep'}, {mode}, domain {args.domain_id}, bag {args.bag}",
           file=sys.stderr)
-    options = MissionOptions(**{k: getattr(args, k) for k in MissionOptions.__dataclass_fields__})
     live = run_processes(options, params) if args.processes else run_in_process(options, params)
 
     from uuv_msgs_py.bag import read_run
@@ -78,13 +101,14 @@ def main(argv=None) -> int:
 
     run = read_run(args.bag)
     scored = score_run(run)
-    summary = {"mode": mode, "realtime": args.realtime, "wall_s": live["wall_s"], **scored}
+    summary = {"mode": mode, "realtime": args.realtime, "wall_s": live["wall_s"], **scored,
+               "mission_answers": [message for _t, _level, message in live.get("mission_answers", [])]}
     if "history_t" in live:
         from uuv_sim.metrics import run_metrics
 
-        info = live["mission"]
-        inproc = run_metrics(live["history_t"], live["history_x"], info["target_y"], np.array(info["obstacles_true"]),
-                             info["t_f_s"])
+        last = live["mission"]
+        inproc = run_metrics(live["history_t"], live["history_x"], last.scenario.target_y,
+                             np.array(live["world"]["obstacles_true"]).reshape(-1, 3), last.scenario.t_f_s)
         summary["in_process_metrics"] = inproc.as_dict()
         summary["feedback_latency_p99_ms"] = float(np.percentile(live["feedback_latencies_s"], 99) * 1e3)
         summary["feedback_modes"] = live["modes"]
@@ -93,7 +117,7 @@ def main(argv=None) -> int:
     if args.plot:
         from uuv_planner.evaluation.figures import mission_figure
 
-        mission_figure(args.plot, run, f"mission seed {args.seed}, eps {args.eps}, {args.method} ({mode})")
+        mission_figure(args.plot, run, f"{mission.name or 'mission'}, eps {mission.eps}, {mission.method} ({mode})")
         print(f"wrote {args.plot}", file=sys.stderr)
     if args.json:
         print(json.dumps(summary, default=float))

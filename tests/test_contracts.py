@@ -371,13 +371,17 @@ def test_tracker_timeouts_must_be_non_negative(kwargs):
     TrackerConfig(plan_timeout_s=0.0, activation_latency_s=0.0)
 
 
-def test_tracker_gains_and_model_come_from_its_config():
+def test_tracker_gains_and_model_come_from_the_mission_it_is_given():
+    from uuv_feedback.law import FeedbackGains
+
     with pytest.raises(ValueError, match="^FeedbackGains.kd"):
-        TrackerConfig(kd=(1.0, 1.0))
+        FeedbackGains(kd=(1.0, 1.0))
     with pytest.raises(ValueError, match="^FeedbackGains.kp"):
-        TrackerConfig(kp=(1.0, 1.0))
+        FeedbackGains(kp=(1.0, 1.0))
+    with pytest.raises(ValueError, match="^FeedbackGains.kp"):
+        FeedbackGains(kp=(1.0, float("nan"), 1.0, 1.0))
     light = dataclasses.replace(P, m_bar=50.0)
-    tr = PlanTracker(TrackerConfig(kp=(0.0, 10.0, 0.0, 0.0), kd=(0.0, 0.0, 0.0, 5.0)), light)
+    tr = PlanTracker(TrackerConfig(), light, FeedbackGains((0.0, 10.0, 0.0, 0.0), (0.0, 0.0, 0.0, 5.0)))
     assert tr.law.gains.kd == (0.0, 0.0, 0.0, 5.0) and tr.law.params is light and tr.params is light
     assert np.array_equal(tr.trim, light.gravity_trim())
 

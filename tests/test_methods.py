@@ -10,6 +10,7 @@ from uuv_feedback.law import FeedbackGains, FeedbackLaw
 from uuv_planner import methods
 from uuv_planner.evaluation.campaign import CampaignConfig
 from uuv_bringup.mission_nodes import MissionOptions, node_parameters
+from uuv_bringup import missions
 from uuv_planner.online import OnlineConfig, make_online_planner
 from uuv_planner.planner import closed_loop
 from uuv_planner.saa import draw_samples
@@ -21,23 +22,59 @@ LAYERS = ["uuv_msgs_py", "uuv_sim", "uuv_feedback", "uuv_planner", "uuv_bringup"
 
 def test_unknown_methods_are_refused_with_the_valid_names():
     for make in (lambda: methods.get("mpc"), lambda: CampaignConfig(methods=("ra-saa-fb", "mpc")),
-                 lambda: OnlineConfig(method="mpc"), lambda: node_parameters(MissionOptions(bag=Path("b"), method="mpc"))):
+                 lambda: missions.seeded(17, "mpc"), lambda: node_parameters(MissionOptions(bag=Path("b"), method="mpc"))):
         with pytest.raises(ValueError, match="unknown method 'mpc'; choose from ra-saa-fb, ra-saa, astar-pid-cbf, mppi"):
             make()
     with pytest.raises(ValueError, match="does not plan"):
-        OnlineConfig(method="mppi")
+        make_online_planner(OnlineConfig(compile=False), missions.seeded(17, "mppi"))
     assert methods.names(campaign_only=True) == ("ra-saa-fb", "ra-saa", "astar-pid-cbf", "mppi")
     assert methods.names(planning_only=True) == ("ra-saa-fb", "ra-saa")
     assert CampaignConfig().methods == methods.names(campaign_only=True)
     assert methods.label("astar-pid-cbf") == "A*+PID+CBF" and methods.label("other") == "other"
 
 
+def _feedback_node_on(mission):
+    """A feedback node in its own context, given ``mission`` on the topic, until it has built its tracker."""
+    import time
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+    from uuv_msgs_py import topics
+
+    from uuv_feedback.feedback_node import FeedbackNode
+    from uuv_sim.mission_topic import mission_to_msg
+
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        node = FeedbackNode(context=ctx)
+        owner = rclpy.create_node("owner", context=ctx)
+        topics.publisher(owner, String, topics.MISSION).publish(mission_to_msg(mission))
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        deadline = time.monotonic() + 10
+        while node.tracker is None:
+            ex.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline, "the feedback node never got the mission"
+        gains = node.tracker.law.gains
+        ex.shutdown()
+        node.destroy_node()
+        owner.destroy_node()
+        return gains
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def test_the_registrys_gains_reach_the_planners_samples_the_tracker_and_the_campaign(monkeypatch):
     soft = FeedbackGains((400.0, 300.0, 200.0, 100.0), (40.0, 30.0, 20.0, 10.0))
     monkeypatch.setitem(methods.REGISTRY, "ra-saa-fb", dataclasses.replace(methods.get("ra-saa-fb"), gains=soft))
+    mission = missions.seeded(17)  # the mission carries the registry's gains to every node
+    assert mission.gains == soft
     # the planner's problem: its closed-loop samples are rolled with these gains
     scenario = generate(17)
-    planner = make_online_planner(OnlineConfig(compile=False), scenario)
+    planner = make_online_planner(OnlineConfig(compile=False), mission)
     assert planner.config.gains == soft
     result = planner.plan(scenario.initial_state(), 0.0, warm=False)
     twin = draw_samples(np.random.default_rng(OnlineConfig().rng_seed), 10, 0.2, scenario.obstacle_array,
@@ -46,38 +83,20 @@ def test_the_registrys_gains_reach_the_planners_samples_the_tracker_and_the_camp
     assert np.allclose(replay.states, result.samples, rtol=1e-6, atol=1e-6)  # the plan is clipped to its bounds
     default = closed_loop(result.plan, FeedbackLaw(), twin.models, result.plan.nominal[0], twin.process, twin.sensing)
     assert not np.allclose(default.states, result.samples, atol=1e-3)  # other gains, other samples
-    # the tracking node is given the same gains
-    fb = node_parameters(MissionOptions(bag=Path("b")))["uuv_feedback"]
-    assert tuple(fb["kp"]) == soft.kp and tuple(fb["kd"]) == soft.kd
+    # the tracking node takes the same gains from the mission, and has no parameter of its own for them
+    assert _feedback_node_on(mission) == soft
+    assert not any("kp" in values or "kd" in values for values in node_parameters(MissionOptions(bag=Path("b"))).values())
     # and so is the campaign's controller
     controller = methods.make_controller("ra-saa-fb", 0.2)
     assert controller.config.gains == soft and controller.law.gains == soft
 
 
 def test_ra_saa_flies_its_plan_open_loop_online():
-    params = node_parameters(MissionOptions(bag=Path("b"), method="ra-saa"))
-    assert params["uuv_feedback"]["kp"] == [0.0] * 4 and params["uuv_feedback"]["kd"] == [0.0] * 4
-    assert params["uuv_planner"]["method"] == "ra-saa"
+    assert _feedback_node_on(missions.seeded(17, "ra-saa")) == FeedbackGains.open_loop()
+    assert node_parameters(MissionOptions(bag=Path("b"), method="ra-saa"))["uuv_mission"]["method"] == "ra-saa"
     direct = node_parameters(MissionOptions(bag=Path("b"), method="mppi"))
-    assert "uuv_planner" not in direct and "uuv_feedback" not in direct
-    assert direct["uuv_method"]["method"] == "mppi" and direct["uuv_sim"]["min_state_subscribers"] == 2
-
-
-def test_the_tracking_node_takes_the_gains_it_is_given():
-    import rclpy
-    from rclpy.context import Context
-
-    from uuv_feedback.feedback_node import FeedbackNode
-
-    ctx = Context()
-    rclpy.init(context=ctx, args=["--ros-args"])
-    try:
-        values = node_parameters(MissionOptions(bag=Path("b"), method="ra-saa"))["uuv_feedback"]
-        node = FeedbackNode(context=ctx, parameter_overrides=[rclpy.Parameter(k, value=v) for k, v in values.items()])
-        assert node.tracker.law.gains == FeedbackGains.open_loop()
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    assert "uuv_planner" not in direct and "uuv_feedback" not in direct and "uuv_method" in direct
+    assert direct["uuv_sim"]["min_state_subscribers"] == 3  # the method node, the mission node, the recorder
 
 
 def _imports(path: Path):

@@ -1,4 +1,5 @@
 """The ROS 2 graph: real nodes on real topics — missions, determinism, bags, faults, modes."""
+import math
 import os
 import signal
 import subprocess
@@ -62,9 +63,9 @@ def test_score_bag_equals_the_in_process_metrics(mission):
     from uuv_planner.evaluation.score import score_run
 
     bag, live = mission
-    info = live["mission"]
-    inproc = run_metrics(live["history_t"], live["history_x"], info["target_y"], np.array(info["obstacles_true"]),
-                         info["t_f_s"]).as_dict()
+    last = live["mission"]
+    inproc = run_metrics(live["history_t"], live["history_x"], last.scenario.target_y,
+                         np.array(live["world"]["obstacles_true"]), last.scenario.t_f_s).as_dict()
     assert score_run(read_run(bag))["metrics"] == inproc
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(bag), "--json"],
                          check=True, capture_output=True, text=True)
@@ -213,6 +214,12 @@ def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
         from trajectory_msgs.msg import JointTrajectory
 
         pub_plan = topics.publisher(probe, JointTrajectory, topics.PLAN)
+        from std_msgs.msg import String
+
+        from uuv_bringup import missions
+        from uuv_sim.mission_topic import mission_to_msg
+
+        topics.publisher(probe, String, topics.MISSION).publish(mission_to_msg(missions.seeded(17)))
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(fb)
         ex.add_node(probe)
@@ -266,17 +273,20 @@ def test_out_of_range_parameters_are_refused_with_a_message():
     from rclpy.context import Context
     from rclpy.exceptions import InvalidParameterValueException
 
+    from uuv_bringup.mission_node import MissionNode
     from uuv_sim.sim_node import SimNode
 
     ctx = Context()
     rclpy.init(context=ctx, args=["--ros-args"])
     try:
         with pytest.raises(InvalidParameterValueException):
-            SimNode(context=ctx, parameter_overrides=[rclpy.Parameter("eps", value=1.5)])
+            MissionNode(context=ctx, parameter_overrides=[rclpy.Parameter("eps", value=1.5)])
+        with pytest.raises(InvalidParameterValueException):
+            SimNode(context=ctx, parameter_overrides=[rclpy.Parameter("physics_rate_hz", value=5.0)])
         node = SimNode(context=ctx)
         result = node.set_parameters([rclpy.Parameter("physics_rate_hz", value=5.0)])[0]
         assert not result.successful and result.reason
-        result = node.set_parameters([rclpy.Parameter("eps", value=0.3)])[0]
+        result = node.set_parameters([rclpy.Parameter("plant_seed", value=3)])[0]
         assert not result.successful and "restart" in result.reason
         node.destroy_node()
     finally:
@@ -499,10 +509,86 @@ def test_the_recorder_says_ready_only_once_every_expected_publisher_is_matched(t
             ex.spin_once(timeout_sec=0.02)
             assert time.monotonic() < deadline, "the recorder never said ready"
         assert recorder.ready and said[0][0] == "uuv_recorder" and said[0][2] == "ready"
+        assert said[0][3]["bag"] == str(tmp_path / "bag")  # the simulator waits for the recorder of its bag
         recorder.recorder.close()
         ex.shutdown()
+        recorder.destroy_node()  # else its participant lingers in the domain and matches the next test's graph
+        probe.destroy_node()
         with pytest.raises(ValueError, match="not recorded"):
             RecorderNode(context=ctx, parameter_overrides=[rclpy.Parameter("bag", value=str(tmp_path / "bag2")),
                                                            rclpy.Parameter("expect_publishers", value=["/nope"])])
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_a_goal_sent_mid_mission_is_planned_to_and_reached(tmp_path):
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.evaluation.score import missions_of, score_run
+    from uuv_sim.model import output_map
+
+    goal = (-1.0, 4.0)
+    live = _mission(tmp_path / "bag", goals=((5.0, goal),))
+    answers = [message for _t, _level, message in live["mission_answers"]]
+    assert "leg 1: goal accepted" in answers, answers
+    run = read_run(tmp_path / "bag")
+    legs = missions_of(run)
+    assert [m.leg for m in legs] == [0, 1] and legs[1].scenario.target_y == (*goal, goal[0])
+    # the leg starts from the latest state the mission node had taken when the goal came (under load it lags)
+    assert 4.0 <= legs[1].start_s < 5.3 and legs[1].gains == legs[0].gains, (legs[1].start_s, live["goals_sent_s"])
+    # every plan after the goal is toward it: it ends within the terminal bound of the new target
+    later = [p for p in run.plans if p.t0_s > legs[1].start_s]
+    assert len(later) >= 3, [p.t0_s for p in run.plans]
+    for plan in later:
+        end = output_map(plan.nominal)[-1]
+        assert math.dist(end[:2], goal) < math.sqrt(legs[1].terminal.delta_m2) + 0.1, (plan.t0_s, end)
+    # and the vehicle gets there, without collision
+    y = output_map(run.truth)
+    after = run.truth_t > legs[1].start_s
+    closest = np.min(np.linalg.norm(y[after, :2] - np.array(goal), axis=1))
+    assert closest < 0.3, (closest, legs[1].start_s)
+    scores = score_run(run)
+    assert not scores["metrics"]["collision"] and scores["legs"] == 2, scores
+    assert run.truth_t[-1] == pytest.approx(legs[1].scenario.t_f_s + 1.0, abs=0.01)  # the run ends with the new leg
+
+
+def test_malformed_goals_are_refused_and_the_vehicle_flies_on_exactly_as_without_them(mission, tmp_path):
+    from geometry_msgs.msg import PointStamped
+    from uuv_msgs_py import convert
+    from uuv_msgs_py.bag import read_run
+
+    bag, _live = mission
+    nan = PointStamped()
+    nan.header.frame_id = "world"
+    nan.point.x = float("nan")
+    wrong_frame = convert.goal_msg((-1.0, 4.0, -1.0))
+    wrong_frame.header.frame_id = "base_link"
+    goals = ((1.0, nan), (2.0, (0.0, -1.0)), (3.0, (0.0, 25.0)), (4.0, (0.656, 2.03)), (5.0, wrong_frame))
+    live = _mission(tmp_path / "bag", goals=goals)
+    answers = [message for _t, _level, message in live["mission_answers"]]
+    assert len(live["goals_sent_s"]) == 5
+    refusals = [a for a in answers if a.startswith("refused goal")]
+    assert len(refusals) == 5, answers
+    for needle in ("not finite", "above the surface", "below the seabed", "inside the obstacle", "frame"):
+        assert any(needle in a for a in refusals), (needle, refusals)
+    again = read_run(tmp_path / "bag")
+    assert len(again.missions) == 1 and again.raw_states == read_run(bag).raw_states  # byte for byte
+
+
+@pytest.mark.slow
+def test_a_mission_file_with_its_own_start_target_and_two_obstacles_runs_end_to_end(tmp_path, isolated_domain):
+    import json
+
+    harbour = ROOT / "ros_ws" / "src" / "uuv_bringup" / "uuv_bringup" / "missions" / "harbour_two_obstacles.yaml"
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "mission.py"), "--mission", str(harbour), "--bag", str(tmp_path / "bag"),
+         "--plot", str(tmp_path / "p.png"), "--domain-id", str(isolated_domain), "--json"],
+        capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    assert summary["replans_feasible"] == summary["replans"] == 12  # ticks 0..11 s of a 12 s mission
+    assert not summary["metrics"]["collision"] and summary["metrics"]["final_error_m"] < 0.8
+    assert (tmp_path / "p.png").stat().st_size > 10_000
+    from uuv_msgs_py.bag import read_run
+
+    run = read_run(tmp_path / "bag")
+    assert len(run.world["obstacles_true"]) == 2 and run.mission["name"] == "harbour, two obstacles"

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from uuv_sim.model import ModelParams, output_map, rest_state
+from uuv_sim.mission import FeedbackGains, seeded_mission
 from uuv_sim.simulation import SimConfig, Simulation
 from uuv_sim.uncertainty import NoiseConfig, measure
 
@@ -33,13 +34,17 @@ def test_sensing_noise_has_the_configured_intensity(rng):
     assert abs(np.corrcoef(samples[:, 0].ravel(), samples[:, 1].ravel())[0, 1]) < 0.03  # independent channels
 
 
+def _mission(**overrides):
+    return seeded_mission(17, "ra-saa-fb", FeedbackGains(), **overrides)
+
+
 def test_the_simulators_sensor_has_the_configured_noise():
-    sim = Simulation(SimConfig(seed=17, plant_seed=2, sensing_noise_std=0.2, state_rate_hz=200.0))
+    sim = Simulation(_mission(noise=NoiseConfig(sensing_std=0.2)), SimConfig(plant_seed=2, state_rate_hz=200.0))
     truth = sim.true_state()
     residual = np.array([sim.measured_state() - truth for _ in range(3000)])
     assert np.all(residual[:, 8:] == 0.0)
     assert residual[:, :8].std(axis=0) == pytest.approx(np.full(8, 0.2 * math.sqrt(1 / 200.0)), rel=0.06)
-    quiet = Simulation(SimConfig(seed=17, plant_seed=2, sensing_noise_std=0.0))
+    quiet = Simulation(_mission(noise=NoiseConfig(sensing_std=0.0)), SimConfig(plant_seed=2))
     assert np.array_equal(quiet.measured_state(), quiet.true_state())
 
 
@@ -49,7 +54,7 @@ def _place_uuv(sim, x, d):
 
 
 def test_the_obstacle_estimate_converges_with_clearance_down_to_its_floor():
-    sim = Simulation(SimConfig(seed=17, plant_seed=4, min_uncertainty_fraction=0.1))
+    sim = Simulation(_mission(), SimConfig(plant_seed=4, min_uncertainty_fraction=0.1))
     prior, truth = sim.scenario.obstacle_array, sim.true_obstacles
     assert not np.allclose(prior, truth)  # the prior is wrong: there is something to learn
     estimate, uncertainty = sim.obstacle_estimate()
@@ -78,11 +83,11 @@ def test_the_obstacle_estimate_converges_with_clearance_down_to_its_floor():
 
 
 def test_the_true_model_is_drawn_within_eps_and_reported():
-    sim = Simulation(SimConfig(seed=17, eps=0.2, plant_seed=9))
-    info = sim.mission_info()
+    sim = Simulation(_mission(eps=0.2), SimConfig(plant_seed=9))
+    info = sim.world_info()
     for key, nominal in (("m", P.m), ("m_bar", P.m_bar), ("c", P.c_r)):
         assert abs(info["true_model"][key] / nominal - 1.0) <= 0.2
     assert info["obstacles_true"] == sim.true_obstacles.tolist()
     assert np.max(np.abs(np.array(info["obstacles_true"])[:, :2] - sim.scenario.obstacle_array[:, :2])) <= 0.3
-    other = Simulation(SimConfig(seed=17, eps=0.2, plant_seed=10)).mission_info()
+    other = Simulation(_mission(eps=0.2), SimConfig(plant_seed=10)).world_info()
     assert other["true_model"] != info["true_model"]

@@ -14,6 +14,7 @@ from launch_ros.actions import Node
 # (package, executable, node name): the recorder first, the simulator last (it starts the clock)
 NODES = (
     ("uuv_msgs_py", "uuv_recorder", "uuv_recorder"),
+    ("uuv_bringup", "uuv_mission_node", "uuv_mission"),
     ("uuv_planner", "uuv_planner_node", "uuv_planner"),
     ("uuv_feedback", "uuv_feedback_node", "uuv_feedback"),
     ("uuv_sim", "uuv_sim_node", "uuv_sim"),

@@ -24,10 +24,13 @@ from pathlib import Path
 import numpy as np
 from uuv_planner import methods
 
+from . import missions
+
 # role -> (package, executable, node name) of the graph of a planning method; a
 # method that does not plan runs the method node in the feedback's place
 PROCESS_NODES = {
     "recorder": ("uuv_msgs_py", "uuv_recorder", "uuv_recorder"),
+    "mission": ("uuv_bringup", "uuv_mission_node", "uuv_mission"),
     "planner": ("uuv_planner", "uuv_planner_node", "uuv_planner"),
     "feedback": ("uuv_feedback", "uuv_feedback_node", "uuv_feedback"),
     "sim": ("uuv_sim", "uuv_sim_node", "uuv_sim"),
@@ -54,9 +57,10 @@ class MissionOptions:
     """What a mission run needs (the CLI of scripts/mission.py maps onto this)."""
 
     bag: Path
-    seed: int = 17
+    seed: int = 17  # the seeded mission (without mission_file)
     eps: float = 0.2
-    method: str = "ra-saa-fb"
+    method: str = methods.DEFAULT
+    mission_file: Path | None = None  # a mission YAML instead of seed, eps and method
     samples: int = 10
     plant_seed: int = 1
     planner_seed: int = 1
@@ -72,24 +76,35 @@ class MissionOptions:
     no_compile: bool = False
     recorder_process: bool = True  # record from a process of its own (its callbacks off this GIL)
     executor: str = "events"  # uuv_msgs_py.executors: events or single
+    goals: tuple = ()  # (t_s, (x, d)) goals an operator sends at these sim times (uuv_bringup.operator)
+
+
+def mission_of(args: MissionOptions):
+    """The mission these options describe (a ``ValueError`` says what is wrong with it)."""
+    if args.mission_file is not None:
+        return missions.load(args.mission_file)
+    return missions.seeded(args.seed, args.method, args.eps)
 
 
 def node_parameters(args: MissionOptions) -> dict[str, dict]:
     """Every node's parameters (the params YAML of ``--processes``), by node name.
 
-    A planning method (``methods.Method.publishes_plan``) runs as planner +
-    feedback node, the feedback on the registry's gains of that method (all
-    zero for RA-SAA: its plan is flown open loop); any other method runs in
-    the method node.
+    What to do is the mission node's (its file, or seed, method and eps);
+    every other node builds from the mission it publishes. A planning method
+    (``methods.Method.publishes_plan``) runs as planner + feedback node; any
+    other method runs in the method node.
     """
     lockstep = not args.realtime
-    method = methods.get(args.method)
+    method = methods.get(mission_of(args).method)
+    mission = ({"mission_file": str(args.mission_file)} if args.mission_file is not None
+               else {"seed": args.seed, "eps": args.eps, "method": args.method})
     params = {
-        "uuv_sim": {"seed": args.seed, "eps": args.eps, "plant_seed": args.plant_seed,
+        "uuv_mission": {"use_sim_time": False, **mission},
+        "uuv_sim": {"plant_seed": args.plant_seed,
                     "physics_rate_hz": float(args.physics_rate), "state_rate_hz": float(args.state_rate),
                     "lockstep": lockstep, "stop_margin_s": float(args.margin),
-                    "min_state_subscribers": 3 if method.publishes_plan else 2,
-                    "wait_for_recorder": True, "command_timeout_s": float(args.command_timeout)},
+                    "min_state_subscribers": 4 if method.publishes_plan else 3,  # + mission node and recorder
+                    "wait_for_recorder_bag": str(args.bag), "command_timeout_s": float(args.command_timeout)},
         "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag),
                          "expect_publishers": published_topics(method.publishes_plan)},
     }
@@ -97,15 +112,12 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
         # feedback and planner run on message stamps; only the recorder times by /clock
         params["uuv_feedback"] = {"use_sim_time": not lockstep, "lockstep": lockstep,
                                   "activation_latency_s": float(args.latency) if lockstep else 0.0,
-                                  "expect_first_tick_s": 0.0 if lockstep else -1.0,
-                                  "kp": [float(g) for g in method.gains.kp], "kd": [float(g) for g in method.gains.kd]}
-        params["uuv_planner"] = {"use_sim_time": not lockstep, "seed": args.seed, "eps": args.eps,
-                                 "method": args.method, "n_samples": args.samples, "rng_seed": args.planner_seed,
+                                  "expect_first_tick_s": 0.0 if lockstep else -1.0}
+        params["uuv_planner"] = {"use_sim_time": not lockstep, "n_samples": args.samples, "rng_seed": args.planner_seed,
                                  "realtime": args.realtime, "period_s": float(args.period),
                                  "compile": not args.no_compile}
     else:
-        params["uuv_method"] = {"use_sim_time": not lockstep, "method": args.method, "seed": args.seed,
-                                "eps": args.eps}
+        params["uuv_method"] = {"use_sim_time": not lockstep}
     return params
 
 
@@ -116,7 +128,9 @@ def published_topics(planning: bool) -> list[str]:
     from uuv_planner.planner_node import PlannerNode
     from uuv_sim.sim_node import SimNode
 
-    roles = (SimNode, PlannerNode, FeedbackNode) if planning else (SimNode, MethodNode)
+    from .mission_node import MissionNode
+
+    roles = (MissionNode, SimNode, PlannerNode, FeedbackNode) if planning else (MissionNode, SimNode, MethodNode)
     return sorted({topic for role in roles for topic in role.PUBLISHES})
 
 
@@ -133,6 +147,9 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
     from uuv_planner.planner_node import PlannerNode
     from uuv_sim.sim_node import SimNode
 
+    from .mission_node import MissionNode
+    from .operator import GoalSender
+
     def overrides(name):
         return [rclpy.Parameter(k, value=v) for k, v in params[name].items()]
 
@@ -147,6 +164,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
     executors = {"loop": make_executor(args.executor, context)}
     spinners: dict = {}
     recorder_proc = None
+    operator = None
     try:
         if args.recorder_process:
             recorder_params = params["uuv_recorder"]
@@ -162,12 +180,16 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         else:
             nodes["feedback"] = MethodNode(**quiet, parameter_overrides=overrides("uuv_method"))
         nodes["sim"] = SimNode(**quiet, parameter_overrides=overrides("uuv_sim"))
+        nodes["mission"] = MissionNode(**quiet, parameter_overrides=overrides("uuv_mission"))
+        operator = GoalSender(args.goals, context=context, start_parameter_services=False) if args.goals else None
         executors["loop"].add_node(nodes["sim"])
         executors["loop"].add_node(nodes["feedback"])
-        for role in ("planner", "recorder"):
+        for role in ("planner", "recorder", "mission"):
             if role in nodes:
                 executors[role] = make_executor(args.executor, context)
                 executors[role].add_node(nodes[role])
+        if operator is not None:
+            executors["mission"].add_node(operator)
         spinners = {role: spin_in_thread(executor, context, f"executor_{role}") for role, executor in executors.items()}
         sim = nodes["sim"]
         wall0 = time.monotonic()
@@ -198,12 +220,14 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         return {
             "wall_s": wall, "sim_wall_s": sim.wall_duration_s, "t_end_s": sim.sim.t_s,
             "history_t": np.array(sim.history_t), "history_x": np.array(sim.history_x),
-            "mission": sim.sim.mission_info(), "events": sim.sim.events.tolist(),
+            "mission": nodes["mission"].mission, "world": sim.sim.world_info(), "events": sim.sim.events.tolist(),
             "command_timeouts": sim.command_timeouts, "modes": dict(fb.modes),
             "feedback_latencies_s": np.array(fb.latencies_s),
             "planner_wait_s": getattr(fb, "planner_wait_s", 0.0),  # the method node waits for no planner
             "planner_solve_times_s": np.array(planner.solve_times_s if planner else []),
             "planner_results": list(planner.results) if planner else [],
+            "goals_sent_s": list(operator.sent) if operator else [],
+            "mission_answers": list(operator.answers) if operator else [],
         }
     finally:
         if recorder_proc is not None and recorder_proc.poll() is None:
@@ -220,6 +244,8 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
             executor.shutdown()
         for node in nodes.values():
             node.destroy_node()
+        if operator is not None:
+            operator.destroy_node()
         rclpy.try_shutdown(context=context)
 
 
@@ -236,6 +262,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
         commands["feedback"] = METHOD_NODE[1]
     procs = {}
     wall0 = time.monotonic()
+    operator = _start_operator(args.goals, args.executor) if args.goals else None
     try:
         for name, exe in commands.items():
             procs[name] = subprocess.Popen([str(bindir / exe), "--ros-args", "--params-file", params_file],
@@ -252,7 +279,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
         wall = time.monotonic() - wall0
         time.sleep(0.5)
     finally:
-        for name in ("sim", "feedback", "planner", "recorder"):
+        for name in ("sim", "feedback", "planner", "mission", "recorder"):
             p = procs.get(name)
             if p is not None and p.poll() is None:
                 p.send_signal(signal.SIGINT)
@@ -262,7 +289,39 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
             except subprocess.TimeoutExpired:
                 p.kill()
         os.unlink(params_file)
-    return {"wall_s": wall, "returncodes": {k: p.returncode for k, p in procs.items()}}
+        answers = _stop_operator(operator) if operator is not None else ([], [])
+    return {"wall_s": wall, "returncodes": {k: p.returncode for k, p in procs.items()},
+            "goals_sent_s": answers[0], "mission_answers": answers[1]}
+
+
+def _start_operator(goals, executor_kind: str):
+    """A :class:`GoalSender` in a context and on a thread of its own (the launcher's process)."""
+    import rclpy
+    from rclpy.context import Context
+
+    from uuv_msgs_py.executors import make_executor, spin_in_thread
+
+    from .operator import GoalSender
+
+    context = Context()
+    rclpy.init(context=context, args=["--ros-args"])
+    node = GoalSender(goals, context=context)
+    executor = make_executor(executor_kind, context)
+    executor.add_node(node)
+    return context, node, executor, spin_in_thread(executor, context, "operator")
+
+
+def _stop_operator(operator) -> tuple[list, list]:
+    import rclpy
+
+    context, node, executor, (thread, stop) = operator
+    stop.set()
+    thread.join(timeout=5.0)
+    executor.shutdown()
+    result = (list(node.sent), list(node.answers))
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    return result
 
 
 def free_domain_id() -> int:

@@ -4,7 +4,9 @@ Each ``/uuv/state`` is answered with one ``/uuv/command`` carrying the same
 stamp (the mode in ``header.frame_id``): ``sat(u_ff + K (x_nom - x))`` on the
 plan in force, or a documented safe hold (see ``uuv_feedback.tracker``).
 Plans are validated (joint names, lengths, strictly increasing times, NaN);
-a bad plan is logged and the previous one kept.
+a bad plan is logged and the previous one kept. The gains and the model are
+the mission's (``/uuv/mission``): the node answers no state before the first
+mission, and takes the gains of each later leg.
 
 Lockstep: the planner answers every replan tick with a status naming the next
 tick and the plan it published, if any. At ``t >= tick + activation_latency_s`` the
@@ -29,6 +31,10 @@ from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
 from uuv_msgs_py.runner import answer_state, run_node
 
+from uuv_sim import mission_topic
+from uuv_sim.mission import Mission
+
+from .law import FeedbackLaw
 from .tracker import HOLD_BAD_STATE, PlanTracker, TrackerConfig
 
 
@@ -56,11 +62,12 @@ class FeedbackNode(Node):
         super().__init__("uuv_feedback", **kwargs)
         self.tracker_cfg = declare_config(self, TrackerConfig)
         self.cfg = declare_config(self, FeedbackNodeConfig)
-        self.tracker = PlanTracker(self.tracker_cfg)
-        group = MutuallyExclusiveCallbackGroup()
+        self.tracker: PlanTracker | None = None  # built from the first mission
+        self.mission: Mission | None = None
+        self._group = group = MutuallyExclusiveCallbackGroup()
         self._pub_cmd = topics.publisher(self, JointState, topics.COMMAND)
         self._pub_status = topics.publisher(self, DiagnosticArray, topics.FEEDBACK_STATUS)
-        topics.subscription(self, JointState, topics.STATE, self._on_state, group)
+        mission_topic.subscribe(self, self._on_mission, group)
         topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group)
         topics.subscription(self, DiagnosticArray, topics.PLANNER_STATUS, self._on_planner_status, group)
         topics.wall_timer(self, 0.05, self._watchdog, group)
@@ -76,6 +83,20 @@ class FeedbackNode(Node):
         self.latencies_s: list[float] = []
         self.rejected_plans = 0
         self.planner_wait_s = 0.0  # wall time states waited for the planner's answers (lockstep)
+        self._early_plans: list[JointTrajectory] = []
+
+    def _on_mission(self, mission: Mission) -> None:
+        first = self.tracker is None
+        if first:
+            self.tracker = PlanTracker(self.tracker_cfg, mission.model, mission.gains)
+        elif mission.gains != self.mission.gains:
+            self.tracker.law = FeedbackLaw(mission.gains, mission.model)
+        self.mission = mission
+        if first:  # only now can a state be answered: subscribing says "ready" to the simulator
+            topics.subscription(self, JointState, topics.STATE, self._on_state, self._group)
+            for plan in self._early_plans:
+                self._on_plan(plan)
+            self._early_plans.clear()
 
     # -- planner hand-over (lockstep) ----------------------------------------------------------------
     def _waiting(self, t: float) -> bool:
@@ -121,6 +142,9 @@ class FeedbackNode(Node):
         answer_state(self, msg, self.tracker.command, self._pub_cmd)
 
     def _on_plan(self, msg: JointTrajectory) -> None:
+        if self.tracker is None:
+            self._early_plans.append(msg)
+            return
         try:
             plan = convert.msg_to_plan(msg)
         except convert.MessageError as exc:
@@ -159,7 +183,7 @@ class FeedbackNode(Node):
             self._status("error", "planner presumed dead")
             self.planner_alive = False
             self._release()
-        if not self.cfg.lockstep and now - self._last_state_wall > self.cfg.state_timeout_s:
+        if not self.cfg.lockstep and self.tracker is not None and now - self._last_state_wall > self.cfg.state_timeout_s:
             self._pub_cmd.publish(convert.command_to_msg(self.tracker.trim, self._last_t, HOLD_BAD_STATE))
             self._last_state_wall = now
 

@@ -7,42 +7,13 @@ closed-loop rollouts (CasADi) and the Monte Carlo (batched numpy).
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
 from uuv_msgs_py.layout import N_INPUT, N_JOINT
 
+from uuv_sim.mission import FeedbackGains  # the gains live with the mission that names them
 from uuv_sim.model import NUMPY_OPS, SCALAR_OPS, ModelParams, Ops, join, saturate_inputs, split
-
-
-@dataclass(frozen=True)
-class FeedbackGains:
-    """Diagonal PD gains (paper Table 2).
-
-    Attributes:
-        kp: proportional gains per joint [N/rad for theta, N/m for r, l, X].
-        kd: derivative gains per joint [N·s/rad, N·s/m].
-    """
-
-    kp: tuple[float, float, float, float] = (800.0, 800.0, 800.0, 800.0)
-    kd: tuple[float, float, float, float] = (80.0, 80.0, 80.0, 80.0)
-
-    def __post_init__(self) -> None:
-        for name in ("kp", "kd"):
-            gains = getattr(self, name)
-            if len(gains) != N_JOINT or not all(math.isfinite(g) and g >= 0.0 for g in gains):
-                raise ValueError(f"FeedbackGains.{name} must be {N_JOINT} finite gains >= 0, got {gains}")
-
-    @staticmethod
-    def open_loop() -> "FeedbackGains":
-        """``K = 0``: the plan is applied as it is (RA-SAA)."""
-        return FeedbackGains((0.0,) * N_JOINT, (0.0,) * N_JOINT)
-
-    @property
-    def is_open_loop(self) -> bool:
-        return not any(self.kp) and not any(self.kd)
 
 
 class FeedbackLaw:

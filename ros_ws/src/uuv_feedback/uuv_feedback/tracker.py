@@ -40,16 +40,15 @@ class TrackerConfig:
     Attributes:
         plan_timeout_s: hold once the plan ended this long ago [s].
         activation_latency_s: a plan takes over this long after its start [s].
-        kp, kd: PD gains per joint (theta, r, l, X) [N/rad, N/m; N s/rad, N s/m].
+
+    The PD gains are not settings of the tracker: they are the mission's
+    (:class:`uuv_sim.mission.Mission`), the same the planner's samples fly with.
     """
 
     plan_timeout_s: float = field(default=0.5, metadata={"range": (0.0, 60.0)})
     activation_latency_s: float = field(default=0.0, metadata={"range": (0.0, 10.0)})
-    kp: tuple = field(default=(800.0, 800.0, 800.0, 800.0), metadata={"range": (0.0, 1e5)})
-    kd: tuple = field(default=(80.0, 80.0, 80.0, 80.0), metadata={"range": (0.0, 1e5)})
 
     def __post_init__(self) -> None:
-        FeedbackGains(tuple(self.kp), tuple(self.kd))  # validates
         if not (self.plan_timeout_s >= 0 and self.activation_latency_s >= 0):
             raise ValueError("timeouts and latencies must be >= 0")
 
@@ -57,10 +56,11 @@ class TrackerConfig:
 class PlanTracker:
     """Holds the plan in force and turns measured states into commands."""
 
-    def __init__(self, config: TrackerConfig = TrackerConfig(), params: ModelParams = ModelParams()):
+    def __init__(self, config: TrackerConfig = TrackerConfig(), params: ModelParams = ModelParams(),
+                 gains: FeedbackGains = FeedbackGains()):
         self.config = config
         self.params = params
-        self.law = FeedbackLaw(FeedbackGains(tuple(config.kp), tuple(config.kd)), params)
+        self.law = FeedbackLaw(gains, params)
         self.trim = params.gravity_trim()
         self.active: Plan | None = None
         self.pending: list[tuple[float, Plan]] = []

@@ -131,7 +131,9 @@ class Run:
 
     ``states``/``truth``: ``(T, 12)`` measured and true states at ``state_t``/``truth_t``;
     ``commands``: ``(C, 4)`` at ``command_t``; ``plans``: list of Plan; ``planner``,
-    ``sim``, ``feedback``: lists of ``(t, values dict)`` diagnostics; ``mission``: dict.
+    ``sim``, ``feedback``: lists of ``(t, values dict)`` diagnostics; ``missions``: each
+    leg's mission in its dictionary form (:func:`uuv_sim.mission.mission_from_dict`
+    reads it), in order; ``world``: the simulator's truth (true model and obstacles).
     """
 
     state_t: np.ndarray
@@ -145,9 +147,15 @@ class Run:
     planner: list
     sim: list
     feedback: list
-    mission: dict
+    missions: list
+    world: dict
     counts: dict = field(default_factory=dict)
     raw_states: list = field(default_factory=list)
+
+    @property
+    def mission(self) -> dict:
+        """The last leg's mission (``{}`` if the bag has none)."""
+        return self.missions[-1] if self.missions else {}
 
 
 def read_run(path: str | Path) -> Run:
@@ -164,7 +172,7 @@ def read_run(path: str | Path) -> Run:
     store = typestore()
     out = {"state": [], "truth": [], "command": [], "plans": [], "planner": [], "sim": [], "feedback": []}
     diagnostics = {topics.PLANNER_STATUS: "planner", topics.SIM_STATUS: "sim", topics.FEEDBACK_STATUS: "feedback"}
-    mission = {}
+    missions, world = [], {}
     counts = {}
     raw_states = []
     with AnyReader([Path(path)], default_typestore=store) as reader:
@@ -185,7 +193,9 @@ def read_run(path: str | Path) -> Run:
                 out[diagnostics[conn.topic]] += [(t, message, values)
                                                  for _name, _level, message, values in convert.msg_to_diagnostics(msg)]
             elif conn.topic == topics.MISSION:
-                mission = convert.msg_to_mission(msg)
+                missions.append(convert.msg_to_json(msg, "mission"))
+            elif conn.topic == topics.WORLD:
+                world = convert.msg_to_json(msg, "world")
 
     def stack(rows, n):
         if not rows:
@@ -196,7 +206,7 @@ def read_run(path: str | Path) -> Run:
     tt, tx = stack(out["truth"], N_STATE)
     ct, cu = stack(out["command"], 4)
     return Run(st, sx, tt, tx, ct, cu, [r[2] for r in out["command"]], out["plans"], out["planner"], out["sim"],
-               out["feedback"], mission, counts, raw_states)
+               out["feedback"], missions, world, counts, raw_states)
 
 
 def read_mcap_messages(path: str | Path):

@@ -14,7 +14,7 @@ import math
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, PoseStamped
+from geometry_msgs.msg import Point, PointStamped, PoseStamped
 from nav_msgs.msg import Path
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, String
@@ -322,12 +322,38 @@ def path_msg(outputs: np.ndarray, t_s: float) -> Path:
     return msg
 
 
-def mission_msg(info: dict) -> String:
-    return String(data=json.dumps(info))
+def json_msg(info: dict) -> String:
+    """A JSON document (finite numbers only) in a ``std_msgs/String``: the mission and the world."""
+    return String(data=json.dumps(info, allow_nan=False))
 
 
-def msg_to_mission(msg: String) -> dict:
+def msg_to_json(msg: String, what: str) -> dict:
+    """The JSON object in ``msg``; a :class:`MessageError` if it is not one."""
     try:
-        return json.loads(msg.data)
-    except ValueError as exc:
-        raise MessageError(f"mission: not JSON ({exc})") from exc
+        value = json.loads(msg.data)
+    except (ValueError, TypeError, RecursionError) as exc:
+        raise MessageError(f"{what}: not JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise MessageError(f"{what}: a JSON object is expected, got {type(value).__name__}")
+    return value
+
+
+def goal_msg(target_y, t_s: float = 0.0) -> PointStamped:
+    """A goal ``(x, d, X)`` as a point in the world frame (z up = -depth; the vessel goes above it)."""
+    msg = PointStamped()
+    msg.header.stamp = to_stamp(t_s)
+    msg.header.frame_id = FRAME
+    msg.point = Point(x=float(target_y[0]), y=0.0, z=-float(target_y[1]))
+    return msg
+
+
+def msg_to_goal(msg: PointStamped) -> tuple[float, float, float]:
+    """The target ``(x, d, X = x)`` of a goal; a :class:`MessageError` for another frame or a non-finite point."""
+    if msg.header.frame_id not in (FRAME, ""):
+        raise MessageError(f"goal: frame {msg.header.frame_id!r}, expected {FRAME!r}")
+    x, y, z = msg.point.x, msg.point.y, msg.point.z
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise MessageError(f"goal: point ({x}, {y}, {z}) is not finite")
+    if y != 0.0:
+        raise MessageError(f"goal: the motion is in the x-z plane, got y = {y}")
+    return (float(x), float(-z), float(x))

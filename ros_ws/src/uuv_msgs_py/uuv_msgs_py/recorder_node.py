@@ -37,11 +37,11 @@ class RecorderNode(Node):
             description="announce ready once each of these topics has a publisher matched")).value
         if not path:
             raise ValueError("parameter 'bag' (output folder) is required")
-        self.recorder = Recorder(self, path, flush_period_s=flush)
         self.expected = list(expected or [])
-        unknown = [t for t in self.expected if t not in self.recorder.topic_types]
+        unknown = [t for t in self.expected if t not in topics.TOPIC_TYPES]
         if unknown:
             raise ValueError(f"expect_publishers names topics that are not recorded: {unknown}")
+        self.recorder = Recorder(self, path, flush_period_s=flush)
         self.ready = False
         self._pub_status = topics.publisher(self, DiagnosticArray, topics.RECORDER_STATUS)
         self._ready_timer = topics.wall_timer(self, 0.02, self._check_ready)
@@ -53,7 +53,7 @@ class RecorderNode(Node):
         self.ready = True
         self._ready_timer.cancel()
         self._pub_status.publish(convert.diagnostics_msg(
-            "uuv_recorder", "ok", "ready", {"matched_topics": len(self.expected)}, 0.0))
+            "uuv_recorder", "ok", "ready", {"bag": str(self.recorder.path), "matched_topics": len(self.expected)}, 0.0))
 
 
 def main(args=None) -> int:

@@ -14,7 +14,10 @@ FEEDBACK_STATUS = "/uuv/feedback/status"
 SIM_STATUS = "/uuv/sim/status"  # slack events, hull stops, sim time
 OBSTACLE_ESTIMATE = "/uuv/obstacles/estimate"  # visualization_msgs/MarkerArray (contract in convert.py)
 MARKERS = "/uuv/markers"  # vessel, UUV, tether, true obstacle for Foxglove
-MISSION = "/uuv/mission"  # std_msgs/String, JSON: scenario, true obstacle, seeds (latched)
+MISSION = "/uuv/mission"  # std_msgs/String (latched), JSON of uuv_sim.mission.Mission: what every node builds from
+MISSION_STATUS = "/uuv/mission/status"  # diagnostic_msgs/DiagnosticArray: goals accepted or refused, and why
+GOAL = "/uuv/goal"  # geometry_msgs/PointStamped, frame "world" (z up = -depth): go there next
+WORLD = "/uuv/sim/world"  # std_msgs/String (latched), JSON: the simulator's truth (true model, obstacles) for scoring
 # diagnostic_msgs/DiagnosticArray (latched): "ready" once the recorder has matched every
 # publisher it was told to expect; the simulator's start gate waits for it
 RECORDER_STATUS = "/uuv/recorder/status"
@@ -32,6 +35,9 @@ TOPIC_TYPES = {
     OBSTACLE_ESTIMATE: "visualization_msgs/msg/MarkerArray",
     MARKERS: "visualization_msgs/msg/MarkerArray",
     MISSION: "std_msgs/msg/String",
+    MISSION_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
+    GOAL: "geometry_msgs/msg/PointStamped",
+    WORLD: "std_msgs/msg/String",
 }
 
 # Every message matters in lockstep: reliable, with room for a burst. A reader
@@ -67,6 +73,8 @@ TOPIC_QOS = {
     MARKERS: VIS_QOS,
     PLAN_PATH: LATCHED_QOS,
     PLANNER_STATUS: STATUS_QOS,
+    MISSION_STATUS: STATUS_QOS,
+    WORLD: LATCHED_QOS,
     RECORDER_STATUS: LATCHED_QOS,
 }
 

@@ -46,6 +46,7 @@ class Method:
 
 
 REGISTRY: dict[str, Method] = {}
+DEFAULT = "ra-saa-fb"  # the paper's method: the default mission's, and the campaign's reference
 
 
 def register(method: Method) -> Method:
@@ -53,9 +54,9 @@ def register(method: Method) -> Method:
     return method
 
 
-register(Method("ra-saa-fb", "RA-SAA+FB", lambda eps: RaSaa(REGISTRY["ra-saa-fb"].gains, eps), FeedbackGains(),
+register(Method("ra-saa-fb", "RA-SAA+FB", lambda eps: RaSaa(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb"), FeedbackGains(),
                 publishes_plan=True))
-register(Method("ra-saa", "RA-SAA", lambda eps: RaSaa(REGISTRY["ra-saa"].gains, eps), FeedbackGains.open_loop(),
+register(Method("ra-saa", "RA-SAA", lambda eps: RaSaa(REGISTRY["ra-saa"].gains, eps, name="ra-saa"), FeedbackGains.open_loop(),
                 publishes_plan=True))
 register(Method("astar-pid-cbf", "A*+PID+CBF", lambda eps: AStarPidCbf()))
 register(Method("mppi", "MPPI", lambda eps: Mppi(MppiConfig(samples=64, horizon=100))))

@@ -1,11 +1,12 @@
-"""What the planner node runs, ROS-free: settings and the planner behind the ``method`` parameter."""
+"""What the planner node runs, ROS-free: its settings and the planner a mission calls for."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from uuv_sim.scenario import Scenario
+from uuv_sim.mission import Mission
 
 from . import methods
 from .planner import Planner
@@ -14,12 +15,9 @@ from .saa import SaaConfig
 
 @dataclass(frozen=True)
 class OnlineConfig:
-    """Planner settings (ROS parameters of the same names).
+    """Planner settings (ROS parameters of the same names); what to plan for is the mission.
 
     Attributes:
-        seed: scenario seed (SPEC §2 generator), the same as the simulator's.
-        eps: relative model uncertainty the planner samples with.
-        method: a planning method of the registry (ra-saa-fb, ra-saa).
         n_samples: sampled models per solve.
         n_knots: knots of the feedforward over the remaining horizon.
         rng_seed: seed of the planner's samples (reproducible replans).
@@ -27,22 +25,33 @@ class OnlineConfig:
         realtime: the graph runs on the wall clock (solves can be late).
     """
 
-    seed: int = field(default=17, metadata={"range": (0, 2**31 - 1)})
-    eps: float = field(default=0.2, metadata={"range": (0.0, 0.99)})
-    method: str = "ra-saa-fb"
     n_samples: int = field(default=10, metadata={"range": (1, 500)})
     n_knots: int = field(default=25, metadata={"range": (1, 400)})
     rng_seed: int = field(default=1, metadata={"range": (0, 2**31 - 1)})
     compile: bool = True
     realtime: bool = False
 
-    def __post_init__(self) -> None:
-        if not methods.get(self.method).publishes_plan:
-            raise ValueError(f"method {self.method!r} does not plan; planning methods: "
-                             f"{', '.join(methods.names(planning_only=True))}")
+
+def saa_config(cfg: OnlineConfig, mission: Mission) -> SaaConfig:
+    """The SAA problem of ``mission``: its gains, its terminal settings, its obstacles."""
+    if not methods.get(mission.method).publishes_plan:
+        raise ValueError(f"method {mission.method!r} does not plan; planning methods: "
+                         f"{', '.join(methods.names(planning_only=True))}")
+    terminal = mission.terminal
+    return SaaConfig(n_samples=cfg.n_samples, n_knots=cfg.n_knots, gains=mission.gains, compile=cfg.compile,
+                     n_obstacles=len(mission.scenario.obstacles), delta_m2=terminal.delta_m2,
+                     min_final_depth_m=terminal.min_final_depth_m, seabed_depth_m=terminal.seabed_depth_m)
 
 
-def make_online_planner(cfg: OnlineConfig, scenario: Scenario) -> Planner:
-    saa = SaaConfig(n_samples=cfg.n_samples, n_knots=cfg.n_knots, gains=methods.get(cfg.method).gains,
-                    compile=cfg.compile, n_obstacles=len(scenario.obstacles))
-    return Planner(scenario, saa, cfg.eps, np.random.default_rng(cfg.rng_seed))
+def make_online_planner(cfg: OnlineConfig, mission: Mission) -> Planner:
+    return Planner(mission.scenario, saa_config(cfg, mission), mission.eps, np.random.default_rng(cfg.rng_seed),
+                   params=mission.model, noise=mission.noise, obstacle_uncertainty=mission.obstacle_uncertainty)
+
+
+def retarget(planner: Planner, mission: Mission) -> None:
+    """A later leg of the same mission: its target and arrival time; nothing is rebuilt for it
+    (a longer horizon than any before takes the problem of the next step bucket)."""
+    if dataclasses.replace(mission.scenario, start_y=planner.scenario.start_y, target_y=planner.scenario.target_y,
+                           t_f_s=planner.scenario.t_f_s, seed=planner.scenario.seed) != planner.scenario:
+        raise ValueError("a new leg may change the target and arrival time only, not the obstacle prior")
+    planner.retarget(mission.scenario)

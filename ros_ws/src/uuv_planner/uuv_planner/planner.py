@@ -105,6 +105,16 @@ class Planner:
         self.obstacles = scenario.obstacle_array
         self.last: PlanResult | None = None
         self.problem = get_problem(config, scenario.steps(config.dt_s), params)
+        self._cold_next = False
+
+    def retarget(self, scenario: Scenario) -> None:
+        """Plan toward ``scenario``'s target and arrival time from the next call on.
+
+        The next solve starts cold (the previous plan still seeds the inputs),
+        since the old multipliers belong to another target.
+        """
+        self.scenario = scenario
+        self._cold_next = True
 
     def remaining_steps(self, t_s: float) -> int:
         return int(math.floor((self.scenario.t_f_s - t_s) / self.config.dt_s + 1e-9))
@@ -117,6 +127,10 @@ class Planner:
     def plan(self, x: np.ndarray, t_s: float = 0.0, warm: bool = True) -> PlanResult:
         """Plan from state ``x`` at time ``t_s`` to ``t_f``, warm-started from the last plan."""
         steps = self.remaining_steps(t_s)
+        if steps > self.problem.steps_cap:  # a later leg's horizon: the next bucket's problem (cached)
+            self.problem = get_problem(self.config, steps, self.params)
+        warm = warm and not self._cold_next
+        self._cold_next = False
         samples = draw_samples(self.rng, self.config.n_samples, self.eps, self.obstacles, max(steps, 1),
                                self.config.dt_s, self.noise, self.params, self.obstacle_uncertainty)
         previous = self.last.plan if (warm and self.last is not None) else None

@@ -1,8 +1,12 @@
 """uuv_planner_node: low-rate RA-SAA(+FB) replanning from the measured state.
 
-Goal and scenario come from parameters (``seed``: the SPEC §2 generator, the
-same one the simulator uses); the obstacle estimate comes from the
-simulator's perception on ``/uuv/obstacles/estimate``. At each tick
+What to plan for is the mission on ``/uuv/mission`` (target, arrival time,
+model, uncertainty, gains: :mod:`uuv_sim.mission`); the node builds its
+problem from the first one (compiling it if needed) and only then subscribes
+to the state, which tells the simulator it is ready. A later leg (a new
+goal) is planned toward from the next tick on; nothing is rebuilt. The
+obstacle estimate comes from the simulator's perception on
+``/uuv/obstacles/estimate``. At each tick
 (``t = k * period_s`` while ``t_f - t >= min_remaining_s``) the first state
 stamped at or after the tick is planned from, over the remaining horizon,
 warm-started, on the obstacle estimate in force at that state's stamp
@@ -37,11 +41,12 @@ from uuv_msgs_py.runner import run_node
 from uuv_msgs_py.types import ObstacleEstimate, TickAnswer
 from visualization_msgs.msg import MarkerArray
 
+from uuv_sim import mission_topic
+from uuv_sim.mission import Mission
 from uuv_sim.model import output_map
-from uuv_sim.scenario import generate
 from uuv_sim.uncertainty import ObstacleUncertainty
 
-from .online import OnlineConfig, make_online_planner
+from .online import OnlineConfig, make_online_planner, retarget
 
 
 @dataclass(frozen=True)
@@ -88,14 +93,13 @@ class PlannerNode(Node):
         super().__init__("uuv_planner", **kwargs)
         self.cfg = declare_config(self, PlannerNodeConfig)
         self.online_cfg = declare_config(self, OnlineConfig)
-        self.scenario = generate(self.online_cfg.seed)
-        self.planner = make_online_planner(self.online_cfg, self.scenario)
-        intake = MutuallyExclusiveCallbackGroup()
+        self.mission: Mission | None = None
+        self.planner = None  # built from the first mission
+        self._intake = intake = MutuallyExclusiveCallbackGroup()
         self._pub_plan = topics.publisher(self, JointTrajectory, topics.PLAN)
         self._pub_path = topics.publisher(self, Path, topics.PLAN_PATH)
         self._pub_status = topics.publisher(self, DiagnosticArray, topics.PLANNER_STATUS)
-        # raw: the stamp is read from the bytes; only a tick's state is deserialized
-        topics.subscription(self, JointState, topics.STATE, self._on_state, intake, raw=True)
+        mission_topic.subscribe(self, self._on_mission, intake)
         topics.subscription(self, MarkerArray, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
         topics.wall_timer(self, 0.05, self._launch, intake)
         self._lock = threading.Lock()
@@ -106,6 +110,7 @@ class PlannerNode(Node):
         self._job: tuple | None = None  # (tick, state, estimate or None) handed to the worker
         self._estimates: list[tuple[float, ObstacleEstimate]] = []  # by stamp, the last few
         self._next_tick: float | None = 0.0
+        self._last_state_s = 0.0
         self.solve_times_s: list[float] = []
         self.results: list[dict] = []
         self._worker.start()
@@ -135,7 +140,31 @@ class PlannerNode(Node):
 
     def _schedule_after(self, tick: float) -> float | None:
         nxt = round(tick + self.cfg.period_s, 9)
-        return nxt if self.scenario.t_f_s - nxt >= self.cfg.min_remaining_s - 1e-9 else None
+        return nxt if self.mission.scenario.t_f_s - nxt >= self.cfg.min_remaining_s - 1e-9 else None
+
+    def _on_mission(self, mission: Mission) -> None:
+        if self.planner is None:
+            try:
+                self.planner = make_online_planner(self.online_cfg, mission)
+            except ValueError as exc:
+                self.get_logger().error(f"cannot plan this mission: {exc}; waiting for another")
+                return
+            self.mission = mission
+            # raw: the stamp is read from the bytes; only a tick's state is deserialized
+            topics.subscription(self, JointState, topics.STATE, self._on_state, self._intake, raw=True)
+            return
+        if mission.method != self.mission.method or mission.gains != self.mission.gains:
+            self.get_logger().error(f"ignored mission leg {mission.leg}: a running planner keeps its method "
+                                    "and gains (restart it for another)")
+            return
+        with self._lock:
+            self.mission = mission  # the worker retargets before its next solve
+            if self._next_tick is None:  # the old leg's schedule had ended: resume on the tick grid
+                period = self.cfg.period_s
+                self._next_tick = round(math.ceil((self._last_state_s + 1e-9) / period) * period, 9)
+        self.get_logger().info(f"mission leg {mission.leg}: planning toward "
+                               f"{tuple(round(v, 3) for v in mission.scenario.target_y)} by "
+                               f"t = {mission.scenario.t_f_s:.2f} s")
 
     def _on_estimate(self, msg: MarkerArray) -> None:
         try:
@@ -149,10 +178,12 @@ class PlannerNode(Node):
         self._launch()
 
     def _on_state(self, raw: bytes) -> None:
+        stamp = convert.raw_header_stamp_s(raw)
         with self._lock:
+            self._last_state_s = max(self._last_state_s, stamp)
             if self._request is not None or self._next_tick is None:
                 return
-            if convert.raw_header_stamp_s(raw) + 1e-9 < self._next_tick:
+            if stamp + 1e-9 < self._next_tick:
                 return
         try:
             t, x = convert.msg_to_state(deserialize_message(raw, JointState))
@@ -182,6 +213,10 @@ class PlannerNode(Node):
         self._wake.set()
 
     def _solve(self, tick: float, x, estimate: ObstacleEstimate | None) -> None:
+        with self._lock:
+            mission = self.mission
+        if mission.scenario != self.planner.scenario:
+            retarget(self.planner, mission)
         if estimate is not None:
             self.planner.update_obstacles(estimate.obstacles, ObstacleUncertainty(
                 estimate.position_halfwidth_m, estimate.size_rel))
@@ -199,7 +234,7 @@ class PlannerNode(Node):
                    f"{'late' if late else result.status}: keeping the last feasible plan in force")
         self._answer(tick, level, message, tick if publish else None, {
             "status": result.status, "reason": result.reason,
-            "method": result.method, "solve_time_s": wall, "iterations": result.iterations,
+            "method": self.mission.method, "solve_time_s": wall, "iterations": result.iterations,
             "cvar_m": _num(result.cvar_m), "objective": _num(result.objective),
             "terminal_mean_sq_error_m2": _num(result.terminal_mean_sq_error_m2), "late": late,
         })

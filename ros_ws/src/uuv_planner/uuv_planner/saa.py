@@ -145,8 +145,10 @@ class SaaConfig:
             raise ValueError("n_obstacles >= 0, horizon_bucket_steps >= 1 and max_iter >= 1 required")
 
     @property
-    def method(self) -> str:
-        return "ra-saa" if self.gains.is_open_loop else "ra-saa-fb"
+    def closed_loop(self) -> bool:
+        """The samples fly the plan under the PD feedback (RA-SAA+FB); else open loop (RA-SAA).
+        Which method that is, is the registry's to say (``uuv_planner.methods``)."""
+        return not self.gains.is_open_loop
 
     def steps_cap(self, steps: int) -> int:
         b = self.horizon_bucket_steps
@@ -203,6 +205,7 @@ class PlanResult:
     Attributes:
         status: ``feasible``, ``infeasible`` (best plan returned) or ``failed``.
         reason: why, in words (empty when feasible).
+        closed_loop: the samples flew the plan under the PD feedback.
         plan: the feedforward and nominal trajectory, or ``None`` when no
             plan could be made (pre-checks, solver crash).
         samples: the N sampled closed-loop trajectories, ``(N, S + 1, 12)``.
@@ -214,7 +217,7 @@ class PlanResult:
 
     status: str
     reason: str
-    method: str
+    closed_loop: bool
     plan: Plan | None
     samples: np.ndarray | None
     knots: np.ndarray | None
@@ -239,7 +242,7 @@ class PlanResult:
         return {
             "status": self.status,
             "reason": self.reason,
-            "method": self.method,
+            "closed_loop": self.closed_loop,
             "solve_time_s": self.solve_time_s,
             "iterations": self.iterations,
             "objective": self.objective,
@@ -486,7 +489,7 @@ class SaaProblem:
             "print_time": False,
             "error_on_fail": False,
         }
-        name = f"saa_{config.method.replace('-', '_')}"
+        name = "saa_closed_loop" if config.closed_loop else "saa_open_loop"
         self._solver = ca.nlpsol(name, "ipopt", nlp, opts)
         self.compiled = False
         if config.compile:
@@ -619,7 +622,7 @@ class SaaProblem:
     def _no_plan(self, status, reason, target_y, obstacles, started) -> PlanResult:
         nan = math.nan
         return PlanResult(
-            status=status, reason=reason, method=self.config.method, plan=None, samples=None, knots=None,
+            status=status, reason=reason, closed_loop=self.config.closed_loop, plan=None, samples=None, knots=None,
             solve_time_s=time.perf_counter() - started, iterations=0, objective=nan, cvar_m=nan, var_m=nan,
             cvar_exact_m=nan, seabed_cvar_m=nan, terminal_mean_sq_error_m2=nan, solver_status="not solved",
             warm_started=False, target_y=target_y, obstacles=obstacles)
@@ -662,7 +665,7 @@ class SaaProblem:
             status, reason = STATUS_FEASIBLE, "" if stats.get("success", False) else f"constraints met, {solver_status}"
         plan = Plan(t0_s, cfg.dt_s, u, nominal) if finite else None
         return PlanResult(
-            status=status, reason=reason, method=cfg.method, plan=plan, samples=samples,
+            status=status, reason=reason, closed_loop=cfg.closed_loop, plan=plan, samples=samples,
             knots=w_opt[self.variables["knots_n"]].reshape(cfg.n_knots, N_INPUT),
             solve_time_s=time.perf_counter() - started, iterations=int(stats.get("iter_count", 0)),
             objective=float(objective.item()), cvar_m=cvar_c, var_m=var_c, cvar_exact_m=cvar_x, seabed_cvar_m=cvar_b,

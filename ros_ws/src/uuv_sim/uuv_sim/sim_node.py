@@ -1,5 +1,11 @@
 """uuv_sim_node: owns simulated time, integrates the hybrid plant, publishes state and ``/clock``.
 
+The world is the mission on ``/uuv/mission`` (:mod:`uuv_sim.mission`): the
+first one received fixes the start and, with ``plant_seed``, the true plant
+and obstacles (published latched on ``/uuv/sim/world`` for scoring). A later
+leg of the mission moves only the end of the run (its arrival time plus
+``stop_margin_s``). Nothing is simulated before the first mission.
+
 Lockstep (default): state at t is published, and time advances only when the
 command stamped t has arrived (or ``command_timeout_s`` of wall time passed;
 then the gravity trim is applied and it says so). It is event-driven: the
@@ -30,6 +36,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
+from . import mission_topic
+from .mission import Mission
 from .model import output_map
 from .simulation import SimConfig, Simulation
 
@@ -46,8 +54,10 @@ class SimNodeConfig:
         marker_rate_hz: rate of the Foxglove scene markers [Hz, sim time].
         estimate_period_s: period of the obstacle estimate [s, sim time].
         min_state_subscribers: wait for this many /uuv/state subscribers before starting.
-        wait_for_recorder: also wait for the recorder's "ready" (every publisher of the
-            graph matched to it), so a bag holds the run from its first message.
+        wait_for_recorder_bag: also wait for the "ready" of the recorder writing this bag
+            (every publisher of the graph matched to it), so the bag holds the run from its
+            first message; empty: do not wait. Naming the bag keeps another graph's
+            recorder, or a lingering one, from opening the gate.
         peer_timeout_s: how long to wait for them [wall s].
     """
 
@@ -58,36 +68,37 @@ class SimNodeConfig:
     marker_rate_hz: float = field(default=10.0, metadata={"range": (0.1, 100.0)})
     estimate_period_s: float = field(default=0.5, metadata={"range": (0.05, 60.0)})
     min_state_subscribers: int = field(default=1, metadata={"range": (0, 100)})
-    wait_for_recorder: bool = False
+    wait_for_recorder_bag: str = ""
     peer_timeout_s: float = field(default=30.0, metadata={"range": (0.0, 600.0)})
 
 
 class SimNode(Node):
     #: the topics this node publishes (a recorder waits to have matched them all)
     PUBLISHES = (topics.CLOCK, topics.STATE, topics.GROUND_TRUTH, topics.SIM_STATUS, topics.MARKERS,
-                 topics.OBSTACLE_ESTIMATE, topics.MISSION)
+                 topics.OBSTACLE_ESTIMATE, topics.WORLD)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_sim", **kwargs)
         self.cfg = declare_config(self, SimConfig)
         self.node_cfg = declare_config(self, SimNodeConfig)
-        self.sim = Simulation(self.cfg)
+        self.sim: Simulation | None = None  # built from the first mission
         self.dt = self.cfg.state_period_s
-        self.stop_s = self.sim.scenario.t_f_s + self.node_cfg.stop_margin_s
+        self.stop_s = math.inf
         self._pub_clock = topics.publisher(self, Clock, topics.CLOCK)
         self._pub_state = topics.publisher(self, JointState, topics.STATE)
         self._pub_truth = topics.publisher(self, JointState, topics.GROUND_TRUTH)
         self._pub_status = topics.publisher(self, DiagnosticArray, topics.SIM_STATUS)
         self._pub_markers = topics.publisher(self, MarkerArray, topics.MARKERS)
         self._pub_estimate = topics.publisher(self, MarkerArray, topics.OBSTACLE_ESTIMATE)
-        self._pub_mission = topics.publisher(self, String, topics.MISSION)
+        self._pub_world = topics.publisher(self, String, topics.WORLD)
         self._group = MutuallyExclusiveCallbackGroup()
+        mission_topic.subscribe(self, self._on_mission, self._group)
         topics.subscription(self, JointState, topics.COMMAND, self._on_command, self._group)
-        self._recorder_ready = not self.node_cfg.wait_for_recorder
+        self._recorder_ready = not self.node_cfg.wait_for_recorder_bag
         topics.subscription(self, DiagnosticArray, topics.RECORDER_STATUS, self._on_recorder_status, self._group)
         self._lock = threading.Lock()
         self._expected_ns = -1  # lockstep: the stamp of the state awaiting its command
-        self._command = self.sim.params.gravity_trim()
+        self._command: np.ndarray | None = None
         self._last_command_wall = time.monotonic()
         self.done = threading.Event()
         self._stop = threading.Event()
@@ -97,7 +108,6 @@ class SimNode(Node):
         self._next_marker_s = 0.0
         self._next_estimate_s = 0.0
         self._events_reported = np.zeros(3, dtype=int)
-        self._pub_mission.publish(convert.mission_msg(self.sim.mission_info()))
         self._thread: threading.Thread | None = None
         self._watchdog = None
         self._started = False
@@ -108,7 +118,7 @@ class SimNode(Node):
     # -- lifecycle --------------------------------------------------------------------------
     def missing_peers(self) -> list[str]:
         """What the start gate still waits for (empty: start)."""
-        missing = []
+        missing = [] if self.sim is not None else ["a mission"]
         n = self._pub_state.get_subscription_count()
         if n < self.node_cfg.min_state_subscribers:
             missing.append(f"{topics.STATE} subscribers {n} of {self.node_cfg.min_state_subscribers}")
@@ -127,8 +137,22 @@ class SimNode(Node):
             self.get_logger().warning(f"starting after {self.node_cfg.peer_timeout_s} s without "
                                       f"{', '.join(missing)}")
 
+    def _on_mission(self, mission: Mission) -> None:
+        with self._lock:
+            if self.sim is None:
+                self.sim = Simulation(mission, self.cfg)
+                self._command = self.sim.params.gravity_trim()
+                self._pub_world.publish(convert.json_msg(self.sim.world_info()))
+            elif self.done.is_set():
+                return
+            self.stop_s = mission.scenario.t_f_s + self.node_cfg.stop_margin_s
+        self.get_logger().info(f"mission leg {mission.leg} ({mission.method}): target "
+                               f"{tuple(round(v, 3) for v in mission.scenario.target_y)} by t = "
+                               f"{mission.scenario.t_f_s:.2f} s; simulating to {self.stop_s:.2f} s")
+
     def _on_recorder_status(self, msg: DiagnosticArray) -> None:
-        if any(name == "uuv_recorder" and message == "ready" for name, _l, message, _v in convert.msg_to_diagnostics(msg)):
+        if any(name == "uuv_recorder" and message == "ready" and values.get("bag") == self.node_cfg.wait_for_recorder_bag
+               for name, _l, message, values in convert.msg_to_diagnostics(msg)):
             self._recorder_ready = True
 
     def start(self) -> None:
@@ -167,6 +191,8 @@ class SimNode(Node):
             return
         now = time.monotonic()
         if not self._started:
+            if self.sim is None:
+                return  # nothing to simulate before a mission, however long the peers take
             if self.peers_ready() or now > self._deadline:
                 if self._ready_since is None:
                     self._ready_since = now  # matched publishers still need a moment to match back
@@ -237,10 +263,13 @@ class SimNode(Node):
     # -- real time ------------------------------------------------------------------------------------
     def _run_realtime(self) -> None:
         """Zero-order hold of the latest command over each wall-clock tick."""
-        trim = self.sim.params.gravity_trim()
         deadline = time.monotonic() + self.node_cfg.peer_timeout_s
-        while not self.peers_ready() and time.monotonic() < deadline and not self._stop.is_set():
+        while ((self.sim is None or (not self.peers_ready() and time.monotonic() < deadline))
+               and not self._stop.is_set()):
             time.sleep(0.02)
+        if self.sim is None:
+            return
+        trim = self.sim.params.gravity_trim()
         if time.monotonic() >= deadline:
             self._warn_if_timed_out()
         time.sleep(0.2)  # matched publishers still need a moment to match back (DDS discovery)

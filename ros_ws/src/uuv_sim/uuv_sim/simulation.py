@@ -14,34 +14,26 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .plant import HybridPlant, PlantEvents
-from .model import SCALAR_OPS, ModelParams, output_map, penetration
-from .scenario import Scenario, generate
-from .uncertainty import NoiseConfig, ObstacleUncertainty, measure, sample_models
+from .model import SCALAR_OPS, output_map, penetration
+from .mission import Mission
+from .uncertainty import ObstacleUncertainty, measure, sample_models
 
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Simulator settings (ROS parameters of the same names).
+    """Simulator settings (ROS parameters of the same names); the world itself is the :class:`Mission`.
 
     Attributes:
-        seed: scenario seed (SPEC §2 generator).
-        eps: relative uncertainty of the true model's parameters.
         plant_seed: seed of the true model, its obstacles and all noise.
         physics_rate_hz: RK4 substep rate of the hybrid plant [Hz].
         state_rate_hz: rate of published states and of the feedback [Hz].
-        sensing_noise_std: sensor noise on (q, q_dot) [unit/√s].
-        process_noise_std: diffusion on the velocity states [unit/s/√s].
         min_uncertainty_fraction: the estimate never gets better than this
             fraction of the prior error and uncertainty [-].
     """
 
-    seed: int = field(default=17, metadata={"range": (0, 2**31 - 1)})
-    eps: float = field(default=0.2, metadata={"range": (0.0, 0.99)})
     plant_seed: int = field(default=1, metadata={"range": (0, 2**31 - 1)})
     physics_rate_hz: float = field(default=1000.0, metadata={"range": (100.0, 20000.0)})
     state_rate_hz: float = field(default=200.0, metadata={"range": (10.0, 2000.0)})
-    sensing_noise_std: float = field(default=0.2, metadata={"range": (0.0, 10.0)})
-    process_noise_std: tuple = field(default=(0.005, 0.01, 0.01, 0.005), metadata={"range": (0.0, 10.0)})
     min_uncertainty_fraction: float = field(default=0.1, metadata={"range": (0.0, 1.0)})
 
     def __post_init__(self) -> None:
@@ -50,7 +42,6 @@ class SimConfig:
         ratio = self.physics_rate_hz / self.state_rate_hz
         if abs(ratio - round(ratio)) > 1e-9:
             raise ValueError("physics_rate_hz must be a multiple of state_rate_hz")
-        NoiseConfig(tuple(self.process_noise_std), self.sensing_noise_std)
 
     @property
     def state_period_s(self) -> float:
@@ -58,20 +49,18 @@ class SimConfig:
 
 
 class Simulation:
-    """Plant + sensor + perception of one mission."""
+    """Plant + sensor + perception of one mission: the true model is drawn from the mission's uncertainty."""
 
-    def __init__(self, config: SimConfig = SimConfig(), scenario: Scenario | None = None,
-                 params: ModelParams = ModelParams(),
-                 obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty()):
+    def __init__(self, mission: Mission, config: SimConfig = SimConfig()):
         self.config = config
-        self.scenario = generate(config.seed) if scenario is None else scenario
-        self.params = params
-        self.prior = obstacle_uncertainty
+        self.mission = mission
+        self.scenario = mission.scenario
+        self.params = mission.model
+        self.prior = mission.obstacle_uncertainty
         self.rng = np.random.default_rng(config.plant_seed)
-        self.truth = sample_models(self.rng, 1, config.eps, self.scenario.obstacle_array, params,
-                                   obstacle_uncertainty)
-        self.noise = NoiseConfig(tuple(config.process_noise_std), config.sensing_noise_std)
-        self.plant = HybridPlant(self.truth, self.scenario.initial_state(params), self.noise, self.rng,
+        self.truth = sample_models(self.rng, 1, mission.eps, self.scenario.obstacle_array, self.params, self.prior)
+        self.noise = mission.noise
+        self.plant = HybridPlant(self.truth, self.scenario.initial_state(self.params), self.noise, self.rng,
                                  1.0 / config.physics_rate_hz)
         self.t_s = 0.0
         self.events = np.zeros(3, dtype=int)  # slack onsets, re-tensions, hull-stop substeps
@@ -113,12 +102,10 @@ class Simulation:
         self.t_s = round(self.t_s + duration_s, 9)
         return ev
 
-    def mission_info(self) -> dict:
-        sc = self.scenario
+    def world_info(self) -> dict:
+        """The simulator's truth, which no other node knows: for scoring a bag."""
         return {
-            "seed": self.config.seed, "eps": self.config.eps, "plant_seed": self.config.plant_seed,
-            "start_y": list(sc.start_y), "target_y": list(sc.target_y), "t_f_s": sc.t_f_s,
-            "obstacles_prior": sc.obstacle_array.tolist(), "obstacles_true": self.true_obstacles.tolist(),
+            "plant_seed": self.config.plant_seed, "obstacles_true": self.true_obstacles.tolist(),
             "true_model": {"m": float(self.truth.m[0]), "m_bar": float(self.truth.m_bar[0]),
                            "c": float(self.truth.c[0])},
         }

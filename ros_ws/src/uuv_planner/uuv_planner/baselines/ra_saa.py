@@ -22,10 +22,10 @@ class RaSaa:
     """``gains``: the feedback's PD gains, in the plan's closed-loop samples and in tracking (zero: RA-SAA)."""
 
     def __init__(self, gains: FeedbackGains = FeedbackGains(), eps: float = 0.2, config: SaaConfig | None = None,
-                 params: ModelParams = ModelParams()):
+                 params: ModelParams = ModelParams(), name: str = "ra-saa-fb"):
         self.config = SaaConfig(gains=gains) if config is None else config
         gains = self.config.gains
-        self.name = self.config.method
+        self.name = name  # the registry's name of this method
         self.eps = eps
         self.params = params
         self.law = FeedbackLaw(gains, params)

@@ -8,21 +8,21 @@ from uuv_sim.plotting import _pyplot, draw_scene, finish_axes, save
 from uuv_sim.scenario import Scenario
 
 from ..methods import label
-
-
-def scenario_from_mission(info: dict) -> Scenario:
-    return Scenario(tuple(info["start_y"]), tuple(info["target_y"]), float(info["t_f_s"]),
-                    tuple(tuple(o) for o in info["obstacles_prior"]))
+from .score import missions_of
 
 
 def mission_figure(path: str, run, title: str) -> None:
     """Path with plans, and the time series of depth, inputs and planner solve times."""
     plt = _pyplot()
-    info = run.mission
-    scenario = scenario_from_mission(info)
+    legs = missions_of(run)
+    scenario = legs[0].scenario
+    target_y = legs[-1].scenario.target_y
     fig = plt.figure(figsize=(12, 6.4), dpi=110)
     ax = fig.add_subplot(1, 2, 1)
-    draw_scene(ax, scenario, true_obstacles=np.array(info["obstacles_true"]))
+    draw_scene(ax, scenario, true_obstacles=np.array(run.world.get("obstacles_true", [])).reshape(-1, 3))
+    for leg in legs[1:]:
+        ax.plot(*leg.scenario.target_y[:2], "*", color="tab:red", ms=11,
+                label=f"goal of leg {leg.leg}" if leg.leg == 1 else None)
     for k, plan in enumerate(run.plans):
         y = output_map(plan.nominal)
         ax.plot(y[:, 0], y[:, 1], "--", color="0.55", lw=0.8, label="plans (nominal)" if k == 0 else None)
@@ -36,7 +36,7 @@ def mission_figure(path: str, run, title: str) -> None:
     ax2.plot(t, y[:, 0], label="x")
     ax2.plot(t, y[:, 1], label="d")
     ax2.plot(t, y[:, 2], label="X")
-    for v, c in zip(info["target_y"], ("C0", "C1", "C2")):
+    for v, c in zip(target_y, ("C0", "C1", "C2")):
         ax2.axhline(v, color=c, ls=":", lw=0.8)
     ax2.set_ylabel("[m]")
     ax2.legend(fontsize=7, ncol=3)

@@ -6,16 +6,28 @@ import statistics
 import numpy as np
 
 from uuv_sim.metrics import run_metrics
+from uuv_sim.mission import Mission, mission_from_dict
+
+
+def missions_of(run) -> list[Mission]:
+    """The mission legs a bag recorded, typed, in order (a ``ValueError`` if there are none)."""
+    if not run.missions:
+        raise ValueError("the bag has no /uuv/mission message: cannot know the target")
+    return [mission_from_dict(m) for m in run.missions]
 
 
 def score_run(run) -> dict:
-    """Metrics of a :class:`uuv_msgs_py.bag.Run` against the true obstacle it recorded."""
-    info = run.mission
-    if not info:
-        raise ValueError("the bag has no /uuv/mission message: cannot know target and true obstacle")
+    """Metrics of a :class:`uuv_msgs_py.bag.Run` against its last leg's target and the true obstacle.
+
+    The final error is taken at the last leg's arrival time.
+    """
+    last = missions_of(run)[-1]
+    if "obstacles_true" not in run.world:
+        raise ValueError("the bag has no /uuv/sim/world message: cannot know the true obstacle")
     if len(run.truth_t) < 2:
         raise ValueError("the bag has fewer than two ground-truth states")
-    metrics = run_metrics(run.truth_t, run.truth, info["target_y"], np.array(info["obstacles_true"]), info["t_f_s"])
+    metrics = run_metrics(run.truth_t, run.truth, last.scenario.target_y,
+                          np.array(run.world["obstacles_true"]).reshape(-1, 3), last.scenario.t_f_s)
     solve = [float(v["solve_time_s"]) for _t, _m, v in run.planner if "solve_time_s" in v]
     feasible = sum(1 for _t, _m, v in run.planner if v.get("status") == "feasible")
     last_sim = run.sim[-1][2] if run.sim else {}
@@ -31,4 +43,5 @@ def score_run(run) -> dict:
         "solve_time_median_s": statistics.median(solve) if solve else float("nan"),
         "solve_time_max_s": max(solve) if solve else float("nan"),
         "plans": len(run.plans), "command_modes": modes, "messages": dict(run.counts),
+        "legs": len(run.missions),
     }

@@ -6,6 +6,8 @@ import math
 import numpy as np
 from scipy import stats
 
+from ..methods import DEFAULT
+
 
 def one_sided_ttest(ours: np.ndarray, other: np.ndarray) -> float:
     """p-value of H1: mean(ours) < mean(other) (Student's two-sample t-test, equal variances).
@@ -22,7 +24,7 @@ def one_sided_ttest(ours: np.ndarray, other: np.ndarray) -> float:
     return float(stats.ttest_ind(ours, other, equal_var=True, alternative="less").pvalue)
 
 
-REFERENCE = "ra-saa-fb"
+REFERENCE = DEFAULT  # every method is tested against the paper's
 
 
 def summary_rows(per_location: dict, methods, eps_values, metrics, reference: str = REFERENCE,

@@ -1,0 +1,61 @@
+"""Missions as a user gives them: a seed of the SPEC §2 generator, or a YAML file.
+
+The file format is :func:`uuv_sim.mission.mission_from_dict`'s (unknown keys
+are refused). Left out, ``gains`` are the registry's gains of the method
+(``uuv_planner.methods``): RA-SAA+FB the paper's PD gains, RA-SAA none.
+Examples: ``uuv_bringup/missions/*.yaml``.
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from uuv_planner import methods
+
+from uuv_sim.mission import FeedbackGains, Mission, mission_from_dict
+
+
+def registry_gains(method: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``(kp, kd)`` of ``method`` in the registry (zero for a method without PD feedback)."""
+    gains = methods.get(method).gains or FeedbackGains.open_loop()
+    return gains.kp, gains.kd
+
+
+def checked(mission: Mission) -> Mission:
+    """``mission`` if its method is in the registry (a ``ValueError`` naming the valid ones otherwise)."""
+    methods.get(mission.method)
+    return mission
+
+
+def from_dict(data) -> Mission:
+    return checked(mission_from_dict(data, default_gains=registry_gains))
+
+
+def seeded(seed: int, method: str = methods.DEFAULT, eps: float = 0.2) -> Mission:
+    """The generator's scenario ``seed``, flown by ``method`` with its registry gains."""
+    return from_dict({"scenario": {"seed": int(seed)}, "method": method, "eps": float(eps), "name": f"seed {seed}"})
+
+
+def load(path: str | Path) -> Mission:
+    """The mission in the YAML file ``path``; a ``ValueError`` naming the file and what is wrong."""
+    import yaml
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ValueError(f"mission file {path}: {exc.strerror or exc}") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"mission file {path}: not YAML ({exc})") from None
+    try:
+        mission = from_dict(data)
+    except ValueError as exc:
+        raise ValueError(f"mission file {path}: {exc}") from None
+    return mission if mission.name else dataclasses.replace(mission, name=path.stem)
+
+
+def examples() -> list[Path]:
+    """The example mission files installed with the package."""
+    from importlib.resources import files
+
+    return sorted(Path(str(files("uuv_bringup") / "missions")).glob("*.yaml"))

@@ -1,0 +1,6 @@
+# The default mission, as a file: the SPEC §2 generator's scenario 17, flown by RA-SAA+FB.
+name: seed 17
+method: ra-saa-fb
+eps: 0.2
+scenario:
+  seed: 17

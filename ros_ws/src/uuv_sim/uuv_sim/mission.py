@@ -1,0 +1,283 @@
+"""The mission: what every node of the graph builds from, described once.
+
+A :class:`Mission` is the scenario (start, target, arrival time, obstacle
+prior), the model and its uncertainty, the method and its feedback gains,
+and the terminal settings. The node that owns it (``uuv_mission_node``)
+publishes it latched on ``/uuv/mission``; the simulator, the planner, the
+feedback and the method node build everything from it, so there is one copy
+of the scenario and one of the gains in a running graph.
+
+Its dictionary form (:meth:`Mission.to_dict`, :func:`mission_from_dict`) is
+both the wire format (JSON in a ``std_msgs/String``) and the format of the
+mission YAML files a user writes; unknown keys are refused, missing ones
+take the SPEC defaults. Which gains a method flies with is the registry's
+business (``uuv_planner.methods``), so this layer takes them as given.
+
+A mission goes on in *legs*: a new goal accepted on a running graph is a
+new leg from where the vehicle is. ``scenario.t_f_s`` is the arrival time on
+the simulation clock (the first leg starts at 0, so it is also its horizon).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass, field
+
+from uuv_msgs_py.layout import N_JOINT
+
+from .model import ModelParams
+from .scenario import Scenario, clearance_m, generate
+from .uncertainty import NoiseConfig, ObstacleUncertainty
+
+
+@dataclass(frozen=True)
+class TerminalConfig:
+    """What "arrived" means to the planner (SPEC §3).
+
+    Attributes:
+        delta_m2: bound on the mean squared terminal error over the samples [m²].
+        min_final_depth_m: the nominal UUV ends below this depth [m].
+        seabed_depth_m: the sea floor: a CVaR constraint for the planner, and
+            no goal may lie below it [m].
+    """
+
+    delta_m2: float = 0.3
+    min_final_depth_m: float = 0.01
+    seabed_depth_m: float = 20.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.delta_m2) and self.delta_m2 > 0.0):
+            raise ValueError(f"terminal.delta_m2 must be positive, got {self.delta_m2}")
+        if not (math.isfinite(self.min_final_depth_m) and self.min_final_depth_m >= 0.0):
+            raise ValueError(f"terminal.min_final_depth_m must be >= 0, got {self.min_final_depth_m}")
+        if not (math.isfinite(self.seabed_depth_m) and self.seabed_depth_m > self.min_final_depth_m):
+            raise ValueError(f"terminal.seabed_depth_m must be deeper than min_final_depth_m, got {self.seabed_depth_m}")
+
+
+@dataclass(frozen=True)
+class FeedbackGains:
+    """Diagonal PD gains of the feedback the method flies with (paper Table 2).
+
+    The law that uses them is :class:`uuv_feedback.law.FeedbackLaw`; the
+    gains live here, with the mission that names them.
+
+    Attributes:
+        kp: proportional gains per joint ``(theta, r, l, X)`` [N/rad for theta, N/m for r, l, X].
+        kd: derivative gains per joint [N·s/rad, N·s/m].
+    """
+
+    kp: tuple[float, float, float, float] = (800.0, 800.0, 800.0, 800.0)
+    kd: tuple[float, float, float, float] = (80.0, 80.0, 80.0, 80.0)
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kd"):
+            gains = getattr(self, name)
+            if (len(gains) != N_JOINT or not all(isinstance(g, numbers.Real) and not isinstance(g, bool)
+                                                 and math.isfinite(g) and g >= 0.0 for g in gains)):
+                raise ValueError(f"FeedbackGains.{name} must be {N_JOINT} finite gains >= 0, got {gains}")
+            object.__setattr__(self, name, tuple(float(g) for g in gains))
+
+    @staticmethod
+    def open_loop() -> FeedbackGains:
+        """``K = 0``: the plan is applied as it is (RA-SAA)."""
+        return FeedbackGains((0.0,) * N_JOINT, (0.0,) * N_JOINT)
+
+    @property
+    def is_open_loop(self) -> bool:
+        return not any(self.kp) and not any(self.kd)
+
+
+@dataclass(frozen=True)
+class Mission:
+    """One mission leg, validated (a ``ValueError`` says what is wrong).
+
+    Attributes:
+        scenario: start, target, arrival time ``t_f_s`` [s, sim clock] and obstacle prior.
+        method: a method name of the registry (``uuv_planner.methods``).
+        gains: the PD gains of its feedback (zero: open loop).
+        eps: relative uncertainty of the model parameters [-].
+        model: nominal physical parameters.
+        noise: process and sensing noise.
+        obstacle_uncertainty: how wrong the obstacle prior may be.
+        terminal: arrival settings and the seabed.
+        leg: 0 for the mission as started, +1 for each goal accepted since.
+        start_s: when the leg starts from ``scenario.start_y`` [s, sim clock].
+        name: a label for logs and figures.
+    """
+
+    scenario: Scenario
+    method: str
+    gains: FeedbackGains = field(default_factory=FeedbackGains)
+    eps: float = 0.2
+    model: ModelParams = field(default_factory=ModelParams)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    obstacle_uncertainty: ObstacleUncertainty = field(default_factory=ObstacleUncertainty)
+    terminal: TerminalConfig = field(default_factory=TerminalConfig)
+    leg: int = 0
+    start_s: float = 0.0
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.method, str) or not self.method:
+            raise ValueError(f"method must be a method name, got {self.method!r}")
+        if not (isinstance(self.eps, (int, float)) and 0.0 <= self.eps < 1.0):
+            raise ValueError(f"eps must be in [0, 1), got {self.eps}")
+        if int(self.leg) != self.leg or self.leg < 0:
+            raise ValueError(f"leg must be a non-negative integer, got {self.leg}")
+        if not (isinstance(self.start_s, (int, float)) and 0.0 <= self.start_s < self.scenario.t_f_s):
+            raise ValueError(f"start_s must be in [0, t_f_s = {self.scenario.t_f_s}), got {self.start_s}")
+        reason = goal_problem(self.scenario.target_y, self.scenario.obstacles, self.terminal)
+        if reason:
+            raise ValueError(f"target {reason}")
+        for ob in self.scenario.obstacles:
+            if clearance_m(self.scenario.start_y[:2], ob) <= 0.0:
+                raise ValueError(f"start {tuple(self.scenario.start_y[:2])} is inside the obstacle {ob}")
+
+    def to_dict(self) -> dict:
+        """The wire and file form (plain lists and numbers; :func:`mission_from_dict` inverts it)."""
+        return _plain(dataclasses.asdict(self))
+
+    def with_goal(self, start_y, target_y, t_now_s: float, t_f_s: float | None = None) -> Mission:
+        """The next leg: from ``start_y`` at ``t_now_s`` to ``target_y``, arriving at ``t_f_s``.
+
+        Without ``t_f_s`` the leg takes the SPEC §2 horizon for its distance.
+        """
+        from .scenario import horizon_s
+
+        target = tuple(float(v) for v in target_y)
+        arrive = t_now_s + horizon_s(start_y, target) if t_f_s is None else float(t_f_s)
+        if not arrive > t_now_s:
+            raise ValueError(f"arrival time {arrive} s is not after now ({t_now_s} s)")
+        scenario = Scenario(tuple(float(v) for v in start_y), target, arrive, self.scenario.obstacles)
+        return dataclasses.replace(self, scenario=scenario, leg=self.leg + 1, start_s=float(t_now_s))
+
+
+def goal_problem(target_y, obstacles, terminal: TerminalConfig = TerminalConfig()) -> str:
+    """Why ``target_y`` cannot be a goal ('' if it can): not finite, above the surface,
+    below the seabed or inside an obstacle of the prior."""
+    try:
+        target = tuple(float(v) for v in target_y)
+    except (TypeError, ValueError):
+        return f"must be 3 numbers (x, d, X), got {target_y!r}"
+    if len(target) != 3 or not all(math.isfinite(v) for v in target):
+        return f"must be 3 finite numbers (x, d, X), got {target}"
+    if target[1] <= 0.0:
+        return f"depth {target[1]} m is at or above the surface"
+    if target[1] >= terminal.seabed_depth_m:
+        return f"depth {target[1]} m is at or below the seabed ({terminal.seabed_depth_m} m)"
+    for ob in obstacles:
+        if clearance_m(target[:2], ob) <= 0.0:
+            return f"{target[:2]} is inside the obstacle {tuple(ob)}"
+    return ""
+
+
+def seeded_mission(seed: int, method: str, gains: FeedbackGains, eps: float = 0.2, **overrides) -> Mission:
+    """The mission of the SPEC §2 generator's scenario ``seed``."""
+    return Mission(generate(seed), method, gains, eps, name=f"seed {seed}", **overrides)
+
+
+# -- dictionary form ---------------------------------------------------------------------------
+_NESTED = {"model": ModelParams, "noise": NoiseConfig, "obstacle_uncertainty": ObstacleUncertainty,
+           "terminal": TerminalConfig}
+_SCENARIO_KEYS = ("start_y", "target_y", "t_f_s", "obstacles", "seed")
+
+
+def mission_from_dict(data, default_gains=None) -> Mission:
+    """A :class:`Mission` from its dictionary form; a ``ValueError`` names any bad or unknown key.
+
+    ``scenario`` is either ``{seed: N}`` (the generator's scenario N) or
+    ``{start_y, target_y, obstacles[, t_f_s]}`` (without ``t_f_s``: the
+    SPEC §2 horizon). ``gains`` may be left out when ``default_gains(method)``
+    is given (the registry's gains of the method, as ``(kp, kd)``).
+    """
+    if not isinstance(data, dict):
+        raise ValueError(f"a mission is a mapping of keys, got {type(data).__name__}")
+    allowed = {f.name for f in dataclasses.fields(Mission)}
+    _refuse_unknown("mission", data, allowed)
+    for required in ("scenario", "method"):
+        if required not in data:
+            raise ValueError(f"mission: '{required}' is required")
+    method = data["method"]
+    if "gains" in data:
+        gains = _build(FeedbackGains, data["gains"], "gains")
+    elif default_gains is not None:
+        kp, kd = default_gains(method)
+        gains = FeedbackGains(tuple(kp), tuple(kd))
+    else:
+        raise ValueError("mission: 'gains' is required (no method registry to take them from)")
+    kwargs = {name: _build(cls, data[name], name) for name, cls in _NESTED.items() if name in data}
+    for key in ("eps", "leg", "start_s", "name"):
+        if key in data:
+            kwargs[key] = data[key]
+    return Mission(_scenario(data["scenario"]), method, gains, **kwargs)
+
+
+def _scenario(data) -> Scenario:
+    if not isinstance(data, dict):
+        raise ValueError(f"scenario is a mapping, got {type(data).__name__}")
+    _refuse_unknown("scenario", data, set(_SCENARIO_KEYS))
+    if set(data) <= {"seed"} and "seed" in data:
+        seed = data["seed"]
+        if not isinstance(seed, int) or isinstance(seed, bool):
+            raise ValueError(f"scenario.seed must be an integer, got {seed!r}")
+        return generate(seed)
+    for required in ("start_y", "target_y"):
+        if required not in data:
+            raise ValueError(f"scenario: '{required}' is required (or give only 'seed')")
+    start, target = (_numbers(data[k], f"scenario.{k}", 3) for k in ("start_y", "target_y"))
+    obstacles = data.get("obstacles", [])
+    if not isinstance(obstacles, (list, tuple)):
+        raise ValueError(f"scenario.obstacles is a list of [x, d, radius], got {obstacles!r}")
+    obstacles = tuple(_numbers(ob, "scenario.obstacles[]", 3) for ob in obstacles)
+    if "t_f_s" in data:
+        t_f = _numbers([data["t_f_s"]], "scenario.t_f_s", 1)[0]
+    else:
+        from .scenario import horizon_s
+
+        t_f = horizon_s(start, target)
+    seed = data.get("seed")
+    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool)):
+        raise ValueError(f"scenario.seed must be an integer, got {seed!r}")
+    return Scenario(start, target, t_f, obstacles, seed)
+
+
+def _numbers(value, where: str, n: int) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or len(value) != n or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        raise ValueError(f"{where} must be {n} numbers, got {value!r}")
+    out = tuple(float(v) for v in value)
+    if not all(math.isfinite(v) for v in out):
+        raise ValueError(f"{where} must be finite, got {out}")
+    return out
+
+
+def _build(cls, data, where: str):
+    if not isinstance(data, dict):
+        raise ValueError(f"{where} is a mapping, got {type(data).__name__}")
+    _refuse_unknown(where, data, {f.name for f in dataclasses.fields(cls)})
+    kwargs = {}
+    for key, value in data.items():
+        if isinstance(value, list):
+            value = tuple(value)
+        if isinstance(value, bool) or not (isinstance(value, (int, float, tuple))):
+            raise ValueError(f"{where}.{key} must be a number or a list of numbers, got {value!r}")
+        kwargs[key] = value
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def _refuse_unknown(where: str, data: dict, allowed: set) -> None:
+    unknown = sorted(str(k) for k in data if k not in allowed)
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}; valid: {', '.join(sorted(allowed))}")
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value

@@ -1,0 +1,108 @@
+"""The mission: one typed, validated description, from a seed or a YAML file, the same on the wire."""
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from uuv_bringup import missions
+from uuv_planner import methods
+from uuv_sim.mission import FeedbackGains, Mission, goal_problem, mission_from_dict
+from uuv_sim.scenario import generate
+
+ROOT = Path(__file__).resolve().parents[1]
+HARBOUR = ROOT / "ros_ws" / "src" / "uuv_bringup" / "uuv_bringup" / "missions" / "harbour_two_obstacles.yaml"
+
+
+def test_a_seeded_mission_is_the_generators_scenario_with_the_registrys_gains():
+    m = missions.seeded(17)
+    assert m.scenario == generate(17) and m.method == "ra-saa-fb" and m.leg == 0 and m.start_s == 0.0
+    assert m.gains == methods.get("ra-saa-fb").gains
+    assert missions.seeded(17, "ra-saa").gains == FeedbackGains.open_loop()
+    assert missions.seeded(17, "mppi").gains == FeedbackGains.open_loop()  # no PD feedback of its own
+
+
+def test_the_dictionary_form_round_trips_through_json_exactly():
+    for m in (missions.seeded(17), missions.seeded(3, "mppi", 0.4), missions.load(HARBOUR)):
+        again = mission_from_dict(json.loads(json.dumps(m.to_dict())))
+        assert again == m
+        assert again.to_dict() == m.to_dict()
+
+
+def test_the_example_files_load_and_say_what_they_hold():
+    files = {p.name: p for p in missions.examples()}
+    assert {"harbour_two_obstacles.yaml", "seed17.yaml"} <= set(files)
+    harbour = missions.load(files["harbour_two_obstacles.yaml"])
+    assert len(harbour.scenario.obstacles) == 2 and harbour.scenario.start_y == (2.0, 1.5, 2.0)
+    assert harbour.terminal.seabed_depth_m == 8.0 and harbour.gains == FeedbackGains()  # registry default
+    seeded = missions.load(files["seed17.yaml"])
+    assert seeded.scenario == generate(17) and seeded == missions.seeded(17)
+
+
+def _base():
+    return {"method": "ra-saa-fb", "scenario": {"start_y": [1.0, 2.0, 1.0], "target_y": [-1.0, 3.0, -1.0],
+                                                  "obstacles": [[0.0, 5.0, 0.5]]}}
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d.update(colour="red"), r"^mission: unknown key\(s\) colour; valid: "),
+    (lambda d: d["scenario"].update(target=[0, 1, 0]), r"^scenario: unknown key\(s\) target; valid: "),
+    (lambda d: d.update(model={"mass": 3.0}), r"^model: unknown key\(s\) mass; valid: "),
+    (lambda d: d.update(terminal={"delta_m2": float("nan")}), r"^terminal.delta_m2 must be positive"),
+    (lambda d: d["scenario"].update(target_y=[float("nan"), 3.0, 0.0]), r"^scenario.target_y must be finite"),
+    (lambda d: d["scenario"].update(target_y=[0.0, -0.5, 0.0]), r"^Scenario.target_y: depth must be > 0"),
+    (lambda d: d.update(terminal={"seabed_depth_m": 2.5}), r"^target depth 3.0 m is at or below the seabed"),
+    (lambda d: d["scenario"].update(target_y=[0.0, 5.2, 0.0]), r"^target \(0.0, 5.2\) is inside the obstacle"),
+    (lambda d: d["scenario"].update(start_y=[0.1, 4.8, 0.0]), r"^start \(0.1, 4.8\) is inside the obstacle"),
+    (lambda d: d.update(method="mpc"), r"^unknown method 'mpc'; choose from ra-saa-fb"),
+    (lambda d: d.update(eps=1.5), r"^eps must be in \[0, 1\)"),
+    (lambda d: d.update(gains={"kp": [1, 2, 3]}), r"^FeedbackGains.kp must be 4 finite gains"),
+    (lambda d: d.update(gains={"kp": [1, 2, 3, "x"], "kd": [0, 0, 0, 0]}), r"^FeedbackGains.kp must be 4 finite"),
+    (lambda d: d["scenario"].update(obstacles=[[0.0, 1.0]]), r"^scenario.obstacles\[\] must be 3 numbers"),
+    (lambda d: d.pop("method"), r"^mission: 'method' is required"),
+    (lambda d: d.update(scenario={"seed": "17"}), r"^scenario.seed must be an integer"),
+])
+def test_a_bad_mission_is_refused_with_its_reason(change, message):
+    data = _base()
+    missions.from_dict(data)  # the base is good
+    change(data)
+    with pytest.raises(ValueError, match=message):
+        missions.from_dict(data)
+
+
+def test_a_mission_file_that_is_not_a_mission_is_refused_naming_the_file(tmp_path):
+    for text, message in (("[1, 2", "not YAML"), ("- 1\n- 2\n", "a mission is a mapping"),
+                          ("method: ra-saa-fb\nscenario: {seed: 17}\nspeed: 3\n", "unknown key")):
+        path = tmp_path / "bad.yaml"
+        path.write_text(text)
+        with pytest.raises(ValueError, match=f"^mission file {path}: .*{message}"):
+            missions.load(path)
+    with pytest.raises(ValueError, match="^mission file .*missing.yaml: No such file"):
+        missions.load(tmp_path / "missing.yaml")
+    path = tmp_path / "bad.yaml"
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--mission", str(path),
+                          "--bag", str(tmp_path / "bag")], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "unknown key(s) speed" in out.stderr and not (tmp_path / "bag").exists()
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--mission", str(HARBOUR),
+                          "--seed", "3", "--bag", str(tmp_path / "bag")], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "drop --seed" in out.stderr
+
+
+def test_a_goal_is_a_new_leg_from_where_the_vehicle_is():
+    m = missions.seeded(17)
+    leg = m.with_goal((0.0, 3.0, 0.2), (-1.0, 4.0, -1.0), 5.0)
+    assert leg.leg == 1 and leg.start_s == 5.0 and leg.scenario.start_y == (0.0, 3.0, 0.2)
+    assert leg.scenario.t_f_s == 5.0 + 4.0  # SPEC §2 horizon: ceil(1.0 / 0.3) = 4 s, even
+    assert leg.scenario.obstacles == m.scenario.obstacles and leg.gains == m.gains and leg.method == m.method
+    (x_o, d_o, a_o), = m.scenario.obstacles
+    assert goal_problem((x_o, d_o, x_o), m.scenario.obstacles).startswith("(")
+    assert "inside the obstacle" in goal_problem((x_o, d_o + 0.9 * a_o, x_o), m.scenario.obstacles)
+    assert "above the surface" in goal_problem((0.0, 0.0, 0.0), ())
+    assert "below the seabed" in goal_problem((0.0, 25.0, 0.0), ())
+    assert "finite" in goal_problem((0.0, math.inf, 0.0), ())
+    assert goal_problem((0.0, 3.0, 0.0), ()) == ""
+    with pytest.raises(ValueError, match="depth must be > 0"):
+        m.with_goal((0.0, 3.0, 0.2), (0.0, -1.0, 0.0), 5.0)
+    assert isinstance(leg, Mission)
