@@ -96,7 +96,7 @@ def test_ra_saa_flies_its_plan_open_loop_online():
     assert node_parameters(MissionOptions(bag=Path("b"), method="ra-saa"))["uuv_mission"]["method"] == "ra-saa"
     direct = node_parameters(MissionOptions(bag=Path("b"), method="mppi"))
     assert "uuv_planner" not in direct and "uuv_feedback" not in direct and "uuv_method" in direct
-    assert direct["uuv_sim"]["min_state_subscribers"] == 3  # the method node, the mission node, the recorder
+    assert direct["uuv_sim"]["min_state_subscribers"] == 2  # the method node and the recorder
 
 
 def _imports(path: Path):

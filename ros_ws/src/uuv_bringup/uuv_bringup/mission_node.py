@@ -6,9 +6,11 @@ flown by ``method`` at ``eps``. It is published on ``/uuv/mission`` and every
 other node builds from it.
 
 A goal on ``/uuv/goal`` (``geometry_msgs/PointStamped`` in ``world``, z up =
--depth) starts a new leg from the latest measured state: same world, model,
+-depth) starts a new leg from the next measured state: same world, model,
 method and gains, the new target, arrival after the SPEC §2 horizon for that
-distance. A goal that is not finite, above the surface, below the seabed or
+distance. The node listens to ``/uuv/state`` only while a goal waits for its
+start (the 200 Hz stream would otherwise cost the loop about a fifth of its
+speed in one process). A goal that is not finite, above the surface, below the seabed or
 inside an obstacle is refused, with the reason on ``/uuv/mission/status``
 and in the log; the mission in force stays, so the vehicle goes on with its
 plan or keeps its hold.
@@ -16,6 +18,7 @@ plan or keeps its hold.
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass, field
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -54,6 +57,9 @@ class MissionNodeConfig:
     eps: float = field(default=0.2, metadata={"range": (0.0, 0.99)})
 
 
+GOAL_STATE_TIMEOUT_S = 5.0  # a goal waits this long (wall) for the state its leg starts from
+
+
 def load_mission(cfg: MissionNodeConfig) -> Mission:
     return missions.load(cfg.mission_file) if cfg.mission_file else missions.seeded(cfg.seed, cfg.method, cfg.eps)
 
@@ -67,11 +73,12 @@ class MissionNode(Node):
         self.mission = load_mission(self.cfg)
         self._pub_mission = topics.publisher(self, String, topics.MISSION)
         self._pub_status = topics.publisher(self, DiagnosticArray, topics.MISSION_STATUS)
-        self._last_state: bytes | None = None
-        # raw: a state is decoded only when a goal needs it
-        topics.subscription(self, JointState, topics.STATE, self._on_state, raw=True)
+        self._pending: tuple | None = None  # (target, wall time) of a goal waiting for a state
+        self._state_sub = None
         topics.subscription(self, PointStamped, topics.GOAL, self._on_goal)
+        topics.wall_timer(self, 0.1, self._check_pending)
         self.refused: list[str] = []
+        self._last_t_s = 0.0
         self._publish("ok", f"leg {self.mission.leg}: {self.mission.name or 'mission'}", 0.0)
 
     def _publish(self, level: str, message: str, t_s: float) -> None:
@@ -84,30 +91,54 @@ class MissionNode(Node):
             "leg": self.mission.leg, "method": self.mission.method, "target_y": list(sc.target_y),
             "t_f_s": sc.t_f_s}, t_s))
 
-    def _on_state(self, raw: bytes) -> None:
-        self._last_state = raw
+    def _refuse(self, reason: str) -> None:
+        self.refused.append(reason)
+        self.get_logger().error(f"refused goal: {reason}; the mission in force stays")
+        self._status("warn", f"refused goal: {reason}", self._last_t_s)
 
     def _on_goal(self, msg: PointStamped) -> None:
-        """Accept the goal as the next leg, or refuse it and say why (never raises)."""
+        """Check the goal now; it becomes the next leg at the next measured state (never raises)."""
         try:
             target = convert.msg_to_goal(msg)
             reason = goal_problem(target, self.mission.scenario.obstacles, self.mission.terminal)
             if reason:
                 raise ValueError(f"target {reason}")
-            if self._last_state is None:
-                raise ValueError("no measured state yet to start the leg from")
-            t, x = convert.msg_to_state(deserialize_message(self._last_state, JointState))
-            mission = missions.checked(self.mission.with_goal(tuple(float(v) for v in output_map(x)), target, t))
         except ValueError as exc:  # MessageError is one
-            self.refused.append(str(exc))
-            self.get_logger().error(f"refused goal: {exc}; the mission in force stays")
-            t_now = convert.raw_header_stamp_s(self._last_state) if self._last_state is not None else 0.0
-            self._status("warn", f"refused goal: {exc}", t_now)
+            self._refuse(str(exc))
+            return
+        self._pending = (target, time.monotonic())  # a newer goal replaces one still waiting
+        if self._state_sub is None:
+            # raw: only the one state a leg starts from is decoded
+            self._state_sub = topics.subscription(self, JointState, topics.STATE, self._on_state, raw=True)
+
+    def _on_state(self, raw: bytes) -> None:
+        if self._pending is None:
+            return
+        target, _since = self._pending
+        self._pending = None  # the timer drops the subscription (not from inside its own callback)
+        try:
+            t, x = convert.msg_to_state(deserialize_message(raw, JointState))
+            self._last_t_s = t
+            mission = missions.checked(self.mission.with_goal(tuple(float(v) for v in output_map(x)), target, t))
+        except ValueError as exc:
+            self._refuse(str(exc))
             return
         self.mission = mission
         self.get_logger().info(f"goal accepted: leg {mission.leg} from t = {t:.2f} s to "
                                f"{tuple(round(v, 3) for v in target)} by t = {mission.scenario.t_f_s:.2f} s")
         self._publish("ok", f"leg {mission.leg}: goal accepted", t)
+
+    def _check_pending(self) -> None:
+        if self._pending is not None and time.monotonic() - self._pending[1] > GOAL_STATE_TIMEOUT_S:
+            self._pending = None
+            self._refuse(f"no measured state within {GOAL_STATE_TIMEOUT_S} s to start the leg from")
+        if self._pending is None:
+            self._stop_listening()
+
+    def _stop_listening(self) -> None:
+        if self._state_sub is not None:
+            self.destroy_subscription(self._state_sub)
+            self._state_sub = None
 
 
 def main(args=None) -> int:

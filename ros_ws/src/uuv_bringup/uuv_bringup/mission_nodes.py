@@ -103,7 +103,7 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
         "uuv_sim": {"plant_seed": args.plant_seed,
                     "physics_rate_hz": float(args.physics_rate), "state_rate_hz": float(args.state_rate),
                     "lockstep": lockstep, "stop_margin_s": float(args.margin),
-                    "min_state_subscribers": 4 if method.publishes_plan else 3,  # + mission node and recorder
+                    "min_state_subscribers": 3 if method.publishes_plan else 2,  # with the recorder
                     "wait_for_recorder_bag": str(args.bag), "command_timeout_s": float(args.command_timeout)},
         "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag),
                          "expect_publishers": published_topics(method.publishes_plan)},
@@ -184,12 +184,16 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         operator = GoalSender(args.goals, context=context, start_parameter_services=False) if args.goals else None
         executors["loop"].add_node(nodes["sim"])
         executors["loop"].add_node(nodes["feedback"])
-        for role in ("planner", "recorder", "mission"):
+        for role in ("planner", "recorder"):
             if role in nodes:
                 executors[role] = make_executor(args.executor, context)
                 executors[role].add_node(nodes[role])
+        # the mission node (and an operator) do little: a thread of their own would only
+        # contend for the GIL (measured: lockstep RTF 6.0 against 7 with it on the planner's)
+        low_rate = executors.get("planner", executors["loop"])
+        low_rate.add_node(nodes["mission"])
         if operator is not None:
-            executors["mission"].add_node(operator)
+            low_rate.add_node(operator)
         spinners = {role: spin_in_thread(executor, context, f"executor_{role}") for role, executor in executors.items()}
         sim = nodes["sim"]
         wall0 = time.monotonic()

@@ -44,7 +44,7 @@ uuv_sim:
   ros__parameters:
     command_timeout_s: 10.0
     lockstep: true
-    min_state_subscribers: 4
+    min_state_subscribers: 3
     physics_rate_hz: 1000.0
     plant_seed: 1
     state_rate_hz: 200.0
