@@ -121,7 +121,7 @@ def test_no_import_climbs_the_layers_not_even_a_lazy_one():
 
 # import name -> (package.xml key, setup.py requirement or None for ROS packages)
 DEPENDENCY_KEYS = {
-    "numpy": ("python3-numpy", "numpy"), "scipy": ("python3-scipy", "scipy"), "casadi": ("python3-casadi", "casadi"),
+    "numpy": ("python3-numpy", "numpy"), "scipy": ("python3-scipy", "scipy"), "casadi": ("casadi-pip", "casadi"),
     "matplotlib": ("python3-matplotlib", "matplotlib"), "tqdm": ("python3-tqdm", "tqdm"),
     "yaml": ("python3-yaml", "PyYAML"), "rosbags": ("python3-rosbags", "rosbags"), "mcap": ("python3-mcap", "mcap"),
     "osqp": ("python3-osqp", "osqp"), "dask": ("python3-dask", "dask"), "distributed": ("python3-distributed", "distributed"),

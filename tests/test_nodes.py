@@ -306,6 +306,10 @@ def test_processes_mode_runs_a_short_mission(tmp_path, isolated_domain):
     assert summary["replans_feasible"] == summary["replans"] >= 3 and summary["messages"]["/uuv/state"] > 700
     assert not summary["metrics"]["collision"] and summary["metrics"]["final_error_m"] < 0.7  # in process: 0.54 m
     assert (tmp_path / "p.png").exists()
+    from uuv_msgs_py.bag import read_run
+
+    run = read_run(tmp_path / "bag")
+    _assert_lossless(run, expected_ticks=int(run.mission["scenario"]["t_f_s"]))  # ticks 0, 1, .. t_f - 1 s
 
 
 @pytest.mark.slow
@@ -328,7 +332,9 @@ def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, iso
     from uuv_sim.model import rest_state
 
     bag = tmp_path / "bag"
-    proc = subprocess.Popen([str(Path(sys.executable).parent / "uuv_recorder"), "--ros-args", "-p", f"bag:={bag}",
+    from uuv_msgs_py.runner import executable
+
+    proc = subprocess.Popen([str(executable("uuv_msgs_py", "uuv_recorder")), "--ros-args", "-p", f"bag:={bag}",
                              "-p", "flush_period_s:=0.2"])
     ctx = Context()
     rclpy.init(context=ctx, args=["--ros-args"])
@@ -593,3 +599,58 @@ def test_a_mission_file_with_its_own_start_target_and_two_obstacles_runs_end_to_
 
     run = read_run(tmp_path / "bag")
     assert len(run.world["obstacles_true"]) == 2 and run.mission["name"] == "harbour, two obstacles"
+
+
+def _assert_lossless(run, expected_ticks: int):
+    """Every message the nodes published is in the bag: lockstep fixes how many there are."""
+    counts = run.counts
+    published = int(float(run.sim[-1][2]["states_published"]))
+    assert published > 500
+    for topic in ("/clock", "/uuv/state", "/uuv/ground_truth", "/uuv/command"):
+        assert counts.get(topic) == published, (topic, counts.get(topic), published)
+    statuses = [v for _t, _m, v in run.planner if "solve_time_s" in v]
+    assert len(statuses) == expected_ticks and counts["/uuv/planner/status"] == expected_ticks
+    plan_stamps = [float(v["plan_t0_s"]) for v in statuses if float(v["plan_t0_s"]) >= 0]
+    assert counts["/uuv/plan"] == len(plan_stamps) == len(run.plans)
+    assert [p.t0_s for p in run.plans] == pytest.approx(plan_stamps)
+
+
+def test_the_recorder_loses_nothing_and_keeps_the_mission_in_the_bags_metadata(mission):
+    import json
+
+    from uuv_msgs_py.bag import read_custom_metadata, read_run
+
+    bag, _live = mission
+    run = read_run(bag)
+    _assert_lossless(run, expected_ticks=10)
+    custom = read_custom_metadata(bag)
+    assert json.loads(custom["uuv/mission"]) == run.mission and json.loads(custom["uuv/world"]) == run.world
+
+
+NODE_EXECUTABLES = (("uuv_sim", "uuv_sim_node"), ("uuv_feedback", "uuv_feedback_node"),
+                    ("uuv_planner", "uuv_planner_node"), ("uuv_planner", "uuv_method_node"),
+                    ("uuv_bringup", "uuv_mission_node"), ("uuv_msgs_py", "uuv_recorder"), ("uuv_msgs_py", "uuv_player"))
+
+
+def test_every_node_executable_explains_its_parameters_and_refuses_bad_ones_in_one_line():
+    import dataclasses
+
+    from uuv_sim.sim_node import SimNode
+
+    from uuv_msgs_py.runner import executable
+
+    for package, exe in NODE_EXECUTABLES:
+        out = subprocess.run([str(executable(package, exe)), "--help"], capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0 and out.stdout.startswith(f"usage: ros2 run <package> {exe}"), (exe, out.stderr)
+        assert "parameters" in out.stdout, exe
+    sim = str(executable("uuv_sim", "uuv_sim_node"))
+    text = subprocess.run([sim, "--help"], capture_output=True, text=True, timeout=60).stdout
+    for config in SimNode.CONFIGS:  # every parameter, with its range and unit
+        for f in dataclasses.fields(config):
+            assert f"  {f.name} (" in text, f.name
+    assert "physics_rate_hz (float, default 1000.0 in [100.0, 20000.0]): RK4 substep rate of the hybrid plant [Hz]." in text
+    for bad, needle in (("physics_rate_hz:=5.0", "out of range"), ("physics_rate_hz:=abc", "expecting type")):
+        out = subprocess.run([sim, "--ros-args", "-p", bad], capture_output=True, text=True,
+                             timeout=60)
+        lines = out.stderr.strip().splitlines()
+        assert out.returncode == 2 and len(lines) == 1 and needle in lines[0] and "physics_rate_hz" in lines[0], out.stderr

@@ -9,7 +9,7 @@ VENV="$ROOT/.venv"
 PYTHON_BIN="${PYTHON:-python3}"
 PACKAGES=(uuv_msgs_py uuv_sim uuv_feedback uuv_planner uuv_bringup)
 
-stamp="$(cd "$ROOT" && cat requirements.txt ros_ws/src/*/setup.py ros_ws/src/*/package.xml | sha256sum | cut -d' ' -f1)"
+stamp="$(cd "$ROOT" && cat requirements.txt ros_ws/src/*/setup.py ros_ws/src/*/setup.cfg ros_ws/src/*/package.xml | sha256sum | cut -d' ' -f1)"
 if [ ! -x "$VENV/bin/python" ]; then
   echo "[bootstrap] creating $VENV" >&2
   "$PYTHON_BIN" -m venv "$VENV"

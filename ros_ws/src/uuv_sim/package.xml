@@ -9,7 +9,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>uuv_msgs_py</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-casadi</exec_depend>
+  <exec_depend>casadi-pip</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

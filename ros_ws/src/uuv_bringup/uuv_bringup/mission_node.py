@@ -65,6 +65,7 @@ def load_mission(cfg: MissionNodeConfig) -> Mission:
 
 
 class MissionNode(Node):
+    CONFIGS = (MissionNodeConfig,)  # its parameters (``--help`` lists them)
     PUBLISHES = (topics.MISSION, topics.MISSION_STATUS)
 
     def __init__(self, **kwargs):

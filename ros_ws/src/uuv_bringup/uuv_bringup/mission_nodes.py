@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from uuv_msgs_py.runner import executable
 from uuv_planner import methods
 
 from . import missions
@@ -168,7 +169,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
     try:
         if args.recorder_process:
             recorder_params = params["uuv_recorder"]
-            recorder_proc = subprocess.Popen([str(Path(sys.executable).parent / "uuv_recorder"), "--ros-args",
+            recorder_proc = subprocess.Popen([str(executable(*PROCESS_NODES["recorder"][:2])), "--ros-args",
                                               "-p", f"bag:={recorder_params['bag']}", "-p", "use_sim_time:=true",
                                               "-p", f"expect_publishers:={recorder_params['expect_publishers']!r}"],
                                              env={**os.environ, "UUV_EXECUTOR": args.executor})
@@ -259,17 +260,16 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
     with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as fh:
         fh.write(params_yaml(params))
         params_file = fh.name
-    bindir = Path(sys.executable).parent
-    commands = {role: exe for role, (_pkg, exe, _name) in PROCESS_NODES.items()}
+    commands = {role: executable(pkg, exe) for role, (pkg, exe, _name) in PROCESS_NODES.items()
+                if role != "planner" or "uuv_planner" in params}
     if "uuv_planner" not in params:
-        commands.pop("planner")
-        commands["feedback"] = METHOD_NODE[1]
+        commands["feedback"] = executable(*METHOD_NODE[:2])
     procs = {}
     wall0 = time.monotonic()
     operator = _start_operator(args.goals, args.executor) if args.goals else None
     try:
         for name, exe in commands.items():
-            procs[name] = subprocess.Popen([str(bindir / exe), "--ros-args", "--params-file", params_file],
+            procs[name] = subprocess.Popen([str(exe), "--ros-args", "--params-file", params_file],
                                            env={**os.environ, "UUV_EXECUTOR": args.executor})
         killed = False
         while procs["sim"].poll() is None:

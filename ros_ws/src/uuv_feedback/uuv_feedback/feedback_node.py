@@ -56,6 +56,7 @@ class FeedbackNodeConfig:
 
 
 class FeedbackNode(Node):
+    CONFIGS = (TrackerConfig, FeedbackNodeConfig)  # its parameters (``--help`` lists them)
     PUBLISHES = (topics.COMMAND, topics.FEEDBACK_STATUS)
 
     def __init__(self, **kwargs):

@@ -69,6 +69,8 @@ class Recorder:
 
     def _callback(self, topic):
         conn = self._connections[topic]
+        # the mission and the world also go into the bag's own metadata (custom_data)
+        metadata_key = {topics.MISSION: "uuv/mission", topics.WORLD: "uuv/world"}.get(topic)
 
         def write(data: bytes) -> None:
             t_ns = self.node.get_clock().now().nanoseconds
@@ -77,8 +79,19 @@ class Recorder:
                     return
                 self._writer.write(conn, t_ns, data)
                 self.counts[topic] += 1
+                if metadata_key is not None:
+                    self._keep_in_metadata(metadata_key, data)
 
         return write
+
+    def _keep_in_metadata(self, key: str, data: bytes) -> None:
+        from rclpy.serialization import deserialize_message
+        from std_msgs.msg import String
+
+        try:
+            self._writer.set_custom_data(key, deserialize_message(data, String).data)
+        except Exception as exc:  # noqa: BLE001 - a bad message is recorded anyway, just not as metadata
+            self.node.get_logger().warning(f"{key} not kept in the bag's metadata: {exc!r}")
 
     def unmatched(self, expected) -> list[str]:
         """The topics of ``expected`` with no publisher matched yet (unknown topics count as unmatched)."""
@@ -207,6 +220,14 @@ def read_run(path: str | Path) -> Run:
     ct, cu = stack(out["command"], 4)
     return Run(st, sx, tt, tx, ct, cu, [r[2] for r in out["command"]], out["plans"], out["planner"], out["sim"],
                out["feedback"], missions, world, counts, raw_states)
+
+
+def read_custom_metadata(path: str | Path) -> dict[str, str]:
+    """The ``custom_data`` of a closed bag's metadata.yaml (``uuv/mission``, ``uuv/world``: JSON)."""
+    import yaml
+
+    info = yaml.safe_load((Path(path) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    return dict(info.get("custom_data") or {})
 
 
 def read_mcap_messages(path: str | Path):

@@ -18,12 +18,36 @@ from rclpy.parameter import Parameter
 
 
 def _doc_lines(cls) -> dict[str, str]:
-    doc = cls.__doc__ or ""
-    out = {}
-    for m in re.finditer(r"^\s+(\w+(?:, \w+)*): (.+)$", doc, re.M):
-        for name in m.group(1).split(", "):
-            out[name] = m.group(2).strip()
+    """``Attributes:`` entries of the docstring (``name: text``, continued on deeper-indented lines)."""
+    out: dict[str, str] = {}
+    names, indent = [], 0
+    for line in (cls.__doc__ or "").splitlines():
+        m = re.match(r"^(\s+)(\w+(?:, \w+)*): (.+)$", line)
+        if m:
+            names, indent = m.group(2).split(", "), len(m.group(1))
+            for name in names:
+                out[name] = m.group(3).strip()
+        elif names and line.strip() and len(line) - len(line.lstrip()) > indent:
+            for name in names:
+                out[name] += " " + line.strip()
+        else:
+            names = []
     return out
+
+
+def describe(cls) -> list[str]:
+    """One line per field of ``cls``: name, type, default, range and the docstring's meaning and unit."""
+    docs = _doc_lines(cls)
+    lines = []
+    for f in dataclasses.fields(cls):
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        kind = "bool" if isinstance(default, bool) else type(default).__name__
+        if isinstance(default, tuple):
+            kind, default = "double[]", list(default)
+        lo_hi = f.metadata.get("range")
+        bounds = f" in [{lo_hi[0]}, {lo_hi[1]}]" if lo_hi else ""
+        lines.append(f"  {f.name} ({kind}, default {default!r}{bounds}): {docs.get(f.name, '')}")
+    return lines
 
 
 def declare_config(node, cls, prefix: str = "", overrides: dict | None = None):

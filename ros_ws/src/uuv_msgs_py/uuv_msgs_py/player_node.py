@@ -9,9 +9,13 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 
 from .bag import Player
+from .runner import usage, wants_help
 
 
 class PlayerNode(Node):
+    PARAMETER_HELP = ("bag (string, required): the bag folder to play",
+                      "rate (double, default 1.0, in [0.01, 1000.0]): playback speed factor")
+
     def __init__(self, **kwargs):
         super().__init__("uuv_player", **kwargs)
         path = self.declare_parameter("bag", "", ParameterDescriptor(description="bag folder to play")).value
@@ -24,6 +28,9 @@ class PlayerNode(Node):
 
 
 def main(args=None) -> int:
+    if wants_help(args if args is not None else sys.argv):
+        print(usage("uuv_player", PlayerNode))
+        return 0
     rclpy.init(args=args if args is not None else sys.argv)
     try:
         node = PlayerNode()

@@ -25,9 +25,15 @@ from rclpy.parameter import Parameter
 from . import convert, topics
 from .bag import Recorder
 from .executors import make_executor, spin_until
+from .runner import usage, wants_help
 
 
 class RecorderNode(Node):
+    PARAMETER_HELP = ("bag (string, required): output bag folder; must not exist",
+                      "flush_period_s (double, default 0.5): close the MCAP chunk and flush this often [wall s]",
+                      "expect_publishers (string[], default []): announce ready once each has a publisher matched",
+                      "use_sim_time (bool): stamp messages with /clock (the launcher sets it)")
+
     def __init__(self, **kwargs):
         super().__init__("uuv_recorder", **kwargs)
         path = self.declare_parameter("bag", "", ParameterDescriptor(description="output bag folder (must not exist)")).value
@@ -57,6 +63,9 @@ class RecorderNode(Node):
 
 
 def main(args=None) -> int:
+    if wants_help(args if args is not None else sys.argv):
+        print(usage("uuv_recorder", RecorderNode))
+        return 0
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     try:
         node = RecorderNode(parameter_overrides=[rclpy.Parameter("use_sim_time", value=True)])

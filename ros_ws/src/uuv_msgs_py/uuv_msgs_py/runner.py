@@ -26,7 +26,11 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    rclpy.init(args=args if args is not None else sys.argv)
+    argv = list(args if args is not None else sys.argv)
+    if wants_help(argv):
+        print(usage(name, factory))
+        return 0
+    rclpy.init(args=argv)
     try:
         node = factory()
     except (ValueError, FileExistsError, FileNotFoundError, rclpy.exceptions.ParameterException) as exc:
@@ -52,6 +56,55 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def executable(package: str, name: str):
+    """Where ``ros2 run package name`` finds the node: ``<prefix>/lib/<package>/<name>``.
+
+    The prefix is the package's in the ament index (a colcon install, a
+    sourced workspace) or, outside one, this Python's (``.venv``: the
+    packages' ``setup.cfg`` puts their scripts in ``lib/<package>`` there too).
+    A ``FileNotFoundError`` names the places looked in.
+    """
+    from pathlib import Path
+
+    prefixes = []
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+        try:
+            prefixes.append(get_package_prefix(package))
+        except (PackageNotFoundError, OSError):  # not indexed, or no AMENT_PREFIX_PATH at all
+            pass
+    except ImportError:
+        pass
+    prefixes.append(sys.prefix)
+    candidates = [Path(prefix) / "lib" / package / name for prefix in prefixes]
+    for path in candidates:
+        if path.is_file() and os.access(path, os.X_OK):
+            return path
+    raise FileNotFoundError(f"no executable {name} of package {package} in {', '.join(map(str, candidates))}")
+
+
+def usage(name: str, node_class) -> str:
+    """``--help`` of a node executable: what it is, and its parameters with types, defaults, ranges and units."""
+    from .params import describe
+
+    doc = (sys.modules[node_class.__module__].__doc__ or "").strip()
+    lines = [f"usage: ros2 run <package> {name} [--ros-args -p NAME:=VALUE ... | --params-file FILE]", "", doc, "",
+             "parameters (read at start; out of range or of the wrong type: exit 2 naming the parameter):"]
+    for config in getattr(node_class, "CONFIGS", ()):
+        lines.append(f" {config.__name__}:")
+        lines += describe(config)
+    lines += [f"  {line}" for line in getattr(node_class, "PARAMETER_HELP", ())]
+    return "\n".join(lines)
+
+
+def wants_help(argv) -> bool:
+    """``-h``/``--help`` among the executable's own arguments (before ``--ros-args``)."""
+    argv = list(argv)
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    return "-h" in own or "--help" in own
 
 
 def answer_state(node, msg, command: Callable, publisher) -> str:

@@ -60,9 +60,11 @@ ESTIMATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability
 # a --processes recorder was seen to match the planner only after a 4 s mission.
 STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+# /clock and the scene markers go at the loop rate (and 10 Hz): a recorder that falls behind
+# for a moment must lose none of them either (at depth 10 it lost 59 of 2142 clocks)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
-VIS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE,
+VIS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
 
 TOPIC_QOS = {

@@ -43,6 +43,7 @@ class MethodNodeConfig:
 
 
 class MethodNode(Node):
+    CONFIGS = (MethodNodeConfig,)  # its parameters (``--help`` lists them)
     PUBLISHES = (topics.COMMAND,)
 
     def __init__(self, **kwargs):

@@ -87,6 +87,7 @@ def estimate_in_force(estimates: list[tuple[float, ObstacleEstimate]], t_s: floa
 
 
 class PlannerNode(Node):
+    CONFIGS = (PlannerNodeConfig, OnlineConfig)  # its parameters (``--help`` lists them)
     PUBLISHES = (topics.PLAN, topics.PLAN_PATH, topics.PLANNER_STATUS)
 
     def __init__(self, **kwargs):

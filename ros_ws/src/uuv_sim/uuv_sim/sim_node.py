@@ -73,6 +73,7 @@ class SimNodeConfig:
 
 
 class SimNode(Node):
+    CONFIGS = (SimConfig, SimNodeConfig)  # its parameters (``--help`` lists them)
     #: the topics this node publishes (a recorder waits to have matched them all)
     PUBLISHES = (topics.CLOCK, topics.STATE, topics.GROUND_TRUTH, topics.SIM_STATUS, topics.MARKERS,
                  topics.OBSTACLE_ESTIMATE, topics.WORLD)
@@ -242,7 +243,8 @@ class SimNode(Node):
         self._pub_status.publish(convert.diagnostics_msg(
             "uuv_sim", level, "running" if t < self.stop_s else "finished",
             {"t_s": t, "slack_onsets": slack, "retensions": retension, "hull_stop_s": stop / self.cfg.physics_rate_hz,
-             "command_timeouts": self.command_timeouts, "clearance_m": self.sim.clearance_m()}, t))
+             "command_timeouts": self.command_timeouts, "clearance_m": self.sim.clearance_m(),
+             "states_published": len(self.history_t)}, t))
 
     # -- commands -----------------------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:
