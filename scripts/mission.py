@@ -103,6 +103,8 @@ def main(argv=None) -> int:
     scored = score_run(run)
     summary = {"mode": mode, "realtime": args.realtime, "wall_s": live["wall_s"], **scored,
                "mission_answers": [message for _t, _level, message in live.get("mission_answers", [])]}
+    if "launched_from" in live:
+        summary["launched_from"] = live["launched_from"]
     if "history_t" in live:
         from uuv_sim.metrics import run_metrics
 

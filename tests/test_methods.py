@@ -119,14 +119,21 @@ def test_no_import_climbs_the_layers_not_even_a_lazy_one():
     assert climbs == []
 
 
-# import name -> (package.xml key, setup.py requirement or None for ROS packages)
+# import name -> (rosdep key, or None where rosdep has none; setup.py requirement). The keys were read
+# in ros/rosdistro's rosdep/python.yaml (commit 000730dc); rosbags, mcap, osqp, dask and distributed
+# have no key there, so package.xml cannot name them: they come from requirements.txt (README).
 DEPENDENCY_KEYS = {
     "numpy": ("python3-numpy", "numpy"), "scipy": ("python3-scipy", "scipy"), "casadi": ("casadi-pip", "casadi"),
     "matplotlib": ("python3-matplotlib", "matplotlib"), "tqdm": ("python3-tqdm", "tqdm"),
-    "yaml": ("python3-yaml", "PyYAML"), "rosbags": ("python3-rosbags", "rosbags"), "mcap": ("python3-mcap", "mcap"),
-    "osqp": ("python3-osqp", "osqp"), "dask": ("python3-dask", "dask"), "distributed": ("python3-distributed", "distributed"),
-    "psutil": ("python3-psutil", "psutil"),
+    "yaml": ("python3-yaml", "PyYAML"), "psutil": ("python3-psutil", "psutil"),
+    "websockets": ("python3-websockets", "websockets"),
+    "rosbags": (None, "rosbags"), "mcap": (None, "mcap"), "osqp": (None, "osqp"), "dask": (None, "dask"),
+    "distributed": (None, "distributed"), "foxglove": (None, "foxglove-sdk"),
 }
+# the ROS 2 Jazzy packages our package.xml files name (released in the distribution, so rosdep resolves them)
+ROS_PACKAGES = {"rclpy", "std_msgs", "sensor_msgs", "geometry_msgs", "diagnostic_msgs", "visualization_msgs",
+                "nav_msgs", "rosgraph_msgs", "trajectory_msgs", "builtin_interfaces", "rcl_interfaces",
+                "ament_index_python", "domain_coordinator", "launch", "launch_ros", "ament_python"}
 
 
 def _declared(package: str):
@@ -160,11 +167,29 @@ def test_every_import_of_a_package_is_declared_in_its_manifests():
                     want_xml, want_py = DEPENDENCY_KEYS[top]
                 else:  # a ROS package (rclpy, the message packages): package.xml only
                     want_xml, want_py = top, None
-                if want_xml not in keys:
+                if want_xml is not None and want_xml not in keys:
                     missing.append(f"{where}: package.xml of {package} lacks {want_xml}")
                 if want_py is not None and want_py not in requires:
                     missing.append(f"{where}: setup.py of {package} lacks {want_py}")
     assert sorted(set(m.split(": ", 1)[1] for m in missing)) == [], "\n".join(missing)
+
+
+def test_every_rosdep_key_in_a_package_xml_is_one_that_resolves():
+    resolvable = {key for key, _pip in DEPENDENCY_KEYS.values() if key} | ROS_PACKAGES | set(LAYERS) | {
+        "python3-pytest"}
+    unknown = {}
+    for package in LAYERS:
+        keys, _requires = _declared(package)
+        xml = (ROOT / "ros_ws" / "src" / package / "package.xml").read_text()
+        import re
+
+        keys |= set(re.findall(r"<test_depend>([^<]+)</test_depend>", xml))
+        if keys - resolvable:
+            unknown[package] = sorted(keys - resolvable)
+    assert unknown == {}
+    readme = (ROOT / "README.md").read_text()
+    for _key, pip in (v for v in DEPENDENCY_KEYS.values() if v[0] is None):
+        assert f"`{pip}`" in readme, f"README should say that {pip} has no rosdep key"
 
 
 def test_the_launch_file_the_installed_params_and_the_python_launcher_agree():

@@ -295,6 +295,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
         os.unlink(params_file)
         answers = _stop_operator(operator) if operator is not None else ([], [])
     return {"wall_s": wall, "returncodes": {k: p.returncode for k, p in procs.items()},
+            "launched_from": str(commands["sim"]),
             "goals_sent_s": answers[0], "mission_answers": answers[1]}
 
 
