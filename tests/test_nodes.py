@@ -208,8 +208,15 @@ def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
     try:
         fb = FeedbackNode(context=ctx, parameter_overrides=[rclpy.Parameter("lockstep", value=False)])
         probe = rclpy.create_node("probe", context=ctx)
-        commands = []
+        commands, fb_modes = [], []
         topics.subscription(probe, JointState, topics.COMMAND, commands.append)
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        def on_diagnostics(msg):
+            fb_modes.extend((float(v["t_s"]), v["mode"]) for name, _l, m, v in convert.msg_to_diagnostics(msg)
+                            if name == "uuv_feedback" and m == "mode")
+
+        topics.subscription(probe, DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics)
         pub_state = topics.publisher(probe, JointState, topics.STATE)
         from trajectory_msgs.msg import JointTrajectory
 
@@ -224,7 +231,8 @@ def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
         ex.add_node(fb)
         ex.add_node(probe)
         deadline = time.monotonic() + 10
-        while pub_state.get_subscription_count() < 1 or probe.count_subscribers(topics.PLAN) < 1:
+        while (pub_state.get_subscription_count() < 1 or probe.count_subscribers(topics.PLAN) < 1
+               or probe.count_publishers(topics.DIAGNOSTICS) < 1):
             ex.spin_once(timeout_sec=0.05)
             assert time.monotonic() < deadline
         x = rest_state((0.0, 3.0, 0.0))
@@ -237,11 +245,12 @@ def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
         for k, msg in enumerate([convert.state_to_msg(x, 0.05), nan_state, convert.state_to_msg(x, 0.15)]):
             pub_state.publish(msg)
         deadline = time.monotonic() + 10
-        while len(commands) < 3:
+        while len(commands) < 3 or len(fb_modes) < 3:
             ex.spin_once(timeout_sec=0.05)
             assert time.monotonic() < deadline
         assert fb.rejected_plans == 1
-        assert [c.header.frame_id for c in commands[:3]] == ["hold:no-plan", "hold:bad-state", "hold:no-plan"]
+        assert [c.header.frame_id for c in commands[:3]] == ["world"] * 3  # a frame, not a mode
+        assert [m for _t, m in fb_modes] == ["hold:no-plan", "hold:bad-state", "hold:no-plan"]  # changes, as announced
         assert all(np.all(np.isfinite(c.effort)) for c in commands)
         pub_plan.publish(convert.plan_to_msg(plan))  # a good plan is taken
         deadline = time.monotonic() + 10
@@ -250,10 +259,10 @@ def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
             assert time.monotonic() < deadline
         pub_state.publish(convert.state_to_msg(x, 0.5))
         deadline = time.monotonic() + 10
-        while len(commands) < 4:
+        while len(commands) < 4 or len(fb_modes) < 4:
             ex.spin_once(timeout_sec=0.05)
             assert time.monotonic() < deadline
-        assert commands[3].header.frame_id == "track"
+        assert [m for _t, m in fb_modes][-1] == "track" and fb_modes[-1][0] == pytest.approx(0.5)
         # the effort is this state's command, not the previous one's: the law on the plan at t = 0.5 s
         from uuv_feedback.tracker import PlanTracker
 

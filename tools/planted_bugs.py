@@ -40,9 +40,9 @@ BUGS = {
     "sensing-off": ("uuv_sim/uuv_sim/uncertainty.py", "sensing_std: float = 0.2", "sensing_std: float = 0.0",
                     ["tests/test_simulation.py"]),
     "stale-effort": ("uuv_msgs_py/uuv_msgs_py/runner.py",
-                     "publisher.publish(convert.command_to_msg(u, t, mode))",
+                     "publisher.publish(convert.command_to_msg(u, t))",
                      "prev, node._prev_u = getattr(node, '_prev_u', u), u\n"
-                     "    publisher.publish(convert.command_to_msg(prev, t, mode))",
+                     "    publisher.publish(convert.command_to_msg(prev, t))",
                      ["tests/test_nodes.py"]),
     "clearance-sign": ("uuv_sim/uuv_sim/metrics.py",
                        "return -signed_clearance(output_map(states)", "return signed_clearance(output_map(states)",

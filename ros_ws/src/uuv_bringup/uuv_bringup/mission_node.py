@@ -21,7 +21,6 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -66,14 +65,14 @@ def load_mission(cfg: MissionNodeConfig) -> Mission:
 
 class MissionNode(Node):
     CONFIGS = (MissionNodeConfig,)  # its parameters (``--help`` lists them)
-    PUBLISHES = (topics.MISSION, topics.MISSION_STATUS)
+    PUBLISHES = (topics.MISSION, topics.MISSION_STATUS, topics.DIAGNOSTICS)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_mission", **kwargs)
         self.cfg = declare_config(self, MissionNodeConfig)
         self.mission = load_mission(self.cfg)
         self._pub_mission = topics.publisher(self, String, topics.MISSION)
-        self._pub_status = topics.publisher(self, DiagnosticArray, topics.MISSION_STATUS)
+        self._pub_status = topics.StatusPublisher(self, topics.MISSION_STATUS)
         self._pending: tuple | None = None  # (target, wall time) of a goal waiting for a state
         self._state_sub = None
         topics.subscription(self, PointStamped, topics.GOAL, self._on_goal)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from uuv_msgs_py import topics
 from uuv_msgs_py.runner import executable
 from uuv_planner import methods
 
@@ -132,7 +133,7 @@ def published_topics(planning: bool) -> list[str]:
     from .mission_node import MissionNode
 
     roles = (MissionNode, SimNode, PlannerNode, FeedbackNode) if planning else (MissionNode, SimNode, MethodNode)
-    return sorted({topic for role in roles for topic in role.PUBLISHES})
+    return sorted({topic for role in roles for topic in role.PUBLISHES if topic in topics.TOPIC_TYPES})
 
 
 def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:

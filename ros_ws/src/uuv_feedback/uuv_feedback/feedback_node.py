@@ -1,7 +1,7 @@
 """uuv_feedback_node: the high-rate saturated PD law on every measured state.
 
 Each ``/uuv/state`` is answered with one ``/uuv/command`` carrying the same
-stamp (the mode in ``header.frame_id``): ``sat(u_ff + K (x_nom - x))`` on the
+stamp (each change of mode is published on ``/uuv/feedback/status`` and ``/diagnostics``): ``sat(u_ff + K (x_nom - x))`` on the
 plan in force, or a documented safe hold (see ``uuv_feedback.tracker``).
 Plans are validated (joint names, lengths, strictly increasing times, NaN);
 a bad plan is logged and the previous one kept. The gains and the model are
@@ -57,7 +57,7 @@ class FeedbackNodeConfig:
 
 class FeedbackNode(Node):
     CONFIGS = (TrackerConfig, FeedbackNodeConfig)  # its parameters (``--help`` lists them)
-    PUBLISHES = (topics.COMMAND, topics.FEEDBACK_STATUS)
+    PUBLISHES = (topics.COMMAND, topics.FEEDBACK_STATUS, topics.DIAGNOSTICS)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_feedback", **kwargs)
@@ -67,7 +67,7 @@ class FeedbackNode(Node):
         self.mission: Mission | None = None
         self._group = group = MutuallyExclusiveCallbackGroup()
         self._pub_cmd = topics.publisher(self, JointState, topics.COMMAND)
-        self._pub_status = topics.publisher(self, DiagnosticArray, topics.FEEDBACK_STATUS)
+        self.status = self._pub_status = topics.StatusPublisher(self, topics.FEEDBACK_STATUS)
         mission_topic.subscribe(self, self._on_mission, group)
         topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group)
         topics.subscription(self, DiagnosticArray, topics.PLANNER_STATUS, self._on_planner_status, group)
@@ -81,6 +81,7 @@ class FeedbackNode(Node):
         self._last_state_wall = time.monotonic()
         self._last_t = 0.0
         self.modes: dict[str, int] = {}
+        self.mode: str | None = None
         self.latencies_s: list[float] = []
         self.rejected_plans = 0
         self.planner_wait_s = 0.0  # wall time states waited for the planner's answers (lockstep)
@@ -185,7 +186,10 @@ class FeedbackNode(Node):
             self.planner_alive = False
             self._release()
         if not self.cfg.lockstep and self.tracker is not None and now - self._last_state_wall > self.cfg.state_timeout_s:
-            self._pub_cmd.publish(convert.command_to_msg(self.tracker.trim, self._last_t, HOLD_BAD_STATE))
+            self._pub_cmd.publish(convert.command_to_msg(self.tracker.trim, self._last_t))
+            if self.mode != HOLD_BAD_STATE:
+                self.mode = HOLD_BAD_STATE
+                self.status.publish(convert.mode_msg(self.get_name(), HOLD_BAD_STATE, self._last_t))
             self._last_state_wall = now
 
     def _status(self, level: str, message: str) -> None:

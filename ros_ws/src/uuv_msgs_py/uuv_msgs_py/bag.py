@@ -198,7 +198,7 @@ def read_run(path: str | Path) -> Run:
                 if key == "state":
                     raw_states.append(bytes(raw))
             elif conn.topic == topics.COMMAND:
-                out["command"].append((*convert.msg_to_command(msg), msg.header.frame_id))
+                out["command"].append(convert.msg_to_command(msg))
             elif conn.topic == topics.PLAN:
                 out["plans"].append(convert.msg_to_plan(msg))
             elif conn.topic in diagnostics:
@@ -218,7 +218,10 @@ def read_run(path: str | Path) -> Run:
     st, sx = stack(out["state"], N_STATE)
     tt, tx = stack(out["truth"], N_STATE)
     ct, cu = stack(out["command"], 4)
-    return Run(st, sx, tt, tx, ct, cu, [r[2] for r in out["command"]], out["plans"], out["planner"], out["sim"],
+    # the mode of each command: the last change the feedback (or method node) announced at or before it
+    changes = sorted((t, values.get("mode", "")) for t, message, values in out["feedback"]
+                     if message == convert.MODE_MESSAGE)
+    return Run(st, sx, tt, tx, ct, cu, convert.modes_at(ct, changes), out["plans"], out["planner"], out["sim"],
                out["feedback"], missions, world, counts, raw_states)
 
 

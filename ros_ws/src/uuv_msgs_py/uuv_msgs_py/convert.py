@@ -108,11 +108,15 @@ def msg_to_state(msg: JointState) -> tuple[float, np.ndarray]:
     return from_stamp(msg.header.stamp), x
 
 
-def command_to_msg(u: np.ndarray, t_s: float, mode: str = "") -> JointState:
-    """Input ``u (4,)`` [N] -> JointState (effort); frame_id carries the feedback's mode."""
+def command_to_msg(u: np.ndarray, t_s: float) -> JointState:
+    """Input ``u (4,)`` [N] -> JointState (effort), in the frame of the state it answers.
+
+    The mode that made it is on the node's status and ``/diagnostics`` when
+    it changes (:func:`mode_msg`), not in the command.
+    """
     msg = JointState()
     msg.header.stamp = to_stamp(t_s)
-    msg.header.frame_id = mode or FRAME
+    msg.header.frame_id = FRAME
     msg.name = list(JOINT_NAMES)
     msg.effort = np.asarray(u, dtype=float).tolist()
     return msg
@@ -182,9 +186,10 @@ LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN, "error": Dia
 
 
 def diagnostics_msg(name: str, level: str, message: str, values: dict, t_s: float) -> DiagnosticArray:
+    """One status of node ``name`` (also its ``hardware_id``); numbers in ``values`` stay parseable numbers."""
     msg = DiagnosticArray()
     msg.header.stamp = to_stamp(t_s)
-    status = DiagnosticStatus(level=LEVELS[level], name=name, message=message, hardware_id="uuv")
+    status = DiagnosticStatus(level=LEVELS[level], name=name, message=message, hardware_id=name)
     status.values = [KeyValue(key=str(k), value=_fmt(v)) for k, v in values.items()]
     msg.status = [status]
     return msg
@@ -194,6 +199,23 @@ def _fmt(v) -> str:
     if isinstance(v, float):
         return repr(v)
     return str(v)
+
+
+MODE_MESSAGE = "mode"
+
+
+def mode_msg(name: str, mode: str, t_s: float) -> DiagnosticArray:
+    """Node ``name`` commands in ``mode`` from the state at ``t_s`` on (holds are warnings)."""
+    return diagnostics_msg(name, "warn" if mode.startswith("hold") else "ok", MODE_MESSAGE, {"mode": mode, "t_s": t_s},
+                           t_s)
+
+
+def modes_at(times, changes) -> list[str]:
+    """The mode in force at each of ``times``, from ``changes``: ``(t_s, mode)`` sorted by time ('' before any)."""
+    import bisect
+
+    stamps = [t for t, _mode in changes]
+    return [changes[k - 1][1] if (k := bisect.bisect_right(stamps, float(t) + 1e-9)) else "" for t in times]
 
 
 def msg_to_diagnostics(msg: DiagnosticArray) -> list[tuple[str, int, str, dict]]:

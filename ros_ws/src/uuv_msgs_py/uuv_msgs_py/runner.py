@@ -112,7 +112,8 @@ def answer_state(node, msg, command: Callable, publisher) -> str:
 
     ``command(x, t_s) -> (u, mode)`` gets the decoded state, or ``None`` for
     an unusable one (logged here; the command's safe fallback decides). The
-    wall latency goes to ``node.latencies_s``, the mode count to ``node.modes``.
+    wall latency goes to ``node.latencies_s``, the mode count to ``node.modes``;
+    a change of mode is published on ``node.status`` (a :class:`topics.StatusPublisher`).
     """
     started = time.perf_counter()
     t = convert.from_stamp(msg.header.stamp)
@@ -122,7 +123,10 @@ def answer_state(node, msg, command: Callable, publisher) -> str:
         node.get_logger().error(f"unusable state at t = {t:.3f} s ({exc}): commanding the safe fallback")
         x = None
     u, mode = command(x, t)
-    publisher.publish(convert.command_to_msg(u, t, mode))
+    publisher.publish(convert.command_to_msg(u, t))
+    if mode != getattr(node, "mode", None):
+        node.mode = mode
+        node.status.publish(convert.mode_msg(node.get_name(), mode, t))
     node.latencies_s.append(time.perf_counter() - started)
     node.modes[mode] = node.modes.get(mode, 0) + 1
     return mode

@@ -21,6 +21,9 @@ WORLD = "/uuv/sim/world"  # std_msgs/String (latched), JSON: the simulator's tru
 # diagnostic_msgs/DiagnosticArray (latched): "ready" once the recorder has matched every
 # publisher it was told to expect; the simulator's start gate waits for it
 RECORDER_STATUS = "/uuv/recorder/status"
+# every node's status also goes here, as ROS tools expect (rqt's monitor, Foxglove's diagnostics panel);
+# not recorded: the bag has each node's own status topic
+DIAGNOSTICS = "/diagnostics"
 
 TOPIC_TYPES = {
     CLOCK: "rosgraph_msgs/msg/Clock",
@@ -79,6 +82,20 @@ TOPIC_QOS = {
     WORLD: LATCHED_QOS,
     RECORDER_STATUS: LATCHED_QOS,
 }
+
+
+class StatusPublisher:
+    """A node's ``DiagnosticArray`` status: on its own topic (recorded) and on ``/diagnostics``."""
+
+    def __init__(self, node, topic: str):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self._own = publisher(node, DiagnosticArray, topic)
+        self._all = publisher(node, DiagnosticArray, DIAGNOSTICS)
+
+    def publish(self, msg) -> None:
+        self._own.publish(msg)
+        self._all.publish(msg)
 
 
 def qos_for(topic: str) -> QoSProfile:

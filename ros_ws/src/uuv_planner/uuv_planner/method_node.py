@@ -44,7 +44,7 @@ class MethodNodeConfig:
 
 class MethodNode(Node):
     CONFIGS = (MethodNodeConfig,)  # its parameters (``--help`` lists them)
-    PUBLISHES = (topics.COMMAND,)
+    PUBLISHES = (topics.COMMAND, topics.FEEDBACK_STATUS, topics.DIAGNOSTICS)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_method", **kwargs)
@@ -58,6 +58,9 @@ class MethodNode(Node):
         self.modes: dict[str, int] = {}
         self.latencies_s: list[float] = []
         self._pub_cmd = topics.publisher(self, JointState, topics.COMMAND)
+        # it stands in the feedback's place: its mode changes go where the feedback's do
+        self.status = topics.StatusPublisher(self, topics.FEEDBACK_STATUS)
+        self.mode: str | None = None
         mission_topic.subscribe(self, self._on_mission)
 
     def _on_mission(self, mission: Mission) -> None:

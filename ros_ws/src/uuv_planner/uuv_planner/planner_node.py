@@ -28,7 +28,6 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
@@ -88,7 +87,7 @@ def estimate_in_force(estimates: list[tuple[float, ObstacleEstimate]], t_s: floa
 
 class PlannerNode(Node):
     CONFIGS = (PlannerNodeConfig, OnlineConfig)  # its parameters (``--help`` lists them)
-    PUBLISHES = (topics.PLAN, topics.PLAN_PATH, topics.PLANNER_STATUS)
+    PUBLISHES = (topics.PLAN, topics.PLAN_PATH, topics.PLANNER_STATUS, topics.DIAGNOSTICS)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_planner", **kwargs)
@@ -99,7 +98,7 @@ class PlannerNode(Node):
         self._intake = intake = MutuallyExclusiveCallbackGroup()
         self._pub_plan = topics.publisher(self, JointTrajectory, topics.PLAN)
         self._pub_path = topics.publisher(self, Path, topics.PLAN_PATH)
-        self._pub_status = topics.publisher(self, DiagnosticArray, topics.PLANNER_STATUS)
+        self._pub_status = topics.StatusPublisher(self, topics.PLANNER_STATUS)
         mission_topic.subscribe(self, self._on_mission, intake)
         topics.subscription(self, MarkerArray, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
         topics.wall_timer(self, 0.05, self._launch, intake)

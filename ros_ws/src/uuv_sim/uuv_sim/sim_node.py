@@ -76,7 +76,7 @@ class SimNode(Node):
     CONFIGS = (SimConfig, SimNodeConfig)  # its parameters (``--help`` lists them)
     #: the topics this node publishes (a recorder waits to have matched them all)
     PUBLISHES = (topics.CLOCK, topics.STATE, topics.GROUND_TRUTH, topics.SIM_STATUS, topics.MARKERS,
-                 topics.OBSTACLE_ESTIMATE, topics.WORLD)
+                 topics.OBSTACLE_ESTIMATE, topics.WORLD, topics.DIAGNOSTICS)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_sim", **kwargs)
@@ -88,7 +88,7 @@ class SimNode(Node):
         self._pub_clock = topics.publisher(self, Clock, topics.CLOCK)
         self._pub_state = topics.publisher(self, JointState, topics.STATE)
         self._pub_truth = topics.publisher(self, JointState, topics.GROUND_TRUTH)
-        self._pub_status = topics.publisher(self, DiagnosticArray, topics.SIM_STATUS)
+        self._pub_status = topics.StatusPublisher(self, topics.SIM_STATUS)
         self._pub_markers = topics.publisher(self, MarkerArray, topics.MARKERS)
         self._pub_estimate = topics.publisher(self, MarkerArray, topics.OBSTACLE_ESTIMATE)
         self._pub_world = topics.publisher(self, String, topics.WORLD)
