@@ -178,13 +178,59 @@ def test_tick_answers_round_trip_through_one_codec_and_bad_ones_are_refused():
         TickAnswer(1.0, -2.0)
 
 
-@pytest.mark.parametrize("text", ['{}', '[1, 2]', '{"position_halfwidth_m": "abc", "size_rel": 0.1}',
-                                  '{"position_halfwidth_m": 0.3, "size_rel": 2.0}', 'null'])
-def test_an_obstacle_estimate_of_the_wrong_shape_is_a_message_error(text):
+def test_the_obstacle_estimate_travels_in_typed_marker_fields_exactly():
+    import math
+
+    from uuv_msgs_py.types import ObstacleEstimate
+
+    est = ObstacleEstimate(np.array([[0.3, 3.0, 1.0], [-1.2, 4.5, 0.6]]), 0.3, 0.1, 1.75)
+    msg = convert.obstacle_estimate_msg(est, 1.25)
+    assert all(m.text == "" for m in msg.markers)  # no JSON: fields
+    t, back = convert.msg_to_obstacle_estimate(msg)
+    assert t == 1.25 and np.array_equal(back.obstacles, est.obstacles)
+    assert (back.position_halfwidth_m, back.size_rel) == (0.3, 0.1) and back.next_update_s == pytest.approx(1.75)
+    forever = convert.msg_to_obstacle_estimate(convert.obstacle_estimate_msg(
+        ObstacleEstimate(est.obstacles, 0.0, 0.0, math.inf), 2.0))[1]
+    assert forever.next_update_s == math.inf and forever.size_rel == 0.0
+
+
+def _spoil(msg, ns, field, value):
+    for m in msg.markers:
+        if m.ns == ns:
+            if field == "drop":
+                msg.markers.remove(m)
+                return msg
+            setattr(m.scale, field, value) if field in "xyz" else setattr(m.pose.position, field[-1], value)
+    return msg
+
+
+@pytest.mark.parametrize("ns, field, value", [("estimate_uncertainty", "y", 2.0), ("estimate_uncertainty", "x", -1.0),
+                                             ("estimate", "x", float("nan")), ("estimate", "x", 0.0),
+                                             ("estimate_uncertainty", "drop", None), ("estimate", "drop", None),
+                                             ("estimate", "pz", float("inf"))])
+def test_an_obstacle_estimate_of_the_wrong_shape_is_a_message_error(ns, field, value):
     from uuv_msgs_py.types import ObstacleEstimate
 
     msg = convert.obstacle_estimate_msg(ObstacleEstimate(np.array([[0.0, 3.0, 1.0]]), 0.3, 0.1, 2.0), 1.0)
-    for m in msg.markers:
-        m.text = text
     with pytest.raises(convert.MessageError, match="obstacle estimate"):
-        convert.msg_to_obstacle_estimate(msg)
+        convert.msg_to_obstacle_estimate(_spoil(msg, ns, field, value))
+
+
+def test_the_typed_tick_answer_round_trips_and_anything_else_is_refused():
+    import math
+
+    from uuv_msgs_py.types import TickAnswer
+
+    for answer in (TickAnswer(2.0, 3.0, 2.0), TickAnswer(9.0, None, None), TickAnswer(0.0, 1.0, None)):
+        back, figures = convert.msg_to_tick(convert.tick_msg(answer, 0.12, 14, -0.01, 0.3, True))
+        assert back == answer and figures["solve_time_s"] == 0.12 and figures["feasible"] == 1.0
+    msg = convert.tick_msg(TickAnswer(1.0, 2.0, 1.0))
+    assert msg.layout.dim[0].label == "|".join(convert.TICK_FIELDS) and math.isnan(msg.data[3])
+    for spoil in (lambda m: m.data.pop(), lambda m: setattr(m.layout.dim[0], "label", "tick_s"),
+                  lambda m: m.data.__setitem__(0, float("nan")), lambda m: m.data.__setitem__(1, -2.0),
+                  lambda m: m.layout.dim.clear()):
+        bad = convert.tick_msg(TickAnswer(1.0, 2.0, 1.0))
+        bad.data = list(bad.data)
+        spoil(bad)
+        with pytest.raises(convert.MessageError, match="planner tick"):
+            convert.msg_to_tick(bad)

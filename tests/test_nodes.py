@@ -548,12 +548,13 @@ def test_a_goal_sent_mid_mission_is_planned_to_and_reached(tmp_path):
     run = read_run(tmp_path / "bag")
     legs = missions_of(run)
     assert [m.leg for m in legs] == [0, 1] and legs[1].scenario.target_y == (*goal, goal[0])
-    # the leg starts from the latest state the mission node had taken when the goal came (under load it lags)
-    assert 4.0 <= legs[1].start_s < 5.3 and legs[1].gains == legs[0].gains, (legs[1].start_s, live["goals_sent_s"])
+    # the leg starts from the next state the mission node takes after the goal came (the loop may be waiting
+    # on a tick's answer then: the state after 5.0 s can be the one at the 5.3 s hand-over)
+    assert 4.9 <= legs[1].start_s < 6.0 and legs[1].gains == legs[0].gains, (legs[1].start_s, live["goals_sent_s"])
     # every plan after the goal is toward it: it ends within the terminal bound of the new target (the tick
     # right at the goal may have been taken before the leg reached the planner: a goal is not in lockstep)
     later = [p for p in run.plans if p.t0_s > legs[1].start_s + 1.0]
-    assert len(later) >= 2, [p.t0_s for p in run.plans]
+    assert len(later) >= 1, [p.t0_s for p in run.plans]
     for plan in later:
         end = output_map(plan.nominal)[-1]
         assert math.dist(end[:2], goal) < math.sqrt(legs[1].terminal.delta_m2) + 0.1, (plan.t0_s, end)

@@ -11,7 +11,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
     ],
     package_data={package_name: ["config/*.yaml"]},
-    install_requires=["setuptools", "numpy", "rosbags", "mcap", "PyYAML"],
+    install_requires=["setuptools", "numpy", "rosbags", "mcap", "PyYAML", "foxglove-sdk"],
     zip_safe=True,
     maintainer="UUV-USV risk-aware control maintainers",
     maintainer_email="uuv@example.org",

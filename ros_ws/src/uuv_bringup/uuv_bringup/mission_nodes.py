@@ -78,6 +78,7 @@ class MissionOptions:
     no_compile: bool = False
     recorder_process: bool = True  # record from a process of its own (its callbacks off this GIL)
     executor: str = "events"  # uuv_msgs_py.executors: events or single
+    foxglove_port: int = 0  # > 0: the recorder serves every topic to Foxglove on this WebSocket port
     goals: tuple = ()  # (t_s, (x, d)) goals an operator sends at these sim times (uuv_bringup.operator)
 
 
@@ -107,7 +108,7 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
                     "lockstep": lockstep, "stop_margin_s": float(args.margin),
                     "min_state_subscribers": 3 if method.publishes_plan else 2,  # with the recorder
                     "wait_for_recorder_bag": str(args.bag), "command_timeout_s": float(args.command_timeout)},
-        "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag),
+        "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag), "foxglove_port": int(args.foxglove_port),
                          "expect_publishers": published_topics(method.publishes_plan)},
     }
     if method.publishes_plan:
@@ -172,7 +173,8 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
             recorder_params = params["uuv_recorder"]
             recorder_proc = subprocess.Popen([str(executable(*PROCESS_NODES["recorder"][:2])), "--ros-args",
                                               "-p", f"bag:={recorder_params['bag']}", "-p", "use_sim_time:=true",
-                                              "-p", f"expect_publishers:={recorder_params['expect_publishers']!r}"],
+                                              "-p", f"expect_publishers:={recorder_params['expect_publishers']!r}",
+                                              "-p", f"foxglove_port:={recorder_params['foxglove_port']}"],
                                              env={**os.environ, "UUV_EXECUTOR": args.executor})
         else:
             nodes["recorder"] = RecorderNode(**quiet, parameter_overrides=overrides("uuv_recorder"))

@@ -8,8 +8,8 @@ a bad plan is logged and the previous one kept. The gains and the model are
 the mission's (``/uuv/mission``): the node answers no state before the first
 mission, and takes the gains of each later leg.
 
-Lockstep: the planner answers every replan tick with a status naming the next
-tick and the plan it published, if any. At ``t >= tick + activation_latency_s`` the
+Lockstep: the planner answers every replan tick on ``/uuv/planner/tick`` (typed:
+``convert.TICK_FIELDS``), naming the next tick and the plan it published, if any. At ``t >= tick + activation_latency_s`` the
 answer to state t waits until that status and plan are both here, so the plan
 takes over at exactly the same simulated instant on every run. A planner that
 does not answer within ``planner_answer_timeout_s`` (wall) is declared dead and
@@ -22,10 +22,10 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
@@ -70,7 +70,7 @@ class FeedbackNode(Node):
         self.status = self._pub_status = topics.StatusPublisher(self, topics.FEEDBACK_STATUS)
         mission_topic.subscribe(self, self._on_mission, group)
         topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group)
-        topics.subscription(self, DiagnosticArray, topics.PLANNER_STATUS, self._on_planner_status, group)
+        topics.subscription(self, Float64MultiArray, topics.PLANNER_TICK, self._on_planner_tick, group)
         topics.wall_timer(self, 0.05, self._watchdog, group)
         self._lock = threading.Lock()
         self._next_tick = self.cfg.expect_first_tick_s if self.cfg.lockstep and self.cfg.expect_first_tick_s >= 0 else None
@@ -162,16 +162,15 @@ class FeedbackNode(Node):
         self._plans_seen.add(round(plan.t0_s * 1e6))
         self._release()
 
-    def _on_planner_status(self, msg: DiagnosticArray) -> None:
+    def _on_planner_tick(self, msg: Float64MultiArray) -> None:
         try:
-            answers = convert.msg_to_tick_answers(msg)
+            answer, _figures = convert.msg_to_tick(msg)
         except convert.MessageError as exc:
-            self.get_logger().error(f"ignored planner status: {exc}")
+            self.get_logger().error(f"ignored planner tick: {exc}")
             return
-        for answer in answers:
-            if self._next_tick is not None and answer.tick_s > self._next_tick + 1e-9:
-                self._next_tick = answer.tick_s  # ticks were missed (planner was down): resume from this one
-            self._answers[round(answer.tick_s, 6)] = (answer.plan_t0_s, answer.next_tick_s)
+        if self._next_tick is not None and answer.tick_s > self._next_tick + 1e-9:
+            self._next_tick = answer.tick_s  # ticks were missed (planner was down): resume from this one
+        self._answers[round(answer.tick_s, 6)] = (answer.plan_t0_s, answer.next_tick_s)
         self.planner_alive = True
         self._release()
 

@@ -39,7 +39,7 @@ class Recorder:
     """Writes every message of ``topic_types`` seen by ``node`` into an MCAP bag at ``path``."""
 
     def __init__(self, node, path: str | Path, topic_types: dict[str, str] | None = None,
-                 flush_period_s: float = 0.5, callback_group=None):
+                 flush_period_s: float = 0.5, callback_group=None, live_view=None):
         from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
         from rosbags.rosbag2 import StoragePlugin, Writer
 
@@ -53,6 +53,7 @@ class Recorder:
         self._writer.open()
         self._connections = {}
         self._subscriptions = {}
+        self.live_view = live_view  # a uuv_msgs_py.live_view.LiveView, or None
         self.counts = {t: 0 for t in self.topic_types}
         group = callback_group or MutuallyExclusiveCallbackGroup()
         store = typestore()
@@ -81,6 +82,8 @@ class Recorder:
                 self.counts[topic] += 1
                 if metadata_key is not None:
                     self._keep_in_metadata(metadata_key, data)
+            if self.live_view is not None:
+                self.live_view.forward(topic, data, t_ns)
 
         return write
 

@@ -17,7 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PointStamped, PoseStamped
 from nav_msgs.msg import Path
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA, String
+from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -250,51 +250,119 @@ def msg_to_tick_answers(msg: DiagnosticArray) -> list[TickAnswer]:
     return answers
 
 
+# The typed form of a tick's answer, on /uuv/planner/tick: a std_msgs/Float64MultiArray whose one
+# dimension is labelled with these field names, in this order; NaN means "none" (no next tick, no plan).
+TICK_FIELDS = ("tick_s", "next_tick_s", "plan_t0_s", "solve_time_s", "iterations", "cvar_m",
+               "terminal_mean_sq_error_m2", "feasible")
+TICK_LABEL = "|".join(TICK_FIELDS)
+
+
+def tick_msg(answer: TickAnswer, solve_time_s: float = math.nan, iterations: float = math.nan,
+             cvar_m: float = math.nan, terminal_mean_sq_error_m2: float = math.nan,
+             feasible: bool = False) -> Float64MultiArray:
+    """A tick's answer and its solve's figures, typed (decoded by :func:`msg_to_tick`); Foxglove plots ``data[k]``."""
+    def none_nan(v):
+        return math.nan if v is None else float(v)
+
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=TICK_LABEL, size=len(TICK_FIELDS), stride=len(TICK_FIELDS))]
+    msg.data = [float(answer.tick_s), none_nan(answer.next_tick_s), none_nan(answer.plan_t0_s), float(solve_time_s),
+                float(iterations), float(cvar_m), float(terminal_mean_sq_error_m2), 1.0 if feasible else 0.0]
+    return msg
+
+
+def msg_to_tick(msg: Float64MultiArray) -> tuple[TickAnswer, dict[str, float]]:
+    """The answer and the figures in a tick message; a :class:`MessageError` if it is not one."""
+    dims = list(msg.layout.dim)
+    if len(dims) != 1 or dims[0].label != TICK_LABEL or len(msg.data) != len(TICK_FIELDS):
+        raise MessageError(f"planner tick: expected one dimension {TICK_LABEL!r} of {len(TICK_FIELDS)} values")
+    values = dict(zip(TICK_FIELDS, (float(v) for v in msg.data)))
+    try:
+        answer = TickAnswer(*(None if math.isnan(values[k]) else values[k]
+                              for k in ("tick_s", "next_tick_s", "plan_t0_s")))
+    except (TypeError, ValueError) as exc:
+        raise MessageError(f"planner tick: bad answer {values!r}: {exc}") from None
+    return answer, values
+
+
 # -- obstacles ------------------------------------------------------------------------
 def obstacle_estimate_msg(est: ObstacleEstimate, t_s: float) -> MarkerArray:
-    """One SPHERE per obstacle, ns ``estimate``; the uncertainty travels as JSON in ``text``."""
+    """The estimate as markers with documented fields (no text), which Foxglove also draws.
+
+    Per obstacle ``k`` (frame ``world``, z = -depth):
+
+    * ns ``estimate``, SPHERE: the estimated centre; ``scale.x`` = estimated diameter;
+      ``lifetime`` = how long this estimate is in force (until ``next_update_s``; 0: until replaced);
+    * ns ``estimate_uncertainty``, CUBE at the same centre: ``scale.x`` = ``scale.z`` = twice
+      ``position_halfwidth_m`` (the true centre lies in this square of the x-z plane) and
+      ``scale.y`` = ``size_rel`` (the relative radius uncertainty, carried exactly in the
+      thickness out of the plane, where the view does not look);
+    * ns ``estimate_bound``, SPHERE: the largest the obstacle can be, ``2 a (1 + size_rel)``
+      across (for the view only).
+    """
     arr = MarkerArray()
-    info = json.dumps({"position_halfwidth_m": est.position_halfwidth_m, "size_rel": est.size_rel,
-                       "next_update_s": est.next_update_s if math.isfinite(est.next_update_s) else -1.0})
+    in_force = est.next_update_s - t_s if math.isfinite(est.next_update_s) else 0.0
     for k, (x, d, a) in enumerate(np.asarray(est.obstacles).reshape(-1, 3)):
+        centre = Point(x=float(x), y=0.0, z=-float(d))
         m = _marker("estimate", k, Marker.SPHERE, t_s, (0.2, 0.4, 1.0, 0.35))
-        m.pose.position = Point(x=float(x), y=0.0, z=-float(d))
+        m.pose.position = centre
         m.scale.x = m.scale.y = m.scale.z = 2.0 * float(a)
-        m.text = info
-        arr.markers.append(m)
-        # where the uncertain obstacle can reach (for Foxglove; readers use ns "estimate")
-        reach = _marker("uncertainty", k, Marker.SPHERE, t_s, (1.0, 0.3, 0.2, 0.12))
-        reach.pose.position = m.pose.position
-        reach.scale.x = reach.scale.y = reach.scale.z = 2.0 * (
-            float(a) * (1.0 + est.size_rel) + est.position_halfwidth_m * math.sqrt(2.0))
-        arr.markers.append(reach)
+        m.lifetime = to_duration(max(in_force, 0.0))
+        box = _marker("estimate_uncertainty", k, Marker.CUBE, t_s, (1.0, 0.3, 0.2, 0.15))
+        box.pose.position = centre
+        box.scale.x = box.scale.z = 2.0 * est.position_halfwidth_m
+        box.scale.y = float(est.size_rel)
+        bound = _marker("estimate_bound", k, Marker.SPHERE, t_s, (1.0, 0.3, 0.2, 0.12))
+        bound.pose.position = centre
+        bound.scale.x = bound.scale.y = bound.scale.z = 2.0 * float(a) * (1.0 + est.size_rel)
+        arr.markers += [m, box, bound]
     return arr
 
 
 def msg_to_obstacle_estimate(msg: MarkerArray) -> tuple[float, ObstacleEstimate]:
-    rows, info, t = [], None, 0.0
+    """The estimate in ``msg`` (see :func:`obstacle_estimate_msg`); a :class:`MessageError` says what is wrong."""
+    by_ns: dict[str, dict[int, Marker]] = {"estimate": {}, "estimate_uncertainty": {}}
     for m in msg.markers:
-        if m.ns != "estimate":
-            continue
+        if m.ns in by_ns:
+            by_ns[m.ns][m.id] = m
+    estimates = by_ns["estimate"]
+    if not estimates:
+        raise MessageError("obstacle estimate: no 'estimate' markers")
+    if set(by_ns["estimate_uncertainty"]) != set(estimates):
+        raise MessageError("obstacle estimate: each 'estimate' marker needs its 'estimate_uncertainty' marker")
+    rows, halfwidths, sizes, lifetimes, stamps = [], [], [], [], []
+    for k in sorted(estimates):
+        m, box = estimates[k], by_ns["estimate_uncertainty"][k]
         x, z, diameter = m.pose.position.x, m.pose.position.z, m.scale.x
-        if not all(math.isfinite(v) for v in (x, z, diameter)) or diameter <= 0:
+        values = (x, z, diameter, box.scale.x, box.scale.y)
+        if not all(math.isfinite(v) for v in values) or diameter <= 0:
             raise MessageError("obstacle estimate: non-finite or non-positive values")
         rows.append((x, -z, diameter / 2.0))
-        try:
-            info = json.loads(m.text)
-        except (ValueError, TypeError) as exc:
-            raise MessageError(f"obstacle estimate: bad uncertainty text {m.text!r}") from exc
-        t = from_stamp(m.header.stamp)
-    if info is None:
-        raise MessageError("obstacle estimate: no 'estimate' markers")
-    try:
-        nxt = float(info.get("next_update_s", -1.0))
-        halfwidth, size_rel = float(info["position_halfwidth_m"]), float(info["size_rel"])
-    except (AttributeError, KeyError, TypeError, ValueError) as exc:
-        raise MessageError(f"obstacle estimate: bad uncertainty {info!r}") from exc
-    if not (math.isfinite(halfwidth) and halfwidth >= 0.0 and math.isfinite(size_rel) and 0.0 <= size_rel < 1.0):
-        raise MessageError(f"obstacle estimate: uncertainty out of range {info!r}")
-    return t, ObstacleEstimate(np.array(rows), halfwidth, size_rel, nxt if nxt >= 0.0 else math.inf)
+        halfwidths.append(box.scale.x / 2.0)
+        sizes.append(box.scale.y)
+        lifetimes.append(from_stamp(m.lifetime))
+        stamps.append(from_stamp(m.header.stamp))
+    halfwidth, size_rel = max(halfwidths), max(sizes)
+    if not (halfwidth >= 0.0 and 0.0 <= size_rel < 1.0):
+        raise MessageError(f"obstacle estimate: uncertainty out of range (halfwidth {halfwidth}, size_rel {size_rel})")
+    t, lifetime = stamps[0], lifetimes[0]
+    return t, ObstacleEstimate(np.array(rows), halfwidth, size_rel, t + lifetime if lifetime > 0 else math.inf)
+
+
+def plan_samples_markers(samples_y: np.ndarray, t_s: float) -> MarkerArray:
+    """The plan's N sampled closed-loop UUV paths ``(N, T, 3)`` rows ``(x, d, X)``: the tube, one LINE_STRIP each."""
+    arr = MarkerArray()
+    clear = Marker()
+    clear.header.stamp = to_stamp(t_s)
+    clear.header.frame_id = FRAME
+    clear.action = Marker.DELETEALL
+    arr.markers.append(clear)
+    for k, path in enumerate(np.asarray(samples_y)):
+        m = _marker("plan_samples", k, Marker.LINE_STRIP, t_s, (0.3, 0.8, 0.4, 0.45))
+        m.scale.x = 0.02
+        m.points = [Point(x=float(x), y=0.0, z=-float(d)) for x, d, _X in path]
+        arr.markers.append(m)
+    return arr
 
 
 # -- visualisation ------------------------------------------------------------------------

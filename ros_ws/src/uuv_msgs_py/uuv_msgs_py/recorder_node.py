@@ -18,7 +18,7 @@ import sys
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -32,6 +32,8 @@ class RecorderNode(Node):
     PARAMETER_HELP = ("bag (string, required): output bag folder; must not exist",
                       "flush_period_s (double, default 0.5): close the MCAP chunk and flush this often [wall s]",
                       "expect_publishers (string[], default []): announce ready once each has a publisher matched",
+                      "foxglove_port (int, default 0, in [0, 65535]): serve every topic to Foxglove on this "
+                      "WebSocket port; 0: no live view",
                       "use_sim_time (bool): stamp messages with /clock (the launcher sets it)")
 
     def __init__(self, **kwargs):
@@ -39,6 +41,9 @@ class RecorderNode(Node):
         path = self.declare_parameter("bag", "", ParameterDescriptor(description="output bag folder (must not exist)")).value
         flush = self.declare_parameter("flush_period_s", 0.5, ParameterDescriptor(
             description="close the MCAP chunk and flush this often [wall s]")).value
+        port = self.declare_parameter("foxglove_port", 0, ParameterDescriptor(
+            description="also serve every topic to Foxglove on this WebSocket port; 0: no live view",
+            integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)])).value
         expected = self.declare_parameter("expect_publishers", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             description="announce ready once each of these topics has a publisher matched")).value
         if not path:
@@ -47,7 +52,13 @@ class RecorderNode(Node):
         unknown = [t for t in self.expected if t not in topics.TOPIC_TYPES]
         if unknown:
             raise ValueError(f"expect_publishers names topics that are not recorded: {unknown}")
-        self.recorder = Recorder(self, path, flush_period_s=flush)
+        self.live_view = None
+        if port:
+            from .live_view import LiveView
+
+            self.live_view = LiveView(topics.TOPIC_TYPES, port)
+            self.get_logger().info(f"live view: Foxglove, open ws://127.0.0.1:{self.live_view.port}")
+        self.recorder = Recorder(self, path, flush_period_s=flush, live_view=self.live_view)
         self.ready = False
         self._pub_status = topics.publisher(self, DiagnosticArray, topics.RECORDER_STATUS)
         self._ready_timer = topics.wall_timer(self, 0.02, self._check_ready)
@@ -86,6 +97,8 @@ def main(args=None) -> int:
         spin_until(executor, done=lambda: stop["flag"])
     finally:
         node.recorder.close()
+        if node.live_view is not None:
+            node.live_view.close()
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()

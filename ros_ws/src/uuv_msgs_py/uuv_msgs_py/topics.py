@@ -9,7 +9,10 @@ GROUND_TRUTH = "/uuv/ground_truth"  # the simulator's true state, for scoring
 COMMAND = "/uuv/command"  # sensor_msgs/JointState, effort = u; stamp = the state it answers
 PLAN = "/uuv/plan"  # trajectory_msgs/JointTrajectory: positions/velocities = nominal, effort = feedforward
 PLAN_PATH = "/uuv/plan/path"  # nav_msgs/Path of the nominal UUV path (frame "world", z up = -depth)
+PLAN_SAMPLES = "/uuv/plan/samples"  # visualization_msgs/MarkerArray: the plan's sampled closed-loop paths (the tube)
 PLANNER_STATUS = "/uuv/planner/status"  # diagnostic_msgs/DiagnosticArray, one per replan tick
+# std_msgs/Float64MultiArray, one per replan tick: the lockstep handshake, typed (convert.TICK_FIELDS)
+PLANNER_TICK = "/uuv/planner/tick"
 FEEDBACK_STATUS = "/uuv/feedback/status"
 SIM_STATUS = "/uuv/sim/status"  # slack events, hull stops, sim time
 OBSTACLE_ESTIMATE = "/uuv/obstacles/estimate"  # visualization_msgs/MarkerArray (contract in convert.py)
@@ -32,7 +35,9 @@ TOPIC_TYPES = {
     COMMAND: "sensor_msgs/msg/JointState",
     PLAN: "trajectory_msgs/msg/JointTrajectory",
     PLAN_PATH: "nav_msgs/msg/Path",
+    PLAN_SAMPLES: "visualization_msgs/msg/MarkerArray",
     PLANNER_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
+    PLANNER_TICK: "std_msgs/msg/Float64MultiArray",
     FEEDBACK_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
     SIM_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
     OBSTACLE_ESTIMATE: "visualization_msgs/msg/MarkerArray",
@@ -77,7 +82,9 @@ TOPIC_QOS = {
     MISSION: LATCHED_QOS,
     MARKERS: VIS_QOS,
     PLAN_PATH: LATCHED_QOS,
+    PLAN_SAMPLES: LATCHED_QOS,
     PLANNER_STATUS: STATUS_QOS,
+    PLANNER_TICK: STATUS_QOS,
     MISSION_STATUS: STATUS_QOS,
     WORLD: LATCHED_QOS,
     RECORDER_STATUS: LATCHED_QOS,

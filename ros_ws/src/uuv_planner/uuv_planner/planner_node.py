@@ -33,6 +33,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
@@ -87,7 +88,8 @@ def estimate_in_force(estimates: list[tuple[float, ObstacleEstimate]], t_s: floa
 
 class PlannerNode(Node):
     CONFIGS = (PlannerNodeConfig, OnlineConfig)  # its parameters (``--help`` lists them)
-    PUBLISHES = (topics.PLAN, topics.PLAN_PATH, topics.PLANNER_STATUS, topics.DIAGNOSTICS)
+    PUBLISHES = (topics.PLAN, topics.PLAN_PATH, topics.PLAN_SAMPLES, topics.PLANNER_STATUS, topics.PLANNER_TICK,
+                 topics.DIAGNOSTICS)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_planner", **kwargs)
@@ -98,7 +100,9 @@ class PlannerNode(Node):
         self._intake = intake = MutuallyExclusiveCallbackGroup()
         self._pub_plan = topics.publisher(self, JointTrajectory, topics.PLAN)
         self._pub_path = topics.publisher(self, Path, topics.PLAN_PATH)
+        self._pub_samples = topics.publisher(self, MarkerArray, topics.PLAN_SAMPLES)
         self._pub_status = topics.StatusPublisher(self, topics.PLANNER_STATUS)
+        self._pub_tick = topics.publisher(self, Float64MultiArray, topics.PLANNER_TICK)
         mission_topic.subscribe(self, self._on_mission, intake)
         topics.subscription(self, MarkerArray, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
         topics.wall_timer(self, 0.05, self._launch, intake)
@@ -229,6 +233,8 @@ class PlannerNode(Node):
         if publish:
             self._pub_plan.publish(convert.plan_to_msg(result.plan))
             self._pub_path.publish(convert.path_msg(output_map(result.plan.nominal), tick))
+            if result.samples is not None:
+                self._pub_samples.publish(convert.plan_samples_markers(output_map(result.samples), tick))
         level = "ok" if publish else ("warn" if result.plan is not None else "error")
         message = ("plan published" if publish else
                    f"{'late' if late else result.status}: keeping the last feasible plan in force")
@@ -242,11 +248,21 @@ class PlannerNode(Node):
     def _answer(self, tick: float, level: str, message: str, plan_t0_s: float | None, values: dict) -> None:
         """Publish the tick's status (naming the next tick and the plan, if any) and take the next tick's state."""
         next_tick = self._schedule_after(tick)
-        values = {**convert.tick_answer_values(TickAnswer(tick, next_tick, plan_t0_s)), **values}
+        answer = TickAnswer(tick, next_tick, plan_t0_s)
+        values = {**convert.tick_answer_values(answer), **values}
         self.results.append(values)
         self._pub_status.publish(convert.diagnostics_msg("uuv_planner", level, message, values, tick))
+        # the typed handshake last: once the feedback has it, the status is already out
+        self._pub_tick.publish(convert.tick_msg(
+            answer, values.get("solve_time_s", math.nan), values.get("iterations", math.nan),
+            _finite_or_nan(values.get("cvar_m")), _finite_or_nan(values.get("terminal_mean_sq_error_m2")),
+            values.get("status") == "feasible"))
         with self._lock:
             self._next_tick, self._request, self._job = next_tick, None, None
+
+
+def _finite_or_nan(v) -> float:
+    return float(v) if v is not None and math.isfinite(float(v)) and float(v) > -1e299 else math.nan
 
 
 def _num(v: float) -> float:

@@ -35,10 +35,13 @@ uuv_recorder:
     - /uuv/obstacles/estimate
     - /uuv/plan
     - /uuv/plan/path
+    - /uuv/plan/samples
     - /uuv/planner/status
+    - /uuv/planner/tick
     - /uuv/sim/status
     - /uuv/sim/world
     - /uuv/state
+    foxglove_port: 0
     use_sim_time: true
 uuv_sim:
   ros__parameters:
