@@ -277,6 +277,8 @@ def msg_to_tick(msg: Float64MultiArray) -> tuple[TickAnswer, dict[str, float]]:
     if len(dims) != 1 or dims[0].label != TICK_LABEL or len(msg.data) != len(TICK_FIELDS):
         raise MessageError(f"planner tick: expected one dimension {TICK_LABEL!r} of {len(TICK_FIELDS)} values")
     values = dict(zip(TICK_FIELDS, (float(v) for v in msg.data)))
+    if not math.isfinite(values["tick_s"]):
+        raise MessageError(f"planner tick: the tick answered must be a time, got {values['tick_s']}")
     try:
         answer = TickAnswer(*(None if math.isnan(values[k]) else values[k]
                               for k in ("tick_s", "next_tick_s", "plan_t0_s")))
