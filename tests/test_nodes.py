@@ -664,3 +664,80 @@ def test_every_node_executable_explains_its_parameters_and_refuses_bad_ones_in_o
                              timeout=60)
         lines = out.stderr.strip().splitlines()
         assert out.returncode == 2 and len(lines) == 1 and needle in lines[0] and "physics_rate_hz" in lines[0], out.stderr
+
+
+def test_foxglove_clients_receive_and_decode_the_states_of_a_running_mission(tmp_path):
+    """The recorder's live view: a WebSocket client subscribes to /uuv/state and decodes what it is sent."""
+    import asyncio
+    import json
+    import socket
+    import struct
+
+    import websockets
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    result: dict = {}
+    run = threading.Thread(target=lambda: result.update(live=_mission(tmp_path / "bag", seed=5, realtime=True,
+                                                                      foxglove_port=port)))
+    run.start()
+
+    async def client():
+        for _ in range(300):  # the recorder process takes a moment to start its server
+            try:
+                ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"])
+                break
+            except OSError:
+                await asyncio.sleep(0.05)
+        channels = {}
+        async with ws:
+            while "/uuv/state" not in channels:
+                message = json.loads(await ws.recv())
+                if message["op"] == "advertise":
+                    channels.update({c["topic"]: c for c in message["channels"]})
+            state = channels["/uuv/state"]
+            assert (state["schemaName"], state["encoding"], state["schemaEncoding"]) == (
+                "sensor_msgs/msg/JointState", "cdr", "ros2msg")
+            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": state["id"]}]}))
+            decoded = []
+            while len(decoded) < 100:
+                frame = await asyncio.wait_for(ws.recv(), timeout=30)
+                if isinstance(frame, bytes) and frame[0] == 0x01:  # message data: op, subscription id, log time
+                    subscription, _log_time_ns = struct.unpack_from("<IQ", frame, 1)
+                    assert subscription == 7
+                    decoded.append(deserialize_message(frame[13:], JointState))
+            return decoded
+
+    decoded = asyncio.run(client())
+    run.join(timeout=120)
+    assert list(decoded[-1].name) == ["theta", "r", "l", "X"] and decoded[-1].header.frame_id == "world"
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in decoded]
+    assert stamps == sorted(stamps) and stamps[-1] > stamps[0]
+    assert all(np.all(np.isfinite(m.position)) and len(m.position) == 4 for m in decoded)
+    assert "live" in result
+
+
+def test_the_foxglove_layout_shows_topics_and_fields_the_graph_has():
+    import json
+
+    from uuv_msgs_py import convert, topics
+
+    layout = json.loads((ROOT / "ros_ws" / "src" / "uuv_bringup" / "uuv_bringup" / "config" /
+                         "foxglove_layout.json").read_text())
+    panels = layout["configById"]
+    scene = panels["3D!scene"]
+    assert set(scene["topics"]) <= set(topics.TOPIC_TYPES) and {topics.MARKERS, topics.PLAN_SAMPLES,
+                                                                  topics.PLAN_PATH} <= set(scene["topics"])
+    assert scene["cameraState"]["phi"] == 90 and scene["cameraState"]["perspective"] is False  # at the plane
+    assert [p["value"] for p in panels["Plot!commands"]["paths"]] == [f"{topics.COMMAND}.effort[{k}]" for k in range(4)]
+    for path in panels["Plot!planner"]["paths"]:
+        index = int(path["value"].split("[")[1].rstrip("]"))
+        assert path["value"].startswith(topics.PLANNER_TICK) and convert.TICK_FIELDS[index] == path["label"]
+    assert panels["DiagnosticSummary!diagnostics"]["topicToRender"] == topics.DIAGNOSTICS
+    # every panel of the layout tree is configured
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+    assert sorted(leaves(layout["layout"])) == sorted(panels)
