@@ -64,6 +64,9 @@ def main(argv=None) -> int:
                     help="record from this process too (default: the recorder runs as a process of its own)")
     ap.add_argument("--executor", choices=("events", "single"), default="events",
                     help="rclpy executor of every node (see uuv_msgs_py.executors)")
+    ap.add_argument("--namespace", default="/uuv",
+                    help="the graph's namespace: topics <ns>/state, ...; another than /uuv also moves /clock "
+                         "to <ns>/clock, so two missions share a ROS domain")
     ap.add_argument("--foxglove", dest="foxglove_port", type=int, nargs="?", const=8765, default=0, metavar="PORT",
                     help="live view: serve every topic to Foxglove on ws://127.0.0.1:PORT (default 8765); "
                          "layout: ros_ws/src/uuv_bringup/uuv_bringup/config/foxglove_layout.json")

@@ -203,10 +203,13 @@ def test_the_launch_file_the_installed_params_and_the_python_launcher_agree():
     assert list(constants["NODES"]) == list(PROCESS_NODES.values())
     assert Path(*constants["PARAMS_FILE"]) == Path(params_file()).relative_to(Path(params_file()).parents[1])
     installed = yaml.safe_load(params_file().read_text())
-    expected = {name: {"ros__parameters": values}
+    expected = {f"/**/{name}": {"ros__parameters": values}
                 for name, values in node_parameters(MissionOptions(bag=Path("out/bag"))).items()}
     assert installed == expected
-    assert set(installed) == {name for _pkg, _exe, name in PROCESS_NODES.values()}  # every node has its section
+    assert set(installed) == {f"/**/{name}" for _pkg, _exe, name in PROCESS_NODES.values()}  # each node a section
+    from uuv_msgs_py import topics
+
+    assert "/" + constants["NAMESPACE"] == topics.NAMESPACE  # the launch file puts the graph where the launcher does
 
 
 def test_the_evaluation_sits_on_top_of_the_planner():

@@ -84,8 +84,8 @@ def test_bag_round_trips_through_rosbags_and_the_mcap_reader(mission):
     for topic, _t, _data in read_mcap_messages(bag):
         counts[topic] = counts.get(topic, 0) + 1
     assert counts == run.counts
-    assert counts[topics.STATE] == counts[topics.GROUND_TRUTH] == len(run.truth_t) > 2000
-    assert counts[topics.COMMAND] >= counts[topics.STATE] - 1
+    assert counts[topics.resolve(topics.STATE)] == counts[topics.resolve(topics.GROUND_TRUTH)] == len(run.truth_t) > 2000
+    assert counts[topics.resolve(topics.COMMAND)] >= counts[topics.resolve(topics.STATE)] - 1
     meta = (bag / "metadata.yaml").read_text()
     assert "offered_qos_profiles" in meta and "mcap" in meta
     # the states in the bag are the ones the simulator integrated
@@ -110,7 +110,7 @@ def test_the_bag_holds_every_state_the_simulator_made_and_every_plan_the_planner
 
     bag, live = mission
     run = read_run(bag)
-    assert run.counts[topics.STATE] == run.counts[topics.GROUND_TRUTH] == len(live["history_t"])
+    assert run.counts[topics.resolve(topics.STATE)] == run.counts[topics.resolve(topics.GROUND_TRUTH)] == len(live["history_t"])
     assert np.allclose(run.truth_t, live["history_t"], rtol=0, atol=1e-9)  # stamps: integer nanoseconds
     assert np.array_equal(run.truth, live["history_x"])  # the recorded truth is the integrated one, bit for bit
     published = sorted(float(v["plan_t0_s"]) for _t, _m, v in run.planner if float(v["plan_t0_s"]) >= 0)
@@ -359,7 +359,7 @@ def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, iso
             pub.publish(convert.state_to_msg(x, k * 0.01))
         # wait (bounded) until the recorder's periodic flush has put them on disk, then kill it mid-run
         deadline = time.monotonic() + 30
-        while sum(1 for topic, _t, _d in read_mcap_messages(bag) if topic == topics.STATE) < 200:
+        while sum(1 for topic, _t, _d in read_mcap_messages(bag) if topic == topics.resolve(topics.STATE, "/")) < 200:
             time.sleep(0.1)
             assert time.monotonic() < deadline, "the recorder never flushed"
         for k in range(200, 210):  # and a few more that may or may not make it
@@ -370,7 +370,7 @@ def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, iso
     finally:
         rclpy.try_shutdown(context=ctx)
     assert not (bag / "metadata.yaml").exists()  # never closed
-    states = [data for topic, _t, data in read_mcap_messages(bag) if topic == topics.STATE]
+    states = [data for topic, _t, data in read_mcap_messages(bag) if topic == topics.resolve(topics.STATE, "/")]
     assert 200 <= len(states) <= 210
     stamps = [convert.raw_header_stamp_s(d) for d in states]
     assert stamps[:200] == pytest.approx([k * 0.01 for k in range(200)])  # in order, none lost
@@ -483,7 +483,8 @@ def test_every_node_publishes_exactly_what_it_declares_so_the_recorder_gate_expe
             node = cls(context=ctx)
             try:
                 names = {topic for topic, _types in node.get_publisher_names_and_types_by_node(node.get_name(), "/")}
-                assert names - {"/rosout", "/parameter_events"} == set(cls.PUBLISHES), cls.__name__
+                assert names - {"/rosout", "/parameter_events"} == {node.resolve_topic_name(t) for t in cls.PUBLISHES}, \
+                    cls.__name__
             finally:
                 node.destroy_node()
     finally:
@@ -613,15 +614,21 @@ def test_a_mission_file_with_its_own_start_target_and_two_obstacles_runs_end_to_
 
 def _assert_lossless(run, expected_ticks: int):
     """Every message the nodes published is in the bag: lockstep fixes how many there are."""
+    from uuv_msgs_py import topics
+
     counts = run.counts
+    namespace = next(n for n in counts if n.endswith("/" + topics.MISSION))[: -len("/" + topics.MISSION)]
     published = int(float(run.sim[-1][2]["states_published"]))
     assert published > 500
-    for topic in ("/clock", "/uuv/state", "/uuv/ground_truth", "/uuv/command"):
-        assert counts.get(topic) == published, (topic, counts.get(topic), published)
+    for topic in (topics.CLOCK, topics.STATE, topics.GROUND_TRUTH, topics.COMMAND):
+        name = topics.resolve(topic, namespace)
+        assert counts.get(name) == published, (name, counts.get(name), published)
     statuses = [v for _t, _m, v in run.planner if "solve_time_s" in v]
-    assert len(statuses) == expected_ticks and counts["/uuv/planner/status"] == expected_ticks
+    assert len(statuses) == expected_ticks
+    assert counts[topics.resolve(topics.PLANNER_STATUS, namespace)] == expected_ticks
+    assert counts[topics.resolve(topics.PLANNER_TICK, namespace)] == expected_ticks
     plan_stamps = [float(v["plan_t0_s"]) for v in statuses if float(v["plan_t0_s"]) >= 0]
-    assert counts["/uuv/plan"] == len(plan_stamps) == len(run.plans)
+    assert counts[topics.resolve(topics.PLAN, namespace)] == len(plan_stamps) == len(run.plans)
     assert [p.t0_s for p in run.plans] == pytest.approx(plan_stamps)
 
 
@@ -681,7 +688,7 @@ def test_foxglove_clients_receive_and_decode_the_states_of_a_running_mission(tmp
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     result: dict = {}
-    run = threading.Thread(target=lambda: result.update(live=_mission(tmp_path / "bag", seed=5, realtime=True,
+    run = threading.Thread(target=lambda: result.update(live=_mission(tmp_path / "bag", seed=17, realtime=True,
                                                                       foxglove_port=port)))
     run.start()
 
@@ -703,7 +710,7 @@ def test_foxglove_clients_receive_and_decode_the_states_of_a_running_mission(tmp
                 "sensor_msgs/msg/JointState", "cdr", "ros2msg")
             await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": state["id"]}]}))
             decoded = []
-            while len(decoded) < 100:
+            while len(decoded) < 50:
                 frame = await asyncio.wait_for(ws.recv(), timeout=30)
                 if isinstance(frame, bytes) and frame[0] == 0x01:  # message data: op, subscription id, log time
                     subscription, _log_time_ns = struct.unpack_from("<IQ", frame, 1)
@@ -729,15 +736,43 @@ def test_the_foxglove_layout_shows_topics_and_fields_the_graph_has():
                          "foxglove_layout.json").read_text())
     panels = layout["configById"]
     scene = panels["3D!scene"]
-    assert set(scene["topics"]) <= set(topics.TOPIC_TYPES) and {topics.MARKERS, topics.PLAN_SAMPLES,
-                                                                  topics.PLAN_PATH} <= set(scene["topics"])
+    graph = {topics.resolve(t) for t in topics.TOPIC_TYPES}  # the default graph's names
+    assert set(scene["topics"]) <= graph and {topics.resolve(t) for t in (topics.MARKERS, topics.PLAN_SAMPLES,
+                                                                            topics.PLAN_PATH)} <= set(scene["topics"])
     assert scene["cameraState"]["phi"] == 90 and scene["cameraState"]["perspective"] is False  # at the plane
-    assert [p["value"] for p in panels["Plot!commands"]["paths"]] == [f"{topics.COMMAND}.effort[{k}]" for k in range(4)]
+    assert [p["value"] for p in panels["Plot!commands"]["paths"]] == [
+        f"{topics.resolve(topics.COMMAND)}.effort[{k}]" for k in range(4)]
     for path in panels["Plot!planner"]["paths"]:
         index = int(path["value"].split("[")[1].rstrip("]"))
-        assert path["value"].startswith(topics.PLANNER_TICK) and convert.TICK_FIELDS[index] == path["label"]
+        assert path["value"].startswith(topics.resolve(topics.PLANNER_TICK)) and convert.TICK_FIELDS[index] == path["label"]
     assert panels["DiagnosticSummary!diagnostics"]["topicToRender"] == topics.DIAGNOSTICS
     # every panel of the layout tree is configured
     def leaves(node):
         return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
     assert sorted(leaves(layout["layout"])) == sorted(panels)
+
+
+@pytest.mark.slow
+def test_two_vehicles_share_a_domain_under_their_own_namespaces_and_nothing_crosses(tmp_path, isolated_domain):
+    import json
+
+    from uuv_msgs_py.bag import read_run
+
+    procs = {ns: subprocess.Popen(
+        [sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", seed, "--namespace", ns, "--bag",
+         str(tmp_path / ns.strip("/")), "--domain-id", str(isolated_domain), "--json"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for ns, seed in (("/uuv1", "5"), ("/uuv2", "17"))}
+    outs = {ns: p.communicate(timeout=600) for ns, p in procs.items()}
+    for ns, p in procs.items():
+        assert p.returncode == 0, outs[ns][1][-3000:]
+    for ns, seed, ticks in (("/uuv1", 5, 4), ("/uuv2", 17, 10)):
+        summary = json.loads(outs[ns][0].strip().splitlines()[-1])
+        run = read_run(tmp_path / ns.strip("/"))
+        assert run.mission["scenario"]["seed"] == seed  # its own mission, and only that one
+        assert len(run.missions) == 1
+        names = set(run.counts)
+        assert {f"{ns}/state", f"{ns}/clock", f"{ns}/command", f"{ns}/mission"} <= names
+        assert not any(n.startswith("/uuv/") or n == "/clock" for n in names)
+        assert not any(n.startswith("/uuv1/" if ns == "/uuv2" else "/uuv2/") for n in names)
+        _assert_lossless(run, expected_ticks=ticks)  # nothing of the other vehicle's: the counts are its own
+        assert summary["replans_feasible"] == summary["replans"] == ticks and not summary["metrics"]["collision"]

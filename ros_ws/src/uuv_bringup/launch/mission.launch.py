@@ -20,11 +20,13 @@ NODES = (
     ("uuv_sim", "uuv_sim_node", "uuv_sim"),
 )
 PARAMS_FILE = ("config", "mission.yaml")
+NAMESPACE = "uuv"  # the graph's topics are /uuv/state, ...; /clock stays /clock
 
 
 def generate_launch_description():
     params = os.path.join(get_package_share_directory("uuv_bringup"), *PARAMS_FILE)
     return LaunchDescription([
-        Node(package=package, executable=executable, name=name, parameters=[params], output="screen")
+        Node(package=package, executable=executable, name=name, namespace=NAMESPACE, parameters=[params],
+             output="screen")
         for package, executable, name in NODES
     ])

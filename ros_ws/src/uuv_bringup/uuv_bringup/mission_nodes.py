@@ -48,10 +48,11 @@ def params_file() -> Path:
 
 
 def params_yaml(params: dict) -> str:
-    """``params`` (by node name) as a ROS 2 params file."""
+    """``params`` (by node name) as a ROS 2 params file, for that node in any namespace (``/**/name``)."""
     import yaml
 
-    return yaml.safe_dump({name: {"ros__parameters": values} for name, values in params.items()}, sort_keys=True)
+    return yaml.safe_dump({f"/**/{name}": {"ros__parameters": values} for name, values in params.items()},
+                          sort_keys=True)
 
 
 @dataclass
@@ -78,6 +79,7 @@ class MissionOptions:
     no_compile: bool = False
     recorder_process: bool = True  # record from a process of its own (its callbacks off this GIL)
     executor: str = "events"  # uuv_msgs_py.executors: events or single
+    namespace: str = topics.NAMESPACE  # the graph's namespace: its topics are <namespace>/state, ...
     foxglove_port: int = 0  # > 0: the recorder serves every topic to Foxglove on this WebSocket port
     goals: tuple = ()  # (t_s, (x, d)) goals an operator sends at these sim times (uuv_bringup.operator)
 
@@ -160,7 +162,8 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
     rclpy.init(context=context, args=["--ros-args"])
     # in one process nobody calls the parameter services; each is an entity
     # the executors walk on every wait
-    quiet = {"context": context, "start_parameter_services": False}
+    quiet = {"context": context, "start_parameter_services": False,
+             "cli_args": ["--ros-args", *topics.remaps(args.namespace)]}
     nodes = {}
     # one executor per role, each on its own thread: the 200 Hz sim-feedback
     # loop, the planner's intake (its solve has a worker thread), the recorder
@@ -172,6 +175,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         if args.recorder_process:
             recorder_params = params["uuv_recorder"]
             recorder_proc = subprocess.Popen([str(executable(*PROCESS_NODES["recorder"][:2])), "--ros-args",
+                                              *topics.remaps(args.namespace),
                                               "-p", f"bag:={recorder_params['bag']}", "-p", "use_sim_time:=true",
                                               "-p", f"expect_publishers:={recorder_params['expect_publishers']!r}",
                                               "-p", f"foxglove_port:={recorder_params['foxglove_port']}"],
@@ -185,7 +189,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
             nodes["feedback"] = MethodNode(**quiet, parameter_overrides=overrides("uuv_method"))
         nodes["sim"] = SimNode(**quiet, parameter_overrides=overrides("uuv_sim"))
         nodes["mission"] = MissionNode(**quiet, parameter_overrides=overrides("uuv_mission"))
-        operator = GoalSender(args.goals, context=context, start_parameter_services=False) if args.goals else None
+        operator = GoalSender(args.goals, **quiet) if args.goals else None
         executors["loop"].add_node(nodes["sim"])
         executors["loop"].add_node(nodes["feedback"])
         for role in ("planner", "recorder"):
@@ -269,10 +273,11 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
         commands["feedback"] = executable(*METHOD_NODE[:2])
     procs = {}
     wall0 = time.monotonic()
-    operator = _start_operator(args.goals, args.executor) if args.goals else None
+    operator = _start_operator(args.goals, args.executor, args.namespace) if args.goals else None
     try:
         for name, exe in commands.items():
-            procs[name] = subprocess.Popen([str(exe), "--ros-args", "--params-file", params_file],
+            procs[name] = subprocess.Popen([str(exe), "--ros-args", "--params-file", params_file,
+                                            *topics.remaps(args.namespace)],
                                            env={**os.environ, "UUV_EXECUTOR": args.executor})
         killed = False
         while procs["sim"].poll() is None:
@@ -302,7 +307,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
             "goals_sent_s": answers[0], "mission_answers": answers[1]}
 
 
-def _start_operator(goals, executor_kind: str):
+def _start_operator(goals, executor_kind: str, namespace: str):
     """A :class:`GoalSender` in a context and on a thread of its own (the launcher's process)."""
     import rclpy
     from rclpy.context import Context
@@ -313,7 +318,7 @@ def _start_operator(goals, executor_kind: str):
 
     context = Context()
     rclpy.init(context=context, args=["--ros-args"])
-    node = GoalSender(goals, context=context)
+    node = GoalSender(goals, context=context, cli_args=["--ros-args", *topics.remaps(namespace)])
     executor = make_executor(executor_kind, context)
     executor.add_node(node)
     return context, node, executor, spin_in_thread(executor, context, "operator")

@@ -57,10 +57,12 @@ class Recorder:
         self.counts = {t: 0 for t in self.topic_types}
         group = callback_group or MutuallyExclusiveCallbackGroup()
         store = typestore()
+        # the bag names each topic as the graph does (resolved in the node's namespace, remaps applied)
+        self.resolved = {topic: node.resolve_topic_name(topic) for topic in self.topic_types}
         for topic, msgtype in self.topic_types.items():
             qos = topics.qos_for(topic)
             self._connections[topic] = self._writer.add_connection(
-                topic, msgtype, typestore=store, offered_qos_profiles=[_to_rosbags_qos(qos)])
+                self.resolved[topic], msgtype, typestore=store, offered_qos_profiles=[_to_rosbags_qos(qos)])
             self._subscriptions[topic] = topics.subscription(node, _msg_class(msgtype), topic, self._callback(topic),
                                                              group, raw=True)
         self._closed = False
@@ -83,7 +85,7 @@ class Recorder:
                 if metadata_key is not None:
                     self._keep_in_metadata(metadata_key, data)
             if self.live_view is not None:
-                self.live_view.forward(topic, data, t_ns)
+                self.live_view.forward(self.resolved[topic], data, t_ns)
 
         return write
 
@@ -174,6 +176,14 @@ class Run:
         return self.missions[-1] if self.missions else {}
 
 
+def bag_names(names) -> dict[str, str]:
+    """The bag's topic names -> the graph's (relative) ones: the namespace is the mission topic's."""
+    names = list(names)
+    missions = [n for n in names if n.endswith("/" + topics.MISSION)]
+    namespace = missions[0][: -len("/" + topics.MISSION)] if missions else topics.NAMESPACE
+    return {topics.resolve(t, namespace): t for t in topics.TOPIC_TYPES if topics.resolve(t, namespace) in names}
+
+
 def read_run(path: str | Path) -> Run:
     """Read a closed bag (metadata.yaml present) with rosbags into a :class:`Run`.
 
@@ -192,25 +202,29 @@ def read_run(path: str | Path) -> Run:
     counts = {}
     raw_states = []
     with AnyReader([Path(path)], default_typestore=store) as reader:
+        names = bag_names(conn.topic for conn in reader.connections)
         for conn, _t, raw in reader.messages():
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            topic = names.get(conn.topic)
+            if topic is None:
+                continue
             msg = reader.deserialize(raw, conn.msgtype)
-            if conn.topic in (topics.STATE, topics.GROUND_TRUTH):
-                key = "state" if conn.topic == topics.STATE else "truth"
+            if topic in (topics.STATE, topics.GROUND_TRUTH):
+                key = "state" if topic == topics.STATE else "truth"
                 out[key].append(convert.msg_to_state(msg))
                 if key == "state":
                     raw_states.append(bytes(raw))
-            elif conn.topic == topics.COMMAND:
+            elif topic == topics.COMMAND:
                 out["command"].append(convert.msg_to_command(msg))
-            elif conn.topic == topics.PLAN:
+            elif topic == topics.PLAN:
                 out["plans"].append(convert.msg_to_plan(msg))
-            elif conn.topic in diagnostics:
+            elif topic in diagnostics:
                 t = convert.from_stamp(msg.header.stamp)
-                out[diagnostics[conn.topic]] += [(t, message, values)
-                                                 for _name, _level, message, values in convert.msg_to_diagnostics(msg)]
-            elif conn.topic == topics.MISSION:
+                out[diagnostics[topic]] += [(t, message, values)
+                                         for _name, _level, message, values in convert.msg_to_diagnostics(msg)]
+            elif topic == topics.MISSION:
                 missions.append(convert.msg_to_json(msg, "mission"))
-            elif conn.topic == topics.WORLD:
+            elif topic == topics.WORLD:
                 world = convert.msg_to_json(msg, "world")
 
     def stack(rows, n):

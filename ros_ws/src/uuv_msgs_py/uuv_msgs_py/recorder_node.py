@@ -56,7 +56,8 @@ class RecorderNode(Node):
         if port:
             from .live_view import LiveView
 
-            self.live_view = LiveView(topics.TOPIC_TYPES, port)
+            # channels named as the graph names its topics (namespace and remaps applied), like the bag
+            self.live_view = LiveView({self.resolve_topic_name(t): ty for t, ty in topics.TOPIC_TYPES.items()}, port)
             self.get_logger().info(f"live view: Foxglove, open ws://127.0.0.1:{self.live_view.port}")
         self.recorder = Recorder(self, path, flush_period_s=flush, live_view=self.live_view)
         self.ready = False

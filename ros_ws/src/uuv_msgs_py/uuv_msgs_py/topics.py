@@ -1,29 +1,38 @@
-"""Topic names, message types and QoS of the graph (SPEC §5). The one place they are defined."""
+"""Topic names, message types and QoS of the graph (SPEC §5). The one place they are defined.
+
+Names are relative: a graph's nodes share a namespace (``NAMESPACE`` by
+default, so the topics are ``/uuv/state``, ``/uuv/command``, ...), and two
+vehicles run side by side in one ROS domain under ``/uuv1`` and ``/uuv2``.
+``/clock`` and ``/diagnostics`` are absolute, as ROS tools expect; a graph in
+another namespace remaps ``/clock`` to ``<namespace>/clock`` (:func:`remaps`),
+so two simulators' clocks never mix.
+"""
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+NAMESPACE = "/uuv"  # the default namespace of a graph
 CLOCK = "/clock"
-STATE = "/uuv/state"  # measured state (sensing noise), sensor_msgs/JointState, effort = f
-GROUND_TRUTH = "/uuv/ground_truth"  # the simulator's true state, for scoring
-COMMAND = "/uuv/command"  # sensor_msgs/JointState, effort = u; stamp = the state it answers
-PLAN = "/uuv/plan"  # trajectory_msgs/JointTrajectory: positions/velocities = nominal, effort = feedforward
-PLAN_PATH = "/uuv/plan/path"  # nav_msgs/Path of the nominal UUV path (frame "world", z up = -depth)
-PLAN_SAMPLES = "/uuv/plan/samples"  # visualization_msgs/MarkerArray: the plan's sampled closed-loop paths (the tube)
-PLANNER_STATUS = "/uuv/planner/status"  # diagnostic_msgs/DiagnosticArray, one per replan tick
+STATE = "state"  # measured state (sensing noise), sensor_msgs/JointState, effort = f
+GROUND_TRUTH = "ground_truth"  # the simulator's true state, for scoring
+COMMAND = "command"  # sensor_msgs/JointState, effort = u; stamp = the state it answers
+PLAN = "plan"  # trajectory_msgs/JointTrajectory: positions/velocities = nominal, effort = feedforward
+PLAN_PATH = "plan/path"  # nav_msgs/Path of the nominal UUV path (frame "world", z up = -depth)
+PLAN_SAMPLES = "plan/samples"  # visualization_msgs/MarkerArray: the plan's sampled closed-loop paths (the tube)
+PLANNER_STATUS = "planner/status"  # diagnostic_msgs/DiagnosticArray, one per replan tick
 # std_msgs/Float64MultiArray, one per replan tick: the lockstep handshake, typed (convert.TICK_FIELDS)
-PLANNER_TICK = "/uuv/planner/tick"
-FEEDBACK_STATUS = "/uuv/feedback/status"
-SIM_STATUS = "/uuv/sim/status"  # slack events, hull stops, sim time
-OBSTACLE_ESTIMATE = "/uuv/obstacles/estimate"  # visualization_msgs/MarkerArray (contract in convert.py)
-MARKERS = "/uuv/markers"  # vessel, UUV, tether, true obstacle for Foxglove
-MISSION = "/uuv/mission"  # std_msgs/String (latched), JSON of uuv_sim.mission.Mission: what every node builds from
-MISSION_STATUS = "/uuv/mission/status"  # diagnostic_msgs/DiagnosticArray: goals accepted or refused, and why
-GOAL = "/uuv/goal"  # geometry_msgs/PointStamped, frame "world" (z up = -depth): go there next
-WORLD = "/uuv/sim/world"  # std_msgs/String (latched), JSON: the simulator's truth (true model, obstacles) for scoring
+PLANNER_TICK = "planner/tick"
+FEEDBACK_STATUS = "feedback/status"
+SIM_STATUS = "sim/status"  # slack events, hull stops, sim time
+OBSTACLE_ESTIMATE = "obstacles/estimate"  # visualization_msgs/MarkerArray (contract in convert.py)
+MARKERS = "markers"  # vessel, UUV, tether, true obstacle for Foxglove
+MISSION = "mission"  # std_msgs/String (latched), JSON of uuv_sim.mission.Mission: what every node builds from
+MISSION_STATUS = "mission/status"  # diagnostic_msgs/DiagnosticArray: goals accepted or refused, and why
+GOAL = "goal"  # geometry_msgs/PointStamped, frame "world" (z up = -depth): go there next
+WORLD = "sim/world"  # std_msgs/String (latched), JSON: the simulator's truth (true model, obstacles) for scoring
 # diagnostic_msgs/DiagnosticArray (latched): "ready" once the recorder has matched every
 # publisher it was told to expect; the simulator's start gate waits for it
-RECORDER_STATUS = "/uuv/recorder/status"
+RECORDER_STATUS = "recorder/status"
 # every node's status also goes here, as ROS tools expect (rqt's monitor, Foxglove's diagnostics panel);
 # not recorded: the bag has each node's own status topic
 DIAGNOSTICS = "/diagnostics"
@@ -92,17 +101,37 @@ TOPIC_QOS = {
 
 
 class StatusPublisher:
-    """A node's ``DiagnosticArray`` status: on its own topic (recorded) and on ``/diagnostics``."""
+    """A node's ``DiagnosticArray`` status: on its own topic (recorded) and on ``/diagnostics``,
+    with the node's fully qualified name as ``hardware_id`` (two vehicles' nodes stay apart)."""
 
     def __init__(self, node, topic: str):
         from diagnostic_msgs.msg import DiagnosticArray
 
         self._own = publisher(node, DiagnosticArray, topic)
         self._all = publisher(node, DiagnosticArray, DIAGNOSTICS)
+        self.hardware_id = node.get_fully_qualified_name()
 
     def publish(self, msg) -> None:
+        for status in msg.status:
+            status.hardware_id = self.hardware_id
         self._own.publish(msg)
         self._all.publish(msg)
+
+
+def resolve(topic: str, namespace: str = NAMESPACE) -> str:
+    """The absolute name of ``topic`` in a graph under ``namespace`` (``/clock`` is remapped off the default)."""
+    namespace = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    if topic == CLOCK:
+        return CLOCK if namespace in ("", NAMESPACE) else f"{namespace}/clock"
+    return topic if topic.startswith("/") else f"{namespace}/{topic}"
+
+
+def remaps(namespace: str = NAMESPACE) -> list[str]:
+    """ROS arguments that put a node into the graph under ``namespace`` (after ``--ros-args``)."""
+    args = ["-r", f"__ns:={'/' + namespace.strip('/')}"]
+    if resolve(CLOCK, namespace) != CLOCK:
+        args += ["-r", f"{CLOCK}:={resolve(CLOCK, namespace)}"]
+    return args
 
 
 def qos_for(topic: str) -> QoSProfile:
