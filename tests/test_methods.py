@@ -41,17 +41,16 @@ def _feedback_node_on(mission):
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
-    from uuv_msgs_py import topics
+    from uuv_msgs_py import convert, topics
 
     from uuv_feedback.feedback_node import FeedbackNode
-    from uuv_sim.mission_topic import mission_to_msg
 
     ctx = Context()
     rclpy.init(context=ctx, args=["--ros-args"])
     try:
         node = FeedbackNode(context=ctx)
         owner = rclpy.create_node("owner", context=ctx)
-        topics.publisher(owner, String, topics.MISSION).publish(mission_to_msg(mission))
+        topics.publisher(owner, String, topics.MISSION).publish(convert.json_msg(mission.to_dict()))
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         deadline = time.monotonic() + 10

@@ -224,9 +224,8 @@ def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
         from std_msgs.msg import String
 
         from uuv_bringup import missions
-        from uuv_sim.mission_topic import mission_to_msg
 
-        topics.publisher(probe, String, topics.MISSION).publish(mission_to_msg(missions.seeded(17)))
+        topics.publisher(probe, String, topics.MISSION).publish(convert.json_msg(missions.seeded(17).to_dict()))
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(fb)
         ex.add_node(probe)

@@ -30,7 +30,6 @@ from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
 from uuv_msgs_py.runner import run_node
 
-from uuv_sim import mission_topic
 from uuv_sim.mission import Mission, goal_problem
 from uuv_sim.model import output_map
 
@@ -82,7 +81,7 @@ class MissionNode(Node):
         self._publish("ok", f"leg {self.mission.leg}: {self.mission.name or 'mission'}", 0.0)
 
     def _publish(self, level: str, message: str, t_s: float) -> None:
-        self._pub_mission.publish(mission_topic.mission_to_msg(self.mission))
+        self._pub_mission.publish(convert.json_msg(self.mission.to_dict()))
         self._status(level, message, t_s)
 
     def _status(self, level: str, message: str, t_s: float) -> None:

@@ -81,7 +81,7 @@ class MissionOptions:
     executor: str = "events"  # uuv_msgs_py.executors: events or single
     namespace: str = topics.NAMESPACE  # the graph's namespace: its topics are <namespace>/state, ...
     foxglove_port: int = 0  # > 0: the recorder serves every topic to Foxglove on this WebSocket port
-    goals: tuple = ()  # (t_s, (x, d)) goals an operator sends at these sim times (uuv_bringup.operator)
+    goals: tuple = ()  # (t_s, (x, d)) goals an operator sends at these sim times (uuv_bringup.operator_node)
 
 
 def mission_of(args: MissionOptions):
@@ -153,7 +153,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
     from uuv_sim.sim_node import SimNode
 
     from .mission_node import MissionNode
-    from .operator import GoalSender
+    from .operator_node import GoalSender
 
     def overrides(name):
         return [rclpy.Parameter(k, value=v) for k, v in params[name].items()]
@@ -314,7 +314,7 @@ def _start_operator(goals, executor_kind: str, namespace: str):
 
     from uuv_msgs_py.executors import make_executor, spin_in_thread
 
-    from .operator import GoalSender
+    from .operator_node import GoalSender
 
     context = Context()
     rclpy.init(context=context, args=["--ros-args"])

@@ -29,10 +29,9 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import answer_state, run_node
+from uuv_msgs_py.runner import answer_state, run_node, subscribe_json
 
-from uuv_sim import mission_topic
-from uuv_sim.mission import Mission
+from uuv_sim.mission import Mission, mission_from_dict
 
 from .law import FeedbackLaw
 from .tracker import HOLD_BAD_STATE, PlanTracker, TrackerConfig
@@ -68,7 +67,7 @@ class FeedbackNode(Node):
         self._group = group = MutuallyExclusiveCallbackGroup()
         self._pub_cmd = topics.publisher(self, JointState, topics.COMMAND)
         self.status = self._pub_status = topics.StatusPublisher(self, topics.FEEDBACK_STATUS)
-        mission_topic.subscribe(self, self._on_mission, group)
+        subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, group)
         topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group)
         topics.subscription(self, Float64MultiArray, topics.PLANNER_TICK, self._on_planner_tick, group)
         topics.wall_timer(self, 0.05, self._watchdog, group)

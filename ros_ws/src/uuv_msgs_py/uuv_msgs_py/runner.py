@@ -107,6 +107,28 @@ def wants_help(argv) -> bool:
     return "-h" in own or "--help" in own
 
 
+def subscribe_json(node, topic: str, decode: Callable, on_value: Callable, callback_group=None):
+    """Subscribe to a JSON document on ``topic`` (a ``std_msgs/String``): ``on_value(decode(document))``.
+
+    A message that is not JSON, or that ``decode`` refuses (a ``ValueError``),
+    is logged with its reason and skipped: the node keeps what it has. The
+    mission (``decode = uuv_sim.mission.mission_from_dict``) travels this way.
+    """
+    from std_msgs.msg import String
+
+    from . import topics
+
+    def callback(msg: String) -> None:
+        try:
+            value = decode(convert.msg_to_json(msg, topic))
+        except ValueError as exc:  # MessageError is one
+            node.get_logger().error(f"ignored a message on {topic}: {exc}")
+            return
+        on_value(value)
+
+    return topics.subscription(node, String, topic, callback, callback_group)
+
+
 def answer_state(node, msg, command: Callable, publisher) -> str:
     """Answer one ``/uuv/state`` message with one ``/uuv/command`` of the same stamp; returns the mode.
 

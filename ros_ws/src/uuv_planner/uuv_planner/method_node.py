@@ -20,11 +20,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from uuv_msgs_py import topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import answer_state, run_node
+from uuv_msgs_py.runner import answer_state, run_node, subscribe_json
 
 from uuv_feedback.tracker import HOLD_BAD_STATE
-from uuv_sim import mission_topic
-from uuv_sim.mission import Mission
+from uuv_sim.mission import Mission, mission_from_dict
 
 from . import methods
 
@@ -61,7 +60,7 @@ class MethodNode(Node):
         # it stands in the feedback's place: its mode changes go where the feedback's do
         self.status = topics.StatusPublisher(self, topics.FEEDBACK_STATUS)
         self.mode: str | None = None
-        mission_topic.subscribe(self, self._on_mission)
+        subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission)
 
     def _on_mission(self, mission: Mission) -> None:
         method = methods.get(mission.method) if mission.method in methods.REGISTRY else None

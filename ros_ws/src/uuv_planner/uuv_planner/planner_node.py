@@ -37,12 +37,11 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import run_node
+from uuv_msgs_py.runner import run_node, subscribe_json
 from uuv_msgs_py.types import ObstacleEstimate, TickAnswer
 from visualization_msgs.msg import MarkerArray
 
-from uuv_sim import mission_topic
-from uuv_sim.mission import Mission
+from uuv_sim.mission import Mission, mission_from_dict
 from uuv_sim.model import output_map
 from uuv_sim.uncertainty import ObstacleUncertainty
 
@@ -103,7 +102,7 @@ class PlannerNode(Node):
         self._pub_samples = topics.publisher(self, MarkerArray, topics.PLAN_SAMPLES)
         self._pub_status = topics.StatusPublisher(self, topics.PLANNER_STATUS)
         self._pub_tick = topics.publisher(self, Float64MultiArray, topics.PLANNER_TICK)
-        mission_topic.subscribe(self, self._on_mission, intake)
+        subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, intake)
         topics.subscription(self, MarkerArray, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
         topics.wall_timer(self, 0.05, self._launch, intake)
         self._lock = threading.Lock()

@@ -29,15 +29,14 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import run_node
+from uuv_msgs_py.runner import run_node, subscribe_json
 from uuv_msgs_py.types import ObstacleEstimate
 
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from . import mission_topic
-from .mission import Mission
+from .mission import Mission, mission_from_dict
 from .model import output_map
 from .simulation import SimConfig, Simulation
 
@@ -93,7 +92,7 @@ class SimNode(Node):
         self._pub_estimate = topics.publisher(self, MarkerArray, topics.OBSTACLE_ESTIMATE)
         self._pub_world = topics.publisher(self, String, topics.WORLD)
         self._group = MutuallyExclusiveCallbackGroup()
-        mission_topic.subscribe(self, self._on_mission, self._group)
+        subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, self._group)
         topics.subscription(self, JointState, topics.COMMAND, self._on_command, self._group)
         self._recorder_ready = not self.node_cfg.wait_for_recorder_bag
         topics.subscription(self, DiagnosticArray, topics.RECORDER_STATUS, self._on_recorder_status, self._group)
