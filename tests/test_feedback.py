@@ -161,21 +161,13 @@ def test_tracking_commands_are_the_law_on_the_plan_at_the_state_time():
         assert mode == TRACK and np.array_equal(u, law(u_ff, x_nom, x))
 
 
-def test_tick_answers_round_trip_through_one_codec_and_bad_ones_are_refused():
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+def test_tick_answer_times_must_be_finite_and_not_negative():
     from uuv_msgs_py.types import TickAnswer
 
-    for answer in (TickAnswer(2.0, 3.0, 2.0), TickAnswer(9.0, None, None), TickAnswer(0.0, 1.0, None)):
-        msg = convert.diagnostics_msg("uuv_planner", "ok", "", {**convert.tick_answer_values(answer), "status": "x"},
-                                      answer.tick_s)
-        assert convert.msg_to_tick_answers(msg) == [answer]
-    assert convert.msg_to_tick_answers(convert.diagnostics_msg("uuv_sim", "ok", "", {"slack_onsets": 0}, 0.0)) == []
-    for bad in ({"tick_s": "abc"}, {"tick_s": "nan"}, {"tick_s": "1.0", "plan_t0_s": "inf"}, {"tick_s": "-3"}):
-        msg = DiagnosticArray(status=[DiagnosticStatus(values=[KeyValue(key=k, value=v) for k, v in bad.items()])])
-        with pytest.raises(convert.MessageError, match="bad tick answer"):
-            convert.msg_to_tick_answers(msg)
     with pytest.raises(ValueError, match="TickAnswer.next_tick_s"):
         TickAnswer(1.0, -2.0)
+    assert convert.tick_answer_values(TickAnswer(9.0, None, None)) == {"tick_s": 9.0, "next_tick_s": -1.0,
+                                                                      "plan_t0_s": -1.0}
 
 
 def test_the_obstacle_estimate_travels_in_typed_marker_fields_exactly():

@@ -224,30 +224,17 @@ def msg_to_diagnostics(msg: DiagnosticArray) -> list[tuple[str, int, str, dict]]
 
 
 # -- the planner's lockstep answers ------------------------------------------------------
-_NONE_TIME = -1.0  # on the wire, "no such tick / no plan" (DiagnosticArray values are strings)
+_NONE_TIME = -1.0  # in the human-readable status, "no such tick / no plan" (DiagnosticArray values are strings)
 
 
 def tick_answer_values(answer: TickAnswer) -> dict:
-    """The answer as the key-values of the planner's status (decoded by :func:`msg_to_tick_answers`)."""
+    """The answer as key-values of the planner's human-readable status (and the bag's); the lockstep
+    handshake itself is the typed :func:`tick_msg` on ``/uuv/planner/tick``."""
     def wire(v):
         return _NONE_TIME if v is None else float(v)
 
     return {"tick_s": float(answer.tick_s), "next_tick_s": wire(answer.next_tick_s), "plan_t0_s": wire(answer.plan_t0_s)}
 
-
-def msg_to_tick_answers(msg: DiagnosticArray) -> list[TickAnswer]:
-    """Every tick answer in a status message (statuses without ``tick_s`` are not answers)."""
-    answers = []
-    for _name, _level, _message, values in msg_to_diagnostics(msg):
-        if "tick_s" not in values:
-            continue
-        try:
-            times = [float(values.get(key, _NONE_TIME)) for key in ("tick_s", "next_tick_s", "plan_t0_s")]
-            tick, nxt, plan = (None if v == _NONE_TIME else v for v in times)
-            answers.append(TickAnswer(tick, nxt, plan))
-        except (TypeError, ValueError) as exc:
-            raise MessageError(f"planner status: bad tick answer {values!r}: {exc}") from exc
-    return answers
 
 
 # The typed form of a tick's answer, on /uuv/planner/tick: a std_msgs/Float64MultiArray whose one
