@@ -271,8 +271,14 @@ def saturate(v, lo: float, hi: float, softness: float, ops: Ops):
     ``width = softness * (hi - lo) / 2``: exactly the identity more than
     ``width`` inside the bounds (the gravity trim passes unchanged), exactly
     the bound more than ``width`` beyond, monotone and C² in between.
+
+    ``v`` is first clipped to ``[lo - width, hi + width]``, where the formula
+    already gives the bound, so that no large argument can cancel
+    catastrophically (unclipped, ``v = 1e20`` gave -16384): the result is the
+    same for any moderate ``v`` and exact for every finite one.
     """
     width = softness * 0.5 * (hi - lo)
+    v = ops.minimum(ops.maximum(v, lo - width), hi + width)
     return v - smooth_ramp(v - hi, width, ops) + smooth_ramp(lo - v, width, ops)
 
 

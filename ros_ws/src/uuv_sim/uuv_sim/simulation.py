@@ -97,7 +97,9 @@ class Simulation:
         return estimate, self.prior.scaled(f)
 
     def advance(self, u: np.ndarray, duration_s: float) -> PlantEvents:
-        ev = self.plant.advance(np.asarray(u, dtype=float), duration_s)
+        """Hold ``u`` [N] for ``duration_s``; the actuators deliver at most their bounds, whatever is asked."""
+        u = np.clip(np.asarray(u, dtype=float), self.params.u_min, self.params.u_max)
+        ev = self.plant.advance(u, duration_s)
         self.events += [int(ev.slack_onsets.sum()), int(ev.retensions.sum()), int(ev.end_stops.sum())]
         self.t_s = round(self.t_s + duration_s, 9)
         return ev

@@ -1,0 +1,136 @@
+"""Fuzzing the edges: every decoder meets random and adversarial payloads, the plant meets any finite command.
+
+Each payload must become a typed object or a ``MessageError`` (``ValueError``
+for the mission's dictionary form); nothing else may escape. The plant must
+stay finite under any finite command, however large.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from uuv_msgs_py import convert
+from uuv_msgs_py.layout import JOINT_NAMES
+
+EXAMPLES = 10_000  # payloads per decoder: 2000 generated ones, each also sent in the 4 adversarial variants below
+FUZZ = settings(max_examples=EXAMPLES // 5, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True,
+                database=None)
+
+# floats a sender can put in a float64 field: ordinary, huge, tiny, NaN and the infinities
+any_float = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, 1e300, -1e300, 5e-324]),
+                      st.floats(-10.0, 10.0))
+float_lists = st.lists(any_float, max_size=14)
+names = st.one_of(st.just(list(JOINT_NAMES)), st.lists(st.sampled_from([*JOINT_NAMES, "", "x", "θ"]), max_size=6),
+                  st.lists(st.text(max_size=8), max_size=6))
+seconds = st.integers(-(2**31), 2**31 - 1)
+nanoseconds = st.integers(0, 2**32 - 1)
+
+
+def _decodes_or_refuses(decode, msg):
+    try:
+        decode(msg)
+    except convert.MessageError:
+        pass  # a clear refusal is the other allowed outcome
+
+
+def variants(values: list) -> list[list]:
+    """A generated float list and 4 adversarial variants: huge, poisoned, truncated, giant."""
+    return [values, [v * 1e300 for v in values], [math.nan, *values[1:]], values[:-1], (values or [1.0]) * 1000]
+
+
+def _stamp(msg, sec, nsec):
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+
+
+@pytest.mark.slow
+@FUZZ
+@given(names, float_lists, float_lists, float_lists, seconds, nanoseconds)
+def test_any_joint_state_is_a_state_and_a_command_or_a_message_error(name, pos, vel, eff, sec, nsec):
+    from sensor_msgs.msg import JointState
+
+    for p, v, e in zip(variants(pos), variants(vel), variants(eff)):
+        msg = JointState(name=name, position=p, velocity=v, effort=e)
+        _stamp(msg, sec, nsec)
+        _decodes_or_refuses(convert.msg_to_state, msg)
+        _decodes_or_refuses(convert.msg_to_command, msg)
+
+
+@pytest.mark.slow
+@FUZZ
+@given(st.lists(st.tuples(st.sampled_from(["estimate", "estimate_uncertainty", "estimate_bound", "other", ""]),
+                          st.integers(-3, 3), any_float, any_float, any_float, any_float, st.integers(0, 10)),
+                max_size=8), seconds)
+def test_any_marker_array_is_an_obstacle_estimate_or_a_message_error(markers, sec):
+    from builtin_interfaces.msg import Duration
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    for scale in (1.0, 1e300, math.nan, -1.0, 1e-300):
+        msg = MarkerArray()
+        for ns, mid, x, z, sx, sy, life in markers:
+            m = Marker(ns=ns, id=mid, lifetime=Duration(sec=life))
+            m.pose.position.x, m.pose.position.z = x * scale, z
+            m.scale.x, m.scale.y = sx * scale, sy
+            m.header.stamp.sec = sec
+            msg.markers.append(m)
+        _decodes_or_refuses(convert.msg_to_obstacle_estimate, msg)
+
+
+@pytest.mark.slow
+@FUZZ
+@given(st.lists(st.tuples(st.text(max_size=120), st.integers(0, 20), st.integers(0, 20)), max_size=3), float_lists)
+def test_any_float_array_is_a_tick_answer_or_a_message_error(dims, data):
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    for values in variants(data):
+        msg = Float64MultiArray(data=values)
+        msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride) for label, size, stride in dims]
+        if dims and len(values) == len(convert.TICK_FIELDS):  # the right shape, so the values get tried
+            msg.layout.dim[0].label = convert.TICK_LABEL
+        _decodes_or_refuses(convert.msg_to_tick, msg)
+
+
+@pytest.mark.slow
+@FUZZ
+@given(st.sampled_from(["world", "", "base_link", "world\x00"]), any_float, any_float, any_float)
+def test_any_point_is_a_goal_or_a_message_error(frame, x, y, z):
+    from geometry_msgs.msg import PointStamped
+
+    for scale in (1.0, 1e300, math.nan, -1.0, 0.0):
+        msg = PointStamped()
+        msg.header.frame_id = frame
+        msg.point.x, msg.point.y, msg.point.z = x * scale, y, z * scale
+        _decodes_or_refuses(convert.msg_to_goal, msg)
+
+
+def test_sat_is_exact_for_any_finite_input():
+    from uuv_sim.model import ModelParams, sat
+
+    P = ModelParams()
+    rng = np.random.default_rng(0)
+    magnitudes = 10.0 ** rng.uniform(-3, 300, size=(EXAMPLES, 4))
+    v = magnitudes * rng.choice([-1.0, 1.0], size=(EXAMPLES, 4))
+    out = sat(v, P)
+    assert np.all(out >= P.u_min) and np.all(out <= P.u_max)
+    width = P.sat_softness * 0.5 * (P.u_max - P.u_min)
+    beyond = np.abs(v) > P.u_max + width
+    assert np.array_equal(out[beyond], np.sign(v[beyond]) * np.broadcast_to(P.u_max, v.shape)[beyond])
+    inside = np.abs(v) < P.u_max - width
+    assert np.array_equal(out[inside], v[inside])
+    order = np.argsort(v[:, 2])
+    assert np.all(np.diff(out[order, 2]) >= 0.0)  # monotone
+
+
+def test_the_plant_stays_finite_under_random_commands_of_any_magnitude():
+    from uuv_sim.mission import FeedbackGains, seeded_mission
+    from uuv_sim.simulation import SimConfig, Simulation
+
+    sim = Simulation(seeded_mission(17, "ra-saa-fb", FeedbackGains()), SimConfig(plant_seed=3))
+    rng = np.random.default_rng(1)
+    for _ in range(EXAMPLES):
+        u = rng.choice([-1.0, 1.0], size=4) * 10.0 ** rng.uniform(-2, 300, size=4)
+        sim.advance(u, sim.config.state_period_s)
+    assert np.all(np.isfinite(sim.true_state())) and np.all(np.isfinite(sim.measured_state()))
+    assert np.all(np.abs(sim.true_state()[8:]) <= 6000.0 + 1e-9)  # the force states stay within the bounds

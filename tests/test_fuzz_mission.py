@@ -1,0 +1,94 @@
+"""Fuzzing the edges (the two costliest decoders, in a file of their own so the two test workers share the load).
+
+Each payload must become a typed object or a ``MessageError`` (``ValueError``
+for the mission's dictionary form); nothing else may escape. The plant must
+stay finite under any finite command, however large.
+"""
+import json
+import math
+
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from uuv_msgs_py import convert
+from uuv_msgs_py.layout import JOINT_NAMES
+
+EXAMPLES = 10_000  # payloads per decoder: 2000 generated ones, each also sent in the 4 adversarial variants below
+FUZZ = settings(max_examples=EXAMPLES // 5, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True,
+                database=None)
+
+# floats a sender can put in a float64 field: ordinary, huge, tiny, NaN and the infinities
+any_float = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, 1e300, -1e300, 5e-324]),
+                      st.floats(-10.0, 10.0))
+float_lists = st.lists(any_float, max_size=14)
+names = st.one_of(st.just(list(JOINT_NAMES)), st.lists(st.sampled_from([*JOINT_NAMES, "", "x", "θ"]), max_size=6),
+                  st.lists(st.text(max_size=8), max_size=6))
+seconds = st.integers(-(2**31), 2**31 - 1)
+nanoseconds = st.integers(0, 2**32 - 1)
+
+
+def _decodes_or_refuses(decode, msg):
+    try:
+        decode(msg)
+    except convert.MessageError:
+        pass  # a clear refusal is the other allowed outcome
+
+
+def variants(values: list) -> list[list]:
+    """A generated float list and 4 adversarial variants: huge, poisoned, truncated, giant."""
+    return [values, [v * 1e300 for v in values], [math.nan, *values[1:]], values[:-1], (values or [1.0]) * 1000]
+
+
+def _stamp(msg, sec, nsec):
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+
+
+@pytest.mark.slow
+@FUZZ
+@given(names, st.lists(st.tuples(float_lists, float_lists, float_lists, st.integers(-5, 2**31 - 1),
+                                 st.integers(0, 10**9 - 1)), max_size=6), seconds)
+def test_any_joint_trajectory_is_a_plan_or_a_message_error(name, points, sec):
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    for k in range(5):
+        msg = JointTrajectory(joint_names=name)
+        msg.header.stamp.sec = sec
+        msg.points = [JointTrajectoryPoint(positions=variants(p)[k], velocities=v, effort=variants(e)[k],
+                                           time_from_start=Duration(sec=s, nanosec=n)) for p, v, e, s, n in points]
+        _decodes_or_refuses(convert.msg_to_plan, msg)
+
+
+json_values = st.recursive(
+    st.one_of(st.none(), st.booleans(), st.integers(-10**30, 10**30), any_float, st.text(max_size=10)),
+    lambda children: st.one_of(st.lists(children, max_size=5), st.dictionaries(st.text(max_size=12), children,
+                                                                               max_size=6)),
+    max_leaves=8)
+mission_keys = st.sampled_from(["scenario", "method", "gains", "eps", "model", "noise", "obstacle_uncertainty",
+                                "terminal", "leg", "start_s", "name", "seed", "start_y", "target_y", "obstacles",
+                                "t_f_s", "kp", "kd", "m", "delta_m2"])
+missionish = st.recursive(json_values, lambda children: st.dictionaries(mission_keys, children, max_size=6),
+                          max_leaves=12)
+
+
+@pytest.mark.slow
+@FUZZ
+@given(st.one_of(missionish, st.text(max_size=60)))
+def test_any_string_is_a_mission_or_a_clear_refusal(value):
+    from std_msgs.msg import String
+
+    from uuv_sim.mission import Mission, mission_from_dict
+
+    try:
+        text = value if isinstance(value, str) else json.dumps(value)
+    except (ValueError, TypeError):
+        assume(False)
+    # the document, and four spoilt versions of it: cut short, doubled, NaN-laden, wrapped in a list
+    for payload in (text, text[: len(text) // 2], text + text, text.replace("0", "NaN", 1), f"[{text}]"):
+        try:
+            mission = mission_from_dict(convert.msg_to_json(String(data=payload), "mission"))
+        except ValueError:
+            continue
+        assert isinstance(mission, Mission)
+        assert all(math.isfinite(v) for v in (*mission.scenario.start_y, *mission.scenario.target_y))
