@@ -37,6 +37,8 @@ def main(argv=None) -> int:
     print(f"replans            {scores['replans_feasible']} feasible of {scores['replans']}, "
           f"solve median {scores['solve_time_median_s']:.3f} s, max {scores['solve_time_max_s']:.3f} s")
     print(f"commands by mode   {scores['command_modes']}")
+    if scores["rejected_messages"] or scores["read_from"] != "rosbags":
+        print(f"read from          {scores['read_from']}; skipped messages {scores['rejected_messages']}")
     if args.json:
         print(json.dumps(scores))
     return 0

@@ -369,6 +369,10 @@ def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, iso
     finally:
         rclpy.try_shutdown(context=ctx)
     assert not (bag / "metadata.yaml").exists()  # never closed
+    from uuv_msgs_py.bag import read_run
+
+    recovered = read_run(bag)  # the reader falls back to what the MCAP chunks hold
+    assert recovered.source.startswith("mcap") and 200 <= len(recovered.states) <= 210
     states = [data for topic, _t, data in read_mcap_messages(bag) if topic == topics.resolve(topics.STATE, "/")]
     assert 200 <= len(states) <= 210
     stamps = [convert.raw_header_stamp_s(d) for d in states]
@@ -775,3 +779,45 @@ def test_two_vehicles_share_a_domain_under_their_own_namespaces_and_nothing_cros
         assert not any(n.startswith("/uuv1/" if ns == "/uuv2" else "/uuv2/") for n in names)
         _assert_lossless(run, expected_ticks=ticks)  # nothing of the other vehicle's: the counts are its own
         assert summary["replans_feasible"] == summary["replans"] == ticks and not summary["metrics"]["collision"]
+
+
+def test_a_bag_with_bad_messages_is_read_and_scored_with_them_skipped_and_counted(mission, tmp_path):
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rclpy.serialization import serialize_message
+    from uuv_msgs_py import convert, topics
+    from uuv_msgs_py.bag import read_run, typestore
+
+    from uuv_planner.evaluation.score import score_run
+
+    bag, _live = mission
+    good = read_run(bag)
+    spoilt = tmp_path / "spoilt"
+    state_name, plan_name = topics.resolve(topics.STATE), topics.resolve(topics.PLAN)
+    nan_state = convert.state_to_msg(good.states[5], 0.0251)
+    nan_state.position = [float("nan")] * 4
+    bad_plan = convert.plan_to_msg(good.plans[0])
+    bad_plan.points[3].time_from_start = bad_plan.points[1].time_from_start
+    store = typestore()
+    with AnyReader([bag], default_typestore=store) as reader, Writer(spoilt, version=9,
+                                                                     storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {c.topic: writer.add_connection(c.topic, c.msgtype, typestore=store) for c in reader.connections}
+        for conn, t, raw in reader.messages():
+            writer.write(conns[conn.topic], t, raw)
+        writer.write(conns[state_name], 1, serialize_message(nan_state))
+        writer.write(conns[plan_name], 2, serialize_message(bad_plan))
+        writer.write(conns[plan_name], 3, b"\x00\x01\x00\x00garbage")
+    run = read_run(spoilt)
+    assert run.rejected == {state_name: 1, plan_name: 2} and run.source == "rosbags"
+    assert score_run(run)["metrics"] == score_run(good)["metrics"] and len(run.plans) == len(good.plans)
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(spoilt)], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0 and "skipped messages" in out.stdout
+    for broken in (tmp_path / "empty", tmp_path / "zero"):
+        broken.mkdir()
+    (tmp_path / "zero" / "metadata.yaml").write_text("")
+    (tmp_path / "zero" / "zero_0.mcap").write_bytes(b"")
+    for broken in (tmp_path / "empty", tmp_path / "zero", tmp_path / "missing"):
+        out = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(broken)],
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr

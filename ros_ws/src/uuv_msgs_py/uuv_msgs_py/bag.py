@@ -169,6 +169,8 @@ class Run:
     world: dict
     counts: dict = field(default_factory=dict)
     raw_states: list = field(default_factory=list)
+    rejected: dict = field(default_factory=dict)  # topic -> messages skipped (corrupt, or refused by their decoder)
+    source: str = "rosbags"  # or the mcap fallback for a bag whose recorder was killed
 
     @property
     def mission(self) -> dict:
@@ -177,43 +179,74 @@ class Run:
 
 
 def bag_names(names) -> dict[str, str]:
-    """The bag's topic names -> the graph's (relative) ones: the namespace is the mission topic's."""
-    names = list(names)
-    missions = [n for n in names if n.endswith("/" + topics.MISSION)]
-    namespace = missions[0][: -len("/" + topics.MISSION)] if missions else topics.NAMESPACE
+    """The bag's topic names -> the graph's (relative) ones: the namespace is the mission topic's
+    (or, in a bag without one, the state topic's)."""
+    names = set(names)
+    namespace = topics.NAMESPACE
+    for anchor in (topics.MISSION, topics.STATE):
+        found = sorted(n for n in names if n.endswith("/" + anchor))
+        if found:
+            namespace = found[0][: -len("/" + anchor)] or "/"
+            break
     return {topics.resolve(t, namespace): t for t in topics.TOPIC_TYPES if topics.resolve(t, namespace) in names}
 
 
-def read_run(path: str | Path) -> Run:
-    """Read a closed bag (metadata.yaml present) with rosbags into a :class:`Run`.
+def _bag_messages(path: Path):
+    """``(topic name, msgtype, raw CDR)`` of every message, and where they came from.
 
-    rosbags' messages have the fields of the ROS ones, so the one set of
-    conversions (:mod:`uuv_msgs_py.convert`, validation included) reads them.
+    A closed bag is read with rosbags; one whose recorder was killed (no
+    metadata.yaml) falls back to the chunks the ``mcap`` library recovers.
     """
     from rosbags.highlevel import AnyReader
 
+    if path.is_dir() and not (path / "metadata.yaml").exists():
+        messages = list(read_mcap_messages(path))
+        known = bag_names(topic for topic, _t, _d in messages)
+        names = {name: topics.TOPIC_TYPES[topic] for name, topic in known.items()}
+        return "mcap (recorder killed: no metadata.yaml)", [(t, names.get(t), d) for t, _log, d in messages]
+    with AnyReader([path], default_typestore=typestore()) as reader:
+        return "rosbags", [(conn.topic, conn.msgtype, bytes(raw)) for conn, _t, raw in reader.messages()]
+
+
+def read_run(path: str | Path) -> Run:
+    """Read a bag into a :class:`Run`; a message that cannot be used is skipped and counted.
+
+    rosbags' messages have the fields of the ROS ones, so the one set of
+    conversions (:mod:`uuv_msgs_py.convert`, validation included) reads them.
+    A message that does not decode or that the conversion refuses (a NaN
+    state, a malformed plan) goes to ``Run.rejected`` (per topic) instead of
+    failing the whole bag. A bag without metadata.yaml (a killed recorder)
+    is read from what the MCAP chunks hold (``Run.source`` says which).
+    """
     from . import convert
     from .layout import N_STATE
 
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no bag at {path}")
     store = typestore()
     out = {"state": [], "truth": [], "command": [], "plans": [], "planner": [], "sim": [], "feedback": []}
     diagnostics = {topics.PLANNER_STATUS: "planner", topics.SIM_STATUS: "sim", topics.FEEDBACK_STATUS: "feedback"}
     missions, world = [], {}
-    counts = {}
+    counts, rejected = {}, {}
     raw_states = []
-    with AnyReader([Path(path)], default_typestore=store) as reader:
-        names = bag_names(conn.topic for conn in reader.connections)
-        for conn, _t, raw in reader.messages():
-            counts[conn.topic] = counts.get(conn.topic, 0) + 1
-            topic = names.get(conn.topic)
-            if topic is None:
-                continue
-            msg = reader.deserialize(raw, conn.msgtype)
+    try:
+        source, messages = _bag_messages(path)
+    except Exception as exc:  # noqa: BLE001 - rosbags and mcap raise their own kinds for a broken file
+        raise ValueError(f"bag {path} cannot be read: {exc}") from None
+    names = bag_names(name for name, _type, _raw in messages)
+    for name, msgtype, raw in messages:
+        counts[name] = counts.get(name, 0) + 1
+        topic = names.get(name)
+        if topic is None or msgtype is None:
+            continue
+        try:
+            msg = store.deserialize_cdr(raw, msgtype)
             if topic in (topics.STATE, topics.GROUND_TRUTH):
                 key = "state" if topic == topics.STATE else "truth"
                 out[key].append(convert.msg_to_state(msg))
                 if key == "state":
-                    raw_states.append(bytes(raw))
+                    raw_states.append(raw)
             elif topic == topics.COMMAND:
                 out["command"].append(convert.msg_to_command(msg))
             elif topic == topics.PLAN:
@@ -221,11 +254,13 @@ def read_run(path: str | Path) -> Run:
             elif topic in diagnostics:
                 t = convert.from_stamp(msg.header.stamp)
                 out[diagnostics[topic]] += [(t, message, values)
-                                         for _name, _level, message, values in convert.msg_to_diagnostics(msg)]
+                                            for _name, _level, message, values in convert.msg_to_diagnostics(msg)]
             elif topic == topics.MISSION:
                 missions.append(convert.msg_to_json(msg, "mission"))
             elif topic == topics.WORLD:
                 world = convert.msg_to_json(msg, "world")
+        except Exception:  # noqa: BLE001 - a bad message (corrupt CDR, refused by its decoder) is skipped, counted
+            rejected[name] = rejected.get(name, 0) + 1
 
     def stack(rows, n):
         if not rows:
@@ -239,7 +274,7 @@ def read_run(path: str | Path) -> Run:
     changes = sorted((t, values.get("mode", "")) for t, message, values in out["feedback"]
                      if message == convert.MODE_MESSAGE)
     return Run(st, sx, tt, tx, ct, cu, convert.modes_at(ct, changes), out["plans"], out["planner"], out["sim"],
-               out["feedback"], missions, world, counts, raw_states)
+               out["feedback"], missions, world, counts, raw_states, rejected, source)
 
 
 def read_custom_metadata(path: str | Path) -> dict[str, str]:

@@ -43,5 +43,5 @@ def score_run(run) -> dict:
         "solve_time_median_s": statistics.median(solve) if solve else float("nan"),
         "solve_time_max_s": max(solve) if solve else float("nan"),
         "plans": len(run.plans), "command_modes": modes, "messages": dict(run.counts),
-        "legs": len(run.missions),
+        "legs": len(run.missions), "rejected_messages": dict(run.rejected), "read_from": run.source,
     }
