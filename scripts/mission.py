@@ -89,6 +89,8 @@ def main(argv=None) -> int:
         ap.error(str(exc))
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        ap.error(f"--domain-id must be in 0..232 (the DDS port range allows no more), got {args.domain_id}")
     if args.domain_id is None:
         args.domain_id = free_domain_id()
     os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)

@@ -821,3 +821,76 @@ def test_a_bag_with_bad_messages_is_read_and_scored_with_them_skipped_and_counte
         out = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(broken)],
                              capture_output=True, text=True, timeout=120)
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
+def test_a_plan_out_of_bounds_or_too_long_is_refused_and_a_raising_callback_does_not_kill_its_node():
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from uuv_msgs_py import convert, topics
+    from uuv_msgs_py.types import Plan
+
+    from uuv_sim.model import ModelParams, rest_state
+
+    x = rest_state((0.0, 3.0, 0.0))
+    good = Plan(0.0, 0.05, np.tile(ModelParams().gravity_trim(), (40, 1)), np.tile(x, (41, 1)))
+    far = Plan(0.0, 0.05, good.u, good.nominal.copy())
+    far.nominal[7, 1] = far.nominal[7, 2] = 1e30  # finite, but no tether is that long
+    with pytest.raises(convert.MessageError, match=r"point 7 positions\[r\] = 1e\+30 is beyond 200"):
+        convert.msg_to_plan(convert.plan_to_msg(far))
+    loud = Plan(0.0, 0.05, np.full((40, 4), 1e12), good.nominal)
+    with pytest.raises(convert.MessageError, match=r"effort\[theta\] = 1e\+12 is beyond"):
+        convert.msg_to_plan(convert.plan_to_msg(loud))
+    long = convert.plan_to_msg(good)
+    long.points = [long.points[0]] * (convert.MAX_PLAN_POINTS + 1)
+    with pytest.raises(convert.MessageError, match="at most"):
+        convert.msg_to_plan(long)
+    # a callback that raises is logged and counted, and the node goes on answering
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        node = rclpy.create_node("edge", context=ctx)
+        seen = []
+
+        def explode(msg):
+            seen.append(msg)
+            raise RuntimeError("boom")
+
+        from std_msgs.msg import String
+
+        topics.subscription(node, String, "edge", explode)
+        pub = topics.publisher(node, String, "edge")
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        deadline = time.monotonic() + 10
+        while pub.get_subscription_count() < 1:
+            ex.spin_once(timeout_sec=0.05)
+        for _ in range(3):
+            pub.publish(String(data="x"))
+        while len(seen) < 3:
+            ex.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline
+        assert node.callback_errors == 3
+        ex.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_node_entry_points_keep_discovery_on_this_machine_and_bad_domain_ids_are_refused(tmp_path):
+    import os as _os
+
+    env = {k: v for k, v in _os.environ.items() if k != "ROS_AUTOMATIC_DISCOVERY_RANGE"}
+    out = subprocess.run([sys.executable, "-c", "import os; from uuv_msgs_py.runner import keep_discovery_local; "
+                          "keep_discovery_local(); print(os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'])"],
+                         env=env, capture_output=True, text=True, timeout=60, check=True)
+    assert out.stdout.strip() == "LOCALHOST"
+    out = subprocess.run([sys.executable, "-c", "import os; from uuv_msgs_py.runner import keep_discovery_local; "
+                          "keep_discovery_local(); print(os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'])"],
+                         env={**env, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, capture_output=True, text=True,
+                         timeout=60, check=True)
+    assert out.stdout.strip() == "SUBNET"  # the user's choice stands
+    for bad in ("-1", "300"):
+        out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--domain-id", bad, "--bag",
+                              str(tmp_path / f"b{bad}")], capture_output=True, text=True, timeout=120)
+        assert out.returncode == 2 and "--domain-id must be in 0..232" in out.stderr

@@ -148,17 +148,28 @@ def plan_to_msg(plan: Plan) -> JointTrajectory:
     return msg
 
 
+# Plans are bounded: no plan may hold more points than an hour at 20 Hz, nor leave the physical
+# workspace (the feedback would command toward it, and a 10^5-point plan stalled the loop for 5 s).
+MAX_PLAN_POINTS = 72_001
+PLAN_LIMITS = {"positions": (math.pi, 200.0, 200.0, 1000.0),  # |theta| [rad], r, l [m] (tether), |X| [m]
+               "velocities": (10.0, 20.0, 20.0, 20.0),  # [rad/s, m/s]
+               "effort": (1e5, 1e5, 1e5, 1e5)}  # [N]
+
+
 def msg_to_plan(msg: JointTrajectory, dt_tolerance_s: float = 1e-6) -> Plan:
     """JointTrajectory -> Plan, following JointTrajectoryController's rules.
 
-    Rejects: wrong joint names; fewer than 2 points; wrong vector lengths;
-    NaN/inf; ``time_from_start`` not strictly increasing; unevenly spaced
-    points (the plan is a zero-order-hold grid).
+    Rejects: wrong joint names; fewer than 2 or more than ``MAX_PLAN_POINTS``
+    points; wrong vector lengths; NaN/inf; values outside ``PLAN_LIMITS``;
+    ``time_from_start`` not strictly increasing; unevenly spaced points (the
+    plan is a zero-order-hold grid).
     """
     _check_joint_names(msg.joint_names, "plan")
     points = msg.points
     if len(points) < 2:
         raise MessageError(f"plan: needs at least 2 points, got {len(points)}")
+    if len(points) > MAX_PLAN_POINTS:
+        raise MessageError(f"plan: at most {MAX_PLAN_POINTS} points, got {len(points)}")
     times = np.array([from_duration(p.time_from_start) for p in points])
     if not np.all(np.diff(times) > 0.0):
         k = int(np.argmin(np.diff(times)))
@@ -177,6 +188,12 @@ def msg_to_plan(msg: JointTrajectory, dt_tolerance_s: float = 1e-6) -> Plan:
             u[k] = effort
     if np.any(nominal[:, 1] <= 0.0):
         raise MessageError("plan: nominal tether radius r must be > 0")
+    for field, values in (("positions", nominal[:, 0:4]), ("velocities", nominal[:, 4:8]), ("effort", u)):
+        beyond = np.abs(values) > np.array(PLAN_LIMITS[field])
+        if np.any(beyond):
+            k, j = (int(i) for i in np.argwhere(beyond)[0])
+            raise MessageError(f"plan: point {k} {field}[{JOINT_NAMES[j]}] = {values[k, j]:.6g} is beyond "
+                               f"{PLAN_LIMITS[field][j]:g}")
     t0 = from_stamp(msg.header.stamp) + float(times[0])
     return Plan(t0, dt, u, nominal)
 

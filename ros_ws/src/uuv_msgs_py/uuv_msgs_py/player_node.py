@@ -9,7 +9,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 
 from .bag import Player
-from .runner import usage, wants_help
+from .runner import keep_discovery_local, usage, wants_help
 
 
 class PlayerNode(Node):
@@ -31,6 +31,7 @@ def main(args=None) -> int:
     if wants_help(args if args is not None else sys.argv):
         print(usage("uuv_player", PlayerNode))
         return 0
+    keep_discovery_local()
     rclpy.init(args=args if args is not None else sys.argv)
     try:
         node = PlayerNode()

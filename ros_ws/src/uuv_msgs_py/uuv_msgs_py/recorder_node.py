@@ -25,7 +25,7 @@ from rclpy.parameter import Parameter
 from . import convert, topics
 from .bag import Recorder
 from .executors import make_executor, spin_until
-from .runner import usage, wants_help
+from .runner import keep_discovery_local, usage, wants_help
 
 
 class RecorderNode(Node):
@@ -78,6 +78,7 @@ def main(args=None) -> int:
     if wants_help(args if args is not None else sys.argv):
         print(usage("uuv_recorder", RecorderNode))
         return 0
+    keep_discovery_local()
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     try:
         node = RecorderNode(parameter_overrides=[rclpy.Parameter("use_sim_time", value=True)])

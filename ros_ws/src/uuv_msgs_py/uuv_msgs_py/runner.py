@@ -30,6 +30,7 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
     if wants_help(argv):
         print(usage(name, factory))
         return 0
+    keep_discovery_local()
     rclpy.init(args=argv)
     try:
         node = factory()
@@ -56,6 +57,11 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def keep_discovery_local() -> None:
+    """DDS discovery on this machine only, unless the user set ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (SPEC §7)."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
 def executable(package: str, name: str):

@@ -155,13 +155,29 @@ def wall_timer(node, period_s: float, callback, callback_group=None):
     """A timer on the steady clock: watchdogs and flushes keep wall time under ``use_sim_time`` too."""
     from rclpy.clock import Clock, ClockType
 
-    return node.create_timer(period_s, callback, callback_group=callback_group,
+    return node.create_timer(period_s, guarded(node, callback, "timer"), callback_group=callback_group,
                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
+def guarded(node, callback, what: str):
+    """``callback`` that cannot kill its node: an exception is logged, counted in
+    ``node.callback_errors`` and swallowed, and the node lives on."""
+    def call(*args):
+        try:
+            return callback(*args)
+        except Exception as exc:  # noqa: BLE001 - the node's edge: nothing may escape a callback
+            node.callback_errors = getattr(node, "callback_errors", 0) + 1
+            node.get_logger().error(f"{what} callback failed ({exc!r}); the node carries on")
+            return None
+
+    return call
+
+
 def subscription(node, msg_type, topic: str, callback, callback_group=None, raw: bool = False):
-    """A subscription with this topic's QoS and no QoS-event handlers (see :func:`publisher`)."""
+    """A subscription with this topic's QoS, no QoS-event handlers (see :func:`publisher`) and a
+    callback guarded at the node's edge (:func:`guarded`)."""
     from rclpy.event_handler import SubscriptionEventCallbacks
 
-    return node.create_subscription(msg_type, topic, callback, qos_for(topic), callback_group=callback_group,
-                                    raw=raw, event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+    return node.create_subscription(msg_type, topic, guarded(node, callback, topic), qos_for(topic),
+                                    callback_group=callback_group, raw=raw,
+                                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
