@@ -129,8 +129,17 @@ def main(argv=None) -> int:
 
         mission_figure(args.plot, run, f"{mission.name or 'mission'}, eps {mission.eps}, {mission.method} ({mode})")
         print(f"wrote {args.plot}", file=sys.stderr)
+    died = dict(live.get("died", {}))
+    if args.kill_planner_at is not None:
+        died.pop("planner", None)  # the fault asked for
+    if died:
+        summary["died"] = died
     if args.json:
         print(json.dumps(summary, default=float))
+    if died:
+        print(f"[mission] node(s) died during the run: {', '.join(f'{k} (exit {v})' for k, v in died.items())}; "
+              "the bag is closed and scored above", file=sys.stderr)
+        return 1
     return 0
 
 

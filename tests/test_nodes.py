@@ -894,3 +894,38 @@ def test_node_entry_points_keep_discovery_on_this_machine_and_bad_domain_ids_are
         out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--domain-id", bad, "--bag",
                               str(tmp_path / f"b{bad}")], capture_output=True, text=True, timeout=120)
         assert out.returncode == 2 and "--domain-id must be in 0..232" in out.stderr
+
+
+@pytest.mark.slow
+def test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher_says_so(tmp_path, isolated_domain):
+    import json
+    import re
+
+    from uuv_msgs_py import topics
+    from uuv_msgs_py.bag import read_mcap_messages, read_run
+
+    bag = tmp_path / "bag"
+    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "17", "--processes",
+                             "--bag", str(bag), "--domain-id", str(isolated_domain), "--command-timeout", "3",
+                             "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    pids = {}
+    while "feedback" not in pids:
+        line = proc.stderr.readline()
+        assert line, "the launcher ended before starting the feedback"
+        if m := re.match(r"\[mission\] started (\w+) .* pid (\d+)", line):
+            pids[m.group(1)] = int(m.group(2))
+    state = topics.resolve(topics.STATE)
+    deadline = time.monotonic() + 120
+    while not any(t == state for t, _l, _d in read_mcap_messages(bag)) if bag.exists() else True:
+        time.sleep(0.05)  # the run has begun once the recorder has flushed a state
+        assert time.monotonic() < deadline
+    killed = time.monotonic()
+    os.kill(pids["feedback"], signal.SIGKILL)
+    out, err = proc.communicate(timeout=120)
+    assert time.monotonic() - killed < 30.0
+    assert proc.returncode == 1 and "feedback (exit -9)" in err, err[-2000:]
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["died"] == {"feedback": -9}
+    run = read_run(bag)  # closed, scorable
+    assert run.source == "rosbags" and int(float(run.sim[-1][2]["feedback_dead"])) == 1
+    assert run.truth_t[-1] == pytest.approx(11.0)  # the whole run, finished on the hold

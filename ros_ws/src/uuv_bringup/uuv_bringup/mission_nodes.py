@@ -272,6 +272,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
     if "uuv_planner" not in params:
         commands["feedback"] = executable(*METHOD_NODE[:2])
     procs = {}
+    died: dict[str, int] = {}  # node role -> exit code, for nodes that ended before the simulator
     wall0 = time.monotonic()
     operator = _start_operator(args.goals, args.executor, args.namespace) if args.goals else None
     try:
@@ -279,9 +280,15 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
             procs[name] = subprocess.Popen([str(exe), "--ros-args", "--params-file", params_file,
                                             *topics.remaps(args.namespace)],
                                            env={**os.environ, "UUV_EXECUTOR": args.executor})
+            print(f"[mission] started {name} ({exe.name}) pid {procs[name].pid}", file=sys.stderr, flush=True)
         killed = False
         while procs["sim"].poll() is None:
             time.sleep(0.1)
+            for name, p in procs.items():
+                if name != "sim" and name not in died and p.poll() is not None:
+                    died[name] = p.returncode
+                    print(f"[mission] {name} exited with {p.returncode} before the end of the run",
+                          file=sys.stderr, flush=True)
             if args.kill_planner_at is not None and not killed and time.monotonic() - wall0 > args.kill_planner_at:
                 procs["planner"].kill()
                 killed = True
@@ -303,7 +310,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
         os.unlink(params_file)
         answers = _stop_operator(operator) if operator is not None else ([], [])
     return {"wall_s": wall, "returncodes": {k: p.returncode for k, p in procs.items()},
-            "launched_from": str(commands["sim"]),
+            "launched_from": str(commands["sim"]), "died": dict(died),
             "goals_sent_s": answers[0], "mission_answers": answers[1]}
 
 

@@ -105,6 +105,7 @@ class SimNode(Node):
         self.history_t: list[float] = []
         self.history_x: list[np.ndarray] = []
         self.command_timeouts = 0
+        self.feedback_dead = False  # lockstep: no command came within command_timeout_s
         self._next_marker_s = 0.0
         self._next_estimate_s = 0.0
         self._events_reported = np.zeros(3, dtype=int)
@@ -203,10 +204,20 @@ class SimNode(Node):
                     self._wall0 = now
                     self._lockstep_publish()
             return
+        if self.feedback_dead:
+            # finish the run on the documented hold, as fast as it computes (a command that comes
+            # back answers the state in flight and lockstep resumes: see _on_command)
+            trim = self.sim.params.gravity_trim()
+            until = now + 0.015
+            while not self.done.is_set() and self.feedback_dead and time.monotonic() < until:
+                self._lockstep_step(trim)
+            return
         if now - self._last_publish_wall > self.node_cfg.command_timeout_s:
             self.command_timeouts += 1
+            self.feedback_dead = True
             self.get_logger().error(f"no command for the state at t = {self.sim.t_s:.3f} s within "
-                                    f"{self.node_cfg.command_timeout_s} s: applying the gravity trim")
+                                    f"{self.node_cfg.command_timeout_s} s: the feedback is presumed dead; "
+                                    "finishing the run on the gravity trim")
             self._lockstep_step(self.sim.params.gravity_trim())
 
     def stop(self) -> None:
@@ -243,7 +254,7 @@ class SimNode(Node):
             "uuv_sim", level, "running" if t < self.stop_s else "finished",
             {"t_s": t, "slack_onsets": slack, "retensions": retension, "hull_stop_s": stop / self.cfg.physics_rate_hz,
              "command_timeouts": self.command_timeouts, "clearance_m": self.sim.clearance_m(),
-             "states_published": len(self.history_t)}, t))
+             "states_published": len(self.history_t), "feedback_dead": int(self.feedback_dead)}, t))
 
     # -- commands -----------------------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:
@@ -255,6 +266,9 @@ class SimNode(Node):
         if self.node_cfg.lockstep:
             if convert.stamp_ns(msg.header.stamp) != self._expected_ns or self.done.is_set():
                 return  # an answer to another state (e.g. a watchdog hold): not ours to apply
+            if self.feedback_dead:
+                self.feedback_dead = False
+                self.get_logger().warning(f"commands are back at t = {self.sim.t_s:.3f} s: lockstep resumes")
             self._lockstep_step(u)
             return
         with self._lock:
