@@ -929,3 +929,34 @@ def test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher
     run = read_run(bag)  # closed, scorable
     assert run.source == "rosbags" and int(float(run.sim[-1][2]["feedback_dead"])) == 1
     assert run.truth_t[-1] == pytest.approx(11.0)  # the whole run, finished on the hold
+
+
+@pytest.mark.slow
+def test_no_node_outlives_a_launcher_killed_with_kill_9(tmp_path, isolated_domain):
+    import re
+
+    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "17", "--processes",
+                             "--realtime", "--bag", str(tmp_path / "bag"), "--domain-id", str(isolated_domain)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    pids = {}
+    while len(pids) < 5:
+        line = proc.stderr.readline()
+        assert line, "the launcher ended before starting its nodes"
+        if m := re.match(r"\[mission\] started (\w+) .* pid (\d+)", line):
+            pids[m.group(1)] = int(m.group(2))
+    time.sleep(2.0)  # the nodes are up and the run has begun
+    proc.kill()
+    proc.wait(timeout=10)
+
+    def alive(pid):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        with open(f"/proc/{pid}/stat") as stat:  # a zombie is gone but for its exit status
+            return stat.read().split()[2] != "Z"
+
+    deadline = time.monotonic() + 20
+    while any(alive(pid) for pid in pids.values()):
+        assert time.monotonic() < deadline, {name: pid for name, pid in pids.items() if alive(pid)}
+        time.sleep(0.1)

@@ -40,6 +40,20 @@ PROCESS_NODES = {
 METHOD_NODE = ("uuv_planner", "uuv_method_node", "uuv_method")
 
 
+def _die_with_parent() -> None:
+    """In a child, before exec: SIGTERM when the launcher dies, however it dies (``kill -9`` too).
+
+    Linux's ``PR_SET_PDEATHSIG``; the nodes close cleanly on SIGTERM (the
+    recorder finishes its bag). Elsewhere a no-op.
+    """
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass
+
+
 def params_file() -> Path:
     """The installed params YAML (``node: ros__parameters:``) of the default mission."""
     from importlib.resources import files
@@ -179,6 +193,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
                                               "-p", f"bag:={recorder_params['bag']}", "-p", "use_sim_time:=true",
                                               "-p", f"expect_publishers:={recorder_params['expect_publishers']!r}",
                                               "-p", f"foxglove_port:={recorder_params['foxglove_port']}"],
+                                             preexec_fn=_die_with_parent,
                                              env={**os.environ, "UUV_EXECUTOR": args.executor})
         else:
             nodes["recorder"] = RecorderNode(**quiet, parameter_overrides=overrides("uuv_recorder"))
@@ -279,7 +294,8 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
         for name, exe in commands.items():
             procs[name] = subprocess.Popen([str(exe), "--ros-args", "--params-file", params_file,
                                             *topics.remaps(args.namespace)],
-                                           env={**os.environ, "UUV_EXECUTOR": args.executor})
+                                           env={**os.environ, "UUV_EXECUTOR": args.executor},
+                                           preexec_fn=_die_with_parent)
             print(f"[mission] started {name} ({exe.name}) pid {procs[name].pid}", file=sys.stderr, flush=True)
         killed = False
         while procs["sim"].poll() is None:
