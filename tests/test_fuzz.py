@@ -9,40 +9,13 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
+from fuzz_support import (EXAMPLES, FUZZ, any_float, decodes_or_refuses, float_lists, names, nanoseconds,
+                          seconds, stamp, variants)
+
 from uuv_msgs_py import convert
-from uuv_msgs_py.layout import JOINT_NAMES
-
-EXAMPLES = 10_000  # payloads per decoder: 2000 generated ones, each also sent in the 4 adversarial variants below
-FUZZ = settings(max_examples=EXAMPLES // 5, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True,
-                database=None)
-
-# floats a sender can put in a float64 field: ordinary, huge, tiny, NaN and the infinities
-any_float = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, 1e300, -1e300, 5e-324]),
-                      st.floats(-10.0, 10.0))
-float_lists = st.lists(any_float, max_size=14)
-names = st.one_of(st.just(list(JOINT_NAMES)), st.lists(st.sampled_from([*JOINT_NAMES, "", "x", "θ"]), max_size=6),
-                  st.lists(st.text(max_size=8), max_size=6))
-seconds = st.integers(-(2**31), 2**31 - 1)
-nanoseconds = st.integers(0, 2**32 - 1)
-
-
-def _decodes_or_refuses(decode, msg):
-    try:
-        decode(msg)
-    except convert.MessageError:
-        pass  # a clear refusal is the other allowed outcome
-
-
-def variants(values: list) -> list[list]:
-    """A generated float list and 4 adversarial variants: huge, poisoned, truncated, giant."""
-    return [values, [v * 1e300 for v in values], [math.nan, *values[1:]], values[:-1], (values or [1.0]) * 1000]
-
-
-def _stamp(msg, sec, nsec):
-    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
 
 
 @pytest.mark.slow
@@ -53,9 +26,9 @@ def test_any_joint_state_is_a_state_and_a_command_or_a_message_error(name, pos, 
 
     for p, v, e in zip(variants(pos), variants(vel), variants(eff)):
         msg = JointState(name=name, position=p, velocity=v, effort=e)
-        _stamp(msg, sec, nsec)
-        _decodes_or_refuses(convert.msg_to_state, msg)
-        _decodes_or_refuses(convert.msg_to_command, msg)
+        stamp(msg, sec, nsec)
+        decodes_or_refuses(convert.msg_to_state, msg)
+        decodes_or_refuses(convert.msg_to_command, msg)
 
 
 @pytest.mark.slow
@@ -75,7 +48,7 @@ def test_any_marker_array_is_an_obstacle_estimate_or_a_message_error(markers, se
             m.scale.x, m.scale.y = sx * scale, sy
             m.header.stamp.sec = sec
             msg.markers.append(m)
-        _decodes_or_refuses(convert.msg_to_obstacle_estimate, msg)
+        decodes_or_refuses(convert.msg_to_obstacle_estimate, msg)
 
 
 @pytest.mark.slow
@@ -89,7 +62,7 @@ def test_any_float_array_is_a_tick_answer_or_a_message_error(dims, data):
         msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride) for label, size, stride in dims]
         if dims and len(values) == len(convert.TICK_FIELDS):  # the right shape, so the values get tried
             msg.layout.dim[0].label = convert.TICK_LABEL
-        _decodes_or_refuses(convert.msg_to_tick, msg)
+        decodes_or_refuses(convert.msg_to_tick, msg)
 
 
 @pytest.mark.slow
@@ -102,7 +75,7 @@ def test_any_point_is_a_goal_or_a_message_error(frame, x, y, z):
         msg = PointStamped()
         msg.header.frame_id = frame
         msg.point.x, msg.point.y, msg.point.z = x * scale, y, z * scale
-        _decodes_or_refuses(convert.msg_to_goal, msg)
+        decodes_or_refuses(convert.msg_to_goal, msg)
 
 
 def test_sat_is_exact_for_any_finite_input():

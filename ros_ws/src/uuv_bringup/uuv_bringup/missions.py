@@ -12,7 +12,7 @@ from pathlib import Path
 
 from uuv_planner import methods
 
-from uuv_sim.mission import FeedbackGains, Mission, mission_from_dict
+from uuv_sim.mission import FeedbackGains, Mission, mission_from_dict, seeded_mission
 
 
 def registry_gains(method: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -33,7 +33,7 @@ def from_dict(data) -> Mission:
 
 def seeded(seed: int, method: str = methods.DEFAULT, eps: float = 0.2) -> Mission:
     """The generator's scenario ``seed``, flown by ``method`` with its registry gains."""
-    return from_dict({"scenario": {"seed": int(seed)}, "method": method, "eps": float(eps), "name": f"seed {seed}"})
+    return checked(seeded_mission(seed, method, FeedbackGains(*registry_gains(method)), eps))
 
 
 def load(path: str | Path) -> Mission:
