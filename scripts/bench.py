@@ -263,7 +263,7 @@ def bench_campaign(args) -> dict:
         t0 = time.perf_counter()
         run_campaign(cfg, out, workers=2, progress=False)
         wall = time.perf_counter() - t0
-        cells = [json.loads(cell_file(out, *c).read_text()) for c in cfg.cells()]
+        cells = [json.loads(cell_file(out, cfg, *c).read_text()) for c in cfg.cells()]
     per_method = {}
     for c in cells:
         per_method[c["method"]] = per_method.get(c["method"], 0.0) + c["cell_time_s"]

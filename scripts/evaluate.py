@@ -42,15 +42,34 @@ def main(argv=None) -> int:
     ap.add_argument("--figure-location", type=int, default=None, help="location of the 2x2 trajectory figure")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
-    eps = tuple(float(e) for e in args.eps.split(","))
+    try:
+        eps = tuple(float(e) for e in args.eps.split(","))
+    except ValueError:
+        ap.error(f"--eps must be comma-separated numbers, got {args.eps!r}")
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     try:
         config = CampaignConfig(args.locations, args.models, eps, methods, args.seed)
     except ValueError as exc:
         ap.error(str(exc))
-    summary = run_campaign(config, args.out, args.workers, args.scheduler, progress=not args.no_progress)
-    result_figure(str(args.out / "result.png"), summary)
+    if args.workers < 1:
+        ap.error(f"--workers must be >= 1, got {args.workers}")
     loc = args.figure_location if args.figure_location is not None else args.locations - 1
+    if not 0 <= loc < args.locations:
+        ap.error(f"--figure-location must be one of the campaign's locations 0..{args.locations - 1}, got {loc}")
+    try:  # an unwritable --out is found now, not after the first cell
+        args.out.mkdir(parents=True, exist_ok=True)
+        probe = args.out / ".writable"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        ap.error(f"--out {args.out} is not a writable folder: {exc.strerror or exc}")
+    try:
+        summary = run_campaign(config, args.out, args.workers, args.scheduler, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: the finished cells are kept in {args.out}; run the same command to continue",
+              file=sys.stderr)
+        return 130
+    result_figure(str(args.out / "result.png"), summary)
     e = max(eps)
     cells = {m: run_cell(m, e, loc, args.models, args.seed, keep_paths=True) for m in methods[:4]}
     scenario = generate(loc)

@@ -102,13 +102,26 @@ def main(argv=None) -> int:
     print(f"[mission] {mission.name or 'mission'}, eps {mission.eps}, {mission.method}, "
           f"{'real time' if args.realtime else 'lockstep'}, {mode}, domain {args.domain_id}, bag {args.bag}",
           file=sys.stderr)
-    live = run_processes(options, params) if args.processes else run_in_process(options, params)
+    try:
+        live = run_processes(options, params) if args.processes else run_in_process(options, params)
+    except KeyboardInterrupt:  # the launchers' cleanup has stopped the nodes and closed the bag
+        print(f"[mission] interrupted: the nodes are stopped and the bag {args.bag} is closed", file=sys.stderr)
+        return 130
 
     from uuv_msgs_py.bag import read_run
     from uuv_planner.evaluation.score import score_run
 
-    run = read_run(args.bag)
-    scored = score_run(run)
+    died = dict(live.get("died", {}))
+    if args.kill_planner_at is not None:
+        died.pop("planner", None)  # the fault asked for
+    dead = ", ".join(f"{k} (exit {v})" for k, v in died.items())
+    try:
+        run = read_run(args.bag)
+        scored = score_run(run)
+    except (OSError, ValueError) as exc:
+        print(f"[mission] the run cannot be scored: {exc}" + (f"; node(s) died during the run: {dead}" if died else ""),
+              file=sys.stderr)
+        return 1
     summary = {"mode": mode, "realtime": args.realtime, "wall_s": live["wall_s"], **scored,
                "mission_answers": [message for _t, _level, message in live.get("mission_answers", [])]}
     if "launched_from" in live:
@@ -129,16 +142,12 @@ def main(argv=None) -> int:
 
         mission_figure(args.plot, run, f"{mission.name or 'mission'}, eps {mission.eps}, {mission.method} ({mode})")
         print(f"wrote {args.plot}", file=sys.stderr)
-    died = dict(live.get("died", {}))
-    if args.kill_planner_at is not None:
-        died.pop("planner", None)  # the fault asked for
     if died:
         summary["died"] = died
     if args.json:
         print(json.dumps(summary, default=float))
     if died:
-        print(f"[mission] node(s) died during the run: {', '.join(f'{k} (exit {v})' for k, v in died.items())}; "
-              "the bag is closed and scored above", file=sys.stderr)
+        print(f"[mission] node(s) died during the run: {dead}; the bag is closed and scored above", file=sys.stderr)
         return 1
     return 0
 

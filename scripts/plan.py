@@ -18,7 +18,9 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -46,10 +48,23 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print the plan as one JSON object on the last line")
     ap.add_argument("--plot", default=None, help="write the trajectory figure to this PNG")
     args = ap.parse_args(argv)
-
-    scenario = generate(args.seed)
-    config = SaaConfig(n_samples=args.samples, gains=methods.get(args.method).gains, compile=not args.no_compile)
-    planner = Planner(scenario, config, args.eps, np.random.default_rng(args.rng_seed))
+    # every argument is checked before the solve: a bad one costs nothing and names itself
+    if args.seed < 0 or args.rng_seed < 0:
+        ap.error(f"--seed and --rng-seed must be >= 0, got {args.seed} and {args.rng_seed}")
+    if args.validate < 0:
+        ap.error(f"--validate must be a number of samples >= 0, got {args.validate}")
+    if args.plot is not None:
+        plot = Path(args.plot)
+        if plot.suffix.lower() != ".png":
+            ap.error(f"--plot must name a .png file, got {args.plot}")
+        if not plot.resolve().parent.is_dir() or not os.access(plot.resolve().parent, os.W_OK):
+            ap.error(f"--plot: cannot write into {plot.resolve().parent}")
+    try:
+        scenario = generate(args.seed)
+        config = SaaConfig(n_samples=args.samples, gains=methods.get(args.method).gains, compile=not args.no_compile)
+        planner = Planner(scenario, config, args.eps, np.random.default_rng(args.rng_seed))
+    except ValueError as exc:
+        ap.error(str(exc))
     result = planner.plan(scenario.initial_state(), 0.0, warm=False)
     print(f"scenario {args.seed}: t_f {scenario.t_f_s:.0f} s, target {np.round(scenario.target_y, 2).tolist()}, "
           f"obstacle {np.round(scenario.obstacle_array[0], 2).tolist()}", file=sys.stderr)

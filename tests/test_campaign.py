@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from process_support import alive, children
 
 from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign
 
@@ -30,7 +31,7 @@ def test_tiny_campaign_is_complete(tiny):
     assert summary["complete"]
     assert {(r["method"], r["eps"]) for r in summary["rows"]} == {(m, 0.2) for m in TINY.methods}
     for m, e, loc in TINY.cells():
-        cell = json.loads(cell_file(out, m, e, loc).read_text())
+        cell = json.loads(cell_file(out, TINY, m, e, loc).read_text())
         assert len(cell["final_error_m"]) == len(cell["collision"]) == len(cell["energy_n2s"]) == 3
         assert all(np.isfinite(cell["final_error_m"])) and all(v > 0 for v in cell["energy_n2s"])
     rows = (out / "results.csv").read_text().strip().splitlines()
@@ -41,7 +42,7 @@ def test_tiny_campaign_is_complete(tiny):
     assert fb["collision_mean"] == 0.0 and fb["final_error_m_mean"] < 0.6
     assert all(fb["energy_n2s_mean"] < 0.7 * r["energy_n2s_mean"] for m, r in rows.items() if m != "ra-saa-fb")
     for m, r in rows.items():
-        cells = [json.loads(cell_file(out, m, 0.2, loc).read_text()) for loc in range(2)]
+        cells = [json.loads(cell_file(out, TINY, m, 0.2, loc).read_text()) for loc in range(2)]
         assert r["final_error_m_mean"] == pytest.approx(np.mean([np.mean(c["final_error_m"]) for c in cells]))
         if m != "ra-saa-fb":
             assert 0.0 <= r["final_error_m_p"] <= 1.0
@@ -51,10 +52,10 @@ def test_a_killed_campaign_resumes_without_redoing_cells(tiny, tmp_path):
     ref_out, ref = tiny
     partial = run_campaign(TINY, tmp_path, workers=1, progress=False, max_cells=3)  # "killed" after 3 cells
     assert partial == {"complete": False}
-    done = {c: cell_file(tmp_path, *c).stat().st_mtime_ns for c in TINY.cells() if cell_file(tmp_path, *c).exists()}
+    done = {c: cell_file(tmp_path, TINY, *c).stat().st_mtime_ns for c in TINY.cells() if cell_file(tmp_path, TINY, *c).exists()}
     assert len(done) == 3
     resumed = run_campaign(TINY, tmp_path, workers=2, progress=False)
-    assert all(cell_file(tmp_path, *c).stat().st_mtime_ns == t for c, t in done.items())  # not redone
+    assert all(cell_file(tmp_path, TINY, *c).stat().st_mtime_ns == t for c, t in done.items())  # not redone
     assert numbers(resumed) == numbers(ref)  # and the same numbers as one uninterrupted run
 
 
@@ -76,3 +77,28 @@ def test_evaluate_script_writes_tables_and_figures(tiny, tmp_path):
     assert "RA-SAA+FB" in out.stdout
     for name in ("summary.csv", "summary.json", "results.csv", "result.png", "trajectories.png"):
         assert (out_dir / name).stat().st_size > 100
+
+
+@pytest.mark.parametrize("how", ["kill -9", "Ctrl-C"])
+def test_no_campaign_worker_outlives_evaluate(tmp_path, how):
+    """Issue 12: ``evaluate.py --workers 2`` killed with ``kill -9`` left its workers running."""
+    import signal
+    import time
+
+    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "evaluate.py"), "--locations", "6", "--models", "20",
+                             "--methods", "mppi", "--workers", "2", "--out", str(tmp_path), "--no-progress"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while len(workers := children(proc.pid)) < 2:
+        assert proc.poll() is None and time.monotonic() < deadline, "evaluate.py started no workers"
+        time.sleep(0.1)
+    time.sleep(1.0)  # the workers are inside their first cells (7-8 s each)
+    proc.send_signal(signal.SIGKILL if how == "kill -9" else signal.SIGINT)
+    proc.wait(timeout=60)  # not communicate(): the workers hold the stderr pipe open as long as they live
+    deadline = time.monotonic() + 3  # well before a cell would end and its worker find no parent
+    while any(alive(w) for w in workers):
+        assert time.monotonic() < deadline, f"workers {[w for w in workers if alive(w)]} outlived evaluate.py"
+        time.sleep(0.1)
+    err = proc.stderr.read()
+    if how == "Ctrl-C":
+        assert proc.returncode == 130 and "the finished cells are kept" in err and "Traceback" not in err, err

@@ -226,3 +226,15 @@ def test_the_typed_tick_answer_round_trips_and_anything_else_is_refused():
         spoil(bad)
         with pytest.raises(convert.MessageError, match="planner tick"):
             convert.msg_to_tick(bad)
+
+
+def test_one_far_stamp_moves_no_clock_but_a_confirmed_jump_does():
+    from uuv_msgs_py.types import StampGuard
+
+    guard = StampGuard(max_jump_s=1.0)
+    times = [0.0, 0.005, 0.01, 1e6, 0.015, float("nan"), 0.02, -50.0, 0.025]
+    assert [guard.accept(t) for t in times] == [True, True, True, False, True, False, True, False, True]
+    assert guard.t_s == 0.025
+    # a genuine jump (a simulator restarted at 100 s) is taken once a second state agrees with it
+    assert [guard.accept(t) for t in (100.0, 100.005, 100.01)] == [False, True, True]
+    assert guard.t_s == 100.01

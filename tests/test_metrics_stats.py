@@ -79,11 +79,11 @@ def write_cells(out, values):
     """``values[method]``: ``(locations, models)`` final errors; energy and collision follow from them."""
     for method, table in values.items():
         for loc, row in enumerate(table):
-            cell = {"method": method, "eps": 0.2, "location": loc, "models": len(row),
+            cell = {**CONFIG.cell_key(method, 0.2, loc),
                     "final_error_m": list(row), "collision": [bool(v > 1.0) for v in row],
                     "energy_n2s": [1e6 * v for v in row], "min_clearance_m": [1.0 - v for v in row],
                     "offline_time_s": 0.1, "online_time_s": 0.2}
-            path = cell_file(out, method, 0.2, loc)
+            path = cell_file(out, CONFIG, method, 0.2, loc)
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps(cell))
 
@@ -249,3 +249,75 @@ def test_run_metrics_edges():
                            "energy_n2s": pytest.approx(882.0 ** 2), "duration_s": 1.0}
     with pytest.raises(ValueError, match="^a run needs at least two states to be scored$"):
         run_metrics([0.0], states[:1], (1.0, 3.0, 1.0), np.zeros((0, 3)))
+
+
+# -- campaign cells: keyed by everything that determines them, validated on load ----------------------------
+def test_a_cell_is_refused_naming_what_does_not_match_this_campaign(tmp_path):
+    write_cells(tmp_path, {"ra-saa-fb": np.full((6, 4), 0.5), "mppi": np.full((6, 4), 0.7)})
+    path = cell_file(tmp_path, CONFIG, "mppi", 0.2, 2)
+    good = json.loads(path.read_text())
+    key = CONFIG.cell_key("mppi", 0.2, 2)
+    assert campaign.check_cell(good, key) is None
+    broken = {
+        "seed": ({**good, "seed": 7}, "seed is 7"),
+        "models": ({**good, "models": 5}, "models is 5"),
+        "short": ({**good, "collision": good["collision"][:2]}, "collision is not a list of 4"),
+        "nan": ({**good, "energy_n2s": [float("nan")] * 4}, "energy_n2s has a value that is not a finite"),
+        "text": ({**good, "final_error_m": ["0.5"] * 4}, "final_error_m has a value that is not a finite"),
+        "collision 2": ({**good, "collision": [2, 0, 0, 0]}, "collision has a value other than 0 or 1"),
+        "gains": ({**good, "gains": {"kp": [1.0] * 4, "kd": [0.0] * 4}}, "gains is"),
+        "old format": ({k: v for k, v in good.items() if k != "format"}, "format is None"),
+        "list": ([1, 2], "not a JSON object"),
+    }
+    for name, (payload, reason) in broken.items():
+        assert reason in campaign.check_cell(payload, key), name
+    for text, reason in (("", "unreadable"), (path.read_text()[:40], "unreadable"), ("{}", "format is None")):
+        path.write_text(text)
+        assert reason in campaign.load_cell(path, key)[1]
+        with pytest.raises(ValueError, match=r"cell \('mppi', 0.2, 2\)"):
+            aggregate(CONFIG, tmp_path)
+    assert campaign.load_cell(tmp_path / "nowhere.json", key) == (None, "missing")
+
+
+def test_a_resumed_campaign_never_reuses_cells_of_other_settings_and_recomputes_corrupt_ones(tmp_path, caplog):
+    """Issue 12: the same --out with another seed or models reused the old cells; a corrupt one gave a traceback."""
+    base = CampaignConfig(locations=2, models=2, eps=(0.2,), methods=("astar-pid-cbf",))
+    first = campaign.run_campaign(base, tmp_path, workers=1, progress=False)
+    other_seed = CampaignConfig(locations=2, models=2, eps=(0.2,), methods=("astar-pid-cbf",), seed=7)
+    resumed = campaign.run_campaign(other_seed, tmp_path, workers=1, progress=False)
+    fresh = campaign.run_campaign(other_seed, tmp_path / "fresh", workers=1, progress=False)
+    assert resumed["config"]["seed"] == 7 and resumed["rows"][0]["final_error_m_mean"] == \
+        fresh["rows"][0]["final_error_m_mean"] != first["rows"][0]["final_error_m_mean"]
+    more_models = campaign.run_campaign(CampaignConfig(locations=2, models=3, eps=(0.2,), methods=("astar-pid-cbf",)),
+                                        tmp_path, workers=1, progress=False)
+    assert all(len(c["final_error_m"]) == 3 for c in campaign.load_cells(
+        CampaignConfig(locations=2, models=3, eps=(0.2,), methods=("astar-pid-cbf",)), tmp_path).values())
+    assert more_models["config"]["models"] == 3
+    # corrupt the first campaign's two cells: truncated, and a well-formed file of other settings
+    loc0, loc1 = (cell_file(tmp_path, base, "astar-pid-cbf", 0.2, loc) for loc in (0, 1))
+    loc0.write_text(loc0.read_text()[:25])
+    loc1.write_text(json.dumps({**json.loads(loc1.read_text()), "seed": 3}))
+    with caplog.at_level("WARNING", logger=campaign.__name__):
+        again = campaign.run_campaign(base, tmp_path, workers=1, progress=False)
+    assert "recomputing cell ('astar-pid-cbf', 0.2, 0) (unreadable" in caplog.text
+    assert "recomputing cell ('astar-pid-cbf', 0.2, 1) (seed is 3" in caplog.text
+    assert numbers_of(again) == numbers_of(first)
+
+
+def numbers_of(summary):
+    return [{k: v for k, v in r.items() if "time_s" not in k} for r in summary["rows"]]
+
+
+@pytest.mark.parametrize("bad, message", [
+    ({"locations": 0}, "locations must be a whole number >= 1"),
+    ({"models": 0}, "models must be a whole number >= 1"),
+    ({"seed": -1}, "seed must be a whole number >= 0"),
+    ({"eps": ()}, "eps must be one or more distinct levels"),
+    ({"eps": (1.5,)}, r"eps \(relative parameter uncertainty\) must be in \[0, 1\)"),
+    ({"methods": ("nope",)}, "unknown method 'nope'"),
+    ({"dt_s": 0.0}, r"dt_s must be in \(0, 1\] s"),
+    ({"dt_s": 0.05, "physics_dt_s": 0.03}, "whole multiple of physics_dt_s"),
+])
+def test_campaign_settings_are_validated_when_made(bad, message):
+    with pytest.raises(ValueError, match=message):
+        CampaignConfig(**bad)

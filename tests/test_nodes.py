@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from process_support import alive, started_nodes
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANT_SEED = 3  # the true plant of the mission tests (final errors over plant seeds: see README)
@@ -890,41 +891,75 @@ def test_node_entry_points_keep_discovery_on_this_machine_and_bad_domain_ids_are
                          env={**env, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, capture_output=True, text=True,
                          timeout=60, check=True)
     assert out.stdout.strip() == "SUBNET"  # the user's choice stands
+    # observed in the kernel: a node executable started with the variable unset joins no multicast
+    # group beyond loopback (plain rclpy joins the SPDP group 239.255.0.1 on every interface)
+    from uuv_msgs_py.runner import executable
+
+    def groups_off_loopback():
+        joined, device = set(), None
+        for line in Path("/proc/net/igmp").read_text().splitlines()[1:]:
+            if not line.startswith("\t"):
+                device = line.split()[1]
+            elif device != "lo":
+                joined.add((device, line.split()[0]))
+        return joined
+
+    before = groups_off_loopback()
+    node = subprocess.Popen([str(executable("uuv_bringup", "uuv_mission_node"))], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(3.0)  # up, and discovering (measured: plain rclpy has joined within 2 s)
+        assert node.poll() is None
+        assert not {g for g in groups_off_loopback() - before if g[1] == "0100FFEF"}  # 239.255.0.1, little-endian
+    finally:
+        node.terminate()
+        node.wait(timeout=20)
     for bad in ("-1", "300"):
         out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--domain-id", bad, "--bag",
                               str(tmp_path / f"b{bad}")], capture_output=True, text=True, timeout=120)
         assert out.returncode == 2 and "--domain-id must be in 0..232" in out.stderr
 
 
-@pytest.mark.slow
-def test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher_says_so(tmp_path, isolated_domain):
+def _kill_one_node_in_lockstep(tmp_path, domain, role, command_timeout_s):
+    """Start a lockstep ``--processes`` mission, ``kill -9`` node ``role`` once the run has begun.
+
+    Returns ``(returncode, stderr, summary, bag, seconds from the kill to the launcher's exit)``.
+    """
     import json
-    import re
 
     from uuv_msgs_py import topics
-    from uuv_msgs_py.bag import read_mcap_messages, read_run
+    from uuv_msgs_py.bag import read_mcap_messages
 
     bag = tmp_path / "bag"
     proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "17", "--processes",
-                             "--bag", str(bag), "--domain-id", str(isolated_domain), "--command-timeout", "3",
+                             "--bag", str(bag), "--domain-id", str(domain), "--command-timeout", str(command_timeout_s),
                              "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    pids = {}
-    while "feedback" not in pids:
-        line = proc.stderr.readline()
-        assert line, "the launcher ended before starting the feedback"
-        if m := re.match(r"\[mission\] started (\w+) .* pid (\d+)", line):
-            pids[m.group(1)] = int(m.group(2))
-    state = topics.resolve(topics.STATE)
+    pids = started_nodes(proc)
+    state, plan = topics.resolve(topics.STATE), topics.resolve(topics.PLAN)
+
+    def begun():  # the recorder has flushed 20 states and a plan
+        names = [t for t, _l, _d in read_mcap_messages(bag)] if bag.exists() else []
+        return names.count(state) >= 20 and plan in names
+
     deadline = time.monotonic() + 120
-    while not any(t == state for t, _l, _d in read_mcap_messages(bag)) if bag.exists() else True:
-        time.sleep(0.05)  # the run has begun once the recorder has flushed a state
+    while not begun():
+        time.sleep(0.05)
         assert time.monotonic() < deadline
     killed = time.monotonic()
-    os.kill(pids["feedback"], signal.SIGKILL)
+    os.kill(pids[role], signal.SIGKILL)
     out, err = proc.communicate(timeout=120)
-    assert time.monotonic() - killed < 30.0
-    assert proc.returncode == 1 and "feedback (exit -9)" in err, err[-2000:]
-    summary = json.loads(out.strip().splitlines()[-1])
+    elapsed = time.monotonic() - killed
+    summary = json.loads(out.strip().splitlines()[-1]) if out.strip() else {}
+    return proc.returncode, err, summary, bag, elapsed
+
+
+@pytest.mark.slow
+def test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher_says_so(tmp_path, isolated_domain):
+    from uuv_msgs_py.bag import read_run
+
+    code, err, summary, bag, elapsed = _kill_one_node_in_lockstep(tmp_path, isolated_domain, "feedback", 3.0)
+    assert elapsed < 30.0
+    assert code == 1 and "feedback (exit -9)" in err, err[-2000:]
     assert summary["died"] == {"feedback": -9}
     run = read_run(bag)  # closed, scorable
     assert run.source == "rosbags" and int(float(run.sim[-1][2]["feedback_dead"])) == 1
@@ -932,31 +967,189 @@ def test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher
 
 
 @pytest.mark.slow
-def test_no_node_outlives_a_launcher_killed_with_kill_9(tmp_path, isolated_domain):
-    import re
+@pytest.mark.parametrize("role", ["sim", "planner", "mission", "recorder"])
+def test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_bag(tmp_path, isolated_domain, role):
+    from rosbags.highlevel import AnyReader
 
+    from uuv_msgs_py.bag import read_run, typestore
+
+    # the sim's command timeout outlasts the feedback's planner timeout (5 s): a dead planner is not a dead feedback
+    code, err, summary, bag, elapsed = _kill_one_node_in_lockstep(tmp_path, isolated_domain, role, 8.0)
+    assert elapsed < 30.0, f"{role}: the launcher took {elapsed:.1f} s after the kill"
+    assert code == 1 and f"{role} (exit -9)" in err, err[-2000:]
+    assert summary["died"] == {role: -9}
+    assert (bag / "metadata.yaml").exists()  # closed: every rosbag2 reader opens it
+    with AnyReader([bag], default_typestore=typestore()) as reader:
+        assert reader.message_count > 0
+    run = read_run(bag)
+    assert run.source == "rosbags" and not run.rejected and summary["metrics"]["final_error_m"] >= 0.0
+    if role == "sim":  # the clock's owner: the run ends where it was killed
+        assert 0.0 < run.truth_t[-1] < 11.0
+    elif role == "recorder":  # the run went on unrecorded; the bag holds what was flushed before the kill
+        assert list(bag.glob("*.mcap.partial")) and 0.0 < run.truth_t[-1] < 11.0
+    else:  # the run goes on to its end: on the plan in force, then the hold, without a planner
+        assert run.truth_t[-1] == pytest.approx(11.0)
+        if role == "planner":
+            assert summary["command_modes"].get("hold:stale-plan", 0) > 0, summary["command_modes"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", ["kill -9", "Ctrl-C"])
+def test_no_node_and_no_file_outlives_a_killed_launcher(tmp_path, isolated_domain, how):
+    """Issue 12: after ``kill -9`` of mission.py its nodes ran on, the bag stayed open, the params YAML stayed."""
+    scratch = tmp_path / "tmp"  # the launcher's TMPDIR: what it leaves there, it left behind
+    scratch.mkdir()
     proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "17", "--processes",
                              "--realtime", "--bag", str(tmp_path / "bag"), "--domain-id", str(isolated_domain)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    pids = {}
-    while len(pids) < 5:
-        line = proc.stderr.readline()
-        assert line, "the launcher ended before starting its nodes"
-        if m := re.match(r"\[mission\] started (\w+) .* pid (\d+)", line):
-            pids[m.group(1)] = int(m.group(2))
-    time.sleep(2.0)  # the nodes are up and the run has begun
-    proc.kill()
-    proc.wait(timeout=10)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "TMPDIR": str(scratch)})
+    pids = started_nodes(proc)
+    from uuv_msgs_py import topics
+    from uuv_msgs_py.bag import read_mcap_messages
 
-    def alive(pid):
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return False
-        with open(f"/proc/{pid}/stat") as stat:  # a zombie is gone but for its exit status
-            return stat.read().split()[2] != "Z"
+    bag, state = tmp_path / "bag", topics.resolve(topics.STATE)
+    deadline = time.monotonic() + 120
+    while not (bag.exists() and any(t == state for t, _l, _d in read_mcap_messages(bag))):
+        time.sleep(0.05)  # the run has begun
+        assert time.monotonic() < deadline
+    proc.send_signal(signal.SIGKILL if how == "kill -9" else signal.SIGINT)
+    proc.wait(timeout=30)
 
     deadline = time.monotonic() + 20
     while any(alive(pid) for pid in pids.values()):
         assert time.monotonic() < deadline, {name: pid for name, pid in pids.items() if alive(pid)}
         time.sleep(0.1)
+    assert list(scratch.iterdir()) == []
+    if how == "Ctrl-C":
+        err = proc.stderr.read()
+        assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err[-2000:]
+        assert (tmp_path / "bag" / "metadata.yaml").exists()  # the recorder closed the bag
+
+
+def _forgeries():
+    """``(topic, message)`` for each forged input of issue 12, each one a reproduced defect or a boundary."""
+    from diagnostic_msgs.msg import KeyValue
+    from std_msgs.msg import Float64MultiArray, String
+    from uuv_msgs_py import convert, topics
+    from uuv_msgs_py.types import ObstacleEstimate, Plan, TickAnswer
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    from uuv_sim.model import ModelParams, rest_state
+
+    x = rest_state((0.0, 3.0, 0.0))
+    status = convert.diagnostics_msg("uuv_planner", "ok", "forged", {"tick_s": 1.0}, 1.0)
+    status.status[0].values = [KeyValue(key="tick_s", value="abc")]  # killed the feedback process
+    tick_short = Float64MultiArray(data=[1.0, 2.0])
+    tick_nan = convert.tick_msg(TickAnswer(1.0, 2.0, 1.0))
+    tick_nan.data[0] = float("nan")
+    good_estimate = convert.obstacle_estimate_msg(ObstacleEstimate(np.array([[0.0, 3.0, 0.5]]), 0.3, 0.1), 1.0)
+    lone = MarkerArray(markers=[m for m in good_estimate.markers if m.ns == "estimate"])  # no uncertainty box
+    nan_estimate = convert.obstacle_estimate_msg(ObstacleEstimate(np.array([[0.0, 3.0, 0.5]]), 0.3, 0.1), 1.0)
+    nan_estimate.markers[0].pose.position.x = float("nan")
+    wrong_type = MarkerArray(markers=[Marker(ns="estimate", id=0)])  # zero size, no box
+    trim = ModelParams().gravity_trim()
+    far = Plan(1.0, 0.05, np.tile(trim, (40, 1)), np.tile(x, (41, 1)))
+    far.nominal[7, 1] = far.nominal[7, 2] = 1e30  # made the plant NaN for the rest of the run
+    huge = convert.plan_to_msg(Plan(1.0, 0.05, np.tile(trim, (40, 1)), np.tile(x, (41, 1))))
+    huge.points = [huge.points[0]] * 100_000  # blocked the feedback's callbacks for 5 s
+    future = convert.state_to_msg(x, 1e6)  # made the next real plan "in the past"
+    return [
+        (topics.PLANNER_STATUS, status), (topics.PLANNER_TICK, tick_short), (topics.PLANNER_TICK, tick_nan),
+        (topics.OBSTACLE_ESTIMATE, lone), (topics.OBSTACLE_ESTIMATE, nan_estimate),
+        (topics.OBSTACLE_ESTIMATE, wrong_type), (topics.PLAN, convert.plan_to_msg(far)), (topics.PLAN, huge),
+        (topics.STATE, future), (topics.MISSION, String(data="{}")), (topics.MISSION, String(data="[1, 2]")),
+        (topics.WORLD, String(data='{"obstacles_true": "abc"}')),
+    ]
+
+
+def test_forged_messages_on_every_input_change_nothing_in_a_running_mission(mission, tmp_path):
+    """Issue 12's graph attacks, sent mid-run by a second participant: nothing crashes, stalls or changes."""
+    import threading
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+    from uuv_msgs_py import convert, topics
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.evaluation.score import score_run
+
+    forgeries = _forgeries()
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    node = rclpy.create_node("attacker", namespace=topics.NAMESPACE, context=ctx)
+    pubs = {topic: topics.publisher(node, type(msg), topic) for topic, msg in forgeries}
+    begun, sent = threading.Event(), threading.Event()
+    topics.subscription(node, JointState, topics.STATE,
+                        lambda m: begun.set() if 1.0 <= convert.from_stamp(m.header.stamp) < 100.0 else None)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    stop = threading.Event()
+
+    def attack():
+        while not stop.is_set() and not begun.wait(0.05):
+            pass
+        for topic, msg in forgeries:
+            pubs[topic].publish(msg)
+            time.sleep(0.2)  # the latched topics keep one message: let each reach every reader
+        sent.set()
+
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05) for _ in iter(stop.is_set, True)],
+                               daemon=True)
+    attacker = threading.Thread(target=attack, daemon=True)
+    spinner.start()
+    attacker.start()
+    try:
+        live = _mission(tmp_path / "bag")
+    finally:
+        stop.set()
+        attacker.join(10)
+        spinner.join(10)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    assert sent.is_set(), "the attack was never sent"
+    assert live["callback_errors"] == {role: 0 for role in live["callback_errors"]}  # every decoder refused cleanly
+    assert live["command_timeouts"] == 0  # no stall: every state answered within the timeout
+    reference, attacked = read_run(mission[0]), read_run(tmp_path / "bag")
+    # the plant met none of it: ground truth identical, byte for byte
+    assert np.array_equal(attacked.truth, reference.truth) and np.array_equal(attacked.truth_t, reference.truth_t)
+    assert [r for r in attacked.raw_states if convert.raw_header_stamp_s(r) < 100.0] == reference.raw_states
+    # the bag holds them: skipped and counted by the reader, or by the scorer's decoders
+    assert attacked.counts[topics.resolve(topics.PLAN)] == reference.counts[topics.resolve(topics.PLAN)] + 2
+    assert attacked.rejected == {topics.resolve(topics.PLAN): 2, topics.resolve(topics.MISSION): 1}
+    scored, expected = score_run(attacked), score_run(reference)
+    assert scored["metrics"] == expected["metrics"] and scored["ignored_missions"] == 1
+    assert len(attacked.worlds) == 2 and scored["legs"] == 1
+    assert len(attacked.plans) == len(reference.plans)
+    assert attacked.missions == reference.missions + [{}]  # the forged "{}" is recorded; the scorer ignores it
+    for a, b in zip(attacked.plans, reference.plans):
+        assert a.t0_s == b.t0_s and np.array_equal(a.nominal, b.nominal) and np.array_equal(a.u, b.u)
+
+
+def test_recorder_parameters_are_checked_before_the_bag_exists_and_refused_at_run_time(tmp_path):
+    """Issue 12: flush_period_s 0 spun at 124 % CPU, -1 left a stray bag folder, set_parameters was ignored."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from uuv_msgs_py.recorder_node import RecorderNode
+    from uuv_msgs_py.runner import executable
+
+    for bad in ("0.0", "-1.0", "1e9"):
+        bag = tmp_path / f"bag{bad}"
+        out = subprocess.run([str(executable("uuv_msgs_py", "uuv_recorder")), "--ros-args", "-p", f"bag:={bag}",
+                              "-p", f"flush_period_s:={bad}"], capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2 and "flush_period_s out of range" in out.stderr, out.stderr
+        assert not bag.exists()
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        node = RecorderNode(context=ctx, parameter_overrides=[Parameter("bag", value=str(tmp_path / "live"))])
+        for name, value in (("flush_period_s", 0.2), ("bag", "/elsewhere"), ("expect_publishers", ["state"])):
+            result = node.set_parameters([Parameter(name, value=value)])[0]
+            assert not result.successful and "start-up" in result.reason, (name, result.reason)
+        assert node.recorder.flush_period_s == 0.5
+        node.recorder.close()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)

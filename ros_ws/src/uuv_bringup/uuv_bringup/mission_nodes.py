@@ -9,6 +9,12 @@ keeps the three in agreement. In one process each role gets an
 executor of its own on its own thread (the 200 Hz sim-feedback loop, the
 planner's intake, the recorder if it is not a process of its own); see
 :mod:`uuv_msgs_py.executors` for which executor and why.
+
+Child processes (each node, the recorder) run in process groups of their
+own, so a Ctrl-C in the terminal reaches the launcher only, which stops them
+with SIGTERM (the nodes close cleanly on it; the recorder finishes its bag);
+and they get SIGTERM from the kernel when the launcher dies however it dies
+(:func:`uuv_msgs_py.processes.die_with_parent`).
 """
 from __future__ import annotations
 
@@ -23,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 from uuv_msgs_py import topics
+from uuv_msgs_py.processes import die_with_parent
 from uuv_msgs_py.runner import executable
 from uuv_planner import methods
 
@@ -38,20 +45,6 @@ PROCESS_NODES = {
     "sim": ("uuv_sim", "uuv_sim_node", "uuv_sim"),
 }
 METHOD_NODE = ("uuv_planner", "uuv_method_node", "uuv_method")
-
-
-def _die_with_parent() -> None:
-    """In a child, before exec: SIGTERM when the launcher dies, however it dies (``kill -9`` too).
-
-    Linux's ``PR_SET_PDEATHSIG``; the nodes close cleanly on SIGTERM (the
-    recorder finishes its bag). Elsewhere a no-op.
-    """
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
-    except (OSError, AttributeError):
-        pass
 
 
 def params_file() -> Path:
@@ -193,7 +186,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
                                               "-p", f"bag:={recorder_params['bag']}", "-p", "use_sim_time:=true",
                                               "-p", f"expect_publishers:={recorder_params['expect_publishers']!r}",
                                               "-p", f"foxglove_port:={recorder_params['foxglove_port']}"],
-                                             preexec_fn=_die_with_parent,
+                                             preexec_fn=die_with_parent, process_group=0,
                                              env={**os.environ, "UUV_EXECUTOR": args.executor})
         else:
             nodes["recorder"] = RecorderNode(**quiet, parameter_overrides=overrides("uuv_recorder"))
@@ -237,11 +230,18 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
                 break
         wall = time.monotonic() - wall0
         time.sleep(0.3)  # let the last messages reach the recorder
+        died = {}
         if recorder_proc is not None:
-            recorder_proc.send_signal(signal.SIGINT)  # closes the bag cleanly
-            recorder_proc.wait(timeout=30)
+            if recorder_proc.poll() is not None:
+                died["recorder"] = recorder_proc.returncode
+                print(f"[mission] recorder exited with {recorder_proc.returncode} before the end of the run",
+                      file=sys.stderr, flush=True)
+            else:
+                recorder_proc.send_signal(signal.SIGTERM)  # closes the bag cleanly
+                recorder_proc.wait(timeout=30)
         else:
             nodes["recorder"].recorder.close()
+        _close_bag(Path(params["uuv_recorder"]["bag"]))
         fb = nodes["feedback"]
         planner = nodes.get("planner")
         return {
@@ -255,10 +255,12 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
             "planner_results": list(planner.results) if planner else [],
             "goals_sent_s": list(operator.sent) if operator else [],
             "mission_answers": list(operator.answers) if operator else [],
+            "died": died,
+            "callback_errors": {role: getattr(node, "callback_errors", 0) for role, node in nodes.items()},
         }
     finally:
         if recorder_proc is not None and recorder_proc.poll() is None:
-            recorder_proc.send_signal(signal.SIGINT)
+            recorder_proc.send_signal(signal.SIGTERM)
             try:
                 recorder_proc.wait(timeout=30)
             except subprocess.TimeoutExpired:
@@ -279,9 +281,12 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
 def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
     """One OS process per node (console scripts, a params YAML)."""
     params = node_parameters(args) if params is None else params
-    with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as fh:
-        fh.write(params_yaml(params))
-        params_file = fh.name
+    # the params YAML is a file without a name (O_TMPFILE), handed to each node
+    # as an inherited descriptor: no kill, however hard, can leave it behind
+    params_fh = tempfile.TemporaryFile("w+")
+    params_fh.write(params_yaml(params))
+    params_fh.flush()
+    params_file = f"/proc/self/fd/{params_fh.fileno()}"
     commands = {role: executable(pkg, exe) for role, (pkg, exe, _name) in PROCESS_NODES.items()
                 if role != "planner" or "uuv_planner" in params}
     if "uuv_planner" not in params:
@@ -295,7 +300,8 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
             procs[name] = subprocess.Popen([str(exe), "--ros-args", "--params-file", params_file,
                                             *topics.remaps(args.namespace)],
                                            env={**os.environ, "UUV_EXECUTOR": args.executor},
-                                           preexec_fn=_die_with_parent)
+                                           pass_fds=(params_fh.fileno(),), preexec_fn=die_with_parent,
+                                           process_group=0)
             print(f"[mission] started {name} ({exe.name}) pid {procs[name].pid}", file=sys.stderr, flush=True)
         killed = False
         while procs["sim"].poll() is None:
@@ -312,22 +318,39 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
                 print("[mission] wall-clock timeout: stopping", file=sys.stderr)
                 break
         wall = time.monotonic() - wall0
+        if procs["sim"].returncode not in (0, None):
+            died["sim"] = procs["sim"].returncode
+            print(f"[mission] sim exited with {procs['sim'].returncode} before the end of the run",
+                  file=sys.stderr, flush=True)
         time.sleep(0.5)
     finally:
         for name in ("sim", "feedback", "planner", "mission", "recorder"):
             p = procs.get(name)
             if p is not None and p.poll() is None:
-                p.send_signal(signal.SIGINT)
+                p.send_signal(signal.SIGTERM)
         for p in procs.values():
             try:
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 p.kill()
-        os.unlink(params_file)
+        params_fh.close()
         answers = _stop_operator(operator) if operator is not None else ([], [])
+        _close_bag(Path(params["uuv_recorder"]["bag"]))  # Ctrl-C included
+    if "recorder" in procs and procs["recorder"].returncode != 0:
+        died.setdefault("recorder", procs["recorder"].returncode)
     return {"wall_s": wall, "returncodes": {k: p.returncode for k, p in procs.items()},
             "launched_from": str(commands["sim"]), "died": dict(died),
             "goals_sent_s": answers[0], "mission_answers": answers[1]}
+
+
+def _close_bag(bag: Path) -> None:
+    """A bag whose recorder died is closed here (:func:`uuv_msgs_py.bag.recover`), so it scores like any other."""
+    if bag.is_dir() and not (bag / "metadata.yaml").exists():
+        from uuv_msgs_py.bag import recover
+
+        n = recover(bag)
+        print(f"[mission] the recorder did not close {bag}: recovered {n} messages into a closed bag "
+              "(the original is kept as *.mcap.partial)", file=sys.stderr, flush=True)
 
 
 def _start_operator(goals, executor_kind: str, namespace: str):

@@ -29,7 +29,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import answer_state, run_node, subscribe_json
+from uuv_msgs_py.runner import answer_state, run_node, state_in_stream, subscribe_json
 
 from uuv_sim.mission import Mission, mission_from_dict
 
@@ -128,6 +128,9 @@ class FeedbackNode(Node):
     def _on_state(self, msg: JointState) -> None:
         self._last_state_wall = time.monotonic()
         t = convert.from_stamp(msg.header.stamp)
+        if not state_in_stream(self, t):  # a lone far stamp: answered with the fallback, moves no clock
+            answer_state(self, msg, self.tracker.command, self._pub_cmd, in_stream=False)
+            return
         self._last_t = t
         if self._waiting(t):
             # the wait is timed from the first state that had to wait for this tick
@@ -140,7 +143,7 @@ class FeedbackNode(Node):
         self._answer(msg)
 
     def _answer(self, msg: JointState) -> None:
-        answer_state(self, msg, self.tracker.command, self._pub_cmd)
+        answer_state(self, msg, self.tracker.command, self._pub_cmd, in_stream=True)
 
     def _on_plan(self, msg: JointTrajectory) -> None:
         if self.tracker is None:

@@ -7,13 +7,15 @@
   loses at most that much and leaves a file the ``mcap`` library reads
   (``metadata.yaml`` is written by :meth:`Recorder.close` on a clean stop).
 * :func:`read_run` turns a bag into a :class:`Run` of typed arrays;
-  :func:`read_mcap_messages` reads a bag that was never closed.
+  :func:`read_mcap_messages` reads a bag that was never closed, and
+  :func:`recover` turns one into a closed bag that every reader opens.
 * :class:`Player` republishes a bag with ``/clock`` at ``rate`` x speed.
 
 Bag time is simulated time (the recorder runs on ``use_sim_time``).
 """
 from __future__ import annotations
 
+import math
 import threading
 import time
 from dataclasses import dataclass, field
@@ -152,6 +154,8 @@ class Run:
     ``sim``, ``feedback``: lists of ``(t, values dict)`` diagnostics; ``missions``: each
     leg's mission in its dictionary form (:func:`uuv_sim.mission.mission_from_dict`
     reads it), in order; ``world``: the simulator's truth (true model and obstacles).
+    Both are JSON objects as recorded: a forged one is in the list too, and the
+    scorer (:mod:`uuv_planner.evaluation.score`) keeps the ones their decoders accept.
     """
 
     state_t: np.ndarray
@@ -171,6 +175,7 @@ class Run:
     raw_states: list = field(default_factory=list)
     rejected: dict = field(default_factory=dict)  # topic -> messages skipped (corrupt, or refused by their decoder)
     source: str = "rosbags"  # or the mcap fallback for a bag whose recorder was killed
+    worlds: list = field(default_factory=list)  # every /uuv/sim/world document, in order (``world`` is the last)
 
     @property
     def mission(self) -> dict:
@@ -192,7 +197,7 @@ def bag_names(names) -> dict[str, str]:
 
 
 def _bag_messages(path: Path):
-    """``(topic name, msgtype, raw CDR)`` of every message, and where they came from.
+    """``(topic name, msgtype, raw CDR, log time [ns])`` of every message, and where they came from.
 
     A closed bag is read with rosbags; one whose recorder was killed (no
     metadata.yaml) falls back to the chunks the ``mcap`` library recovers.
@@ -200,12 +205,26 @@ def _bag_messages(path: Path):
     from rosbags.highlevel import AnyReader
 
     if path.is_dir() and not (path / "metadata.yaml").exists():
+        if not any(path.glob("*.mcap")):
+            raise ValueError(f"{path} holds neither metadata.yaml nor an .mcap file: not a bag")
         messages = list(read_mcap_messages(path))
         known = bag_names(topic for topic, _t, _d in messages)
         names = {name: topics.TOPIC_TYPES[topic] for name, topic in known.items()}
-        return "mcap (recorder killed: no metadata.yaml)", [(t, names.get(t), d) for t, _log, d in messages]
+        return "mcap (recorder killed: no metadata.yaml)", [(t, names.get(t), d, log) for t, log, d in messages]
     with AnyReader([path], default_typestore=typestore()) as reader:
-        return "rosbags", [(conn.topic, conn.msgtype, bytes(raw)) for conn, _t, raw in reader.messages()]
+        return "rosbags", [(conn.topic, conn.msgtype, bytes(raw), t) for conn, t, raw in reader.messages()]
+
+
+def bag_messages(path: str | Path):
+    """:func:`_bag_messages` of the bag at ``path``, or one ``ValueError`` / ``FileNotFoundError``
+    saying why it cannot be read (a zero-byte or truncated file, a folder without a bag)."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no bag at {path}")
+    try:
+        return _bag_messages(path)
+    except Exception as exc:  # noqa: BLE001 - rosbags and mcap raise their own kinds for a broken file
+        raise ValueError(f"bag {path} cannot be read: {exc}") from None
 
 
 def read_run(path: str | Path) -> Run:
@@ -222,20 +241,15 @@ def read_run(path: str | Path) -> Run:
     from .layout import N_STATE
 
     path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"no bag at {path}")
     store = typestore()
     out = {"state": [], "truth": [], "command": [], "plans": [], "planner": [], "sim": [], "feedback": []}
     diagnostics = {topics.PLANNER_STATUS: "planner", topics.SIM_STATUS: "sim", topics.FEEDBACK_STATUS: "feedback"}
-    missions, world = [], {}
+    missions, worlds = [], []
     counts, rejected = {}, {}
     raw_states = []
-    try:
-        source, messages = _bag_messages(path)
-    except Exception as exc:  # noqa: BLE001 - rosbags and mcap raise their own kinds for a broken file
-        raise ValueError(f"bag {path} cannot be read: {exc}") from None
-    names = bag_names(name for name, _type, _raw in messages)
-    for name, msgtype, raw in messages:
+    source, messages = bag_messages(path)
+    names = bag_names(name for name, _type, _raw, _t in messages)
+    for name, msgtype, raw, _t in messages:
         counts[name] = counts.get(name, 0) + 1
         topic = names.get(name)
         if topic is None or msgtype is None:
@@ -258,7 +272,7 @@ def read_run(path: str | Path) -> Run:
             elif topic == topics.MISSION:
                 missions.append(convert.msg_to_json(msg, "mission"))
             elif topic == topics.WORLD:
-                world = convert.msg_to_json(msg, "world")
+                worlds.append(convert.msg_to_json(msg, "world"))
         except Exception:  # noqa: BLE001 - a bad message (corrupt CDR, refused by its decoder) is skipped, counted
             rejected[name] = rejected.get(name, 0) + 1
 
@@ -274,7 +288,7 @@ def read_run(path: str | Path) -> Run:
     changes = sorted((t, values.get("mode", "")) for t, message, values in out["feedback"]
                      if message == convert.MODE_MESSAGE)
     return Run(st, sx, tt, tx, ct, cu, convert.modes_at(ct, changes), out["plans"], out["planner"], out["sim"],
-               out["feedback"], missions, world, counts, raw_states, rejected, source)
+               out["feedback"], missions, worlds[-1] if worlds else {}, counts, raw_states, rejected, source, worlds)
 
 
 def read_custom_metadata(path: str | Path) -> dict[str, str]:
@@ -283,6 +297,61 @@ def read_custom_metadata(path: str | Path) -> dict[str, str]:
 
     info = yaml.safe_load((Path(path) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     return dict(info.get("custom_data") or {})
+
+
+def recover(path: str | Path) -> int:
+    """Close a bag whose recorder was killed: rewrite what its MCAP chunks hold as a closed bag in place.
+
+    The recovered messages (everything up to the last flushed chunk) go into
+    a new MCAP with metadata.yaml, written beside the bag and then swapped
+    in; the original file is kept in the bag folder as ``<name>.mcap.partial``
+    (rosbag2 readers skip it). A bag that is already closed is left as it is.
+    Returns the number of messages recovered.
+    """
+    import json
+    import os
+    import shutil
+
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    path = Path(path)
+    if (path / "metadata.yaml").exists():
+        return 0
+    messages = list(read_mcap_messages(path))
+    names = bag_names(topic for topic, _t, _d in messages)
+    staging_root = path.with_name(f".{path.name}.recovering")  # the new file gets the bag's own name
+    if staging_root.exists():
+        shutil.rmtree(staging_root)
+    staging_root.mkdir()
+    staging = staging_root / path.name
+    writer = Writer(staging, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    store = typestore()
+    connections = {}
+    for name, topic in names.items():
+        connections[name] = writer.add_connection(name, topics.TOPIC_TYPES[topic], typestore=store,
+                                                  offered_qos_profiles=[_to_rosbags_qos(topics.qos_for(topic))])
+    written = 0
+    for name, t_ns, data in messages:
+        if name in connections:
+            writer.write(connections[name], t_ns, data)
+            written += 1
+            if names[name] in (topics.MISSION, topics.WORLD):
+                try:
+                    text = store.deserialize_cdr(data, "std_msgs/msg/String").data
+                    json.loads(text)
+                except Exception:  # noqa: BLE001 - a bad message is recovered, just not as metadata
+                    continue
+                writer.set_custom_data("uuv/mission" if names[name] == topics.MISSION else "uuv/world", text)
+    writer.close()
+    for original in sorted(path.glob("*.mcap")):
+        os.replace(original, staging / (original.name + ".partial"))
+    for leftover in path.iterdir():
+        os.replace(leftover, staging / leftover.name)
+    path.rmdir()
+    os.replace(staging, path)
+    staging_root.rmdir()
+    return written
 
 
 def read_mcap_messages(path: str | Path):
@@ -314,17 +383,13 @@ class Player:
     """Republish a bag's messages on ``node`` with ``/clock``, ``rate`` x faster than recorded."""
 
     def __init__(self, node, path: str | Path, rate: float = 1.0):
-        from rosbags.highlevel import AnyReader
-
-        if not rate > 0.0:
-            raise ValueError("rate must be positive")
+        if not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f"rate must be a positive number, got {rate}")
         self.node = node
         self.rate = rate
-        self.messages = []
-        with AnyReader([Path(path)], default_typestore=typestore()) as reader:
-            for conn, t, raw in reader.messages():
-                self.messages.append((t, conn.topic, conn.msgtype, bytes(raw)))
-        self.messages.sort(key=lambda m: m[0])
+        _source, messages = bag_messages(path)  # a closed bag, or one whose recorder was killed
+        self.messages = sorted(((t, topic, msgtype, raw) for topic, msgtype, raw, t in messages if msgtype),
+                               key=lambda m: m[0])
         self._pubs = {}
         for _t, topic, msgtype, _raw in self.messages:
             if topic not in self._pubs and topic != topics.CLOCK:

@@ -15,39 +15,56 @@ from __future__ import annotations
 import os
 import signal
 import sys
+from dataclasses import dataclass, field
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from . import convert, topics
 from .bag import Recorder
 from .executors import make_executor, spin_until
+from .params import declare_config
 from .runner import keep_discovery_local, usage, wants_help
 
 
+@dataclass(frozen=True)
+class RecorderConfig:
+    """The recorder's settings (read at start-up; a running recorder refuses changes).
+
+    Attributes:
+        bag: output bag folder; required, and must not exist.
+        flush_period_s: close the MCAP chunk and flush this often: at most this much is lost
+            to a hard kill [wall s].
+        foxglove_port: serve every topic to Foxglove on this WebSocket port; 0: no live view.
+    """
+
+    bag: str = ""
+    flush_period_s: float = field(default=0.5, metadata={"range": (0.05, 60.0)})
+    foxglove_port: int = field(default=0, metadata={"range": (0, 65535)})
+
+    def __post_init__(self) -> None:
+        if not self.bag:
+            raise ValueError("parameter 'bag' (output folder) is required")
+        if not 0.05 <= self.flush_period_s <= 60.0:
+            raise ValueError(f"flush_period_s must be in [0.05, 60] s, got {self.flush_period_s}")
+
+
 class RecorderNode(Node):
-    PARAMETER_HELP = ("bag (string, required): output bag folder; must not exist",
-                      "flush_period_s (double, default 0.5): close the MCAP chunk and flush this often [wall s]",
-                      "expect_publishers (string[], default []): announce ready once each has a publisher matched",
-                      "foxglove_port (int, default 0, in [0, 65535]): serve every topic to Foxglove on this "
-                      "WebSocket port; 0: no live view",
+    CONFIGS = (RecorderConfig,)
+    PARAMETER_HELP = ("expect_publishers (string[], default []): announce ready once each has a publisher matched",
                       "use_sim_time (bool): stamp messages with /clock (the launcher sets it)")
 
     def __init__(self, **kwargs):
         super().__init__("uuv_recorder", **kwargs)
-        path = self.declare_parameter("bag", "", ParameterDescriptor(description="output bag folder (must not exist)")).value
-        flush = self.declare_parameter("flush_period_s", 0.5, ParameterDescriptor(
-            description="close the MCAP chunk and flush this often [wall s]")).value
-        port = self.declare_parameter("foxglove_port", 0, ParameterDescriptor(
-            description="also serve every topic to Foxglove on this WebSocket port; 0: no live view",
-            integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)])).value
+        # validated before anything is created on disk: a bad value leaves no stray bag folder
+        self.cfg = declare_config(self, RecorderConfig)
+        path, flush, port = self.cfg.bag, self.cfg.flush_period_s, self.cfg.foxglove_port
         expected = self.declare_parameter("expect_publishers", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             description="announce ready once each of these topics has a publisher matched")).value
-        if not path:
-            raise ValueError("parameter 'bag' (output folder) is required")
+        self.add_on_set_parameters_callback(self._refuse_expect_publishers)
         self.expected = list(expected or [])
         unknown = [t for t in self.expected if t not in topics.TOPIC_TYPES]
         if unknown:
@@ -64,6 +81,12 @@ class RecorderNode(Node):
         self._pub_status = topics.publisher(self, DiagnosticArray, topics.RECORDER_STATUS)
         self._ready_timer = topics.wall_timer(self, 0.02, self._check_ready)
         self.get_logger().info(f"recording to {path}")
+
+    @staticmethod
+    def _refuse_expect_publishers(params) -> SetParametersResult:
+        if any(p.name == "expect_publishers" for p in params):
+            return SetParametersResult(successful=False, reason="expect_publishers is read at start-up")
+        return SetParametersResult(successful=True)
 
     def _check_ready(self) -> None:
         if self.recorder.unmatched(self.expected):
@@ -82,8 +105,8 @@ def main(args=None) -> int:
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     try:
         node = RecorderNode(parameter_overrides=[rclpy.Parameter("use_sim_time", value=True)])
-    except (ValueError, FileExistsError) as exc:
-        print(f"uuv_recorder: {exc}", file=sys.stderr)
+    except (ValueError, FileExistsError, rclpy.exceptions.ParameterException) as exc:
+        print(f"uuv_recorder: bad configuration: {exc}", file=sys.stderr)
         rclpy.shutdown()
         return 2
     stop = {"flag": False}

@@ -20,7 +20,8 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
 
     ``start(node)`` runs once the node exists; with ``done(node)`` the loop ends
     when it returns True (and lets the last messages out), else on Ctrl-C or
-    shutdown. A ValueError or parameter exception at construction is a bad
+    shutdown (SIGINT or SIGTERM: rclpy's handlers), quietly even in the middle of
+    starting up. A ValueError or parameter exception at construction is a bad
     configuration: printed, exit code 2.
     """
     import rclpy
@@ -38,6 +39,14 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
         print(f"{name}: bad configuration: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rclpy.try_shutdown()
+        return 0
+    except Exception:
+        if rclpy.ok():
+            raise
+        print(f"{name}: stopped while starting", file=sys.stderr)  # SIGTERM/SIGINT under the constructor
+        return 0
     executor = make_executor(os.environ.get("UUV_EXECUTOR", "events"))
     executor.add_node(node)
     try:
@@ -49,6 +58,9 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
                 executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise  # a real failure; one raised because the context shut down under it is the shutdown's
     finally:
         stop = getattr(node, "stop", None)
         if callable(stop):
@@ -135,12 +147,25 @@ def subscribe_json(node, topic: str, decode: Callable, on_value: Callable, callb
     return topics.subscription(node, String, topic, callback, callback_group)
 
 
-def answer_state(node, msg, command: Callable, publisher) -> str:
+def state_in_stream(node, t_s: float) -> bool:
+    """Whether a state stamped ``t_s`` belongs to ``node``'s state stream (:class:`types.StampGuard`,
+    one per node): a lone stamp far from the others (a forged 1e6 s) is refused and moves nothing."""
+    from .types import StampGuard
+
+    guard = getattr(node, "stamp_guard", None)
+    if guard is None:
+        guard = node.stamp_guard = StampGuard()
+    return guard.accept(t_s)
+
+
+def answer_state(node, msg, command: Callable, publisher, in_stream: bool | None = None) -> str:
     """Answer one ``/uuv/state`` message with one ``/uuv/command`` of the same stamp; returns the mode.
 
     ``command(x, t_s) -> (u, mode)`` gets the decoded state, or ``None`` for
-    an unusable one (logged here; the command's safe fallback decides). The
-    wall latency goes to ``node.latencies_s``, the mode count to ``node.modes``;
+    an unusable one (logged here; the command's safe fallback decides): one
+    that does not decode, or whose stamp is not in the stream
+    (:func:`state_in_stream`, checked here unless the caller says ``in_stream``).
+    The wall latency goes to ``node.latencies_s``, the mode count to ``node.modes``;
     a change of mode is published on ``node.status`` (a :class:`topics.StatusPublisher`).
     """
     started = time.perf_counter()
@@ -149,6 +174,10 @@ def answer_state(node, msg, command: Callable, publisher) -> str:
         _, x = convert.msg_to_state(msg)
     except convert.MessageError as exc:
         node.get_logger().error(f"unusable state at t = {t:.3f} s ({exc}): commanding the safe fallback")
+        x = None
+    if x is not None and not (state_in_stream(node, t) if in_stream is None else in_stream):
+        node.get_logger().error(f"state stamped t = {t:.3f} s is far from the stream's "
+                                f"{node.stamp_guard.t_s} s: commanding the safe fallback")
         x = None
     u, mode = command(x, t)
     publisher.publish(convert.command_to_msg(u, t))

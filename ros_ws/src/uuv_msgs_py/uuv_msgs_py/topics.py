@@ -161,11 +161,14 @@ def wall_timer(node, period_s: float, callback, callback_group=None):
 
 def guarded(node, callback, what: str):
     """``callback`` that cannot kill its node: an exception is logged, counted in
-    ``node.callback_errors`` and swallowed, and the node lives on."""
+    ``node.callback_errors`` and swallowed, and the node lives on (one raised
+    because the node is shutting down is swallowed quietly)."""
     def call(*args):
         try:
             return callback(*args)
         except Exception as exc:  # noqa: BLE001 - the node's edge: nothing may escape a callback
+            if not node.context.ok():
+                return None  # shutting down (Ctrl-C) under the callback: the failure is the shutdown's
             node.callback_errors = getattr(node, "callback_errors", 0) + 1
             node.get_logger().error(f"{what} callback failed ({exc!r}); the node carries on")
             return None

@@ -115,3 +115,32 @@ class TickAnswer:
             value = getattr(self, name)
             if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"TickAnswer.{name} must be a finite time >= 0 or None, got {value!r}")
+
+
+class StampGuard:
+    """The stream's time, kept by consecutive states: one forged or corrupt stamp cannot move it.
+
+    A state whose stamp is within ``max_jump_s`` of the last accepted one is
+    accepted. One that jumps further (forward or back) is held as a
+    candidate and refused; it is accepted once the next state agrees with it
+    (within ``max_jump_s``), so a genuine jump (a restarted simulator) costs
+    one state, while a lone 1e6 s stamp changes nothing.
+    """
+
+    def __init__(self, max_jump_s: float = 1.0):
+        self.max_jump_s = float(max_jump_s)
+        self.t_s: float | None = None
+        self._candidate: float | None = None
+
+    def accept(self, t_s: float) -> bool:
+        """Whether the state stamped ``t_s`` [s] belongs to the stream (and, if so, advance to it)."""
+        if not math.isfinite(t_s):
+            return False
+        if self.t_s is None or abs(t_s - self.t_s) <= self.max_jump_s:
+            self.t_s, self._candidate = t_s, None
+            return True
+        if self._candidate is not None and abs(t_s - self._candidate) <= self.max_jump_s:
+            self.t_s, self._candidate = t_s, None
+            return True
+        self._candidate = t_s
+        return False

@@ -37,7 +37,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import run_node, subscribe_json
+from uuv_msgs_py.runner import run_node, state_in_stream, subscribe_json
 from uuv_msgs_py.types import ObstacleEstimate, TickAnswer
 from visualization_msgs.msg import MarkerArray
 
@@ -137,6 +137,8 @@ class PlannerNode(Node):
             try:
                 self._solve(*job)
             except Exception as exc:  # noqa: BLE001 - a solver bug must not kill the node silently
+                if not self.context.ok():
+                    return  # shut down (SIGINT/SIGTERM) under the solve: nobody is left to answer
                 self.get_logger().error(f"planning failed: {exc!r}")
                 # the tick is still answered, so nobody waits for it
                 self._answer(job[0], "error", f"failed: {exc!r}", None, {"status": "failed", "reason": repr(exc)})
@@ -182,6 +184,8 @@ class PlannerNode(Node):
 
     def _on_state(self, raw: bytes) -> None:
         stamp = convert.raw_header_stamp_s(raw)
+        if not state_in_stream(self, stamp):
+            return  # a lone far stamp (forged, corrupt) neither plans nor moves the tick grid
         with self._lock:
             self._last_state_s = max(self._last_state_s, stamp)
             if self._request is not None or self._next_tick is None:

@@ -75,6 +75,11 @@ STATUS_INFEASIBLE = "infeasible"
 STATUS_FAILED = "failed"
 
 
+# the NLP grows linearly in N (N = 50 builds in ~2 s, solves in ~1.6 s here); beyond this it would take
+# minutes to build and gigabytes to hold, which no replanning period allows
+MAX_SAMPLES = 500
+
+
 @dataclass(frozen=True)
 class SaaConfig:
     """Settings of the SAA problem (paper Table 2 and SPEC §3 defaults).
@@ -124,8 +129,8 @@ class SaaConfig:
     compile: bool = True
 
     def __post_init__(self) -> None:
-        if int(self.n_samples) != self.n_samples or self.n_samples < 1:
-            raise ValueError("n_samples must be a positive integer")
+        if int(self.n_samples) != self.n_samples or not 1 <= self.n_samples <= MAX_SAMPLES:
+            raise ValueError(f"n_samples must be a whole number in 1..{MAX_SAMPLES}, got {self.n_samples}")
         if not (math.isfinite(self.dt_s) and 0.0 < self.dt_s <= 0.5):
             raise ValueError("dt_s must be in (0, 0.5] s")
         if int(self.n_knots) != self.n_knots or self.n_knots < 1:

@@ -168,7 +168,7 @@ class SimNode(Node):
             self._deadline = time.monotonic() + self.node_cfg.peer_timeout_s
             self._watchdog = topics.wall_timer(self, 0.02, self._lockstep_watchdog, self._group)
             return
-        self._thread = threading.Thread(target=self._run_realtime, name="uuv_sim_stepper", daemon=True)
+        self._thread = threading.Thread(target=self._run_realtime_until_shutdown, name="uuv_sim_stepper", daemon=True)
         self._thread.start()
 
     def _lockstep_publish(self) -> None:
@@ -276,6 +276,15 @@ class SimNode(Node):
             self._last_command_wall = time.monotonic()
 
     # -- real time ------------------------------------------------------------------------------------
+    def _run_realtime_until_shutdown(self) -> None:
+        """:meth:`_run_realtime`; a Ctrl-C (the context shut down under it) ends it quietly."""
+        try:
+            self._run_realtime()
+        except Exception:
+            if self.context.ok():
+                raise
+            self.done.set()
+
     def _run_realtime(self) -> None:
         """Zero-order hold of the latest command over each wall-clock tick."""
         deadline = time.monotonic() + self.node_cfg.peer_timeout_s

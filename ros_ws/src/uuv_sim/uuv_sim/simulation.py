@@ -111,3 +111,20 @@ class Simulation:
             "true_model": {"m": float(self.truth.m[0]), "m_bar": float(self.truth.m_bar[0]),
                            "c": float(self.truth.c[0])},
         }
+
+
+def obstacles_of_world(world) -> np.ndarray:
+    """The true obstacles ``(n, 3)`` ``(x, d, radius)`` [m] of a :meth:`Simulation.world_info` document;
+    a ``ValueError`` saying what is wrong with anything else (a forged or corrupt message)."""
+    if not isinstance(world, dict) or "obstacles_true" not in world:
+        raise ValueError("world: not an object with 'obstacles_true'")
+    rows = world["obstacles_true"]
+    if not isinstance(rows, list) or not rows or not all(
+            isinstance(r, list) and len(r) == 3 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                        for v in r) for r in rows):
+        raise ValueError("world: 'obstacles_true' must be a list of [x, d, radius] rows")
+    obstacles = np.array(rows, dtype=float)
+    if not np.all(np.isfinite(obstacles)) or np.any(obstacles[:, 2] <= 0.0):
+        raise ValueError("world: obstacles must be finite with positive radii")
+    return obstacles
+

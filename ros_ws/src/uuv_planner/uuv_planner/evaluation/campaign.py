@@ -7,34 +7,48 @@ and sensing noise: all are drawn from generators seeded by
 simulator (RK4 at ``physics_dt_s``), controlled at ``dt_s`` with a
 zero-order hold; all plants of a cell run as one numpy batch.
 
-Each finished cell is one JSON file under ``out/cells`` (written atomically
-by the parent), so a killed campaign continues where it stopped and never
-redoes a cell. ``scheduler=None`` uses a local process pool;
+Each finished cell is one JSON file (written atomically by the parent) under
+``out/cells/<run>/``, where ``<run>`` names every campaign setting that is not
+a cell coordinate (models, seed, steps), so a killed campaign continues where
+it stopped and never redoes a cell, and a resumed campaign with other
+settings never reuses one. Each file also carries its full key
+(:meth:`CampaignConfig.cell_key`: those settings, the cell's coordinates,
+the method's gains and the format version), checked on load together with
+the shape and finiteness of its metrics; a cell that fails (truncated, empty,
+edited, another key) is reported and recomputed. ``scheduler=None`` uses a local process pool;
 ``scheduler="tcp://..."`` (or a ``dask.distributed.Client``) runs the same
 cells on a Dask cluster, with the same numbers.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
+import logging
+import math
+import multiprocessing
 import os
 import resource
+import signal
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from uuv_msgs_py.processes import die_with_parent
 from uuv_sim.plant import HybridPlant, run_plant
 from uuv_sim.metrics import run_metrics
 from uuv_sim.model import ModelParams, join
 from uuv_sim.scenario import generate
-from uuv_sim.uncertainty import NoiseConfig, measure, sample_models
+from uuv_sim.uncertainty import NoiseConfig, check_eps, measure, sample_models
 
 from .. import methods as methods_registry
 from .stats import summary_rows
 
 METRICS = ("final_error_m", "collision", "energy_n2s")
+PER_PLANT = (*METRICS, "min_clearance_m")
+CELL_FORMAT = 2  # bump when run_cell's numbers change for the same key
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -59,11 +73,42 @@ class CampaignConfig:
     physics_dt_s: float = 0.01
 
     def __post_init__(self) -> None:
+        for name in ("locations", "models"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a whole number >= 0, got {self.seed!r}")
+        if not self.eps or len(set(self.eps)) != len(self.eps):
+            raise ValueError(f"eps must be one or more distinct levels, got {self.eps!r}")
+        for e in self.eps:
+            check_eps(e)
+        if not self.methods or len(set(self.methods)) != len(self.methods):
+            raise ValueError(f"methods must be one or more distinct names, got {self.methods!r}")
         for m in self.methods:
             methods_registry.get(m)  # an unknown name is refused with the valid ones
+        for name in ("dt_s", "physics_dt_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and 0.0 < value <= 1.0):
+                raise ValueError(f"{name} must be in (0, 1] s, got {value!r}")
+        ratio = self.dt_s / self.physics_dt_s
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(f"dt_s ({self.dt_s}) must be a whole multiple of physics_dt_s ({self.physics_dt_s})")
 
     def cells(self):
         return [(m, e, loc) for e in self.eps for loc in range(self.locations) for m in self.methods]
+
+    @property
+    def run_name(self) -> str:
+        """The folder of this campaign's cells: every setting that is not a cell coordinate."""
+        return f"models{self.models}-seed{self.seed}-dt{self.dt_s:g}-physdt{self.physics_dt_s:g}-v{CELL_FORMAT}"
+
+    def cell_key(self, method: str, eps: float, location: int) -> dict:
+        """Everything that determines a cell's numbers (stored in the cell, checked on load)."""
+        gains = methods_registry.get(method).gains
+        return json.loads(json.dumps({"format": CELL_FORMAT, "method": method, "eps": float(eps), "location": int(location),
+                "models": self.models, "seed": self.seed, "dt_s": self.dt_s, "physics_dt_s": self.physics_dt_s,
+                "gains": None if gains is None else dataclasses.asdict(gains)}))  # as it reads back
 
 
 def _streams(seed: int, location: int, eps: float):
@@ -113,8 +158,41 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     return out
 
 
-def cell_file(out: Path, method: str, eps: float, location: int) -> Path:
-    return Path(out) / "cells" / method / f"eps{eps:g}" / f"loc{location:04d}.json"
+def cell_file(out: str | Path, config: CampaignConfig, method: str, eps: float, location: int) -> Path:
+    return Path(out) / "cells" / config.run_name / method / f"eps{eps:g}" / f"loc{location:04d}.json"
+
+
+def check_cell(payload, key: dict) -> str | None:
+    """Why ``payload`` is not a valid cell for ``key`` (``None`` if it is)."""
+    if not isinstance(payload, dict):
+        return f"not a JSON object ({type(payload).__name__})"
+    for name, want in key.items():
+        if payload.get(name) != want:
+            return f"{name} is {payload.get(name)!r}, this campaign's is {want!r}"
+    for name in PER_PLANT:
+        values = payload.get(name)
+        if not isinstance(values, list) or len(values) != key["models"]:
+            return f"{name} is not a list of {key['models']} values"
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+            return f"{name} has a value that is not a finite number"
+    if not all(v in (0, 1) for v in payload["collision"]):
+        return "collision has a value other than 0 or 1"
+    for name in ("offline_time_s", "online_time_s"):
+        if not isinstance(payload.get(name), (int, float)) or not math.isfinite(payload[name]):
+            return f"{name} is not a finite number"
+    return None
+
+
+def load_cell(path: Path, key: dict) -> tuple[dict | None, str | None]:
+    """``(cell, None)`` for a valid cell file, ``(None, reason)`` for a missing or invalid one."""
+    try:
+        payload = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        return None, "missing"
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        return None, f"unreadable ({exc})"
+    reason = check_cell(payload, key)
+    return (None, reason) if reason else (payload, None)
 
 
 def _write_atomic(path: Path, payload: dict) -> None:
@@ -124,15 +202,37 @@ def _write_atomic(path: Path, payload: dict) -> None:
     os.replace(tmp, path)
 
 
+def _worker_init() -> None:
+    """A local worker ends with the campaign, and leaves Ctrl-C to it (which ends the workers itself)."""
+    die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _run_cell_args(args):
     return run_cell(*args)
 
 
+def _todo(config: CampaignConfig, out: Path) -> list:
+    """The cells to (re)compute; an invalid cell file is reported, and replaced once recomputed."""
+    todo = []
+    for cell in config.cells():
+        _, reason = load_cell(cell_file(out, config, *cell), config.cell_key(*cell))
+        if reason is not None:
+            if reason != "missing":
+                log.warning("campaign: recomputing cell %s (%s)", cell, reason)
+            todo.append(cell)
+    return todo
+
+
 def run_campaign(config: CampaignConfig, out: str | Path, workers: int = 2, scheduler=None,
                  progress: bool = True, max_cells: int | None = None) -> dict:
-    """Run every missing cell (at most ``max_cells`` this call), then aggregate. Returns the summary."""
+    """Run every missing or invalid cell (at most ``max_cells`` this call), then aggregate. Returns the summary.
+
+    Local worker processes are ended when this process ends, however it ends
+    (``kill -9`` too: :func:`uuv_msgs_py.processes.die_with_parent`).
+    """
     out = Path(out)
-    todo = [c for c in config.cells() if not cell_file(out, *c).exists()]
+    todo = _todo(config, out)
     if max_cells is not None:
         todo = todo[:max_cells]
     args = [(m, e, loc, config.models, config.seed, config.dt_s, config.physics_dt_s) for m, e, loc in todo]
@@ -143,35 +243,52 @@ def run_campaign(config: CampaignConfig, out: str | Path, workers: int = 2, sche
         bar = tqdm(total=len(config.cells()), initial=len(config.cells()) - len(todo), desc="cells", unit="cell")
 
     def done(result):
-        _write_atomic(cell_file(out, result["method"], result["eps"], result["location"]), result)
+        m, e, loc = result["method"], result["eps"], result["location"]
+        _write_atomic(cell_file(out, config, m, e, loc), {**result, **config.cell_key(m, e, loc)})
         if bar is not None:
             bar.update(1)
 
-    if args:
-        if scheduler is not None:
-            from dask.distributed import Client, as_completed as dask_completed
+    try:
+        if args:
+            if scheduler is not None:
+                from dask.distributed import Client, as_completed as dask_completed
 
-            client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
-            futures = client.map(_run_cell_args, args, pure=False)
-            for future in dask_completed(futures):
-                done(future.result())
-            if not isinstance(scheduler, Client):
-                client.close()
-        elif workers <= 1:
-            for a in args:
-                done(_run_cell_args(a))
-        else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                for future in as_completed([pool.submit(_run_cell_args, a) for a in args]):
+                client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+                futures = client.map(_run_cell_args, args, pure=False)
+                for future in dask_completed(futures):
                     done(future.result())
-    if bar is not None:
-        bar.close()
-    complete = all(cell_file(out, *c).exists() for c in config.cells())
+                if not isinstance(scheduler, Client):
+                    client.close()
+            elif workers <= 1:
+                for a in args:
+                    done(_run_cell_args(a))
+            else:
+                pool = multiprocessing.Pool(workers, initializer=_worker_init)
+                try:
+                    for result in pool.imap_unordered(_run_cell_args, args):
+                        done(result)
+                    pool.close()
+                except BaseException:  # Ctrl-C, a failing cell: the workers end now, finished cells are kept
+                    pool.terminate()
+                    raise
+                finally:
+                    pool.join()
+    finally:
+        if bar is not None:
+            bar.close()
+    complete = not _todo(config, out)
     return aggregate(config, out) if complete else {"complete": False}
 
 
 def load_cells(config: CampaignConfig, out: Path) -> dict:
-    return {c: json.loads(cell_file(out, *c).read_text()) for c in config.cells()}
+    """Every cell of ``config`` from ``out``; a ``ValueError`` naming the first missing or invalid one."""
+    cells = {}
+    for cell in config.cells():
+        path = cell_file(out, config, *cell)
+        cells[cell], reason = load_cell(path, config.cell_key(*cell))
+        if reason is not None:
+            raise ValueError(f"cell {cell} ({path}): {reason}")
+    return cells
 
 
 def aggregate(config: CampaignConfig, out: str | Path) -> dict:

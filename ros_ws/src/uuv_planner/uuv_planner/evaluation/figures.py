@@ -8,7 +8,7 @@ from uuv_sim.plotting import _pyplot, draw_scene, finish_axes, save
 from uuv_sim.scenario import Scenario
 
 from ..methods import label
-from .score import missions_of
+from .score import missions_of, true_obstacles_of
 
 
 def mission_figure(path: str, run, title: str) -> None:
@@ -19,7 +19,11 @@ def mission_figure(path: str, run, title: str) -> None:
     target_y = legs[-1].scenario.target_y
     fig = plt.figure(figsize=(12, 6.4), dpi=110)
     ax = fig.add_subplot(1, 2, 1)
-    draw_scene(ax, scenario, true_obstacles=np.array(run.world.get("obstacles_true", [])).reshape(-1, 3))
+    try:
+        truth = true_obstacles_of(run)
+    except ValueError:
+        truth = np.zeros((0, 3))  # a bag without the simulator's truth still shows what was planned
+    draw_scene(ax, scenario, true_obstacles=truth)
     for leg in legs[1:]:
         ax.plot(*leg.scenario.target_y[:2], "*", color="tab:red", ms=11,
                 label=f"goal of leg {leg.leg}" if leg.leg == 1 else None)

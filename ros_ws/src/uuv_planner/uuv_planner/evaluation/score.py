@@ -7,13 +7,33 @@ import numpy as np
 
 from uuv_sim.metrics import run_metrics
 from uuv_sim.mission import Mission, mission_from_dict
+from uuv_sim.simulation import obstacles_of_world
 
 
 def missions_of(run) -> list[Mission]:
-    """The mission legs a bag recorded, typed, in order (a ``ValueError`` if there are none)."""
+    """The mission legs a bag recorded, typed, in order; a recorded document the decoder refuses
+    (forged, corrupt) is left out. A ``ValueError`` if none is left."""
     if not run.missions:
         raise ValueError("the bag has no /uuv/mission message: cannot know the target")
-    return [mission_from_dict(m) for m in run.missions]
+    legs = []
+    for document in run.missions:
+        try:
+            legs.append(mission_from_dict(document))
+        except ValueError:
+            continue
+    if not legs:
+        raise ValueError(f"none of the bag's {len(run.missions)} /uuv/mission messages is a valid mission")
+    return legs
+
+
+def true_obstacles_of(run) -> np.ndarray:
+    """The true obstacles of the last valid /uuv/sim/world document; a ``ValueError`` if there is none."""
+    for world in reversed(getattr(run, "worlds", None) or [run.world]):
+        try:
+            return obstacles_of_world(world)
+        except ValueError:
+            continue
+    raise ValueError("the bag has no valid /uuv/sim/world message: cannot know the true obstacle")
 
 
 def score_run(run) -> dict:
@@ -21,13 +41,12 @@ def score_run(run) -> dict:
 
     The final error is taken at the last leg's arrival time.
     """
-    last = missions_of(run)[-1]
-    if "obstacles_true" not in run.world:
-        raise ValueError("the bag has no /uuv/sim/world message: cannot know the true obstacle")
+    legs = missions_of(run)
+    last = legs[-1]
+    obstacles = true_obstacles_of(run)
     if len(run.truth_t) < 2:
         raise ValueError("the bag has fewer than two ground-truth states")
-    metrics = run_metrics(run.truth_t, run.truth, last.scenario.target_y,
-                          np.array(run.world["obstacles_true"]).reshape(-1, 3), last.scenario.t_f_s)
+    metrics = run_metrics(run.truth_t, run.truth, last.scenario.target_y, obstacles, last.scenario.t_f_s)
     solve = [float(v["solve_time_s"]) for _t, _m, v in run.planner if "solve_time_s" in v]
     feasible = sum(1 for _t, _m, v in run.planner if v.get("status") == "feasible")
     last_sim = run.sim[-1][2] if run.sim else {}
@@ -43,5 +62,6 @@ def score_run(run) -> dict:
         "solve_time_median_s": statistics.median(solve) if solve else float("nan"),
         "solve_time_max_s": max(solve) if solve else float("nan"),
         "plans": len(run.plans), "command_modes": modes, "messages": dict(run.counts),
-        "legs": len(run.missions), "rejected_messages": dict(run.rejected), "read_from": run.source,
+        "legs": len(legs), "ignored_missions": len(run.missions) - len(legs),
+        "rejected_messages": dict(run.rejected), "read_from": run.source,
     }

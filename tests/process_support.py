@@ -1,0 +1,38 @@
+"""Watching the processes a launcher starts: which exist, and whether they are still alive."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie is gone but for its exit status)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
+
+
+def children(pid: int) -> list[int]:
+    """The live child processes of ``pid``."""
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def started_nodes(launcher, count: int = 5) -> dict[str, int]:
+    """Role -> pid of the first ``count`` nodes ``mission.py`` reports starting on its stderr."""
+    pids = {}
+    while len(pids) < count:
+        line = launcher.stderr.readline()
+        assert line, "the launcher ended before starting its nodes"
+        if m := re.match(r"\[mission\] started (\w+) .* pid (\d+)", line):
+            pids[m.group(1)] = int(m.group(2))
+    return pids

@@ -1,0 +1,130 @@
+"""The README's reliability table: each attack class tried, what must happen, and the tests that try it.
+
+``conftest.py`` records every test's outcome; when a run has executed every
+test named here, it rewrites the table between the README's
+``<!-- reliability:begin -->`` and ``<!-- reliability:end -->`` markers with
+what this run observed (``held`` only if every one of the row's tests
+passed). ``test_quality.py`` checks that the README holds a table for
+exactly these rows.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+BEGIN, END = "<!-- reliability:begin -->", "<!-- reliability:end -->"
+
+
+@dataclass(frozen=True)
+class Attack:
+    name: str
+    tried: str
+    expected: str
+    tests: tuple[str, ...]  # node ids; a parametrized test counts with all its cases
+
+
+ATTACKS = (
+    Attack("Plant poisoning", "`sat(1e20)`; 10 000 random finite commands up to 1e300 N",
+           "exact saturation; the plant stays finite; actuators deliver at most their bounds",
+           ("tests/test_fuzz.py::test_sat_is_exact_for_any_finite_input",
+            "tests/test_fuzz.py::test_the_plant_stays_finite_under_random_commands_of_any_magnitude")),
+    Attack("Malformed payloads", "10 000 per decoder (state, command, plan, estimate, tick, goal, mission): "
+           "wrong shapes and types, valid JSON of the wrong shape, huge, NaN, giant arrays",
+           "a typed object or a `MessageError`, never another exception",
+           ("tests/test_fuzz.py::test_any_joint_state_is_a_state_and_a_command_or_a_message_error",
+            "tests/test_fuzz.py::test_any_marker_array_is_an_obstacle_estimate_or_a_message_error",
+            "tests/test_fuzz.py::test_any_float_array_is_a_tick_answer_or_a_message_error",
+            "tests/test_fuzz.py::test_any_point_is_a_goal_or_a_message_error",
+            "tests/test_fuzz_mission.py::test_any_joint_trajectory_is_a_plan_or_a_message_error",
+            "tests/test_fuzz_mission.py::test_any_string_is_a_mission_or_a_clear_refusal")),
+    Attack("Forged messages in a running graph", "mid-run, from a second participant: planner status with "
+           "`tick_s=\"abc\"`, malformed ticks and estimates, a 1e30 plan, a 10^5-point plan, a state stamped "
+           "1e6 s, `{}` as the mission, a bad world",
+           "each refused at the node's edge, no callback error, no stall; ground truth byte-identical to the "
+           "unattacked run; the bag scores the same",
+           ("tests/test_nodes.py::test_forged_messages_on_every_input_change_nothing_in_a_running_mission",
+            "tests/test_feedback.py::test_one_far_stamp_moves_no_clock_but_a_confirmed_jump_does")),
+    Attack("Bad plans and states at the feedback", "NaN/inf states, non-increasing times, out-of-bounds and "
+           "over-long plans; a callback that raises",
+           "`hold:bad-state` or the plan refused with its reason; no NaN command; the node lives on",
+           ("tests/test_nodes.py::test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan",
+            "tests/test_nodes.py::test_a_plan_out_of_bounds_or_too_long_is_refused_and_a_raising_callback_does_not_kill_its_node")),  # noqa: E501
+    Attack("Bad goals", "NaN, above the surface, below the seabed, inside the obstacle, wrong frame",
+           "refused with the reason on `mission/status`; the run byte-identical to one without them",
+           ("tests/test_nodes.py::test_malformed_goals_are_refused_and_the_vehicle_flies_on_exactly_as_without_them",)),
+    Attack("A node killed in lockstep", "`kill -9` of the sim, planner, feedback, mission node or recorder "
+           "mid-run (`--processes`)",
+           "the mission ends within 30 s; exit 1 naming the node; the bag closed (recovered if the recorder "
+           "died) and scorable",
+           ("tests/test_nodes.py::test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher_says_so",
+            "tests/test_nodes.py::test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_bag",
+            "tests/test_nodes.py::test_a_planner_killed_mid_mission_leaves_safe_hold_and_a_readable_bag",
+            "tests/test_nodes.py::test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds")),
+    Attack("A killed launcher", "`kill -9` and Ctrl-C of `mission.py --processes`",
+           "no node alive after 20 s, no temporary file left; on Ctrl-C exit 130 with the bag closed",
+           ("tests/test_nodes.py::test_no_node_and_no_file_outlives_a_killed_launcher",)),
+    Attack("A killed or mixed campaign", "`kill -9` and Ctrl-C of `evaluate.py --workers 2`; resuming with "
+           "another seed or models; truncated, empty and edited cell files",
+           "no worker alive after 3 s; Ctrl-C exits 130 keeping finished cells; cells keyed by every setting; "
+           "a bad cell is named and recomputed",
+           ("tests/test_campaign.py::test_no_campaign_worker_outlives_evaluate",
+            "tests/test_metrics_stats.py::test_a_resumed_campaign_never_reuses_cells_of_other_settings_and_recomputes_corrupt_ones",  # noqa: E501
+            "tests/test_metrics_stats.py::test_a_cell_is_refused_naming_what_does_not_match_this_campaign")),
+    Attack("A killed recorder", "`kill -9` of the recorder mid-run",
+           "the MCAP chunks up to the last flush are read; the launcher rewrites them as a closed bag",
+           ("tests/test_nodes.py::test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads",)),
+    Attack("Bad bags", "NaN states, malformed plans and corrupt CDR inside a bag; zero-byte, garbage and "
+           "missing files, an empty folder",
+           "bad messages skipped and counted, the rest scored; a broken bag refused in one line (exit 2)",
+           ("tests/test_nodes.py::test_a_bag_with_bad_messages_is_read_and_scored_with_them_skipped_and_counted",
+            "tests/test_scripts.py::test_scripts_refuse_bad_arguments_and_bad_bags_in_one_line")),
+    Attack("Bad parameters and arguments", "out-of-range and wrong-type node parameters (recorder "
+           "`flush_period_s` 0, -1), `set_parameters` at run time, bad script arguments, bad mission files",
+           "exit 2 with one line naming it, before anything is created; run-time changes refused with a reason",
+           ("tests/test_nodes.py::test_out_of_range_parameters_are_refused_with_a_message",
+            "tests/test_nodes.py::test_every_node_executable_explains_its_parameters_and_refuses_bad_ones_in_one_line",
+            "tests/test_nodes.py::test_recorder_parameters_are_checked_before_the_bag_exists_and_refused_at_run_time",
+            "tests/test_mission.py::test_a_bad_mission_is_refused_with_its_reason",
+            "tests/test_mission.py::test_a_mission_file_that_is_not_a_mission_is_refused_naming_the_file")),
+    Attack("Network exposure", "node executables with `ROS_AUTOMATIC_DISCOVERY_RANGE` unset; "
+           "`--domain-id -1` and `300`",
+           "discovery on this machine only (no multicast group joined off loopback, read from "
+           "`/proc/net/igmp`); bad domain ids exit 2",
+           ("tests/test_nodes.py::test_node_entry_points_keep_discovery_on_this_machine_and_bad_domain_ids_are_refused",)),
+)
+
+
+def _matches(nodeid: str, test: str) -> bool:
+    return nodeid == test or nodeid.startswith(test + "[")
+
+
+def render(outcomes: dict[str, str]) -> str:
+    """The table for ``outcomes`` (node id -> ``passed`` / ``failed`` / ``skipped``)."""
+    lines = ["| Attack class | Tried | Expected | Observed (last full test run) |", "|---|---|---|---|"]
+    for attack in ATTACKS:
+        results = [o for nodeid, o in outcomes.items() for t in attack.tests if _matches(nodeid, t)]
+        if results and all(r == "passed" for r in results):
+            observed = f"held ({len(results)} test{'s' if len(results) > 1 else ''} passed)"
+        elif any(r == "failed" for r in results):
+            observed = f"**FAILED** ({sum(r == 'failed' for r in results)} of {len(results)} tests)"
+        else:
+            observed = "not run"
+        lines.append(f"| {attack.name} | {attack.tried} | {attack.expected} | {observed} |")
+    return "\n".join(lines)
+
+
+def complete(outcomes: dict[str, str]) -> bool:
+    """Whether ``outcomes`` holds every test of every row (a full run, not a ``-k`` subset)."""
+    return all(any(_matches(nodeid, t) for nodeid in outcomes) for attack in ATTACKS for t in attack.tests)
+
+
+def rewrite_readme(outcomes: dict[str, str], readme: Path = README) -> bool:
+    """Put the table for ``outcomes`` between the markers; returns whether the file changed."""
+    text = readme.read_text()
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    new = f"{head}{BEGIN}\n{render(outcomes)}\n{END}{tail}"
+    if new != text:
+        readme.write_text(new)
+    return new != text

@@ -1,0 +1,56 @@
+"""Every script refuses a bad argument or a bad bag in one line, before any work, never with a traceback."""
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(args):
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=120)
+
+
+def _bad_bags(tmp: Path) -> dict[str, Path]:
+    (tmp / "empty-folder").mkdir()
+    (tmp / "zero.mcap").write_bytes(b"")
+    (tmp / "garbage.mcap").write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 100)
+    return {"missing": tmp / "nowhere", "empty folder": tmp / "empty-folder", "zero bytes": tmp / "zero.mcap",
+            "garbage": tmp / "garbage.mcap"}
+
+
+def test_scripts_refuse_bad_arguments_and_bad_bags_in_one_line(tmp_path):
+    scripts = ROOT / "scripts"
+    unwritable = tmp_path / "a-file"  # not a folder (a read-only folder would not stop root, and CI is root)
+    unwritable.write_text("")
+    cases = {  # (args, what the one line must say)
+        "plan --samples 0": ([scripts / "plan.py", "--samples", "0"], "n_samples must be a whole number in 1..500"),
+        "plan --samples 1e5": ([scripts / "plan.py", "--samples", "100000"], "n_samples must be a whole number"),
+        "plan --eps 1.5": ([scripts / "plan.py", "--eps", "1.5"], "eps (relative parameter uncertainty)"),
+        "plan --validate -5": ([scripts / "plan.py", "--validate", "-5"], "--validate must be"),
+        "plan --plot into nowhere": ([scripts / "plan.py", "--plot", "/nonexistent/x.png"], "--plot: cannot write"),
+        "plan --plot not png": ([scripts / "plan.py", "--plot", str(tmp_path / "x.txt")], "--plot must name a .png"),
+        "evaluate --locations 0": ([scripts / "evaluate.py", "--locations", "0", "--out", str(tmp_path / "e")],
+                                   "locations must be a whole number >= 1"),
+        "evaluate --eps abc": ([scripts / "evaluate.py", "--eps", "abc", "--out", str(tmp_path / "e")],
+                               "--eps must be comma-separated numbers"),
+        "evaluate --workers 0": ([scripts / "evaluate.py", "--workers", "0", "--out", str(tmp_path / "e")],
+                                 "--workers must be >= 1"),
+        "evaluate --figure-location 9": ([scripts / "evaluate.py", "--figure-location", "9", "--out",
+                                          str(tmp_path / "e")], "--figure-location must be one of"),
+        "evaluate unwritable --out": ([scripts / "evaluate.py", "--out", str(unwritable / "e")],
+                                      "is not a writable folder"),
+        "replay --rate 0": ([scripts / "replay.py", str(tmp_path), "--rate", "0"], "--rate must be a positive"),
+        "replay --domain-id 300": ([scripts / "replay.py", str(tmp_path), "--domain-id", "300"],
+                                   "--domain-id must be in 0..232"),
+    }
+    for name, bag in _bad_bags(tmp_path).items():
+        cases[f"replay {name}"] = ([scripts / "replay.py", str(bag)], "bag" if name != "missing" else "no bag at")
+        cases[f"score_bag {name}"] = ([scripts / "score_bag.py", str(bag)], "cannot score")
+    with ThreadPoolExecutor(2) as pool:
+        results = dict(zip(cases, pool.map(lambda case: _run(case[0]), cases.values())))
+    for name, out in results.items():
+        lines = out.stderr.strip().splitlines()
+        assert out.returncode == 2, (name, out.returncode, out.stderr[-1500:])
+        assert "Traceback" not in out.stderr and cases[name][1] in lines[-1], (name, out.stderr[-1500:])
+    assert not (tmp_path / "e").exists()  # refused before any work
