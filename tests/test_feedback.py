@@ -238,3 +238,24 @@ def test_one_far_stamp_moves_no_clock_but_a_confirmed_jump_does():
     # a genuine jump (a simulator restarted at 100 s) is taken once a second state agrees with it
     assert [guard.accept(t) for t in (100.0, 100.005, 100.01)] == [False, True, True]
     assert guard.t_s == 100.01
+
+
+def test_a_plan_too_large_to_be_one_is_refused_by_its_size_and_the_largest_legal_one_is_not():
+    import time
+
+    from rclpy.serialization import serialize_message
+
+    x = rest_state((0.0, 3.0, 0.0))
+    n = convert.MAX_PLAN_POINTS
+    largest = Plan(0.0, 0.05, np.tile(ModelParams().gravity_trim(), (n - 1, 1)), np.tile(x, (n, 1)))
+    raw = serialize_message(convert.plan_to_msg(largest))
+    assert len(raw) <= convert.MAX_PLAN_BYTES and convert.raw_to_plan(raw).u.shape == (n - 1, 4)
+    flood = convert.plan_to_msg(largest)
+    flood.points = [flood.points[0]] * 100_000
+    raw = serialize_message(flood)
+    started = time.perf_counter()
+    with pytest.raises(convert.MessageError, match="bytes, more than 72001 points can take"):
+        convert.raw_to_plan(raw)
+    assert time.perf_counter() - started < 0.01  # refused without deserializing (that took 1.3 s)
+    with pytest.raises(convert.MessageError, match="does not deserialize"):
+        convert.raw_to_plan(b"\x00\x01\x00\x00" + b"\xff" * 64)

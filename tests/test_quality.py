@@ -33,4 +33,5 @@ def test_the_readme_reliability_table_has_a_row_for_every_attack_and_every_attac
     assert text.count(reliability.BEGIN) == 1 and text.count(reliability.END) == 1
     table = text.split(reliability.BEGIN)[1].split(reliability.END)[0].strip().splitlines()
     assert [row.split(" | ")[0].lstrip("| ") for row in table[2:]] == [a.name for a in reliability.ATTACKS]
-    assert all(row.endswith("|") and row.count(" | ") == 3 for row in table)
+    assert table[1] == "|---|---|---|---|"
+    assert all(row.startswith("| ") and row.endswith(" |") and row.count(" | ") == 3 for row in table[:1] + table[2:])

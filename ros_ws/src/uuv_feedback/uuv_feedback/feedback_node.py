@@ -20,6 +20,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -68,7 +69,8 @@ class FeedbackNode(Node):
         self._pub_cmd = topics.publisher(self, JointState, topics.COMMAND)
         self.status = self._pub_status = topics.StatusPublisher(self, topics.FEEDBACK_STATUS)
         subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, group)
-        topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group)
+        # raw: a plan too large to be one is refused by its size, before it costs a deserialization
+        topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group, raw=True)
         topics.subscription(self, Float64MultiArray, topics.PLANNER_TICK, self._on_planner_tick, group)
         topics.wall_timer(self, 0.05, self._watchdog, group)
         self._lock = threading.Lock()
@@ -84,7 +86,7 @@ class FeedbackNode(Node):
         self.latencies_s: list[float] = []
         self.rejected_plans = 0
         self.planner_wait_s = 0.0  # wall time states waited for the planner's answers (lockstep)
-        self._early_plans: list[JointTrajectory] = []
+        self._early_plans: deque[bytes] = deque(maxlen=8)  # before the mission; a flood keeps only the last
 
     def _on_mission(self, mission: Mission) -> None:
         first = self.tracker is None
@@ -145,12 +147,12 @@ class FeedbackNode(Node):
     def _answer(self, msg: JointState) -> None:
         answer_state(self, msg, self.tracker.command, self._pub_cmd, in_stream=True)
 
-    def _on_plan(self, msg: JointTrajectory) -> None:
+    def _on_plan(self, raw: bytes) -> None:
         if self.tracker is None:
-            self._early_plans.append(msg)
+            self._early_plans.append(raw)
             return
         try:
-            plan = convert.msg_to_plan(msg)
+            plan = convert.raw_to_plan(raw)
         except convert.MessageError as exc:
             self.rejected_plans += 1
             self.get_logger().error(f"rejected plan: {exc}; keeping the plan in force")

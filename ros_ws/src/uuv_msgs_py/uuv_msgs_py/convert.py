@@ -151,9 +151,27 @@ def plan_to_msg(plan: Plan) -> JointTrajectory:
 # Plans are bounded: no plan may hold more points than an hour at 20 Hz, nor leave the physical
 # workspace (the feedback would command toward it, and a 10^5-point plan stalled the loop for 5 s).
 MAX_PLAN_POINTS = 72_001
+# ... and no serialized plan may be larger than its most points can take: each point holds at most four
+# 4-vectors (4-byte length + 4 doubles) and a time (8 bytes); the header and joint names well under 1 KiB.
+# A larger payload is refused before it is deserialized (10^5 points took 1.3 s to deserialize).
+MAX_PLAN_BYTES = 1024 + MAX_PLAN_POINTS * (4 * (4 + 4 * 8) + 8)
 PLAN_LIMITS = {"positions": (math.pi, 200.0, 200.0, 1000.0),  # |theta| [rad], r, l [m] (tether), |X| [m]
                "velocities": (10.0, 20.0, 20.0, 20.0),  # [rad/s, m/s]
                "effort": (1e5, 1e5, 1e5, 1e5)}  # [N]
+
+
+def raw_to_plan(raw: bytes) -> Plan:
+    """A serialized ``JointTrajectory`` -> Plan (:func:`msg_to_plan`), refusing one larger than
+    ``MAX_PLAN_BYTES`` before paying for its deserialization; a :class:`MessageError` says why."""
+    from rclpy.serialization import deserialize_message
+
+    if len(raw) > MAX_PLAN_BYTES:
+        raise MessageError(f"plan: {len(raw)} bytes, more than {MAX_PLAN_POINTS} points can take ({MAX_PLAN_BYTES})")
+    try:
+        msg = deserialize_message(raw, JointTrajectory)
+    except Exception as exc:  # noqa: BLE001 - rclpy raises its own kinds for corrupt CDR
+        raise MessageError(f"plan: does not deserialize ({exc})") from None
+    return msg_to_plan(msg)
 
 
 def msg_to_plan(msg: JointTrajectory, dt_tolerance_s: float = 1e-6) -> Plan:
