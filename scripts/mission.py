@@ -54,7 +54,8 @@ def main(argv=None) -> int:
     ap.add_argument("--period", type=float, default=1.0, help="replanning period [sim s]")
     ap.add_argument("--state-rate", type=float, default=200.0, help="state / feedback rate [Hz]")
     ap.add_argument("--physics-rate", type=float, default=1000.0, help="physics substep rate [Hz]")
-    ap.add_argument("--margin", type=float, default=1.0, help="simulate this long past t_f [s]")
+    ap.add_argument("--dwell", dest="dwell_s", type=float, default=5.0,
+                    help="after t_f, hold the target this long (station keeping, hold:target) [s]")
     ap.add_argument("--command-timeout", type=float, default=10.0, help="sim waits this long for a command [wall s]")
     ap.add_argument("--kill-planner-at", type=float, default=None,
                     help="fault injection: kill the planner at this sim time (in-process) / wall time (--processes)")
@@ -156,9 +157,11 @@ def print_summary(s: dict) -> None:
     m = s["metrics"]
     rows = [
         ("final error |y(t_f) - y_d|", f"{m['final_error_m']:.3f} m"),
+        (f"after a {m['dwell_s']:.1f} s dwell: error / largest drift",
+         f"{m['final_error_end_m']:.3f} m / {m['dwell_drift_max_m']:.3f} m"),
         ("min clearance to the true obstacle", f"{m['min_clearance_m']:.3f} m"),
         ("collision", "YES" if m["collision"] else "no"),
-        ("energy ∫|f|² dt", f"{m['energy_n2s']:.4g} N²s"),
+        ("energy ∫|f| dt / ∫|f|² dt", f"{m['energy_ns']:.4g} N·s / {m['energy_n2s']:.4g} N²s"),
         ("tether slack onsets", f"{s['slack_onsets']}"),
         ("replans (feasible / total)", f"{s['replans_feasible']} / {s['replans']}"),
         ("planner solve time median / max", f"{s['solve_time_median_s']:.3f} / {s['solve_time_max_s']:.3f} s"),

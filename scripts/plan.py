@@ -7,7 +7,7 @@ Examples:
     python scripts/plan.py --seed 17 --validate 1000      # out-of-sample check
 
 With --json the last line is one JSON object: status, reason, solve_time_s,
-iterations, objective, cvar, terminal_mean_sq_error, dt_s, u (one
+iterations, objective, cvar, terminal_mean_sq_error, terminal_mean_distance, dt_s, u (one
 [u_theta, u_r, u_l, u_X] per dt step), nominal (one 12-state list per dt step,
 starting with the initial state), obstacle ([x_O, d_O, a_O] of the expected
 obstacle), target ([xd, dd, Xd]), t_f_s, and validation when asked for.
@@ -27,6 +27,7 @@ import numpy as np
 from uuv_planner import methods
 from uuv_planner.planner import Planner
 from uuv_planner.saa import SaaConfig
+from uuv_sim.mission import TERMINAL_FORMS, TerminalConfig
 from uuv_sim.model import output_map
 from uuv_sim.plotting import trajectory_figure
 from uuv_sim.scenario import generate
@@ -47,6 +48,9 @@ def main(argv=None) -> int:
     ap.add_argument("--no-compile", action="store_true", help="use CasADi's interpreter (no gcc codegen)")
     ap.add_argument("--json", action="store_true", help="print the plan as one JSON object on the last line")
     ap.add_argument("--plot", default=None, help="write the trajectory figure to this PNG")
+    ap.add_argument("--terminal", choices=TERMINAL_FORMS, default="authors",
+                    help="terminal constraint: the authors' code (mean distance and speed, every sample below "
+                         "1 cm) or the paper's printed mean squared error")
     args = ap.parse_args(argv)
     # every argument is checked before the solve: a bad one costs nothing and names itself
     if args.seed < 0 or args.rng_seed < 0:
@@ -61,7 +65,8 @@ def main(argv=None) -> int:
             ap.error(f"--plot: cannot write into {plot.resolve().parent}")
     try:
         scenario = generate(args.seed)
-        config = SaaConfig(n_samples=args.samples, gains=methods.get(args.method).gains, compile=not args.no_compile)
+        config = SaaConfig(n_samples=args.samples, gains=methods.get(args.method).gains, compile=not args.no_compile,
+                           terminal=TerminalConfig(form=args.terminal))
         planner = Planner(scenario, config, args.eps, np.random.default_rng(args.rng_seed))
     except ValueError as exc:
         ap.error(str(exc))
@@ -72,7 +77,9 @@ def main(argv=None) -> int:
     print(f"  solve {result.solve_time_s:.3f} s, {result.iterations} iterations "
           f"(problem build {planner.problem.build_time_s:.2f} s, compiled: {planner.problem.compiled})", file=sys.stderr)
     print(f"  objective {result.objective:.1f}, CVaR {result.cvar_m:.4f} m (exact max {result.cvar_exact_m:.4f} m), "
-          f"mean squared terminal error {result.terminal_mean_sq_error_m2:.3f} m²", file=sys.stderr)
+          f"terminal ({args.terminal}): mean distance {result.terminal_mean_distance_m:.3f} m, mean speed "
+          f"{result.terminal_mean_speed_m_s:.3f} m/s, mean squared error {result.terminal_mean_sq_error_m2:.3f} m²",
+          file=sys.stderr)
     payload = {
         **{k: (finite_or_none(v) if isinstance(v, float) else v) for k, v in result.summary().items()},
         "dt_s": config.dt_s,
@@ -86,7 +93,8 @@ def main(argv=None) -> int:
         validation = planner.validate(result, np.random.default_rng(args.rng_seed + 1000), args.validate)
         payload["validation"] = dataclasses.asdict(validation)
         print(f"  validation on {validation.n} fresh samples: collision rate {validation.collision_rate:.3f}, "
-              f"CVaR {validation.cvar_m:.3f} m, mean terminal error {validation.terminal_error_mean_m:.3f} m, "
+              f"CVaR {validation.cvar_m:.3f} m, mean terminal error {validation.terminal_error_mean_m:.3f} m "
+              f"(speed {validation.terminal_speed_mean_m_s:.3f} m/s), "
               f"spread {validation.spread_m:.3f} m", file=sys.stderr)
     if args.plot and result.samples is not None:
         title = f"{args.method}, scenario {args.seed}, eps {args.eps}, N {args.samples}: {result.status}"

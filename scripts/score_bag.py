@@ -30,9 +30,10 @@ def main(argv=None) -> int:
         print(f"score_bag: cannot score {args.bag}: {exc}", file=sys.stderr)
         return 2
     m = scores["metrics"]
-    print(f"final error        {m['final_error_m']:.4f} m")
+    print(f"final error        {m['final_error_m']:.4f} m at t_f; after a {m['dwell_s']:.1f} s dwell "
+          f"{m['final_error_end_m']:.4f} m, largest drift {m['dwell_drift_max_m']:.4f} m")
     print(f"min clearance      {m['min_clearance_m']:.4f} m   collision: {'YES' if m['collision'] else 'no'}")
-    print(f"energy             {m['energy_n2s']:.6g} N^2 s")
+    print(f"energy             {m['energy_ns']:.6g} N s (∫|f| dt), {m['energy_n2s']:.6g} N^2 s (∫|f|² dt)")
     print(f"slack onsets       {scores['slack_onsets']}   hull stop {scores['hull_stop_s']:.2f} s")
     print(f"replans            {scores['replans_feasible']} feasible of {scores['replans']}, "
           f"solve median {scores['solve_time_median_s']:.3f} s, max {scores['solve_time_max_s']:.3f} s")

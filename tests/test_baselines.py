@@ -80,3 +80,31 @@ def closed_loop_keep(ctrl, sc):
         plant.advance(ctrl.command(k, k * 0.05, plant.state.reshape(1, 12)), 0.05)
         states.append(plant.state.reshape(1, 12))
     return np.stack(states, axis=1)
+
+
+def test_in_the_campaign_a_baselines_obstacle_estimate_sharpens_as_its_plant_approaches(monkeypatch):
+    """The authors' baselines see an estimate that improves with proximity (evaluateStates.m), not the prior."""
+    from uuv_planner import methods
+    from uuv_planner.evaluation.campaign import run_cell
+    from uuv_sim.scenario import generate
+
+    seen = []
+    make = methods.make_controller
+
+    def recording(name, eps):
+        controller = make(name, eps)
+        observe = controller.observe_obstacles
+        controller.observe_obstacles = lambda estimate: (seen.append(np.array(estimate)), observe(estimate))
+        return controller
+
+    monkeypatch.setattr(methods, "make_controller", recording)
+    run_cell("astar-pid-cbf", 0.5, 3, models=3)
+    prior = generate(3).obstacle_array
+    estimates = np.array(seen)  # (steps, n, K, 3)
+    assert estimates.shape[1:] == (3, 1, 3) and len(estimates) == generate(3).steps(0.05)
+    assert np.allclose(estimates[0], prior)  # at the start: the prior, for every plant
+    moved = np.linalg.norm(estimates - prior, axis=(2, 3))  # (steps, n): how far from the prior it has moved
+    assert np.all(moved.max(axis=0) > 0.05)  # every plant's estimate leaves the prior as it comes near
+    assert len({tuple(e.ravel()) for e in estimates[:, 0]}) > 10  # and changes along the way
+    closest = moved.argmax(axis=0)
+    assert not np.allclose(estimates[closest[0], 0], estimates[closest[1], 1])  # each plant sees its own

@@ -4,7 +4,7 @@ import pytest
 from uuv_msgs_py import convert
 from uuv_msgs_py.types import Plan
 
-from uuv_feedback.law import FeedbackLaw
+from uuv_feedback.law import FeedbackGains, FeedbackLaw
 from uuv_feedback.tracker import HOLD_BAD_STATE, HOLD_NO_PLAN, HOLD_STALE_PLAN, TRACK, PlanTracker, TrackerConfig
 from uuv_sim.model import ModelParams, rest_state
 
@@ -259,3 +259,60 @@ def test_a_plan_too_large_to_be_one_is_refused_by_its_size_and_the_largest_legal
     assert time.perf_counter() - started < 0.01  # refused without deserializing (that took 1.3 s)
     with pytest.raises(convert.MessageError, match="does not deserialize"):
         convert.raw_to_plan(b"\x00\x01\x00\x00" + b"\xff" * 64)
+
+
+def _hold_at_target(plant_seed: int, config):
+    """Station keeping from rest at scenario 17's target on a true plant drawn at eps 0.2 (lockstep, 200 Hz)."""
+    import dataclasses
+
+    from uuv_sim.mission import seeded_mission
+    from uuv_sim.model import output_map
+    from uuv_sim.scenario import Scenario
+    from uuv_sim.simulation import SimConfig, Simulation
+
+    mission = seeded_mission(17, "ra-saa-fb", FeedbackGains(), 0.2)
+    target = mission.scenario.target_y
+    mission = dataclasses.replace(mission, scenario=Scenario(target, target, 10.0, mission.scenario.obstacles))
+    sim = Simulation(mission, SimConfig(plant_seed=plant_seed))
+    tracker = PlanTracker(config, mission.model, mission.gains)
+    tracker.arrive(target, 0.0)
+    at_rest = rest_state(target, mission.model)  # the leg's plan, flown: it ends at the target, at t_f = 0
+    assert tracker.offer(Plan(-0.05, 0.05, mission.model.gravity_trim()[None], np.stack([at_rest, at_rest])), -1.0) == ""
+    y, modes = [output_map(sim.true_state())], set()
+    for k in range(1000):  # 5 s
+        u, mode = tracker.command(sim.measured_state(), k * 0.005)
+        modes.add(mode)
+        sim.advance(u, 0.005)
+        y.append(output_map(sim.true_state()))
+    y = np.array(y)
+    return (float(np.linalg.norm(y[-1] - np.asarray(target))),
+            float(np.linalg.norm(y[:, :2] - y[0, :2], axis=1).max()), float(sim.truth.m_bar[0]), modes)
+
+
+@pytest.mark.parametrize("plant_seed", [1, 2, 5])  # wet masses 106, 83 and 101 kg against the expected 90 kg
+def test_hold_target_takes_up_a_mismatched_plant_with_its_integral_and_stays_put(plant_seed):
+    from uuv_feedback.tracker import HOLD_TARGET
+
+    error, drift, wet_mass, modes = _hold_at_target(plant_seed, TrackerConfig())
+    assert abs(wet_mass - 90.0) > 7.0 and modes == {HOLD_TARGET}
+    assert error < 0.02 and drift < 0.15  # measured 5-14 mm, drift 0.05-0.11 m
+    pd_error, _pd_drift, _, _ = _hold_at_target(plant_seed, TrackerConfig(integral_time_s=600.0))
+    assert pd_error > 2.5 * error and pd_error > 0.04  # without the integral: 45-102 mm, the weight's offset
+
+
+def test_hold_target_needs_a_plan_of_the_leg_flown_and_starts_at_t_f():
+    from uuv_feedback.tracker import HOLD_TARGET
+
+    params = ModelParams()
+    start, target = rest_state((0.0, 3.0, 0.0)), (1.0, 4.0, 1.0)
+    idle = PlanTracker(TrackerConfig(), params)
+    idle.arrive(target, 1.0)
+    assert idle.command(start, 2.0)[1] == HOLD_NO_PLAN  # never set off: no heading for the target on no path
+    flown = PlanTracker(TrackerConfig(), params)
+    flown.arrive(target, 1.0)
+    assert flown.offer(Plan(0.0, 0.5, np.tile(params.gravity_trim(), (2, 1)), np.tile(start, (3, 1))), 0.0) == ""
+    assert flown.command(start, 0.5)[1] == TRACK
+    u, mode = flown.command(start, 1.0)
+    assert mode == HOLD_TARGET and u[2] > params.gravity_trim()[2]  # the winch pays out toward the deeper target
+    flown.arrive((2.0, 4.0, 2.0), 5.0)  # a new leg: no plan of it flown yet
+    assert flown.command(start, 5.0)[1] != HOLD_TARGET

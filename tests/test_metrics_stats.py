@@ -8,7 +8,7 @@ from scipy import stats
 
 from uuv_planner.evaluation import campaign
 from uuv_planner.evaluation.campaign import CampaignConfig, aggregate, cell_file, run_cell
-from uuv_sim.metrics import clearance_m, energy_n2s, final_error_m, run_metrics, signed_clearance
+from uuv_sim.metrics import clearance_m, energy_n2s, energy_ns, final_error_m, run_metrics, signed_clearance
 from uuv_planner.evaluation.stats import one_sided_ttest, summary_rows
 from uuv_sim.model import ModelParams, rest_state
 
@@ -81,7 +81,7 @@ def write_cells(out, values):
         for loc, row in enumerate(table):
             cell = {**CONFIG.cell_key(method, 0.2, loc),
                     "final_error_m": list(row), "collision": [bool(v > 1.0) for v in row],
-                    "energy_n2s": [1e6 * v for v in row], "min_clearance_m": [1.0 - v for v in row],
+                    "energy_n2s": [1e6 * v for v in row], "energy_ns": [1e3 * v for v in row], "min_clearance_m": [1.0 - v for v in row],
                     "offline_time_s": 0.1, "online_time_s": 0.2}
             path = cell_file(out, CONFIG, method, 0.2, loc)
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -246,7 +246,8 @@ def test_run_metrics_edges():
     m = run_metrics([2.0, 3.0], states, (1.0, 3.0, 1.0), np.zeros((0, 3)))  # two states are enough
     assert m.duration_s == 1.0 and m.final_error_m == 0.0 and m.min_clearance_m == math.inf and not m.collision
     assert m.as_dict() == {"final_error_m": 0.0, "min_clearance_m": math.inf, "collision": False,
-                           "energy_n2s": pytest.approx(882.0 ** 2), "duration_s": 1.0}
+                           "energy_n2s": pytest.approx(882.0 ** 2), "energy_ns": pytest.approx(882.0),
+                           "duration_s": 1.0, "dwell_s": 0.0, "final_error_end_m": 0.0, "dwell_drift_max_m": 0.0}
     with pytest.raises(ValueError, match="^a run needs at least two states to be scored$"):
         run_metrics([0.0], states[:1], (1.0, 3.0, 1.0), np.zeros((0, 3)))
 
@@ -321,3 +322,25 @@ def numbers_of(summary):
 def test_campaign_settings_are_validated_when_made(bad, message):
     with pytest.raises(ValueError, match=message):
         CampaignConfig(**bad)
+
+
+def test_both_energies_against_integrals_by_hand():
+    """∫|f|² dt (the paper's text) and ∫|f| dt (the authors' figure), left Riemann sums, by hand."""
+    states = uuv_at([(0.0, 3.0)] * 4)
+    states[:, 8:12] = [[3.0, 4.0, 0.0, 0.0], [0.0, 0.0, 6.0, 8.0], [1.0, 1.0, 1.0, 1.0], [99.0, 0.0, 0.0, 0.0]]
+    times = np.array([0.0, 0.5, 1.5, 2.0])  # uneven steps; the last state's force is never held
+    assert energy_n2s(times, states) == pytest.approx(25.0 * 0.5 + 100.0 * 1.0 + 4.0 * 0.5)
+    assert energy_ns(times, states) == pytest.approx(5.0 * 0.5 + 10.0 * 1.0 + 2.0 * 0.5)
+    m = run_metrics(times, states, (0.0, 3.0, 0.0), np.zeros((0, 3)))
+    assert (m.energy_n2s, m.energy_ns) == (pytest.approx(114.5), pytest.approx(13.5))
+
+
+def test_the_dwell_is_scored_after_t_f_and_only_there():
+    path = [(0.0, 3.0), (0.5, 3.0), (1.0, 3.0), (1.0, 3.1), (1.0, 3.3), (1.2, 3.0)]  # arrive at t = 2, then drift
+    states = uuv_at(path, vessel_x=1.0)
+    times = np.arange(6.0)
+    m = run_metrics(times, states, (1.0, 3.0, 1.0), np.array([[1.0, 3.2, 0.15]]), t_f_s=2.0)
+    assert m.final_error_m == 0.0 and m.duration_s == 2.0 and m.dwell_s == 3.0
+    assert m.dwell_drift_max_m == pytest.approx(0.3) and m.final_error_end_m == pytest.approx(0.2)
+    # the dwell enters the obstacle at (1.0, 3.2) (radius 0.15): after t_f, so not scored, as in the paper
+    assert not m.collision and m.min_clearance_m == pytest.approx(0.05)

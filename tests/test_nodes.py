@@ -141,6 +141,7 @@ def test_every_recorded_command_is_the_tracker_on_the_recorded_state_and_plan(mi
     bag, _ = mission
     run = read_run(bag)
     tracker = PlanTracker(TrackerConfig(activation_latency_s=0.3))  # MissionOptions.latency
+    tracker.arrive(run.mission["scenario"]["target_y"], run.mission["scenario"]["t_f_s"])
     for plan in run.plans:
         assert tracker.offer(plan, -1.0) == ""
     by_stamp = {round(t, 9): (u, mode) for t, u, mode in zip(run.command_t, run.commands, run.command_modes)}
@@ -165,11 +166,12 @@ def test_a_planner_killed_mid_mission_leaves_safe_hold_and_a_readable_bag(tmp_pa
     assert live["t_end_s"] >= 10.0  # the mission ran to its end
     assert scores["replans"] <= 4
     modes = scores["command_modes"]
-    assert modes.get("hold:stale-plan", 0) > 0  # the last plan ran out, then the vehicle held
+    # the last plan (solved at 2 s) runs to t_f; from then on the vehicle keeps station at the target
+    assert modes.get("hold:target", 0) > 0 and modes.get("track", 0) > 0
     assert np.all(np.isfinite(run.commands))
     from uuv_sim.model import output_map
 
-    hold = run.truth_t > 10.5  # the last plan ended at t_f = 10 s (+ 0.5 s timeout): holding
+    hold = run.truth_t > 10.0  # from t_f on: station keeping
     y = output_map(run.truth)
     speed = np.hypot(np.gradient(y[:, 0], run.truth_t), np.gradient(y[:, 1], run.truth_t))
     assert np.all(y[:, 1] > 0.2)  # below the surface throughout
@@ -419,7 +421,7 @@ def test_player_replays_a_bag_with_clock(mission):
         assert sent > 0 and len(states) == expected  # reliable, deep queue: all of them
         stamps = [c.clock.sec + c.clock.nanosec * 1e-9 for c in clocks]
         assert len(stamps) > 100 and np.all(np.diff(stamps) >= 0) and stamps[-1] > 10.0
-        assert elapsed >= 0.9 * 11.0 / 5.0  # paced at 5x the 11 s recorded, not dumped at once
+        assert elapsed >= 0.9 * 15.0 / 5.0  # paced at 5x the 15 s recorded, not dumped at once
         source.destroy_node()
         sink.destroy_node()
     finally:
@@ -570,7 +572,7 @@ def test_a_goal_sent_mid_mission_is_planned_to_and_reached(tmp_path):
     assert closest < 0.3, (closest, legs[1].start_s)
     scores = score_run(run)
     assert not scores["metrics"]["collision"] and scores["legs"] == 2, scores
-    assert run.truth_t[-1] == pytest.approx(legs[1].scenario.t_f_s + 1.0, abs=0.01)  # the run ends with the new leg
+    assert run.truth_t[-1] == pytest.approx(legs[1].scenario.t_f_s + 5.0, abs=0.01)  # the new leg, and its dwell
 
 
 def test_malformed_goals_are_refused_and_the_vehicle_flies_on_exactly_as_without_them(mission, tmp_path):
@@ -963,7 +965,7 @@ def test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher
     assert summary["died"] == {"feedback": -9}
     run = read_run(bag)  # closed, scorable
     assert run.source == "rosbags" and int(float(run.sim[-1][2]["feedback_dead"])) == 1
-    assert run.truth_t[-1] == pytest.approx(11.0)  # the whole run, finished on the hold
+    assert run.truth_t[-1] == pytest.approx(15.0)  # the whole run and its dwell, finished on the hold
 
 
 @pytest.mark.slow
@@ -984,13 +986,13 @@ def test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_ba
     run = read_run(bag)
     assert run.source == "rosbags" and not run.rejected and summary["metrics"]["final_error_m"] >= 0.0
     if role == "sim":  # the clock's owner: the run ends where it was killed
-        assert 0.0 < run.truth_t[-1] < 11.0
+        assert 0.0 < run.truth_t[-1] < 15.0
     elif role == "recorder":  # the run went on unrecorded; the bag holds what was flushed before the kill
-        assert list(bag.glob("*.mcap.partial")) and 0.0 < run.truth_t[-1] < 11.0
+        assert list(bag.glob("*.mcap.partial")) and 0.0 < run.truth_t[-1] < 15.0
     else:  # the run goes on to its end: on the plan in force, then the hold, without a planner
-        assert run.truth_t[-1] == pytest.approx(11.0)
-        if role == "planner":
-            assert summary["command_modes"].get("hold:stale-plan", 0) > 0, summary["command_modes"]
+        assert run.truth_t[-1] == pytest.approx(15.0)
+        if role == "planner":  # flew the plan in force to t_f, then kept station
+            assert summary["command_modes"].get("hold:target", 0) > 0, summary["command_modes"]
 
 
 @pytest.mark.slow
@@ -1116,8 +1118,10 @@ def test_forged_messages_on_every_input_change_nothing_in_a_running_mission(miss
     assert np.array_equal(attacked.truth, reference.truth) and np.array_equal(attacked.truth_t, reference.truth_t)
     assert [r for r in attacked.raw_states if convert.raw_header_stamp_s(r) < 100.0] == reference.raw_states
     # the bag holds them: skipped and counted by the reader, or by the scorer's decoders
-    assert attacked.counts[topics.resolve(topics.PLAN)] == reference.counts[topics.resolve(topics.PLAN)] + 2
-    assert attacked.rejected == {topics.resolve(topics.PLAN): 2, topics.resolve(topics.MISSION): 1}
+    # (the 13.6 MB plan may be overwritten in the latched topic's one-deep history before the recorder has it)
+    forged_plans = attacked.counts[topics.resolve(topics.PLAN)] - reference.counts[topics.resolve(topics.PLAN)]
+    assert forged_plans in (1, 2)
+    assert attacked.rejected == {topics.resolve(topics.PLAN): forged_plans, topics.resolve(topics.MISSION): 1}
     scored, expected = score_run(attacked), score_run(reference)
     assert scored["metrics"] == expected["metrics"] and scored["ignored_missions"] == 1
     assert len(attacked.worlds) == 2 and scored["legs"] == 1

@@ -11,6 +11,7 @@ import pytest
 from uuv_feedback.law import FeedbackGains
 from uuv_planner.cvar import cvar, smooth_sup, smooth_sup_error_bound
 from uuv_planner.planner import Planner
+from uuv_sim.mission import TerminalConfig
 from uuv_planner.saa import SaaConfig, draw_samples, get_problem, knot_matrix
 from uuv_sim.scenario import Scenario, generate
 
@@ -35,7 +36,7 @@ def _plan(seed=BLOCKED, n=10, eps=0.2, rng_seed=1, gains=FeedbackGains(), **kw):
 def test_blocked_scenario_plans_feasible_and_avoids_the_obstacle():
     planner, result = _plan()
     assert result.status == "feasible", result.reason
-    assert result.cvar_m <= 1e-3 and result.terminal_mean_sq_error_m2 <= 0.3 + 1e-3
+    assert result.cvar_m <= 1e-3 and result.terminal_mean_distance_m <= 0.3 + 1e-3
     # the straight line would collide; the nominal path goes around the estimate
     y = planner.nominal_outputs(result)
     (x_o, d_o, a_o), = planner.scenario.obstacles
@@ -89,8 +90,14 @@ def test_unreachable_target_returns_best_plan_marked_infeasible():
     planner = Planner(rushed, SaaConfig(max_iter=60), 0.2, np.random.default_rng(0))
     result = planner.plan(rushed.initial_state(), 0.0)
     assert result.status == "infeasible"
-    assert "terminal error" in result.reason
+    assert "terminal distance" in result.reason
     assert result.plan is not None and np.all(np.isfinite(result.plan.u))
+    # retried once from the deterministic N = 1 plan (the authors' preplan): still infeasible, and said so
+    assert result.retry == "infeasible"
+    once = Planner(rushed, SaaConfig(max_iter=60), 0.2, np.random.default_rng(0), retry_from_preplan=False)
+    first = once.plan(rushed.initial_state(), 0.0)
+    assert first.retry == "" and first.status == "infeasible"
+    assert result.objective <= first.objective + 1e-9  # same samples: the better of the two solves is kept
 
 
 def test_warm_start_needs_fewer_iterations_than_cold():
@@ -182,7 +189,7 @@ def test_alpha_n_above_one_solves_the_rockafellar_uryasev_form():
     assert b.cvar_m == pytest.approx(cvar(sups, 0.2)[0], abs=1e-9)
     assert cvar(sups, 0.2)[0] <= 1e-3  # the mean of the worst two is within the bound
     assert b.objective <= a.objective * (1 + 1e-3)  # same samples, larger feasible set
-    assert b.terminal_mean_sq_error_m2 <= 0.3 + 1e-3
+    assert b.terminal_mean_distance_m <= 0.3 + 1e-3 and b.terminal_mean_speed_m_s <= 0.3 + 1e-3
 
 
 def test_an_active_seabed_keeps_every_sample_above_it():
@@ -191,7 +198,7 @@ def test_an_active_seabed_keeps_every_sample_above_it():
 
     free_planner, free = _plan()
     assert output_map(free.samples)[..., 1].max() > 3.3
-    planner, result = _plan(seabed_depth_m=3.3)
+    planner, result = _plan(terminal=TerminalConfig(seabed_depth_m=3.3))
     assert result.feasible, result.reason
     depths = output_map(result.samples)[..., 1]
     assert depths.max() <= 3.3
@@ -203,11 +210,55 @@ def test_an_active_seabed_keeps_every_sample_above_it():
 def test_the_nlp_names_its_variables_and_rows():
     worst = get_problem(SaaConfig(), 200)
     assert list(worst.variables.blocks) == ["knots_n"] and worst.variables.size == 4 * 25
-    assert list(worst.rows.blocks) == ["terminal_mean_sq_error_m2", "final_depth_m", "sample_risk_m"]
-    assert worst.rows["sample_risk_m"] == slice(2, 12)  # one row per sample
-    ru = get_problem(SaaConfig(alpha=0.2, compile=False), 200)
+    assert list(worst.rows.blocks) == ["terminal_mean_distance_m", "terminal_mean_speed_m_s", "final_depth_m",
+                                       "sample_risk_m"]
+    assert worst.rows["final_depth_m"] == slice(2, 12) and worst.rows["sample_risk_m"] == slice(12, 22)  # per sample
+    ru = get_problem(SaaConfig(alpha=0.2, compile=False, terminal=TerminalConfig(form="paper-squared")), 200)
     assert list(ru.variables.blocks) == ["knots_n", "s_collision_mm", "s_seabed_mm"]
     assert list(ru.rows.blocks) == ["terminal_mean_sq_error_m2", "final_depth_m", "cvar_collision_m", "cvar_seabed_m"]
     assert ru.rows.fill({"terminal_mean_sq_error_m2": 0.3}, 0.0).tolist() == [0.3, 0.0, 0.0, 0.0]
     with pytest.raises(KeyError):
         ru.rows.fill({"collision": 1.0}, 0.0)
+
+
+def _terminal_values(result):
+    """The terminal quantities of a result's sampled trajectories, from their definitions."""
+    from uuv_sim.model import output_map, output_velocity_map
+
+    final = result.samples[:, -1]
+    error = np.linalg.norm(output_map(final) - np.asarray(result.target_y), axis=1)
+    speed = np.linalg.norm(output_velocity_map(final), axis=1)
+    return error, speed, output_map(final)[:, 1]
+
+
+@pytest.mark.parametrize("form", ["authors", "paper-squared"])
+def test_each_terminal_form_holds_on_the_sampled_trajectories_by_its_definition(form):
+    """authors: mean |y(t_f) - y_d| <= 0.3 m, mean |dy/dt(t_f)| <= 0.3 m/s, every sample below 1 cm;
+    paper-squared: mean |y(t_f) - y_d|² <= 0.3 m² (and only the nominal below 1 cm)."""
+    planner, result = _plan(terminal=TerminalConfig(form=form))
+    assert result.feasible, result.reason
+    error, speed, depth = _terminal_values(result)
+    assert result.terminal_mean_distance_m == pytest.approx(error.mean(), abs=1e-9)
+    assert result.terminal_mean_speed_m_s == pytest.approx(speed.mean(), abs=1e-9)
+    assert result.terminal_mean_sq_error_m2 == pytest.approx(np.mean(error ** 2), abs=1e-9)
+    tol = planner.config.feasibility_tol
+    if form == "authors":
+        assert error.mean() <= 0.3 + tol and speed.mean() <= 0.3 + tol and depth.min() >= 0.01 - tol
+        assert error.mean() > 0.2  # the energy optimum leans on the bound: the constraint is active
+    else:
+        assert np.mean(error ** 2) <= 0.3 + tol
+        assert error.mean() > 0.45 and speed.mean() > 0.5  # what the paper's form allows (seed 17: 0.55 m, 1.1 m/s)
+
+
+def test_the_output_velocity_is_the_time_derivative_of_the_output():
+    from uuv_sim.model import output_map, output_velocity_map
+
+    _planner, result = _plan()
+    states, dt = result.samples[0], 0.05
+    finite_difference = np.diff(output_map(states), axis=0) / dt
+    # Euler–Maruyama moves the joints by dt times the step's starting velocity: the chain rule at
+    # the step's start, up to the output map's curvature over one step
+    left = output_velocity_map(states[:-1])
+    gap = np.abs(finite_difference - left)
+    assert np.max(gap) < 0.03 and np.median(gap) < 1e-3  # a wrong sign or term would be ~r θ' ~ 0.5 m/s
+    assert np.max(np.abs(left)) > 0.5  # a moving trajectory, not a trivially resting one

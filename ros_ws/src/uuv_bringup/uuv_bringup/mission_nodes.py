@@ -79,7 +79,7 @@ class MissionOptions:
     period: float = 1.0
     state_rate: float = 200.0
     physics_rate: float = 1000.0
-    margin: float = 1.0
+    dwell_s: float = 5.0
     command_timeout: float = 10.0
     kill_planner_at: float | None = None
     wall_timeout: float = 600.0
@@ -114,7 +114,7 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
         "uuv_mission": {"use_sim_time": False, **mission},
         "uuv_sim": {"plant_seed": args.plant_seed,
                     "physics_rate_hz": float(args.physics_rate), "state_rate_hz": float(args.state_rate),
-                    "lockstep": lockstep, "stop_margin_s": float(args.margin),
+                    "lockstep": lockstep, "dwell_s": float(args.dwell_s),
                     "min_state_subscribers": 3 if method.publishes_plan else 2,  # with the recorder
                     "wait_for_recorder_bag": str(args.bag), "command_timeout_s": float(args.command_timeout)},
         "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag), "foxglove_port": int(args.foxglove_port),

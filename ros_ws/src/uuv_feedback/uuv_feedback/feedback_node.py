@@ -34,7 +34,6 @@ from uuv_msgs_py.runner import answer_state, run_node, state_in_stream, subscrib
 
 from uuv_sim.mission import Mission, mission_from_dict
 
-from .law import FeedbackLaw
 from .tracker import HOLD_BAD_STATE, PlanTracker, TrackerConfig
 
 
@@ -93,7 +92,8 @@ class FeedbackNode(Node):
         if first:
             self.tracker = PlanTracker(self.tracker_cfg, mission.model, mission.gains)
         elif mission.gains != self.mission.gains:
-            self.tracker.law = FeedbackLaw(mission.gains, mission.model)
+            self.tracker.set_gains(mission.gains)
+        self.tracker.arrive(mission.scenario.target_y, mission.scenario.t_f_s)
         self.mission = mission
         if first:  # only now can a state be answered: subscribing says "ready" to the simulator
             topics.subscription(self, JointState, topics.STATE, self._on_state, self._group)

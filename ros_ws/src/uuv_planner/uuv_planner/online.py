@@ -37,10 +37,8 @@ def saa_config(cfg: OnlineConfig, mission: Mission) -> SaaConfig:
     if not methods.get(mission.method).publishes_plan:
         raise ValueError(f"method {mission.method!r} does not plan; planning methods: "
                          f"{', '.join(methods.names(planning_only=True))}")
-    terminal = mission.terminal
     return SaaConfig(n_samples=cfg.n_samples, n_knots=cfg.n_knots, gains=mission.gains, compile=cfg.compile,
-                     n_obstacles=len(mission.scenario.obstacles), delta_m2=terminal.delta_m2,
-                     min_final_depth_m=terminal.min_final_depth_m, seabed_depth_m=terminal.seabed_depth_m)
+                     n_obstacles=len(mission.scenario.obstacles), terminal=mission.terminal)
 
 
 def make_online_planner(cfg: OnlineConfig, mission: Mission) -> Planner:

@@ -7,6 +7,7 @@ previous plan shifted in time. The low-rate planner node calls it.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -16,12 +17,12 @@ from uuv_msgs_py.types import Plan
 from uuv_feedback.law import FeedbackLaw
 from uuv_sim.integrate import rollout
 from uuv_sim.metrics import signed_clearance
-from uuv_sim.model import NUMPY_OPS, ModelParams, output_map
+from uuv_sim.model import NUMPY_OPS, ModelParams, output_map, output_velocity_map
 from uuv_sim.scenario import Scenario
 from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps, measure
 
 from .cvar import cvar
-from .saa import PlanResult, SaaConfig, draw_samples, get_problem
+from .saa import STATUS_INFEASIBLE, PlanResult, SaaConfig, draw_samples, get_problem
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,7 @@ class Validation:
         collision_rate: fraction of samples whose path enters their true obstacle.
         terminal_error_mean_m: mean ``|y(t_f) - y_d|`` [m].
         terminal_mean_sq_error_m2: mean ``|y(t_f) - y_d|²`` [m²].
+        terminal_speed_mean_m_s: mean ``|dy/dt(t_f)|`` [m/s].
         spread_m: RMS distance of the UUV paths from their mean path [m].
     """
 
@@ -44,6 +46,7 @@ class Validation:
     collision_rate: float
     terminal_error_mean_m: float
     terminal_mean_sq_error_m2: float
+    terminal_speed_mean_m_s: float
     spread_m: float
 
 
@@ -75,9 +78,10 @@ def validate_plan(
     sup_c = signed_clearance(y[:, 1:], fresh.models.obstacles[:, None]).max(axis=1)
     c, v = cvar(sup_c, config.alpha)
     err = np.linalg.norm(y[:, -1] - np.asarray(target_y), axis=1)
+    speed = np.linalg.norm(output_velocity_map(result.states[:, -1]), axis=1)
     spread = float(np.sqrt(np.mean(np.sum((y[:, :, :2] - y[:, :, :2].mean(axis=0)) ** 2, axis=2))))
     return Validation(n, config.alpha, c, v, float(np.mean(sup_c > 0.0)), float(err.mean()),
-                      float(np.mean(err ** 2)), spread)
+                      float(np.mean(err ** 2)), float(speed.mean()), spread)
 
 
 class Planner:
@@ -92,6 +96,7 @@ class Planner:
         params: ModelParams = ModelParams(),
         noise: NoiseConfig = NoiseConfig(),
         obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
+        retry_from_preplan: bool = True,
     ):
         if len(scenario.obstacles) != config.n_obstacles:
             raise ValueError(f"config is for {config.n_obstacles} obstacles, scenario has {len(scenario.obstacles)}")
@@ -105,6 +110,7 @@ class Planner:
         self.obstacles = scenario.obstacle_array
         self.last: PlanResult | None = None
         self.problem = get_problem(config, scenario.steps(config.dt_s), params)
+        self.retry_from_preplan = retry_from_preplan
         self._cold_next = False
 
     def retarget(self, scenario: Scenario) -> None:
@@ -137,9 +143,29 @@ class Planner:
         initial_u = previous.shifted_inputs(t_s, steps) if previous is not None and steps > 0 else None
         result = self.problem.solve(np.asarray(x, float), self.scenario.target_y, steps, samples, self.obstacles,
                                     initial_u=initial_u, warm=previous is not None, t0_s=t_s)
+        if result.status == STATUS_INFEASIBLE and result.plan is not None and self.retry_from_preplan:
+            result = self._retry_from_preplan(np.asarray(x, float), t_s, steps, samples, result)
         if result.plan is not None:
             self.last = result
         return result
+
+    def _retry_from_preplan(self, x, t_s, steps, samples, first):
+        """The authors' remedy: re-solve cold from the deterministic plan (N = 1, the expected model,
+        no noise); the better of the two solves is kept (feasible first, then the lower objective)."""
+        preplan_config = dataclasses.replace(self.config, n_samples=1)
+        deterministic = draw_samples(np.random.default_rng(0), 1, 0.0, self.obstacles, max(steps, 1),
+                                     self.config.dt_s, NoiseConfig(process_std=(0.0,) * 4, sensing_std=0.0),
+                                     self.params, ObstacleUncertainty(0.0, 0.0))
+        preplan = get_problem(preplan_config, steps, self.params).solve(
+            x, self.scenario.target_y, steps, deterministic, self.obstacles, warm=False, t0_s=t_s)
+        if preplan.plan is None:
+            return dataclasses.replace(first, retry="infeasible")
+        again = self.problem.solve(x, self.scenario.target_y, steps, samples, self.obstacles,
+                                   initial_u=preplan.plan.u, warm=False, t0_s=t_s)
+        if again.feasible or (again.plan is not None and again.status == first.status
+                              and again.objective < first.objective):
+            return dataclasses.replace(again, retry=again.status)
+        return dataclasses.replace(first, retry=again.status)
 
     def validate(self, result: PlanResult, rng: np.random.Generator, n: int = 1000) -> Validation:
         if result.plan is None:

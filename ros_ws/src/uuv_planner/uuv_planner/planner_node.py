@@ -245,7 +245,9 @@ class PlannerNode(Node):
             "status": result.status, "reason": result.reason,
             "method": self.mission.method, "solve_time_s": wall, "iterations": result.iterations,
             "cvar_m": _num(result.cvar_m), "objective": _num(result.objective),
-            "terminal_mean_sq_error_m2": _num(result.terminal_mean_sq_error_m2), "late": late,
+            "terminal_mean_sq_error_m2": _num(result.terminal_mean_sq_error_m2),
+            "terminal_mean_distance_m": _num(result.terminal_mean_distance_m),
+            "terminal_mean_speed_m_s": _num(result.terminal_mean_speed_m_s), "late": late,
         })
 
     def _answer(self, tick: float, level: str, message: str, plan_t0_s: float | None, values: dict) -> None:

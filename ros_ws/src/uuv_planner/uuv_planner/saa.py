@@ -9,9 +9,14 @@ fixed per solve). Problem::
     min   mean_i  sum_k |mu_ik|²_R dt                       (R = I / m²)
     s.t.  CVaR_alpha( sup_t C_i ) <= 0                      collision
           CVaR_alpha( sup_t d_i - seabed ) <= 0             seabed (optional)
-          mean_i |y_i(t_f) - y_d|² <= delta_M
-          d_nom(t_f) >= min_final_depth
+          terminal (``TerminalConfig``, one of two forms):
+            authors:        mean_i |y_i(t_f) - y_d| <= delta_m,
+                            mean_i |dy_i/dt(t_f)| <= delta_v,  d_i(t_f) >= min_final_depth for every i
+            paper-squared:  mean_i |y_i(t_f) - y_d|² <= delta_M,  d_nom(t_f) >= min_final_depth
           u_min <= u <= u_max
+
+The norms of the authors' form are smoothed as ``sqrt(|v|² + (1 mm)²)``, an
+upper bound of ``|v|`` by at most 1 mm, so the constraint stays conservative.
 
 CVaR, two exact forms. With ``alpha N <= 1`` (the paper's N = 10 at alpha =
 0.02) the CVaR over N equally likely samples is their maximum: one row per
@@ -56,7 +61,11 @@ from uuv_msgs_py.types import Plan
 
 from uuv_feedback.law import FeedbackGains, FeedbackLaw
 from uuv_sim.integrate import em_step
-from uuv_sim.model import N_INPUT, N_STATE, ModelParams, casadi_ops, output, param_view, penetration, smooth_ramp
+from uuv_sim.mission import TerminalConfig
+from uuv_sim.model import (
+    N_INPUT, N_STATE, ModelParams, casadi_ops, output, output_velocity, output_velocity_map, param_view, penetration,
+    smooth_ramp,
+)
 from uuv_sim.uncertainty import (
     ModelBatch,
     NoiseConfig,
@@ -89,14 +98,14 @@ class SaaConfig:
         dt_s: Euler–Maruyama step [s].
         n_knots: knots of the piecewise-constant feedforward over the horizon.
         alpha: CVaR risk level.
-        delta_m2: bound on the mean squared terminal error ``|mean H|`` [m²].
+        terminal: what arrival means: the form and its bounds, the final depth
+            and the seabed (:class:`uuv_sim.mission.TerminalConfig`; the seabed
+            is a second CVaR constraint ``d <= seabed``).
         gains: feedback gains; ``FeedbackGains.open_loop()`` gives RA-SAA.
         sharpness_per_m: log-sum-exp sharpness of ``sup_t`` [1/m].
         cvar_smoothing_m: with ``alpha N > 1``, the width over which the
             Rockafellar–Uryasev ``max(v - s, 0)`` is rounded (from above, so
             the constraint stays conservative) [m].
-        min_final_depth_m: the nominal UUV ends below this depth [m].
-        seabed_depth_m: second CVaR constraint ``d <= seabed``; ``None`` drops it [m].
         n_obstacles: obstacles in the problem structure.
         horizon_bucket_steps: problems are built for step caps rounded up to this.
         max_iter, tol, acceptable_tol: IPOPT termination.
@@ -112,12 +121,10 @@ class SaaConfig:
     dt_s: float = 0.05
     n_knots: int = 25
     alpha: float = 0.02
-    delta_m2: float = 0.3
+    terminal: TerminalConfig = field(default_factory=TerminalConfig)
     gains: FeedbackGains = field(default_factory=FeedbackGains)
     sharpness_per_m: float = 40.0
     cvar_smoothing_m: float = 0.01
-    min_final_depth_m: float = 0.01
-    seabed_depth_m: float | None = 20.0
     n_obstacles: int = 1
     horizon_bucket_steps: int = 40
     max_iter: int = 300
@@ -136,14 +143,12 @@ class SaaConfig:
         if int(self.n_knots) != self.n_knots or self.n_knots < 1:
             raise ValueError("n_knots must be a positive integer")
         check_alpha(self.alpha)
-        if not (math.isfinite(self.delta_m2) and self.delta_m2 > 0.0):
-            raise ValueError("delta_m2 must be positive")
+        if not isinstance(self.terminal, TerminalConfig):
+            raise ValueError(f"terminal must be a TerminalConfig, got {self.terminal!r}")
         if not self.sharpness_per_m > 0.0:
             raise ValueError("sharpness_per_m must be positive")
         if not (math.isfinite(self.cvar_smoothing_m) and self.cvar_smoothing_m > 0.0):
             raise ValueError("cvar_smoothing_m must be positive")
-        if self.seabed_depth_m is not None and not self.seabed_depth_m > self.min_final_depth_m:
-            raise ValueError("seabed_depth_m must be deeper than min_final_depth_m")
         if not 0 <= self.ipopt_print_level <= 12:
             raise ValueError("ipopt_print_level must be in 0..12")
         if self.n_obstacles < 0 or self.horizon_bucket_steps < 1 or self.max_iter < 1:
@@ -218,6 +223,11 @@ class PlanResult:
         var_m: the Rockafellar–Uryasev ``s`` (VaR) at that CVaR [m].
         cvar_exact_m: the same with the exact maximum over time steps [m].
         terminal_mean_sq_error_m2: ``mean_i |y_i(t_f) - y_d|²`` [m²].
+        terminal_mean_distance_m: ``mean_i |y_i(t_f) - y_d|`` [m].
+        terminal_mean_speed_m_s: ``mean_i |dy_i/dt(t_f)|`` [m/s].
+        final_depth_min_m: the shallowest sample's final depth [m].
+        retry: ``""``, or how a re-solve from the deterministic N = 1 plan ended
+            (``feasible`` / ``infeasible``) after this problem's first solve was not feasible.
     """
 
     status: str
@@ -234,10 +244,14 @@ class PlanResult:
     cvar_exact_m: float
     seabed_cvar_m: float
     terminal_mean_sq_error_m2: float
+    terminal_mean_distance_m: float
+    terminal_mean_speed_m_s: float
+    final_depth_min_m: float
     solver_status: str
     warm_started: bool
     target_y: tuple[float, float, float]
     obstacles: np.ndarray
+    retry: str = ""
 
     @property
     def feasible(self) -> bool:
@@ -256,8 +270,12 @@ class PlanResult:
             "cvar_exact": self.cvar_exact_m,
             "seabed_cvar": self.seabed_cvar_m,
             "terminal_mean_sq_error": self.terminal_mean_sq_error_m2,
+            "terminal_mean_distance": self.terminal_mean_distance_m,
+            "terminal_mean_speed": self.terminal_mean_speed_m_s,
+            "final_depth_min": self.final_depth_min_m,
             "solver_status": self.solver_status,
             "warm_started": self.warm_started,
+            "retry": self.retry,
         }
 
 
@@ -308,6 +326,9 @@ def knot_matrix(n_knots: int, steps_cap: int, steps: int) -> np.ndarray:
     return P
 
 
+_NORM_SMOOTHING_M = 1e-3  # the authors' terminal norms are sqrt(|v|² + this²) [m, m/s]
+
+
 class SaaTranscription:
     """The symbolic problem of :class:`SaaConfig` for horizons up to ``steps_cap`` steps.
 
@@ -328,7 +349,8 @@ class SaaTranscription:
         N, K, Ko = config.n_samples, config.n_knots, config.n_obstacles
         ops = casadi_ops()
         beta = config.sharpness_per_m
-        seabed = config.seabed_depth_m
+        terminal = config.terminal
+        seabed = terminal.seabed_depth_m
 
         # --- step functions (SX): one nominal step, one closed-loop sample step
         x = ca.SX.sym("x", N_STATE)
@@ -376,11 +398,14 @@ class SaaTranscription:
             top = ca.mmax(values)
             return top + ca.log(ca.sum2(W * ca.exp(beta * (values - top)))) / beta
 
-        y_f = ca.vertcat(*output(ca.vertsplit(traj[:, S - 1]), ops))
+        x_f = ca.vertsplit(traj[:, S - 1])
+        y_f = ca.vertcat(*output(x_f, ops))
         sq_err = ca.sumsqr(y_f - YD)
-        outs = [ca.sum2(energy_k), smooth_sup(coll_k), sq_err, ca.mmax(coll_k + (W - 1.0) * 1e6)]
-        if seabed is not None:
-            outs.append(smooth_sup(depth_k - seabed))
+        # the authors' norms, smoothed from above: sqrt(|v|² + eps²) >= |v|, by at most eps
+        distance = ca.sqrt(sq_err + _NORM_SMOOTHING_M ** 2)
+        speed = ca.sqrt(ca.sumsqr(ca.vertcat(*output_velocity(x_f, ops))) + _NORM_SMOOTHING_M ** 2)
+        outs = [ca.sum2(energy_k), smooth_sup(coll_k), sq_err, ca.mmax(coll_k + (W - 1.0) * 1e6),
+                smooth_sup(depth_k - seabed), distance, speed, y_f[1]]
         sample_terms = ca.Function("sample_terms", [X0, Xnom_prev, Us, XI, DW, NZ, OBS, DT, W, YD], outs)
         sample_trajectory = ca.Function("sample_trajectory", [X0, Xnom_prev, Us, XI, DW, NZ, OBS, DT], [traj])
 
@@ -390,7 +415,7 @@ class SaaTranscription:
         self.variables.add("knots_n", N_INPUT * K)
         decision = [ca.vec(U)]
         self.epigraph = config.alpha * N > 1.0 + 1e-12
-        cvar_names = (["collision"] + (["seabed"] if seabed is not None else [])) if self.epigraph else []
+        cvar_names = ["collision", "seabed"] if self.epigraph else []
         aux = []
         if self.epigraph:  # Rockafellar–Uryasev: one s per CVaR constraint
             # s is carried in millimetres: in metres its steps are ~1e3 times
@@ -419,10 +444,11 @@ class SaaTranscription:
         terms = [sample_terms(*args, syms["active"], syms["y_d"]) for args in rollouts]
         energies, sq_errs, exact = ([o[j] for o in terms] for j in (0, 2, 3))
         sups = ca.vertcat(*(o[1] for o in terms))
-        sups_b = ca.vertcat(*(o[4] for o in terms)) if seabed is not None else ca.MX(0)
+        sups_b = ca.vertcat(*(o[4] for o in terms))
+        distances, speeds, depths = (ca.vertcat(*(o[j] for o in terms)) for j in (5, 6, 7))
         objective = sum(energies) / N
         d_final = output(ca.vertsplit(x_nom_traj[:, S - 1]), ops)[1]
-        risks = [sups] + ([sups_b] if seabed is not None else [])
+        risks = [sups, sups_b]
         self.rows = Layout()
         g = []
 
@@ -430,8 +456,13 @@ class SaaTranscription:
             self.rows.add(name, expr.shape[0])
             g.append(expr)
 
-        row("terminal_mean_sq_error_m2", sum(sq_errs) / N)
-        row("final_depth_m", config.min_final_depth_m - d_final)  # <= 0: below the surface limit
+        if terminal.form == "authors":
+            row("terminal_mean_distance_m", ca.sum1(distances) / N)
+            row("terminal_mean_speed_m_s", ca.sum1(speeds) / N)
+            row("final_depth_m", terminal.min_final_depth_m - depths)  # every sample below the surface limit
+        else:  # paper-squared
+            row("terminal_mean_sq_error_m2", sum(sq_errs) / N)
+            row("final_depth_m", terminal.min_final_depth_m - d_final)  # the nominal below the surface limit
         if self.epigraph:
             for name, s_j, risk in zip(cvar_names, aux, risks):
                 excess = smooth_ramp(risk - s_j, config.cvar_smoothing_m, ops)  # >= max(risk - s, 0)
@@ -441,10 +472,8 @@ class SaaTranscription:
             # maximum, so "every sample's sup <= 0" is the same constraint, and
             # the seabed joins the collision row of each sample through one
             # more smooth max (no extra rows; bound ln(2S) / sharpness).
-            joint = risks[0]
-            if seabed is not None:
-                top = ca.fmax(risks[0], risks[1])
-                joint = top + ca.log(ca.exp(beta * (risks[0] - top)) + ca.exp(beta * (risks[1] - top))) / beta
+            top = ca.fmax(risks[0], risks[1])
+            joint = top + ca.log(ca.exp(beta * (risks[0] - top)) + ca.exp(beta * (risks[1] - top))) / beta
             row("sample_risk_m", joint)  # one row per sample
         w = ca.vertcat(*decision)
         p = ca.vertcat(*[ca.vec(syms[name]) for name, _ in layout])
@@ -458,7 +487,7 @@ class SaaTranscription:
         self.cvar_names = cvar_names
         self.nlp = nlp
         # diagnostics evaluated at a solution: sample rows and trajectories
-        self.terms = ca.Function("terms", [w, p], [sups, ca.vertcat(*sq_errs), sups_b])
+        self.terms = ca.Function("terms", [w, p], [sups, ca.vertcat(*sq_errs), sups_b, distances, speeds, depths])
         trajs = [sample_trajectory(*args) for args in rollouts]
         self.report = ca.Function(
             "report", [w, p], [U_steps, x_nom_traj, ca.horzcat(*trajs), ca.vertcat(*exact), objective]
@@ -579,14 +608,17 @@ class SaaProblem:
         knots_n = {"knots_n": U0.ravel(order="F")}
         w0 = self.variables.fill(knots_n, 0.0)
         if self.epigraph:  # s starts at the worst sample's risk (the RU row is then met)
-            sups, _, sups_b = self.transcription.terms(w0, p)
+            sups, _, sups_b, *_ = self.transcription.terms(w0, p)
             worst = {"collision": sups, "seabed": sups_b}
             w0 = self.variables.fill({**knots_n, **{f"s_{name}_mm": _RU_AUX_MM_PER_M * float(np.max(np.asarray(
                 worst[name]))) for name in self.transcription.cvar_names}}, 0.0)
         lbw = self.variables.fill({"knots_n": lbU.ravel(order="F")}, -np.inf)
         ubw = self.variables.fill({"knots_n": ubU.ravel(order="F")}, np.inf)
         lbg = self.rows.fill({}, -np.inf)
-        ubg = self.rows.fill({"terminal_mean_sq_error_m2": cfg.delta_m2}, 0.0)  # every other row: <= 0
+        terminal = cfg.terminal
+        bounds = ({"terminal_mean_distance_m": terminal.delta_m, "terminal_mean_speed_m_s": terminal.delta_v_m_s}
+                  if terminal.form == "authors" else {"terminal_mean_sq_error_m2": terminal.delta_m2})
+        ubg = self.rows.fill(bounds, 0.0)  # every other row: <= 0
         args = dict(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
         use_warm = warm and self._warm is not None
         solver = self._warm_solver if use_warm else self._solver
@@ -608,10 +640,11 @@ class SaaProblem:
             return f"start state must be 12 finite values with r > 0, got {x0}"
         if not all(math.isfinite(v) for v in target_y):
             return "target is not finite"
-        if target_y[1] < cfg.min_final_depth_m:
-            return f"target depth {target_y[1]:.2f} m is above the surface limit {cfg.min_final_depth_m} m"
-        if cfg.seabed_depth_m is not None and target_y[1] > cfg.seabed_depth_m:
-            return f"target depth {target_y[1]:.2f} m is below the seabed at {cfg.seabed_depth_m} m"
+        terminal = cfg.terminal
+        if target_y[1] < terminal.min_final_depth_m:
+            return f"target depth {target_y[1]:.2f} m is above the surface limit {terminal.min_final_depth_m} m"
+        if target_y[1] > terminal.seabed_depth_m:
+            return f"target depth {target_y[1]:.2f} m is below the seabed at {terminal.seabed_depth_m} m"
         for j, (x_o, d_o, a_o) in enumerate(obstacles):
             dist = math.hypot(target_y[0] - x_o, target_y[1] - d_o)
             if dist <= a_o:
@@ -629,14 +662,16 @@ class SaaProblem:
         return PlanResult(
             status=status, reason=reason, closed_loop=self.config.closed_loop, plan=None, samples=None, knots=None,
             solve_time_s=time.perf_counter() - started, iterations=0, objective=nan, cvar_m=nan, var_m=nan,
-            cvar_exact_m=nan, seabed_cvar_m=nan, terminal_mean_sq_error_m2=nan, solver_status="not solved",
+            cvar_exact_m=nan, seabed_cvar_m=nan, terminal_mean_sq_error_m2=nan, terminal_mean_distance_m=nan,
+            terminal_mean_speed_m_s=nan, final_depth_min_m=nan, solver_status="not solved",
             warm_started=False, target_y=target_y, obstacles=obstacles)
 
     def _classify(self, w_opt, p, stats, steps, target_y, obstacles, started, warm, t0_s) -> PlanResult:
         cfg = self.config
         N = cfg.n_samples
         u_steps, x_nom, trajs, exact, objective = (np.asarray(v) for v in self.transcription.report(w_opt, p))
-        sups, sq_errs, sups_b = (np.asarray(v).ravel() for v in self.transcription.terms(w_opt, p))
+        sups, sq_errs, sups_b, distances, speeds, depths = (np.asarray(v).ravel()
+                                                            for v in self.transcription.terms(w_opt, p))
         # IPOPT relaxes bounds by ~1e-8 relative; what is published is within them
         u = np.clip(u_steps[:, :steps].T, self.params.u_min, self.params.u_max)
         nominal = np.vstack([np.asarray(p[:N_STATE]).ravel(), x_nom[:, :steps].T])
@@ -645,19 +680,30 @@ class SaaProblem:
              trajs.reshape(N_STATE, N, self.steps_cap).transpose(1, 2, 0)[:, :steps]], axis=1)
         cvar_c, var_c = cvar(sups, cfg.alpha)
         cvar_x, _ = cvar(np.asarray(exact).ravel(), cfg.alpha)
-        cvar_b = cvar(sups_b, cfg.alpha)[0] if cfg.seabed_depth_m is not None else -math.inf
+        cvar_b = cvar(sups_b, cfg.alpha)[0]
         mean_sq = float(np.mean(sq_errs))
-        final_depth = float(nominal[-1, 1] * math.cos(nominal[-1, 0]))
+        # reported as the definitions read (exact norms); the constraints hold their smooth upper bounds
+        mean_distance = float(np.mean(np.sqrt(sq_errs)))
+        mean_speed = float(np.mean(np.linalg.norm(output_velocity_map(samples[:, -1]), axis=1)))
+        terminal = cfg.terminal
         tol = cfg.feasibility_tol
         violations = []
         if not cvar_c <= tol:
             violations.append(f"collision CVaR {cvar_c:.3f} m > 0")
         if not cvar_b <= tol:
             violations.append(f"seabed CVaR {cvar_b:.3f} m > 0")
-        if not mean_sq <= cfg.delta_m2 + tol:
-            violations.append(f"mean squared terminal error {mean_sq:.3f} m² > delta_M {cfg.delta_m2} m²")
-        if not final_depth >= cfg.min_final_depth_m - tol:
-            violations.append(f"final depth {final_depth:.3f} m above {cfg.min_final_depth_m} m")
+        if terminal.form == "authors":
+            final_depth = float(np.min(depths))
+            if not mean_distance <= terminal.delta_m + tol:
+                violations.append(f"mean terminal distance {mean_distance:.3f} m > delta_m {terminal.delta_m} m")
+            if not mean_speed <= terminal.delta_v_m_s + tol:
+                violations.append(f"mean terminal speed {mean_speed:.3f} m/s > {terminal.delta_v_m_s} m/s")
+        else:
+            final_depth = float(nominal[-1, 1] * math.cos(nominal[-1, 0]))
+            if not mean_sq <= terminal.delta_m2 + tol:
+                violations.append(f"mean squared terminal error {mean_sq:.3f} m² > delta_M {terminal.delta_m2} m²")
+        if not final_depth >= terminal.min_final_depth_m - tol:
+            violations.append(f"final depth {final_depth:.3f} m above {terminal.min_final_depth_m} m")
         solver_status = str(stats.get("return_status", "unknown"))
         finite = np.all(np.isfinite(u)) and np.all(np.isfinite(nominal))
         if not finite:
@@ -674,7 +720,9 @@ class SaaProblem:
             knots=w_opt[self.variables["knots_n"]].reshape(cfg.n_knots, N_INPUT),
             solve_time_s=time.perf_counter() - started, iterations=int(stats.get("iter_count", 0)),
             objective=float(objective.item()), cvar_m=cvar_c, var_m=var_c, cvar_exact_m=cvar_x, seabed_cvar_m=cvar_b,
-            terminal_mean_sq_error_m2=mean_sq, solver_status=solver_status, warm_started=warm, target_y=target_y,
+            terminal_mean_sq_error_m2=mean_sq, terminal_mean_distance_m=mean_distance,
+            terminal_mean_speed_m_s=mean_speed, final_depth_min_m=float(np.min(depths)),
+            solver_status=solver_status, warm_started=warm, target_y=target_y,
             obstacles=obstacles)
 
 

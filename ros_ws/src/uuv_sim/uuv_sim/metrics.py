@@ -40,20 +40,44 @@ def clearance_m(states: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
 
 
 def energy_n2s(times_s: np.ndarray, states: np.ndarray) -> float:
-    """``∫ |f|² dt`` of the actuator forces (left Riemann sum on the samples) [N² s]."""
+    """``∫ |f|² dt`` of the actuator forces (left Riemann sum on the samples) [N² s]: the paper's text."""
     f2 = np.sum(states[:-1, 8:12] ** 2, axis=1)
     return float(np.sum(f2 * np.diff(times_s)))
 
 
+def energy_ns(times_s: np.ndarray, states: np.ndarray) -> float:
+    """``∫ |f| dt`` of the actuator forces, Euclidean norm (left Riemann sum) [N s]: the authors'
+    figure (``energyEvaluation.m``)."""
+    f = np.linalg.norm(states[:-1, 8:12], axis=1)
+    return float(np.sum(f * np.diff(times_s)))
+
+
 @dataclass(frozen=True)
 class RunMetrics:
-    """One run scored against its true obstacle (SPEC §4)."""
+    """One run scored against its true obstacle (SPEC §4), up to ``t_f``, and over the dwell after it.
+
+    Attributes:
+        final_error_m: ``|y(t_f) - y_d|``, ``y = (x, d, X)`` [m].
+        min_clearance_m: smallest distance to the true obstacle up to ``t_f`` (< 0: inside) [m].
+        collision: the UUV entered the true obstacle up to ``t_f``.
+        energy_n2s: ``∫ |f|² dt`` up to ``t_f`` [N² s].
+        energy_ns: ``∫ |f| dt`` up to ``t_f`` [N s].
+        duration_s: from the first state to ``t_f`` [s].
+        dwell_s: how long the run went on after ``t_f`` (0: no dwell) [s].
+        final_error_end_m: ``|y - y_d|`` at the end of the dwell (= ``final_error_m`` without one) [m].
+        dwell_drift_max_m: the UUV's largest distance, in ``(x, d)``, from where it was at ``t_f``,
+            during the dwell (0 without one) [m].
+    """
 
     final_error_m: float
     min_clearance_m: float
     collision: bool
     energy_n2s: float
+    energy_ns: float
     duration_s: float
+    dwell_s: float = 0.0
+    final_error_end_m: float = math.nan
+    dwell_drift_max_m: float = 0.0
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -61,14 +85,20 @@ class RunMetrics:
 
 def run_metrics(times_s: np.ndarray, states: np.ndarray, target_y, true_obstacles: np.ndarray,
                 t_f_s: float | None = None) -> RunMetrics:
-    """Metrics of a trajectory up to ``t_f_s`` (default: all of it)."""
+    """Metrics of a trajectory up to ``t_f_s`` (default: all of it), and of the dwell after it."""
     times_s = np.asarray(times_s, dtype=float)
     states = np.asarray(states, dtype=float)
+    all_times, all_states = times_s, states
     if t_f_s is not None:
         keep = times_s <= t_f_s + 1e-9
         times_s, states = times_s[keep], states[keep]
     if len(times_s) < 2:
         raise ValueError("a run needs at least two states to be scored")
     clearance = clearance_m(states, true_obstacles)
+    after = all_times >= times_s[-1] - 1e-9
+    y_dwell = output_map(all_states[after])
+    drift = np.linalg.norm(y_dwell[:, :2] - y_dwell[0, :2], axis=1)
     return RunMetrics(final_error_m(states, target_y), float(clearance.min()), bool(clearance.min() < 0.0),
-                      energy_n2s(times_s, states), float(times_s[-1] - times_s[0]))
+                      energy_n2s(times_s, states), energy_ns(times_s, states), float(times_s[-1] - times_s[0]),
+                      float(all_times[after][-1] - times_s[-1]), final_error_m(all_states, target_y),
+                      float(drift.max()))

@@ -31,24 +31,45 @@ from .scenario import Scenario, clearance_m, generate
 from .uncertainty import NoiseConfig, ObstacleUncertainty
 
 
+TERMINAL_FORMS = ("authors", "paper-squared")
+
+
 @dataclass(frozen=True)
 class TerminalConfig:
-    """What "arrived" means to the planner (SPEC §3).
+    """What "arrived" means to the planner (SPEC §3), in one of two forms.
+
+    * ``authors`` (the default; the authors' code, ``planning.m``): the mean
+      distance ``mean_i |y_i(t_f) - y_d| <= delta_m``, the mean terminal speed
+      ``mean_i |dy_i/dt(t_f)| <= delta_v_m_s``, and *every* sample ends below
+      ``min_final_depth_m``; ``y = (x, d, X)``.
+    * ``paper-squared`` (the paper's printed equation): the mean squared error
+      ``mean_i |y_i(t_f) - y_d|² <= delta_m2``, and the nominal ends below
+      ``min_final_depth_m``.
 
     Attributes:
-        delta_m2: bound on the mean squared terminal error over the samples [m²].
-        min_final_depth_m: the nominal UUV ends below this depth [m].
+        form: ``authors`` or ``paper-squared``.
+        delta_m: ``authors``: bound on the mean terminal distance over the samples [m].
+        delta_v_m_s: ``authors``: bound on the mean terminal speed over the samples [m/s].
+        delta_m2: ``paper-squared``: bound on the mean squared terminal error [m²].
+        min_final_depth_m: the UUV ends below this depth [m].
         seabed_depth_m: the sea floor: a CVaR constraint for the planner, and
             no goal may lie below it [m].
     """
 
+    form: str = "authors"
+    delta_m: float = 0.3
+    delta_v_m_s: float = 0.3
     delta_m2: float = 0.3
     min_final_depth_m: float = 0.01
     seabed_depth_m: float = 20.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.delta_m2) and self.delta_m2 > 0.0):
-            raise ValueError(f"terminal.delta_m2 must be positive, got {self.delta_m2}")
+        if self.form not in TERMINAL_FORMS:
+            raise ValueError(f"terminal.form must be one of {', '.join(TERMINAL_FORMS)}, got {self.form!r}")
+        for name in ("delta_m", "delta_v_m_s", "delta_m2"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ValueError(f"terminal.{name} must be positive, got {value}")
         if not (math.isfinite(self.min_final_depth_m) and self.min_final_depth_m >= 0.0):
             raise ValueError(f"terminal.min_final_depth_m must be >= 0, got {self.min_final_depth_m}")
         if not (math.isfinite(self.seabed_depth_m) and self.seabed_depth_m > self.min_final_depth_m):
@@ -206,6 +227,8 @@ def mission_from_dict(data, default_gains=None) -> Mission:
         gains = FeedbackGains(tuple(kp), tuple(kd))
     else:
         raise ValueError("mission: 'gains' is required (no method registry to take them from)")
+    if isinstance(data.get("terminal"), str):  # ``terminal: paper-squared``: the form, with its defaults
+        data = {**data, "terminal": {"form": data["terminal"]}}
     kwargs = {name: _build(cls, data[name], name) for name, cls in _NESTED.items() if name in data}
     for key in ("eps", "leg", "start_s", "name"):
         if key in data:
@@ -255,12 +278,16 @@ def _numbers(value, where: str, n: int) -> tuple[float, ...]:
 def _build(cls, data, where: str):
     if not isinstance(data, dict):
         raise ValueError(f"{where} is a mapping, got {type(data).__name__}")
-    _refuse_unknown(where, data, {f.name for f in dataclasses.fields(cls)})
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    _refuse_unknown(where, data, set(fields))
     kwargs = {}
     for key, value in data.items():
         if isinstance(value, list):
             value = tuple(value)
-        if isinstance(value, bool) or not (isinstance(value, (int, float, tuple))):
+        if isinstance(fields[key].default, str):  # a named option (terminal.form)
+            if not isinstance(value, str):
+                raise ValueError(f"{where}.{key} must be a name, got {value!r}")
+        elif isinstance(value, bool) or not (isinstance(value, (int, float, tuple))):
             raise ValueError(f"{where}.{key} must be a number or a list of numbers, got {value!r}")
         kwargs[key] = value
     try:

@@ -238,6 +238,13 @@ def output(s: Sequence, ops: Ops) -> list:
     return [X - r * ops.sin(theta), r * ops.cos(theta), X]
 
 
+def output_velocity(s: Sequence, ops: Ops) -> list:
+    """``dy/dt = (dx/dt, dd/dt, dX/dt)`` of :func:`output`, by the chain rule [m/s]."""
+    theta, r, X_d, th_d, r_d = s[0], s[1], s[7], s[4], s[5]
+    sin_th, cos_th = ops.sin(theta), ops.cos(theta)
+    return [X_d - r_d * sin_th - r * cos_th * th_d, r_d * cos_th - r * sin_th * th_d, X_d]
+
+
 def penetration(x, d, obstacles: Sequence[Sequence], ops: Ops):
     """The paper's collision function C: how deep ``(x, d)`` is in the nearest obstacle [m].
 
@@ -357,6 +364,11 @@ def state_derivative(x: Any, u: Any, params: Any = None) -> np.ndarray:
 def output_map(x: Any) -> np.ndarray:
     """``y = (x, d, X)`` for a state ``(..., 12)`` [m]."""
     return join(output(split(np.asarray(x, dtype=float)), NUMPY_OPS))
+
+
+def output_velocity_map(x: Any) -> np.ndarray:
+    """``dy/dt`` for a state ``(..., 12)`` [m/s]."""
+    return join(output_velocity(split(np.asarray(x, dtype=float)), NUMPY_OPS))
 
 
 def sat(v: Any, params: ModelParams | None = None) -> np.ndarray:

@@ -4,7 +4,7 @@ The world is the mission on ``/uuv/mission`` (:mod:`uuv_sim.mission`): the
 first one received fixes the start and, with ``plant_seed``, the true plant
 and obstacles (published latched on ``/uuv/sim/world`` for scoring). A later
 leg of the mission moves only the end of the run (its arrival time plus
-``stop_margin_s``). Nothing is simulated before the first mission.
+``dwell_s``: the station keeping after arrival). Nothing is simulated before the first mission.
 
 Lockstep (default): state at t is published, and time advances only when the
 command stamped t has arrived (or ``command_timeout_s`` of wall time passed;
@@ -49,7 +49,8 @@ class SimNodeConfig:
         lockstep: advance only when the feedback has answered (deterministic).
         realtime_factor: simulated seconds per wall second in real-time mode.
         command_timeout_s: lockstep wait for a command before applying the trim [wall s].
-        stop_margin_s: keep simulating this long past t_f [s].
+        dwell_s: keep simulating this long past the leg's t_f: the dwell at the target, where the
+            feedback keeps station (``hold:target``) [s].
         marker_rate_hz: rate of the Foxglove scene markers [Hz, sim time].
         estimate_period_s: period of the obstacle estimate [s, sim time].
         min_state_subscribers: wait for this many /uuv/state subscribers before starting.
@@ -63,7 +64,7 @@ class SimNodeConfig:
     lockstep: bool = True
     realtime_factor: float = field(default=1.0, metadata={"range": (0.01, 100.0)})
     command_timeout_s: float = field(default=10.0, metadata={"range": (0.01, 600.0)})
-    stop_margin_s: float = field(default=1.0, metadata={"range": (0.0, 600.0)})
+    dwell_s: float = field(default=5.0, metadata={"range": (0.0, 600.0)})
     marker_rate_hz: float = field(default=10.0, metadata={"range": (0.1, 100.0)})
     estimate_period_s: float = field(default=0.5, metadata={"range": (0.05, 60.0)})
     min_state_subscribers: int = field(default=1, metadata={"range": (0, 100)})
@@ -146,7 +147,7 @@ class SimNode(Node):
                 self._pub_world.publish(convert.json_msg(self.sim.world_info()))
             elif self.done.is_set():
                 return
-            self.stop_s = mission.scenario.t_f_s + self.node_cfg.stop_margin_s
+            self.stop_s = mission.scenario.t_f_s + self.node_cfg.dwell_s
         self.get_logger().info(f"mission leg {mission.leg} ({mission.method}): target "
                                f"{tuple(round(v, 3) for v in mission.scenario.target_y)} by t = "
                                f"{mission.scenario.t_f_s:.2f} s; simulating to {self.stop_s:.2f} s")

@@ -8,7 +8,6 @@ the UUV gets closer: error and stated uncertainty both scale by
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -85,16 +84,12 @@ class Simulation:
 
     def estimate_fraction(self) -> float:
         """How much of the prior error and uncertainty remains, in [min_fraction, 1]."""
-        if not math.isfinite(self._clearance0) or self._clearance0 <= 0:
-            return 1.0
-        f = max(self.clearance_m(), 0.0) / self._clearance0
-        return float(min(1.0, max(self.config.min_uncertainty_fraction, f)))
+        return float(estimate_fraction(np.array([self.clearance_m()]), np.array([self._clearance0]),
+                                       self.config.min_uncertainty_fraction)[0])
 
     def obstacle_estimate(self) -> tuple[np.ndarray, ObstacleUncertainty]:
         f = self.estimate_fraction()
-        prior = self.scenario.obstacle_array
-        estimate = self.true_obstacles + f * (prior - self.true_obstacles)
-        return estimate, self.prior.scaled(f)
+        return perceived_obstacles(self.scenario.obstacle_array, self.true_obstacles, f), self.prior.scaled(f)
 
     def advance(self, u: np.ndarray, duration_s: float) -> PlantEvents:
         """Hold ``u`` [N] for ``duration_s``; the actuators deliver at most their bounds, whatever is asked."""
@@ -127,4 +122,19 @@ def obstacles_of_world(world) -> np.ndarray:
     if not np.all(np.isfinite(obstacles)) or np.any(obstacles[:, 2] <= 0.0):
         raise ValueError("world: obstacles must be finite with positive radii")
     return obstacles
+
+
+def estimate_fraction(clearance_m: np.ndarray, clearance0_m: np.ndarray, min_fraction: float) -> np.ndarray:
+    """The perception model: the share of the prior's error (and uncertainty) left in the estimate,
+    ``clamp(clearance / clearance at the start, min_fraction, 1)`` per plant ``(n,)`` (1: no approach yet)."""
+    clearance_m, clearance0_m = np.asarray(clearance_m, float), np.asarray(clearance0_m, float)
+    valid = np.isfinite(clearance0_m) & (clearance0_m > 0.0)
+    f = np.maximum(clearance_m, 0.0) / np.where(valid, clearance0_m, 1.0)
+    return np.where(valid, np.clip(f, min_fraction, 1.0), 1.0)
+
+
+def perceived_obstacles(prior: np.ndarray, true_obstacles: np.ndarray, fraction) -> np.ndarray:
+    """The obstacle estimate: ``true + f (prior - true)``; ``true (..., K, 3)``, ``f`` per leading index."""
+    f = np.asarray(fraction, dtype=float)[..., None, None] if np.ndim(fraction) else float(fraction)
+    return true_obstacles + f * (np.asarray(prior, float) - true_obstacles)
 

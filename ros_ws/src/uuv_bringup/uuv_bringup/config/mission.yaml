@@ -46,10 +46,10 @@
 /**/uuv_sim:
   ros__parameters:
     command_timeout_s: 10.0
+    dwell_s: 5.0
     lockstep: true
     min_state_subscribers: 3
     physics_rate_hz: 1000.0
     plant_seed: 1
     state_rate_hz: 200.0
-    stop_margin_s: 1.0
     wait_for_recorder_bag: out/bag

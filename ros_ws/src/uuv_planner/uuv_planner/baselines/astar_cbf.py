@@ -148,10 +148,11 @@ class CbfModel:
         self._mapped: dict[int, object] = {}  # batch size -> fn mapped over it, built once
 
     def __call__(self, x: np.ndarray, ob: np.ndarray):
+        """For states ``x (n, 12)`` and one obstacle ``ob``, ``(3,)`` for all or ``(n, 3)`` per plant."""
         n = x.shape[0]
         if n not in self._mapped:
             self._mapped[n] = self.fn.map(n)
-        h, lfh, lgh = self._mapped[n](x.T, np.broadcast_to(np.asarray(ob).reshape(3, 1), (3, n)))
+        h, lfh, lgh = self._mapped[n](x.T, np.broadcast_to(np.asarray(ob, float).reshape(-1, 3).T, (3, n)))
         # map concatenates horizontally: L_g h of plant i is columns 4i .. 4i + 3
         return np.asarray(h).ravel(), np.asarray(lfh).ravel(), np.asarray(lgh).reshape(n, 4)
 
@@ -243,8 +244,13 @@ class AStarPidCbf:
         self.integral = np.zeros((n, 4))
         self.qp = [CbfQp(self.params, len(self.obstacles), cfg.slack_weight) for _ in range(n)] if len(
             self.obstacles) else []
+        self.seen = np.broadcast_to(self.obstacles, (n, *self.obstacles.shape))  # the CBF's: the prior, until observed
         self.offline_time_s = time.perf_counter() - t0
         self.online_time_s = 0.0
+
+    def observe_obstacles(self, estimate: np.ndarray) -> None:
+        """Each plant's obstacle estimate ``(n, K, 3)``: its CBF keeps it out of that one (the path stays)."""
+        self.seen = np.asarray(estimate, float).reshape(self.n, -1, 3)
 
     def reference(self, t_s: float):
         """Joint reference ``(q_ref (4,), q_dot_ref (4,))`` at time ``t_s``."""
@@ -281,7 +287,7 @@ class AStarPidCbf:
         u = np.clip(u_pid, self.params.u_min, self.params.u_max)
         if self.qp:
             g2 = cfg.gammas[2]
-            rows = [self.cbf(x, ob) for ob in self.obstacles]
+            rows = [self.cbf(x, self.seen[:, k]) for k in range(self.seen.shape[1])]
             for i in range(x.shape[0]):
                 lgh = np.array([r[2][i] for r in rows])
                 bound = np.array([-(r[1][i] + g2 * r[0][i]) for r in rows])

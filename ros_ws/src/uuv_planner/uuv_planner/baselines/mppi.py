@@ -93,11 +93,17 @@ class Mppi:
         self.rng = rng
         self.target = np.asarray(scenario.target_y, dtype=float)
         self.obstacles = scenario.obstacle_array
+        self._obstacle_rows = self.obstacles  # what the costs see: the prior until an estimate comes
         self.mean = np.broadcast_to(self.params.gravity_trim(), (n, cfg.horizon, 4)).copy()
         self.models = ModelBatch.expected(self.params, self.obstacles, n * cfg.samples)
         self.std = np.asarray(cfg.noise_std_n, dtype=float)
         self.offline_time_s = 0.0
         self.online_time_s = 0.0
+
+    def observe_obstacles(self, estimate: np.ndarray) -> None:
+        """Each plant's obstacle estimate ``(n, K, 3)``: its rollouts are costed against it."""
+        per_rollout = np.repeat(np.asarray(estimate, float).reshape(self.n, -1, 3), self.config.samples, axis=0)
+        self._obstacle_rows = [tuple(per_rollout[:, k, j] for j in range(3)) for k in range(per_rollout.shape[1])]
 
     def costs(self, xs: np.ndarray, us: np.ndarray) -> np.ndarray:
         """Trajectory costs of rollouts ``xs (H+1, 12, B)``, ``us (H, 4, B)`` -> ``(B,)``."""
@@ -106,7 +112,7 @@ class Mppi:
         err2 = np.sum((y - self.target[:, None, None]) ** 2, axis=0)  # (H+1, B)
         cost = cfg.q_weight * err2[1:-1].sum(axis=0) * cfg.dt_s + cfg.p_weight * err2[-1]
         cost += np.sum(us ** 2, axis=(0, 1)) / self.params.m ** 2 * cfg.dt_s
-        inside = penetration(y[0, 1:], y[1, 1:], self.obstacles, NUMPY_OPS) > 0.0
+        inside = penetration(y[0, 1:], y[1, 1:], self._obstacle_rows, NUMPY_OPS) > 0.0
         cost += cfg.collision_penalty * np.sum(inside, axis=0)
         return np.where(np.isfinite(cost), cost, np.inf)
 

@@ -38,16 +38,17 @@ import numpy as np
 from uuv_msgs_py.processes import die_with_parent
 from uuv_sim.plant import HybridPlant, run_plant
 from uuv_sim.metrics import run_metrics
-from uuv_sim.model import ModelParams, join
+from uuv_sim.model import NUMPY_OPS, ModelParams, join, output, penetration
 from uuv_sim.scenario import generate
+from uuv_sim.simulation import SimConfig, estimate_fraction, perceived_obstacles
 from uuv_sim.uncertainty import NoiseConfig, check_eps, measure, sample_models
 
 from .. import methods as methods_registry
 from .stats import summary_rows
 
-METRICS = ("final_error_m", "collision", "energy_n2s")
+METRICS = ("final_error_m", "collision", "energy_ns", "energy_n2s")  # energy both ways: the authors' and the paper's
 PER_PLANT = (*METRICS, "min_clearance_m")
-CELL_FORMAT = 2  # bump when run_cell's numbers change for the same key
+CELL_FORMAT = 3  # bump when run_cell's numbers change for the same key
 log = logging.getLogger(__name__)
 
 
@@ -133,7 +134,21 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     sensing = noise.sensing_noise(sensing_rng, steps, models, dt_s)  # (steps, 8, n)
     trim = params.gravity_trim()
 
+    observe = getattr(controller, "observe_obstacles", None)
+    prior, true_obstacles = scenario.obstacle_array, plants.obstacles  # (K, 3), (n, K, 3)
+    min_fraction = SimConfig().min_uncertainty_fraction
+
+    def clearance(x):  # each plant's distance to its true obstacle [m], (n,)
+        y = output(list(x), NUMPY_OPS)
+        rows = [tuple(true_obstacles[:, k, j] for j in range(3)) for k in range(true_obstacles.shape[1])]
+        return -np.asarray(penetration(y[0], y[1], rows, NUMPY_OPS)) if rows else np.full(models, np.inf)
+
+    clearance0 = clearance(x0[:, None].repeat(models, axis=1))
+
     def policy(k: int, x: np.ndarray) -> np.ndarray:  # state-major (12, n) -> (4, n)
+        if observe is not None:  # the simulator's perception model, per plant, on the true state
+            fraction = estimate_fraction(clearance(x), clearance0, min_fraction)
+            observe(perceived_obstacles(prior, true_obstacles, fraction))
         measured = join(measure(list(x), list(sensing[k])))  # (n, 12), as the controllers take it
         u = np.array(controller.command(k, k * dt_s, measured), dtype=float)
         u[~np.all(np.isfinite(u), axis=1)] = trim  # a controller that fails for a plant leaves it at trim
@@ -151,8 +166,9 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
         "worker_peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
     result = getattr(controller, "result", None)
-    if result is not None:
+    if result is not None:  # a method that solves: did its solve (after the preplan retry) end feasible?
         out["plan_status"] = result.status
+        out["plan_retry"] = result.retry
     if keep_paths:
         out["paths"] = states[:, :, :].tolist()
     return out
@@ -304,6 +320,12 @@ def aggregate(config: CampaignConfig, out: str | Path) -> dict:
         m, e = row["method"], row["eps"]
         for key in ("offline_time_s", "online_time_s"):
             row[f"{key}_mean"] = float(np.mean([cells[(m, e, loc)][key] for loc in range(config.locations)]))
+        statuses = [cells[(m, e, loc)].get("plan_status") for loc in range(config.locations)]
+        # the share of locations whose solve ended infeasible (None: the method solves no problem)
+        row["infeasible_rate"] = (float(np.mean([s != "feasible" for s in statuses]))
+                                  if all(s is not None for s in statuses) else None)
+        retries = [cells[(m, e, loc)].get("plan_retry", "") for loc in range(config.locations)]
+        row["preplan_retries"] = sum(r != "" for r in retries)
     summary = {"complete": True, "config": {**config.__dict__, "eps": list(config.eps),
                                             "methods": list(config.methods)}, "rows": rows}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

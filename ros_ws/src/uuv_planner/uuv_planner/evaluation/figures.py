@@ -67,7 +67,7 @@ def mission_figure(path: str, run, title: str) -> None:
 
 
 PANELS = (("final_error_m", "Final position error [m]"), ("collision", "Collision rate"),
-          ("energy_n2s", "Energy consumption [N² s]"))
+          ("energy_ns", "Energy ∫|f| dt [N s] (authors' figure)"), ("energy_n2s", "Energy ∫|f|² dt [N² s] (paper's text)"))
 
 
 def result_figure(path: str, summary: dict) -> None:
@@ -76,7 +76,7 @@ def result_figure(path: str, summary: dict) -> None:
     rows = summary["rows"]
     eps_list = summary["config"]["eps"]
     methods = summary["config"]["methods"]
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), dpi=110)
+    fig, axes = plt.subplots(1, len(PANELS) + 1, figsize=(4.3 * (len(PANELS) + 1), 4.2), dpi=110)
     width = 0.8 / len(methods)
     for ax, (metric, title) in zip(axes, PANELS):
         for i, m in enumerate(methods):
@@ -94,6 +94,18 @@ def result_figure(path: str, summary: dict) -> None:
         ax.set_xlabel("uncertainty ε")
         ax.set_title(title, fontsize=10)
         ax.grid(axis="y", alpha=0.3)
+    ax = axes[-1]  # the paper explains RA-SAA's degradation by infeasibility: the share of infeasible solves
+    for i, m in enumerate(methods):
+        rates = [next(r for r in rows if r["method"] == m and r["eps"] == e).get("infeasible_rate") for e in eps_list]
+        if all(v is not None for v in rates):
+            x = np.arange(len(eps_list)) + (i - (len(methods) - 1) / 2) * width
+            ax.bar(x, rates, width, label=label(m), color=f"C{i}")
+    ax.set_xticks(np.arange(len(eps_list)))
+    ax.set_xticklabels([f"{e:g}" for e in eps_list])
+    ax.set_xlabel("uncertainty ε")
+    ax.set_title("Infeasible solves (methods that solve one)", fontsize=10)
+    ax.set_ylim(0.0, 1.0)
+    ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.suptitle("* : RA-SAA+FB significantly lower (one-sided t-test, 5 %)", fontsize=9, y=0.995)
     fig.tight_layout()
