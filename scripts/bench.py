@@ -18,9 +18,12 @@ import platform
 import statistics
 import sys
 import time
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
 
 BENCHMARKS: dict[str, Callable[[argparse.Namespace], dict]] = {}
 # figure -> (comparison, target); the issue that asked for each is named in its benchmark.
@@ -247,10 +250,11 @@ def bench_mppi(args) -> dict:
 
 @benchmark("campaign")
 def bench_campaign(args) -> dict:
-    """Issue 5: the paper-scale campaign (100 locations x 20 models x 4 eps x 4 methods) extrapolated.
+    """Issues 5 and 13: the paper-scale campaign (100 locations x 20 models x 6 eps x 4 methods) extrapolated.
 
     Measured: 4 locations x 20 models x eps {0.02, 0.5} x 4 methods on 2 worker
-    processes; the estimate scales its wall time to 100 locations x 4 eps.
+    processes, on the authors' scenarios when ``../shared/authors_scenarios`` is
+    there; the estimate scales its wall time to 100 locations x the authors' 6 eps.
     ``campaign_worker_peak_rss_mb`` is the largest peak RSS of any worker.
     """
     import json
@@ -258,7 +262,8 @@ def bench_campaign(args) -> dict:
 
     from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign
 
-    cfg = CampaignConfig(locations=4, models=20, eps=(0.02, 0.5))
+    authors = ROOT.parent / "shared" / "authors_scenarios" / "path_100_obs.json"  # issue 13: their locations
+    cfg = CampaignConfig(locations=4, models=20, eps=(0.02, 0.5), scenarios=str(authors) if authors.exists() else "")
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         run_campaign(cfg, out, workers=2, progress=False)
@@ -267,9 +272,10 @@ def bench_campaign(args) -> dict:
     per_method = {}
     for c in cells:
         per_method[c["method"]] = per_method.get(c["method"], 0.0) + c["cell_time_s"]
-    scale = (100 * 4) / (cfg.locations * len(cfg.eps))
+    scale = (100 * 6) / (cfg.locations * len(cfg.eps))  # 100 locations x the authors' 6 eps: 2 400 cells
     figures = {
         "campaign_paper_scale_estimate_s": wall * scale,
+        "campaign_on_authors_scenarios": float(bool(cfg.scenarios)),
         "campaign_measured_subset_wall_s": wall,
         "campaign_worker_peak_rss_mb": max(c["worker_peak_rss_mb"] for c in cells),
     }

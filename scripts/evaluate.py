@@ -19,13 +19,12 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from uuv_planner import methods as registry
-from uuv_planner.evaluation.campaign import CampaignConfig, run_campaign, run_cell
+from uuv_planner.evaluation.campaign import (
+    CampaignConfig, run_campaign, run_cell, scenario_at, true_obstacles_of_cell,
+)
 from uuv_planner.evaluation.figures import result_figure, trajectory_panel_figure
-from uuv_sim.scenario import generate
-from uuv_sim.uncertainty import sample_models
 
 
 def main(argv=None) -> int:
@@ -38,6 +37,9 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="local worker processes")
     ap.add_argument("--scheduler", default=None, help="Dask scheduler address (runs the cells there)")
     ap.add_argument("--seed", type=int, default=0, help="campaign seed (plants and noise)")
+    ap.add_argument("--scenarios", default="", metavar="FILE",
+                    help="locations from a scenario file (e.g. ../shared/authors_scenarios/path_100_obs.json; "
+                         "location k is its k-th entry, 0-based) instead of the SPEC §2 generator")
     ap.add_argument("--out", type=Path, required=True, help="output folder (reused: finished cells are kept)")
     ap.add_argument("--figure-location", type=int, default=None, help="location of the 2x2 trajectory figure")
     ap.add_argument("--no-progress", action="store_true")
@@ -48,7 +50,7 @@ def main(argv=None) -> int:
         ap.error(f"--eps must be comma-separated numbers, got {args.eps!r}")
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     try:
-        config = CampaignConfig(args.locations, args.models, eps, methods, args.seed)
+        config = CampaignConfig(args.locations, args.models, eps, methods, args.seed, scenarios=args.scenarios)
     except ValueError as exc:
         ap.error(str(exc))
     if args.workers < 1:
@@ -71,19 +73,23 @@ def main(argv=None) -> int:
         return 130
     result_figure(str(args.out / "result.png"), summary)
     e = max(eps)
-    cells = {m: run_cell(m, e, loc, args.models, args.seed, keep_paths=True) for m in methods[:4]}
-    scenario = generate(loc)
-    truth = sample_models(np.random.default_rng([args.seed, loc, int(round(e * 1e6)), 0]), args.models, e,
-                          scenario.obstacle_array).obstacles.reshape(-1, 3)
+    cells = {m: run_cell(m, e, loc, args.models, args.seed, keep_paths=True, scenarios=args.scenarios)
+             for m in methods[:4]}
+    scenario = scenario_at(loc, args.scenarios)
+    truth = true_obstacles_of_cell(args.seed, loc, e, args.models, args.scenarios)
     trajectory_panel_figure(str(args.out / "trajectories.png"), scenario, cells, truth,
                             f"location {loc}, eps {e:g}, {args.models} sampled plants")
-    print(f"{'method':<14} {'eps':>5} | {'final error [m]':>17} | {'collision rate':>15} | {'energy [N²s]':>20}")
+    print(f"{'method':<18} {'eps':>5} | {'final error [m]':>17} | {'collision rate':>15} | {'energy [N s]':>19} "
+          f"| {'energy [N²s]':>19} | infeasible")
     for r in summary["rows"]:
         cols = []
-        for metric, fmt in (("final_error_m", "{:.3f}"), ("collision", "{:.3f}"), ("energy_n2s", "{:.3g}")):
+        for metric, fmt in (("final_error_m", "{:.3f}"), ("collision", "{:.3f}"), ("energy_ns", "{:.4g}"),
+                            ("energy_n2s", "{:.3g}")):
             star = "*" if r.get(f"{metric}_significant") else " "
             cols.append(f"{fmt.format(r[metric + '_mean'])} ± {fmt.format(r[metric + '_std'])}{star}")
-        print(f"{registry.label(r['method']):<14} {r['eps']:>5g} | {cols[0]:>17} | {cols[1]:>15} | {cols[2]:>20}")
+        infeasible = "—" if r.get("infeasible_rate") is None else f"{r['infeasible_rate']:.2f}"
+        print(f"{registry.label(r['method']):<18} {r['eps']:>5g} | {cols[0]:>17} | {cols[1]:>15} | {cols[2]:>19} "
+              f"| {cols[3]:>19} | {infeasible}")
     print(f"wrote {args.out}/summary.csv, summary.json, results.csv, result.png, trajectories.png", file=sys.stderr)
     return 0
 

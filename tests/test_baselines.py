@@ -2,7 +2,7 @@
 import numpy as np
 
 from uuv_planner.baselines import AStarPidCbf, Mppi, MppiConfig
-from uuv_planner.baselines.astar_cbf import CbfModel
+from uuv_planner.baselines.astar_cbf import AStarCbfConfig, CbfModel
 from uuv_sim.plant import HybridPlant
 from uuv_sim.model import ModelParams, output_map
 from uuv_sim.scenario import Scenario
@@ -53,7 +53,7 @@ def test_astar_path_avoids_the_inflated_obstacle():
 def test_cbf_keeps_h_nonnegative_on_a_head_on_approach():
     """PID reference straight through the obstacle: the filter must hold the barrier (expected model)."""
     sc = Scenario((2.5, 3.0, 2.5), (-2.5, 3.0, -2.5), 10.0, ((0.0, 3.0, 0.8),))
-    ctrl = AStarPidCbf()
+    ctrl = AStarPidCbf(AStarCbfConfig.tuned())  # the variant whose reference follows the path set below
     ctrl.reset(sc, 1, np.random.default_rng(0))
     ctrl.path = np.array([[2.5, 3.0], [-2.5, 3.0]])  # head on, no detour
     ctrl.arc = np.array([0.0, 5.0])
@@ -108,3 +108,24 @@ def test_in_the_campaign_a_baselines_obstacle_estimate_sharpens_as_its_plant_app
     assert len({tuple(e.ravel()) for e in estimates[:, 0]}) > 10  # and changes along the way
     closest = moved.argmax(axis=0)
     assert not np.allclose(estimates[closest[0], 0], estimates[closest[1], 1])  # each plant sees its own
+
+
+def test_the_authors_astar_variant_is_uniformly_timed_without_velocities_and_skips_an_infeasible_qp():
+    sc = Scenario((2.0, 3.0, 2.0), (-2.0, 3.0, -2.0), 12.0, ((0.0, 3.0, 1.0),))
+    authors, tuned = AStarPidCbf(), AStarPidCbf(AStarCbfConfig.tuned())
+    for ctrl in (authors, tuned):
+        ctrl.reset(sc, 1, np.random.default_rng(0))
+    assert authors.config.clearance_m == 0.0 and not authors.config.cbf_slack  # radius only; no slack
+    refs = np.array([authors.reference(t)[0] for t in np.arange(0.0, 12.0, 0.05)])
+    positions = np.column_stack([refs[:, 3] - refs[:, 1] * np.sin(refs[:, 0]), refs[:, 1] * np.cos(refs[:, 0])])
+    speed = np.linalg.norm(np.diff(positions, axis=0), axis=1) / 0.05
+    middle = speed[40:-40]
+    assert middle.std() < 0.15 * middle.mean()  # constant speed along the path (smoothed at the corners)
+    assert speed[0] > 0.3 * middle.mean()  # it sets off at once: no minimum-jerk ramp
+    assert all(np.all(authors.reference(t)[1] == 0.0) for t in (0.0, 3.0, 6.0))  # zero velocity references
+    assert np.linalg.norm(tuned.reference(0.0)[1]) == 0.0 and np.linalg.norm(tuned.reference(6.0)[1]) > 0.1
+    # an infeasible CBF row without slack: the PID input goes through, and it is counted
+    qp = authors.qp[0]
+    u_pid = np.array([10.0, -20.0, -900.0, 5.0])
+    u = qp.solve(u_pid, np.zeros((1, 4)), np.array([1.0]))  # 0 · u >= 1: no input satisfies it
+    assert np.allclose(u, u_pid) and qp.infeasible == 1

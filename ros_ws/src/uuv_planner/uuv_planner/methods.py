@@ -17,7 +17,7 @@ from typing import Callable
 
 from uuv_feedback.law import FeedbackGains
 
-from .baselines.astar_cbf import AStarPidCbf
+from .baselines.astar_cbf import AStarCbfConfig, AStarPidCbf
 from .baselines.base import Controller
 from .baselines.mppi import Mppi, MppiConfig
 from .baselines.ra_saa import RaSaa
@@ -58,9 +58,11 @@ register(Method("ra-saa-fb", "RA-SAA+FB", lambda eps: RaSaa(REGISTRY["ra-saa-fb"
                 publishes_plan=True))
 register(Method("ra-saa", "RA-SAA", lambda eps: RaSaa(REGISTRY["ra-saa"].gains, eps, name="ra-saa"), FeedbackGains.open_loop(),
                 publishes_plan=True))
-register(Method("astar-pid-cbf", "A*+PID+CBF", lambda eps: AStarPidCbf()))
+register(Method("astar-pid-cbf", "A*+PID+CBF", lambda eps: AStarPidCbf(AStarCbfConfig.authors())))
 register(Method("mppi", "MPPI", lambda eps: Mppi(MppiConfig(samples=64, horizon=100))))
 register(Method("mppi-authors", "MPPI (20 samples)", lambda eps: Mppi(MppiConfig.authors()), in_campaign=False))
+register(Method("astar-pid-cbf-tuned", "A*+PID+CBF (min-jerk, slack)", lambda eps: AStarPidCbf(AStarCbfConfig.tuned()),
+                in_campaign=False))
 
 
 def get(name: str) -> Method:

@@ -118,3 +118,29 @@ def generate(seed: int, n_obstacles: int = 1, ranges: ScenarioRanges = ScenarioR
         obstacles=tuple(as_floats(ob) for ob in obstacles),
         seed=int(seed),
     )
+
+
+def load_scenarios(path) -> tuple[Scenario, ...]:
+    """The scenarios of a JSON file ``{"scenarios": [{start_y, target_y, t_f_s, obstacles[, index]}, ...]}``
+    (``../shared/authors_scenarios/path_100_obs.json``: the authors' 100), in file order; a
+    ``ValueError`` names the file and the entry that is wrong."""
+    import json
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"scenario file {path}: {exc}") from None
+    entries = data.get("scenarios") if isinstance(data, dict) else None
+    if not isinstance(entries, list) or not entries:
+        raise ValueError(f"scenario file {path}: needs a non-empty list 'scenarios'")
+    out = []
+    for k, entry in enumerate(entries):
+        try:
+            out.append(Scenario(tuple(float(v) for v in entry["start_y"]), tuple(float(v) for v in entry["target_y"]),
+                                float(entry["t_f_s"]), tuple(tuple(float(v) for v in ob) for ob in entry["obstacles"]),
+                                None))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"scenario file {path}, entry {k}: {exc}") from None
+    return tuple(out)

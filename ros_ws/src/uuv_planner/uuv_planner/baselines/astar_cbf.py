@@ -3,9 +3,16 @@
 * **A\\*** on an 8-connected (x, d) grid around start, target and obstacle;
   the surface (d <= 0.1 m) and the seabed are walls, the expected obstacle is
   inflated by its expected radius plus ``clearance_m``. The path is pruned by
-  line of sight and timed to ``t_f`` with a minimum-jerk profile; the vessel
-  moves X0 -> Xd on the same profile. The (x, d, X) reference is turned into
-  joint references (theta, r, l = r, X).
+  line of sight and timed to ``t_f``. Two variants
+  (:meth:`AStarCbfConfig.authors`, the default, and :meth:`AStarCbfConfig.tuned`):
+  the authors' (``stepsFBwithCBF.m``) spreads the path uniformly in time,
+  smooths the sampled reference with a Savitzky–Golay filter (window 19),
+  gives zero velocity references, inflates by the radius only, and skips the
+  CBF (applies the PID input) when its QP is infeasible; the tuned one times
+  the path with a minimum-jerk profile with its velocities, inflates by
+  0.2 m more, and keeps the CBF feasible with a slack. The vessel moves
+  X0 -> Xd on the same timing. The (x, d, X) reference is turned into joint
+  references (theta, r, l = r, X).
 * **PID** in joint space (the authors' gains kp 800, kd 80, ki 100) plus
   gravity compensation ``(m_bar g sin theta, 0, -m_bar g cos theta, 0)``.
 * **CBF** (SPEC §3): ``h = |e|² + 2(1/g0 + 1/g1) e·ė + 2/(g0 g1)(e·ë + |ė|²) - a²``
@@ -31,7 +38,7 @@ from uuv_sim.scenario import Scenario
 
 @dataclass(frozen=True)
 class AStarCbfConfig:
-    """Settings (the authors' values where they exist).
+    """Settings (the authors' values where they exist; :meth:`tuned` for this project's variant).
 
     Attributes:
         grid_m: A* cell size [m].
@@ -39,12 +46,17 @@ class AStarCbfConfig:
         seabed_depth_m: the grid's bottom wall [m].
         kp, kd, ki: PID gains per joint [N/m or N/rad, N s/m, N/(m s)].
         gammas: CBF gains (g0, g1, g2) [1/s].
-        slack_weight: penalty on the CBF slack.
-        dt_s: control step (for the integral term) [s].
+        slack_weight: penalty on the CBF slack (with ``cbf_slack``).
+        dt_s: control step (for the integral term and the reference's samples) [s].
+        timing: ``uniform`` (the authors': constant speed along the path, then a Savitzky–Golay
+            filter of ``smoothing_window`` samples, zero velocity references) or ``min-jerk``.
+        smoothing_window: the Savitzky–Golay window over the reference's samples (odd) [-].
+        cbf_slack: keep the CBF QP feasible with a slack; else an infeasible QP is skipped
+            (the PID input is applied), as the authors do.
     """
 
     grid_m: float = 0.1
-    clearance_m: float = 0.2
+    clearance_m: float = 0.0
     seabed_depth_m: float = 20.0
     kp: float = 800.0
     kd: float = 80.0
@@ -52,6 +64,18 @@ class AStarCbfConfig:
     gammas: tuple = (10.0, 10.0, 1.0)
     slack_weight: float = 1e6
     dt_s: float = 0.05
+    timing: str = "uniform"
+    smoothing_window: int = 19
+    cbf_slack: bool = False
+
+    @staticmethod
+    def authors() -> "AStarCbfConfig":
+        return AStarCbfConfig()
+
+    @staticmethod
+    def tuned() -> "AStarCbfConfig":
+        """This project's variant before issue 13: minimum-jerk timing, 0.2 m more inflation, a slack."""
+        return AStarCbfConfig(clearance_m=0.2, timing="min-jerk", cbf_slack=True)
 
     def __post_init__(self) -> None:
         for name in ("grid_m", "seabed_depth_m", "slack_weight", "dt_s"):
@@ -62,6 +86,10 @@ class AStarCbfConfig:
                 raise ValueError(f"AStarCbfConfig.{name} must be finite and >= 0, got {getattr(self, name)!r}")
         if len(self.gammas) != 3 or not all(math.isfinite(g) and g > 0.0 for g in self.gammas):
             raise ValueError(f"AStarCbfConfig.gammas needs 3 positive gains (g0, g1, g2) [1/s], got {self.gammas!r}")
+        if self.timing not in ("uniform", "min-jerk"):
+            raise ValueError(f"AStarCbfConfig.timing is 'uniform' or 'min-jerk', got {self.timing!r}")
+        if self.smoothing_window < 3 or self.smoothing_window % 2 == 0:
+            raise ValueError(f"AStarCbfConfig.smoothing_window must be odd and >= 3, got {self.smoothing_window}")
 
 
 def astar(start, goal, blocked: np.ndarray, origin, cell: float) -> list[tuple[float, float]]:
@@ -160,8 +188,10 @@ class CbfModel:
 class CbfQp:
     """``min |W(u - u_ref)|² + rho s²`` s.t. one CBF row per obstacle and the input bounds (OSQP)."""
 
-    def __init__(self, params: ModelParams, n_obstacles: int, slack_weight: float):
+    def __init__(self, params: ModelParams, n_obstacles: int, slack_weight: float, slack: bool = True):
         import osqp
+
+        self.slack = slack  # without it the slack is fixed at 0: the QP may be infeasible
 
         self.lo, self.hi = params.u_min, params.u_max
         self.scale = np.maximum(np.abs(self.lo), np.abs(self.hi))
@@ -172,6 +202,7 @@ class CbfQp:
         self.A = sp.vstack(rows).tocsc()
         self._cbf_entries = self._locate(k)
         self.k = k
+        self.infeasible = 0  # QPs skipped (infeasible or failed): the PID input was applied
         self.solver = osqp.OSQP()
         self.solver.setup(self.P, np.zeros(nv), self.A, np.full(k + nv, -np.inf), np.full(k + nv, np.inf),
                           verbose=False, warm_starting=True, polishing=False, eps_abs=1e-5, eps_rel=1e-5,
@@ -194,10 +225,12 @@ class CbfQp:
         ax[self._cbf_entries] = lgh
         q = np.concatenate([-2.0 * u_ref / self.scale ** 2, np.zeros(k)])
         l = np.concatenate([bound, self.lo, np.zeros(k)])
-        u = np.concatenate([np.full(k, np.inf), self.hi, np.full(k, np.inf)])
+        u = np.concatenate([np.full(k, np.inf), self.hi, np.full(k, np.inf) if self.slack else np.zeros(k)])
         self.solver.update(q=q, Ax=ax, l=l, u=u)
         res = self.solver.solve(raise_error=False)  # a failed QP falls back to the clipped PID input
-        if res.x is None or not np.all(np.isfinite(res.x[:4])):
+        self.last_solved = res.info.status_val in (1, 2)  # solved (or solved inaccurately)
+        if not self.last_solved or res.x is None or not np.all(np.isfinite(res.x[:4])):
+            self.infeasible += 1
             return np.clip(u_ref, self.lo, self.hi)
         return np.clip(res.x[:4], self.lo, self.hi)
 
@@ -242,8 +275,9 @@ class AStarPidCbf:
         self.arc = np.concatenate([[0.0], np.cumsum(seg)])
         self.X0, self.Xd = X0, Xd
         self.integral = np.zeros((n, 4))
-        self.qp = [CbfQp(self.params, len(self.obstacles), cfg.slack_weight) for _ in range(n)] if len(
+        self.qp = [CbfQp(self.params, len(self.obstacles), cfg.slack_weight, cfg.cbf_slack) for _ in range(n)] if len(
             self.obstacles) else []
+        self._timed = self._uniform_reference(scenario) if cfg.timing == "uniform" else None
         self.seen = np.broadcast_to(self.obstacles, (n, *self.obstacles.shape))  # the CBF's: the prior, until observed
         self.offline_time_s = time.perf_counter() - t0
         self.online_time_s = 0.0
@@ -252,8 +286,31 @@ class AStarPidCbf:
         """Each plant's obstacle estimate ``(n, K, 3)``: its CBF keeps it out of that one (the path stays)."""
         self.seen = np.asarray(estimate, float).reshape(self.n, -1, 3)
 
+    def _uniform_reference(self, scenario: Scenario) -> np.ndarray:
+        """The authors' timing: ``(x, d, X)`` at every control step, at constant speed along the
+        path and the vessel's line, smoothed by a Savitzky–Golay filter; ``(steps + 1, 3)``."""
+        from scipy.signal import savgol_filter
+
+        steps = scenario.steps(self.config.dt_s)
+        tau = np.linspace(0.0, 1.0, steps + 1)
+        dist = tau * self.arc[-1]
+        i = np.clip(np.searchsorted(self.arc, dist, side="right") - 1, 0, len(self.path) - 2)
+        span = np.maximum(self.arc[i + 1] - self.arc[i], 1e-12)
+        p = self.path[i] + ((dist - self.arc[i]) / span)[:, None] * (self.path[i + 1] - self.path[i])
+        ref = np.column_stack([p, self.X0 + tau * (self.Xd - self.X0)])
+        window = min(self.config.smoothing_window, len(ref) - (1 - len(ref) % 2))
+        if window >= 5:
+            ref = savgol_filter(ref, window, 2, axis=0, mode="interp")
+        return ref
+
     def reference(self, t_s: float):
         """Joint reference ``(q_ref (4,), q_dot_ref (4,))`` at time ``t_s``."""
+        if self._timed is not None:  # the authors': sampled positions, zero velocity references
+            k = min(max(int(round(t_s / self.config.dt_s)), 0), len(self._timed) - 1)
+            x_p, d, X = self._timed[k]
+            dx = X - x_p
+            r = math.hypot(dx, d)
+            return np.array([math.atan2(dx, d), r, r, X]), np.zeros(4)
         t_f = self.scenario.t_f_s
         s, ds = min_jerk(np.array(t_s / t_f))
         L = self.arc[-1]

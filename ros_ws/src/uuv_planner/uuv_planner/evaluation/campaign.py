@@ -22,6 +22,8 @@ cells on a Dask cluster, with the same numbers.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
 import json
 import logging
 import math
@@ -39,7 +41,7 @@ from uuv_msgs_py.processes import die_with_parent
 from uuv_sim.plant import HybridPlant, run_plant
 from uuv_sim.metrics import run_metrics
 from uuv_sim.model import NUMPY_OPS, ModelParams, join, output, penetration
-from uuv_sim.scenario import generate
+from uuv_sim.scenario import Scenario, generate, load_scenarios
 from uuv_sim.simulation import SimConfig, estimate_fraction, perceived_obstacles
 from uuv_sim.uncertainty import NoiseConfig, check_eps, measure, sample_models
 
@@ -63,6 +65,8 @@ class CampaignConfig:
         methods: method names (``uuv_planner.methods``).
         seed: the campaign's seed (plants and noise).
         dt_s: control step [s]; physics_dt_s: plant RK4 step [s].
+        scenarios: a scenario file (:func:`uuv_sim.scenario.load_scenarios`; location k is its
+            k-th entry, 0-based); empty: the SPEC §2 generator (location k is seed k).
     """
 
     locations: int = 2
@@ -72,8 +76,13 @@ class CampaignConfig:
     seed: int = 0
     dt_s: float = 0.05
     physics_dt_s: float = 0.01
+    scenarios: str = ""
 
     def __post_init__(self) -> None:
+        if self.scenarios:
+            available = len(scenarios_of(self.scenarios))
+            if isinstance(self.locations, int) and self.locations > available:
+                raise ValueError(f"locations ({self.locations}) exceeds the {available} scenarios of {self.scenarios}")
         for name in ("locations", "models"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -100,16 +109,48 @@ class CampaignConfig:
         return [(m, e, loc) for e in self.eps for loc in range(self.locations) for m in self.methods]
 
     @property
+    def scenario_source(self) -> str:
+        """Where the locations come from: ``generator``, or the file's name and content hash."""
+        if not self.scenarios:
+            return "generator"
+        return f"{Path(self.scenarios).stem}-{hashlib.sha256(Path(self.scenarios).read_bytes()).hexdigest()[:12]}"
+
+    @property
     def run_name(self) -> str:
         """The folder of this campaign's cells: every setting that is not a cell coordinate."""
-        return f"models{self.models}-seed{self.seed}-dt{self.dt_s:g}-physdt{self.physics_dt_s:g}-v{CELL_FORMAT}"
+        source = "" if not self.scenarios else f"{self.scenario_source}-"
+        return f"{source}models{self.models}-seed{self.seed}-dt{self.dt_s:g}-physdt{self.physics_dt_s:g}-v{CELL_FORMAT}"
 
     def cell_key(self, method: str, eps: float, location: int) -> dict:
         """Everything that determines a cell's numbers (stored in the cell, checked on load)."""
         gains = methods_registry.get(method).gains
-        return json.loads(json.dumps({"format": CELL_FORMAT, "method": method, "eps": float(eps), "location": int(location),
+        return json.loads(json.dumps({"format": CELL_FORMAT, "scenarios": self.scenario_source,
+                                      "method": method, "eps": float(eps), "location": int(location),
                 "models": self.models, "seed": self.seed, "dt_s": self.dt_s, "physics_dt_s": self.physics_dt_s,
                 "gains": None if gains is None else dataclasses.asdict(gains)}))  # as it reads back
+
+
+@functools.lru_cache(maxsize=4)
+def scenarios_of(path: str):
+    """The scenarios of a file, read once per process."""
+    return load_scenarios(path)
+
+
+def scenario_at(location: int, scenarios: str = "") -> Scenario:
+    """Location ``location``: the generator's seed, or the file's entry."""
+    return scenarios_of(scenarios)[location] if scenarios else generate(location)
+
+
+def cell_plants(plant_rng: np.random.Generator, models: int, eps: float, scenario: Scenario,
+                params: ModelParams = ModelParams()):
+    """The sampled true plants of a cell (parameters and obstacles), from its plant stream."""
+    return sample_models(plant_rng, models, eps, scenario.obstacle_array, params)
+
+
+def true_obstacles_of_cell(seed: int, location: int, eps: float, models: int, scenarios: str = "") -> np.ndarray:
+    """Every plant's true obstacles in the cell, ``(models * K, 3)``: what the figures draw."""
+    plant_rng = _streams(seed, location, eps)[0]
+    return cell_plants(plant_rng, models, eps, scenario_at(location, scenarios)).obstacles.reshape(-1, 3)
 
 
 def _streams(seed: int, location: int, eps: float):
@@ -118,13 +159,13 @@ def _streams(seed: int, location: int, eps: float):
 
 
 def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0, dt_s: float = 0.05,
-             physics_dt_s: float = 0.01, keep_paths: bool = False) -> dict:
+             physics_dt_s: float = 0.01, keep_paths: bool = False, scenarios: str = "") -> dict:
     """Run one method on the sampled plants of one (eps, location); returns per-plant metrics."""
     t0 = time.perf_counter()
     params = ModelParams()
-    scenario = generate(location)
+    scenario = scenario_at(location, scenarios)
     plant_rng, process_rng, sensing_rng, ctrl_rng = _streams(seed, location, eps)
-    plants = sample_models(plant_rng, models, eps, scenario.obstacle_array, params)
+    plants = cell_plants(plant_rng, models, eps, scenario, params)
     noise = NoiseConfig()
     x0 = scenario.initial_state(params)
     plant = HybridPlant(plants, x0, noise, process_rng, physics_dt_s)
@@ -251,7 +292,8 @@ def run_campaign(config: CampaignConfig, out: str | Path, workers: int = 2, sche
     todo = _todo(config, out)
     if max_cells is not None:
         todo = todo[:max_cells]
-    args = [(m, e, loc, config.models, config.seed, config.dt_s, config.physics_dt_s) for m, e, loc in todo]
+    args = [(m, e, loc, config.models, config.seed, config.dt_s, config.physics_dt_s, False, config.scenarios)
+            for m, e, loc in todo]
     bar = None
     if progress:
         from tqdm import tqdm
