@@ -41,6 +41,9 @@ def main(argv=None) -> int:
                     help="locations from a scenario file (e.g. ../shared/authors_scenarios/path_100_obs.json; "
                          "location k is its k-th entry, 0-based) instead of the SPEC §2 generator")
     ap.add_argument("--out", type=Path, required=True, help="output folder (reused: finished cells are kept)")
+    ap.add_argument("--dwell", type=float, default=0.0, metavar="S",
+                    help="run S seconds past t_f (RA-SAA(+FB) keep station); metrics stay at t_f, plus the "
+                         "dwell's error and drift")
     ap.add_argument("--figure-location", type=int, default=None, help="location of the 2x2 trajectory figure")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
@@ -50,7 +53,8 @@ def main(argv=None) -> int:
         ap.error(f"--eps must be comma-separated numbers, got {args.eps!r}")
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     try:
-        config = CampaignConfig(args.locations, args.models, eps, methods, args.seed, scenarios=args.scenarios)
+        config = CampaignConfig(args.locations, args.models, eps, methods, args.seed, scenarios=args.scenarios,
+                                dwell_s=args.dwell)
     except ValueError as exc:
         ap.error(str(exc))
     if args.workers < 1:

@@ -344,3 +344,14 @@ def test_the_dwell_is_scored_after_t_f_and_only_there():
     assert m.dwell_drift_max_m == pytest.approx(0.3) and m.final_error_end_m == pytest.approx(0.2)
     # the dwell enters the obstacle at (1.0, 3.2) (radius 0.15): after t_f, so not scored, as in the paper
     assert not m.collision and m.min_clearance_m == pytest.approx(0.05)
+
+
+def test_a_campaign_dwell_adds_the_hold_and_leaves_the_t_f_metrics_as_they_were():
+    """The campaign measures at t_f, as the paper does; a dwell only adds what happens after."""
+    plain = run_cell("ra-saa-fb", 0.2, 3, models=3)
+    dwell = run_cell("ra-saa-fb", 0.2, 3, models=3, dwell_s=3.0)
+    for key in ("final_error_m", "collision", "energy_ns", "energy_n2s", "min_clearance_m"):
+        assert dwell[key] == plain[key], key  # same plants and noise, cut at t_f
+    assert "final_error_end_m" not in plain
+    assert all(end < tf for end, tf in zip(dwell["final_error_end_m"], dwell["final_error_m"]))  # it closes in
+    assert all(0.0 < d < 1.0 for d in dwell["dwell_drift_max_m"])

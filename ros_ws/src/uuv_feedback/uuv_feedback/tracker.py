@@ -124,6 +124,11 @@ class StationKeeper:
         self._last_t = None
 
     def command(self, x: np.ndarray, t_s: float) -> np.ndarray:
+        """``u`` for the measured state ``x``: ``(12,)``, or ``(n, 12)`` for a batch of plants
+        (the campaign's dwell), each with its own integral."""
+        x = np.asarray(x, dtype=float)
+        if np.shape(self.integral) != x[..., :4].shape:
+            self.integral = np.zeros(x[..., :4].shape)
         dt = 0.0 if self._last_t is None else min(max(t_s - self._last_t, 0.0), self.MAX_STEP_S)
         self._last_t = t_s
         ki = np.asarray(self.law.gains.kp, dtype=float) / self.config.integral_time_s
@@ -132,11 +137,11 @@ class StationKeeper:
         # the error is clipped before it is integrated: a large transient (arriving off target)
         # is the PD's to take out; the integral only learns the small steady offset it leaves
         clip = self.config.integral_error_clip
-        self.integral += np.clip(self.reference[:4] - x[:4], -clip, clip) * dt
+        self.integral = self.integral + np.clip(self.reference[:4] - x[..., :4], -clip, clip) * dt
         with np.errstate(divide="ignore", invalid="ignore"):  # a joint without gain integrates nothing
             bound = np.where(ki > 0.0, limit / ki, 0.0)
         self.integral = np.clip(self.integral, -bound, bound)
-        return self.law(self.trim + ki * self.integral, self.reference, x)
+        return self.law(self.trim + ki * self.integral, np.broadcast_to(self.reference, x.shape), x)
 
 
 class PlanTracker:

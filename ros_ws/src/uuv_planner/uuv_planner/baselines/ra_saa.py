@@ -11,6 +11,7 @@ import time
 import numpy as np
 
 from uuv_feedback.law import FeedbackGains, FeedbackLaw
+from uuv_feedback.tracker import StationKeeper
 from uuv_sim.model import ModelParams
 from uuv_sim.scenario import Scenario
 
@@ -39,13 +40,18 @@ class RaSaa:
         self.result = planner.plan(scenario.initial_state(self.params), 0.0, warm=False)
         self.plan = self.result.plan
         self.hold = scenario.initial_state(self.params)  # the start, at rest
+        self.t_f_s = scenario.t_f_s
+        self.keeper = StationKeeper(self.config.gains, self.params)  # after t_f, as the feedback node does
+        self.keeper.hold(scenario.target_y)
         self.offline_time_s = time.perf_counter() - t0
         self.online_time_s = 0.0
 
     def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
         t0 = time.perf_counter()
         x = np.asarray(x, dtype=float).reshape(-1, 12)
-        if self.plan is None:  # no plan at all: hold the start (the safe fallback)
+        if self.plan is not None and t_s + 1e-9 >= self.t_f_s:  # the dwell: keep station at the target
+            u = self.keeper.command(x, t_s)
+        elif self.plan is None:  # no plan at all: hold the start (the safe fallback)
             u = self.law(self.params.gravity_trim(), np.broadcast_to(self.hold, x.shape), x)
         else:
             u_ff, x_nom = self.plan.sample(t_s)

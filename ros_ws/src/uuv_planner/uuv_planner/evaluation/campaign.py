@@ -67,6 +67,9 @@ class CampaignConfig:
         dt_s: control step [s]; physics_dt_s: plant RK4 step [s].
         scenarios: a scenario file (:func:`uuv_sim.scenario.load_scenarios`; location k is its
             k-th entry, 0-based); empty: the SPEC §2 generator (location k is seed k).
+        dwell_s: run this long past ``t_f`` (RA-SAA(+FB) keep station, the baselines run on);
+            the metrics are still taken at ``t_f``, as in the paper, and the dwell's error and
+            drift are added [s].
     """
 
     locations: int = 2
@@ -77,8 +80,11 @@ class CampaignConfig:
     dt_s: float = 0.05
     physics_dt_s: float = 0.01
     scenarios: str = ""
+    dwell_s: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.dwell_s, (int, float)) and 0.0 <= self.dwell_s <= 600.0):
+            raise ValueError(f"dwell_s must be in [0, 600] s, got {self.dwell_s!r}")
         if self.scenarios:
             available = len(scenarios_of(self.scenarios))
             if isinstance(self.locations, int) and self.locations > available:
@@ -119,13 +125,15 @@ class CampaignConfig:
     def run_name(self) -> str:
         """The folder of this campaign's cells: every setting that is not a cell coordinate."""
         source = "" if not self.scenarios else f"{self.scenario_source}-"
-        return f"{source}models{self.models}-seed{self.seed}-dt{self.dt_s:g}-physdt{self.physics_dt_s:g}-v{CELL_FORMAT}"
+        dwell = "" if not self.dwell_s else f"-dwell{self.dwell_s:g}"
+        return f"{source}models{self.models}-seed{self.seed}-dt{self.dt_s:g}-physdt{self.physics_dt_s:g}{dwell}-v{CELL_FORMAT}"
 
     def cell_key(self, method: str, eps: float, location: int) -> dict:
         """Everything that determines a cell's numbers (stored in the cell, checked on load)."""
         gains = methods_registry.get(method).gains
         return json.loads(json.dumps({"format": CELL_FORMAT, "scenarios": self.scenario_source,
                                       "method": method, "eps": float(eps), "location": int(location),
+                                      **({"dwell_s": self.dwell_s} if self.dwell_s else {}),
                 "models": self.models, "seed": self.seed, "dt_s": self.dt_s, "physics_dt_s": self.physics_dt_s,
                 "gains": None if gains is None else dataclasses.asdict(gains)}))  # as it reads back
 
@@ -159,7 +167,7 @@ def _streams(seed: int, location: int, eps: float):
 
 
 def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0, dt_s: float = 0.05,
-             physics_dt_s: float = 0.01, keep_paths: bool = False, scenarios: str = "") -> dict:
+             physics_dt_s: float = 0.01, keep_paths: bool = False, scenarios: str = "", dwell_s: float = 0.0) -> dict:
     """Run one method on the sampled plants of one (eps, location); returns per-plant metrics."""
     t0 = time.perf_counter()
     params = ModelParams()
@@ -171,7 +179,7 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     plant = HybridPlant(plants, x0, noise, process_rng, physics_dt_s)
     controller = methods_registry.make_controller(method, eps)
     controller.reset(scenario, models, ctrl_rng)
-    steps = scenario.steps(dt_s)
+    steps = scenario.steps(dt_s) + int(round(dwell_s / dt_s))
     sensing = noise.sensing_noise(sensing_rng, steps, models, dt_s)  # (steps, 8, n)
     trim = params.gravity_trim()
 
@@ -197,11 +205,14 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
 
     states, _ = run_plant(plant, policy, steps, dt_s)  # (n, steps + 1, 12)
     times = dt_s * np.arange(steps + 1)
-    rows = [run_metrics(times, states[j], scenario.target_y, plants.obstacles[j]).as_dict() for j in range(models)]
+    rows = [run_metrics(times, states[j], scenario.target_y, plants.obstacles[j], scenario.t_f_s).as_dict()
+            for j in range(models)]
     out = {
         "method": method, "eps": eps, "location": location, "models": models, "seed": seed,
         **{m: [float(r[m]) for r in rows] for m in METRICS},
         "min_clearance_m": [float(r["min_clearance_m"]) for r in rows],
+        **({"final_error_end_m": [float(r["final_error_end_m"]) for r in rows],
+            "dwell_drift_max_m": [float(r["dwell_drift_max_m"]) for r in rows]} if dwell_s else {}),
         "offline_time_s": float(controller.offline_time_s), "online_time_s": float(controller.online_time_s),
         "cell_time_s": time.perf_counter() - t0,
         "worker_peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
@@ -292,8 +303,8 @@ def run_campaign(config: CampaignConfig, out: str | Path, workers: int = 2, sche
     todo = _todo(config, out)
     if max_cells is not None:
         todo = todo[:max_cells]
-    args = [(m, e, loc, config.models, config.seed, config.dt_s, config.physics_dt_s, False, config.scenarios)
-            for m, e, loc in todo]
+    args = [(m, e, loc, config.models, config.seed, config.dt_s, config.physics_dt_s, False, config.scenarios,
+             config.dwell_s) for m, e, loc in todo]
     bar = None
     if progress:
         from tqdm import tqdm
@@ -368,6 +379,10 @@ def aggregate(config: CampaignConfig, out: str | Path) -> dict:
                                   if all(s is not None for s in statuses) else None)
         retries = [cells[(m, e, loc)].get("plan_retry", "") for loc in range(config.locations)]
         row["preplan_retries"] = sum(r != "" for r in retries)
+        for key in ("final_error_end_m", "dwell_drift_max_m"):  # with a dwell: mean over locations
+            if config.dwell_s:
+                row[f"{key}_mean"] = float(np.mean([np.mean(cells[(m, e, loc)][key])
+                                                    for loc in range(config.locations)]))
     summary = {"complete": True, "config": {**config.__dict__, "eps": list(config.eps),
                                             "methods": list(config.methods)}, "rows": rows}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
