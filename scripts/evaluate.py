@@ -83,7 +83,7 @@ def main(argv=None) -> int:
     truth = true_obstacles_of_cell(args.seed, loc, e, args.models, args.scenarios)
     trajectory_panel_figure(str(args.out / "trajectories.png"), scenario, cells, truth,
                             f"location {loc}, eps {e:g}, {args.models} sampled plants")
-    print(f"{'method':<18} {'eps':>5} | {'final error [m]':>17} | {'collision rate':>15} | {'energy [N s]':>19} "
+    print(f"{'method':<24} {'eps':>5} | {'final error [m]':>17} | {'collision rate':>15} | {'energy [N s]':>19} "
           f"| {'energy [N²s]':>19} | infeasible")
     for r in summary["rows"]:
         cols = []
@@ -92,7 +92,7 @@ def main(argv=None) -> int:
             star = "*" if r.get(f"{metric}_significant") else " "
             cols.append(f"{fmt.format(r[metric + '_mean'])} ± {fmt.format(r[metric + '_std'])}{star}")
         infeasible = "—" if r.get("infeasible_rate") is None else f"{r['infeasible_rate']:.2f}"
-        print(f"{registry.label(r['method']):<18} {r['eps']:>5g} | {cols[0]:>17} | {cols[1]:>15} | {cols[2]:>19} "
+        print(f"{registry.label(r['method']):<24} {r['eps']:>5g} | {cols[0]:>17} | {cols[1]:>15} | {cols[2]:>19} "
               f"| {cols[3]:>19} | {infeasible}")
     print(f"wrote {args.out}/summary.csv, summary.json, results.csv, result.png, trajectories.png", file=sys.stderr)
     return 0

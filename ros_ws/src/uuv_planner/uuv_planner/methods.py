@@ -59,8 +59,8 @@ register(Method("ra-saa-fb", "RA-SAA+FB", lambda eps: RaSaa(REGISTRY["ra-saa-fb"
 register(Method("ra-saa", "RA-SAA", lambda eps: RaSaa(REGISTRY["ra-saa"].gains, eps, name="ra-saa"), FeedbackGains.open_loop(),
                 publishes_plan=True))
 register(Method("astar-pid-cbf", "A*+PID+CBF", lambda eps: AStarPidCbf(AStarCbfConfig.authors())))
-register(Method("mppi", "MPPI", lambda eps: Mppi(MppiConfig(samples=64, horizon=100))))
-register(Method("mppi-authors", "MPPI (20 samples)", lambda eps: Mppi(MppiConfig.authors()), in_campaign=False))
+register(Method("mppi", "MPPI (64×100)", lambda eps: Mppi(MppiConfig(samples=64, horizon=100))))
+register(Method("mppi-authors", "MPPI (authors, 20×200)", lambda eps: Mppi(MppiConfig.authors()), in_campaign=False))
 register(Method("astar-pid-cbf-tuned", "A*+PID+CBF (min-jerk, slack)", lambda eps: AStarPidCbf(AStarCbfConfig.tuned()),
                 in_campaign=False))
 
