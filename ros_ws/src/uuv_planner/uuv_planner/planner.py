@@ -111,6 +111,8 @@ class Planner:
         self.last: PlanResult | None = None
         self.problem = get_problem(config, scenario.steps(config.dt_s), params)
         self.retry_from_preplan = retry_from_preplan
+        if retry_from_preplan:  # built now, so that a retry in the loop costs a solve, not a build
+            self._preplan_problem(scenario.steps(config.dt_s))
         self._cold_next = False
 
     def retarget(self, scenario: Scenario) -> None:
@@ -149,14 +151,17 @@ class Planner:
             self.last = result
         return result
 
+    def _preplan_problem(self, steps: int):
+        """The deterministic N = 1 problem of this structure (cached like every problem)."""
+        return get_problem(dataclasses.replace(self.config, n_samples=1), steps, self.params)
+
     def _retry_from_preplan(self, x, t_s, steps, samples, first):
         """The authors' remedy: re-solve cold from the deterministic plan (N = 1, the expected model,
         no noise); the better of the two solves is kept (feasible first, then the lower objective)."""
-        preplan_config = dataclasses.replace(self.config, n_samples=1)
         deterministic = draw_samples(np.random.default_rng(0), 1, 0.0, self.obstacles, max(steps, 1),
                                      self.config.dt_s, NoiseConfig(process_std=(0.0,) * 4, sensing_std=0.0),
                                      self.params, ObstacleUncertainty(0.0, 0.0))
-        preplan = get_problem(preplan_config, steps, self.params).solve(
+        preplan = self._preplan_problem(steps).solve(
             x, self.scenario.target_y, steps, deterministic, self.obstacles, warm=False, t0_s=t_s)
         if preplan.plan is None:
             return dataclasses.replace(first, retry="infeasible")
