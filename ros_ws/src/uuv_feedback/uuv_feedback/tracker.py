@@ -121,6 +121,11 @@ class StationKeeper:
         kp, kd = list(self.gains.kp), list(self.gains.kd)
         kp[0], kd[0], kp[1], kd[1] = k * r, c * r, k, c
         self.law = FeedbackLaw(FeedbackGains(tuple(kp), tuple(kd)), self.params)
+        self._ki = np.asarray(kp, dtype=float) / self.config.integral_time_s
+        self._ki[3] = 0.0  # the vessel's model is known exactly: nothing to learn, and its 1 s lag would ring
+        limit = self.config.integral_limit_fraction * np.maximum(np.abs(self.params.u_min), np.abs(self.params.u_max))
+        with np.errstate(divide="ignore", invalid="ignore"):  # a joint without gain integrates nothing
+            self._integral_bound = np.where(self._ki > 0.0, limit / self._ki, 0.0)
         self._last_t = None
 
     def command(self, x: np.ndarray, t_s: float) -> np.ndarray:
@@ -131,17 +136,12 @@ class StationKeeper:
             self.integral = np.zeros(x[..., :4].shape)
         dt = 0.0 if self._last_t is None else min(max(t_s - self._last_t, 0.0), self.MAX_STEP_S)
         self._last_t = t_s
-        ki = np.asarray(self.law.gains.kp, dtype=float) / self.config.integral_time_s
-        ki[3] = 0.0  # the vessel's model is known exactly: nothing to learn, and its 1 s lag would ring
-        limit = self.config.integral_limit_fraction * np.maximum(np.abs(self.params.u_min), np.abs(self.params.u_max))
         # the error is clipped before it is integrated: a large transient (arriving off target)
         # is the PD's to take out; the integral only learns the small steady offset it leaves
         clip = self.config.integral_error_clip
         self.integral = self.integral + np.clip(self.reference[:4] - x[..., :4], -clip, clip) * dt
-        with np.errstate(divide="ignore", invalid="ignore"):  # a joint without gain integrates nothing
-            bound = np.where(ki > 0.0, limit / ki, 0.0)
-        self.integral = np.clip(self.integral, -bound, bound)
-        return self.law(self.trim + ki * self.integral, np.broadcast_to(self.reference, x.shape), x)
+        self.integral = np.clip(self.integral, -self._integral_bound, self._integral_bound)
+        return self.law(self.trim + self._ki * self.integral, np.broadcast_to(self.reference, x.shape), x)
 
 
 class PlanTracker:

@@ -39,8 +39,8 @@ import numpy as np
 
 from uuv_msgs_py.processes import die_with_parent
 from uuv_sim.plant import HybridPlant, run_plant
-from uuv_sim.metrics import run_metrics
-from uuv_sim.model import NUMPY_OPS, ModelParams, join, output, penetration
+from uuv_sim.metrics import run_metrics, signed_clearance
+from uuv_sim.model import NUMPY_OPS, ModelParams, join, output
 from uuv_sim.scenario import Scenario, generate, load_scenarios
 from uuv_sim.simulation import SimConfig, estimate_fraction, perceived_obstacles
 from uuv_sim.uncertainty import NoiseConfig, check_eps, measure, sample_models
@@ -187,10 +187,8 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     prior, true_obstacles = scenario.obstacle_array, plants.obstacles  # (K, 3), (n, K, 3)
     min_fraction = SimConfig().min_uncertainty_fraction
 
-    def clearance(x):  # each plant's distance to its true obstacle [m], (n,)
-        y = output(list(x), NUMPY_OPS)
-        rows = [tuple(true_obstacles[:, k, j] for j in range(3)) for k in range(true_obstacles.shape[1])]
-        return -np.asarray(penetration(y[0], y[1], rows, NUMPY_OPS)) if rows else np.full(models, np.inf)
+    def clearance(x):  # each plant's distance to its true obstacle [m], (n,); x state-major (12, n)
+        return -signed_clearance(np.stack(output(list(x), NUMPY_OPS), axis=-1), true_obstacles)
 
     clearance0 = clearance(x0[:, None].repeat(models, axis=1))
 
