@@ -41,8 +41,8 @@ def pytest_runtest_logreport(report):
 
 
 def pytest_sessionfinish(session, exitstatus):
-    if hasattr(session.config, "workerinput"):
-        return  # an xdist worker: the controller writes
+    if hasattr(session.config, "workerinput") or os.environ.get("UUV_MUTATION") == "1":
+        return  # an xdist worker (the controller writes), or a mutant's run (judged, not reported)
     import reliability
 
     if reliability.complete(_OUTCOMES) and reliability.rewrite_readme(_OUTCOMES):

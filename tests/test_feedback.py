@@ -6,7 +6,7 @@ from uuv_msgs_py.types import Plan
 
 from uuv_feedback.law import FeedbackGains, FeedbackLaw
 from uuv_feedback.tracker import HOLD_BAD_STATE, HOLD_NO_PLAN, HOLD_STALE_PLAN, TRACK, PlanTracker, TrackerConfig
-from uuv_sim.model import ModelParams, rest_state
+from uuv_sim.model import SCALAR_OPS, ModelParams, rest_state
 
 P = ModelParams()
 
@@ -316,3 +316,55 @@ def test_hold_target_needs_a_plan_of_the_leg_flown_and_starts_at_t_f():
     assert mode == HOLD_TARGET and u[2] > params.gravity_trim()[2]  # the winch pays out toward the deeper target
     flown.arrive((2.0, 4.0, 2.0), 5.0)  # a new leg: no plan of it flown yet
     assert flown.command(start, 5.0)[1] != HOLD_TARGET
+
+
+def _track_rest(plant_seed: int, gains: FeedbackGains):
+    """5 s of tracking a plan that rests at scenario 17's target, on a true plant drawn at eps 0.2."""
+    import dataclasses
+
+    from uuv_sim.mission import seeded_mission
+    from uuv_sim.model import output_map
+    from uuv_sim.scenario import Scenario
+    from uuv_sim.simulation import SimConfig, Simulation
+
+    mission = seeded_mission(17, "ra-saa-fb", gains, 0.2)
+    target = mission.scenario.target_y
+    mission = dataclasses.replace(mission, scenario=Scenario(target, target, 10.0, mission.scenario.obstacles))
+    sim = Simulation(mission, SimConfig(plant_seed=plant_seed))
+    tracker = PlanTracker(TrackerConfig(), mission.model, gains)
+    at_rest = rest_state(target, mission.model)
+    steps = 120
+    plan = Plan(0.0, 0.05, np.tile(mission.model.gravity_trim(), (steps, 1)), np.tile(at_rest, (steps + 1, 1)))
+    assert tracker.offer(plan, 0.0) == ""
+    bound = np.max(np.abs(tracker.integral_n))
+    for k in range(1000):  # 5 s at 200 Hz
+        u, mode = tracker.command(sim.measured_state(), k * 0.005)
+        assert mode == TRACK
+        bound = max(bound, float(np.max(np.abs(tracker.integral_n) - np.asarray(tracker.law.integral_bound_n))))
+        sim.advance(u, 0.005)
+    return float(np.linalg.norm(output_map(sim.true_state())[:2] - np.asarray(target[:2]))), tracker.integral_n, bound
+
+
+@pytest.mark.parametrize("plant_seed", [1, 2])  # wet masses 106 and 83 kg against the expected 90 kg
+def test_the_tracking_laws_integral_takes_up_a_mismatched_plants_offset_within_its_bound(plant_seed):
+    pid = FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2)
+    pd_error, pd_integral, _ = _track_rest(plant_seed, FeedbackGains())
+    pid_error, pid_integral, excess = _track_rest(plant_seed, pid)
+    assert not np.any(pd_integral)  # the paper's PD integrates nothing
+    assert pd_error > 0.04  # the weight's offset on the PD's stiffness
+    assert pid_error < 0.3 * pd_error
+    assert excess <= 1e-9  # F_I within integral_limit_fraction of each actuator's bound
+    weight_error = (106.2 - 90.0, 82.7 - 90.0)[plant_seed == 2] * 9.8  # [N], positive: heavier
+    assert np.sign(-pid_integral[2]) == np.sign(weight_error)  # the winch's integral pulls the extra weight
+
+
+def test_the_integral_is_bounded_and_integrates_a_clipped_error():
+    law = FeedbackLaw(FeedbackGains(ki=(100.0, 100.0, 100.0, 0.0), integral_error_clip=0.1,
+                                    integral_limit_fraction=0.25))
+    x, x_nom = rest_state((0.0, 3.0, 0.0)), rest_state((0.0, 3.0, 0.0))
+    x_nom = x_nom.copy()
+    x_nom[2] += 5.0  # a 5 m winch error: integrated as 0.1 m
+    f = law.integral_step([0.0] * 4, list(x_nom), list(x), 0.01, SCALAR_OPS)
+    assert f[2] == pytest.approx(0.01 * 100.0 * 0.1, rel=1e-6) and f[0] == f[1] == f[3] == 0.0
+    big = law.integral_step([1e4] * 4, list(x_nom), list(x), 0.01, SCALAR_OPS)
+    assert big[2] == pytest.approx(0.25 * 6000.0) and big[3] == 0.0  # bounded; no gain on the vessel: nothing

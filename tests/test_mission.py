@@ -36,7 +36,7 @@ def test_the_example_files_load_and_say_what_they_hold():
     assert {"harbour_two_obstacles.yaml", "seed17.yaml"} <= set(files)
     harbour = missions.load(files["harbour_two_obstacles.yaml"])
     assert len(harbour.scenario.obstacles) == 2 and harbour.scenario.start_y == (2.0, 1.5, 2.0)
-    assert harbour.terminal.seabed_depth_m == 8.0 and harbour.gains == FeedbackGains()  # registry default
+    assert harbour.terminal.seabed_depth_m == 8.0 and harbour.gains == methods.get("ra-saa-fb").gains  # registry default
     seeded = missions.load(files["seed17.yaml"])
     assert seeded.scenario == generate(17) and seeded == missions.seeded(17)
 

@@ -137,10 +137,13 @@ def test_every_recorded_command_is_the_tracker_on_the_recorded_state_and_plan(mi
     from uuv_msgs_py.bag import read_run
 
     from uuv_feedback.tracker import PlanTracker, TrackerConfig
+    from uuv_sim.mission import mission_from_dict
 
     bag, _ = mission
     run = read_run(bag)
-    tracker = PlanTracker(TrackerConfig(activation_latency_s=0.3))  # MissionOptions.latency
+    gains = mission_from_dict(run.mission).gains  # as recorded: the registry's, with the integral
+    assert gains.has_integral
+    tracker = PlanTracker(TrackerConfig(activation_latency_s=0.3), gains=gains)  # MissionOptions.latency
     tracker.arrive(run.mission["scenario"]["target_y"], run.mission["scenario"]["t_f_s"])
     for plan in run.plans:
         assert tracker.offer(plan, -1.0) == ""

@@ -262,3 +262,26 @@ def test_the_output_velocity_is_the_time_derivative_of_the_output():
     gap = np.abs(finite_difference - left)
     assert np.max(gap) < 0.03 and np.median(gap) < 1e-3  # a wrong sign or term would be ~r θ' ~ 0.5 m/s
     assert np.max(np.abs(left)) > 0.5  # a moving trajectory, not a trivially resting one
+
+
+def test_the_nlps_samples_carry_the_laws_integral_from_the_state_they_are_given():
+    """With ``ki > 0`` each sample's state holds ``F_I``: the NLP's samples equal the numpy closed loop with
+    the integral, started from the ``F_I`` given; without it, or from another start, they differ."""
+    from uuv_feedback.law import FeedbackLaw
+    from uuv_planner.planner import closed_loop
+
+    pid = FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2)
+    scenario = generate(BLOCKED)
+    config = SaaConfig(n_samples=4, gains=pid, compile=False)
+    samples = draw_samples(np.random.default_rng(3), 4, 0.2, scenario.obstacle_array, scenario.steps(0.05), 0.05)
+    start = np.array([30.0, -60.0, 150.0, 0.0])  # what a heavier plant taught the feedback so far [N]
+    result = get_problem(config, scenario.steps(0.05)).solve(
+        scenario.initial_state(), scenario.target_y, scenario.steps(0.05), samples, scenario.obstacle_array,
+        integral0_n=start)
+    assert result.plan is not None
+    args = (result.plan, FeedbackLaw(pid), samples.models, result.plan.nominal[0], samples.process, samples.sensing)
+    replay = closed_loop(*args, integral0_n=start)
+    assert np.allclose(replay.states, result.samples, rtol=1e-6, atol=1e-6)
+    assert not np.allclose(closed_loop(*args).states, result.samples, atol=1e-3)  # from F_I = 0: other samples
+    pd = closed_loop(result.plan, FeedbackLaw(FeedbackGains()), *args[2:])
+    assert not np.allclose(pd.states, result.samples, atol=1e-3)  # the PD alone: other samples

@@ -2,7 +2,7 @@
 
 The file format is :func:`uuv_sim.mission.mission_from_dict`'s (unknown keys
 are refused). Left out, ``gains`` are the registry's gains of the method
-(``uuv_planner.methods``): RA-SAA+FB the paper's PD gains, RA-SAA none.
+(``uuv_planner.methods``): RA-SAA+FB the paper's PD gains and an integral, RA-SAA none.
 Examples: ``uuv_bringup/missions/*.yaml``.
 """
 from __future__ import annotations
@@ -15,10 +15,9 @@ from uuv_planner import methods
 from uuv_sim.mission import FeedbackGains, Mission, mission_from_dict, seeded_mission
 
 
-def registry_gains(method: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """``(kp, kd)`` of ``method`` in the registry (zero for a method without PD feedback)."""
-    gains = methods.get(method).gains or FeedbackGains.open_loop()
-    return gains.kp, gains.kd
+def registry_gains(method: str) -> FeedbackGains:
+    """The feedback gains of ``method`` in the registry (zero for a method without feedback)."""
+    return methods.get(method).gains or FeedbackGains.open_loop()
 
 
 def checked(mission: Mission) -> Mission:
@@ -33,7 +32,7 @@ def from_dict(data) -> Mission:
 
 def seeded(seed: int, method: str = methods.DEFAULT, eps: float = 0.2) -> Mission:
     """The generator's scenario ``seed``, flown by ``method`` with its registry gains."""
-    return checked(seeded_mission(seed, method, FeedbackGains(*registry_gains(method)), eps))
+    return checked(seeded_mission(seed, method, registry_gains(method), eps))
 
 
 def load(path: str | Path) -> Mission:

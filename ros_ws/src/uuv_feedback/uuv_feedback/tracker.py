@@ -2,18 +2,21 @@
 
 Modes (reported with every command):
 
-* ``track`` — ``mu = sat(u_ff(t) + K (x_nom(t) - x))`` on the plan in force;
+* ``track`` — ``mu = sat(u_ff(t) + F_I + K (x_nom(t) - x))`` on the plan in force
+  (:class:`~uuv_feedback.law.FeedbackLaw`; ``F_I`` is its integral state,
+  kept from one plan to the next: what it has learnt about the plant holds
+  for the next plan too);
 * ``hold:no-plan`` — before any plan: gravity trim plus PD to the first measured
   position (velocities zero);
 * ``hold:stale-plan`` — past the plan's end plus ``plan_timeout_s``: gravity
-  trim plus PD to the plan's last point (velocities zero);
+  trim plus PD to the plan's last point (velocities zero), with ``F_I`` as it was;
 * ``hold:target`` — from the leg's arrival time ``t_f`` on, once a plan of the
   leg has been flown (without one the vehicle never set off: it keeps
   ``hold:no-plan`` rather than head for the target on no path): station keeping
   at the target (:class:`StationKeeper`): the PD law to the target at rest,
   feedforward the expected model's gravity trim plus a bounded integral of
   the joint error, which takes up what the expected model gets wrong (the
-  true plant's mass and buoyancy);
+  true plant's mass and buoyancy); it starts from the tracking law's ``F_I``;
 * ``hold:bad-state`` — a state that cannot be used (NaN, wrong shape): the
   gravity trim alone.
 
@@ -30,9 +33,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from uuv_msgs_py.types import Plan
 
-from uuv_sim.model import ModelParams, rest_state
+from uuv_sim.model import ModelParams
 
-from .law import FeedbackGains, FeedbackLaw
+from .law import FeedbackGains, FeedbackLaw, IntegratingLaw
 
 TRACK = "track"
 HOLD_NO_PLAN = "hold:no-plan"
@@ -48,15 +51,14 @@ class TrackerConfig:
     Attributes:
         plan_timeout_s: hold once the plan ended this long ago [s].
         activation_latency_s: a plan takes over this long after its start [s].
-        integral_time_s: station keeping: the integral time ``T_i`` of each joint,
-            ``K_I = K_P / T_i`` [s].
-        integral_limit_fraction: station keeping: the integral term of each actuator is
-            bounded by this fraction of its bound (anti-windup) [-].
-        integral_error_clip: station keeping: each joint's error is clipped to this before it
-            is integrated [rad or m].
+        integral_time_s: station keeping: the integral time ``T_i`` of each joint but the
+            vessel's, ``K_I = K_P / T_i`` (the error clip and the bound are the mission's
+            gains') [s].
         hold_stiffness_n_per_m: station keeping: the UUV thrusters' stiffness along the swing
             and the tether [N/m].
         hold_damping_ratio: station keeping: their damping ratio on the UUV's nominal mass [-].
+        hold_handover_s: station keeping: time constant over which the radial load moves from the
+            UUV's thruster (its share at arrival) to the winch [s].
 
     The PD gains are not settings of the tracker: they are the mission's
     (:class:`uuv_sim.mission.Mission`), the same the planner's samples fly with.
@@ -65,83 +67,114 @@ class TrackerConfig:
     plan_timeout_s: float = field(default=0.5, metadata={"range": (0.0, 60.0)})
     activation_latency_s: float = field(default=0.0, metadata={"range": (0.0, 10.0)})
     integral_time_s: float = field(default=1.5, metadata={"range": (0.05, 600.0)})
-    integral_limit_fraction: float = field(default=0.25, metadata={"range": (0.0, 1.0)})
-    integral_error_clip: float = field(default=0.1, metadata={"range": (0.0, 10.0)})
     hold_stiffness_n_per_m: float = field(default=800.0, metadata={"range": (0.0, 1e5)})
     hold_damping_ratio: float = field(default=0.7, metadata={"range": (0.0, 10.0)})
+    hold_handover_s: float = field(default=1.0, metadata={"range": (0.01, 60.0)})
 
     def __post_init__(self) -> None:
         if not (self.plan_timeout_s >= 0 and self.activation_latency_s >= 0):
             raise ValueError("timeouts and latencies must be >= 0")
         if not (math.isfinite(self.integral_time_s) and self.integral_time_s > 0.0):
             raise ValueError(f"integral_time_s must be positive, got {self.integral_time_s}")
-        if not 0.0 <= self.integral_limit_fraction <= 1.0:
-            raise ValueError(f"integral_limit_fraction must be in [0, 1], got {self.integral_limit_fraction}")
 
 
 class StationKeeper:
-    """Hold the UUV at a point: ``mu = sat(trim + K_I ∫e dt + K_P e - K_D q_dot)``, ``e = q_ref - q``.
+    """Hold the UUV at a point: ``mu = sat(trim + F_I + K_P e - K_D q_dot)``, ``e = q_ref - q``.
 
-    The law is the one :class:`FeedbackLaw` around the rest state of the
-    target (:func:`uuv_sim.model.rest_state`), with station-keeping gains on
-    the UUV's thrusters: a stiffness ``hold_stiffness_n_per_m`` and damping
-    ratio ``hold_damping_ratio`` in metres *along* the swing and the tether
-    (the swing's gains are per radian, so they scale with the tether length
-    ``r``: ``K_P,theta = k r``). The paper's tracking gains (800 N/rad on the
-    swing) leave a 3 m pendulum with a damping ratio near 0.05: any motion at
+    The law is the one :class:`FeedbackLaw`, around the state that puts the
+    UUV at the target ``(x_d, d_d)`` *seen from where the vessel is now*:
+    ``theta_ref = atan2(X - x_d, d_d)``, ``r_ref = l_ref = |(X - x_d, d_d)|``,
+    at rest, while the vessel is taken to its own target ``X_d``. A reference
+    at the target's rest state in joint space (``theta = 0`` under the
+    vessel) would make the UUV ride along with the vessel's last metres. The
+    feedforward is the expected model's rest trim at ``theta_ref``
+    (:meth:`ModelParams.rest_trim`). Its radial load starts split between
+    thruster and winch as the plan in force split it at arrival and moves to
+    the winch alone with the time constant ``hold_handover_s``: switched at
+    once, the thruster's share vanishes in 0.1 s while the winch takes 0.5 s
+    to pick it up, and the UUV sinks; left with the thruster, it leaves the
+    thruster no margin. The gains on the UUV's thrusters are for station
+    keeping: a stiffness ``hold_stiffness_n_per_m`` and damping ratio
+    ``hold_damping_ratio`` in metres *along* the swing and the tether (the
+    swing's gains are per radian, so they scale with the tether length ``r``:
+    ``K_P,theta = k r``). The paper's tracking gains (800 N/rad on the swing)
+    leave a 3 m pendulum with a damping ratio near 0.05: any motion at
     arrival swings on for the whole dwell. The winch and the vessel keep the
-    mission's gains. The integral, per joint, with ``K_I = K_P /
-    integral_time_s``, integrates the error clipped to
-    ``integral_error_clip`` and is clamped so that its force stays within
-    ``integral_limit_fraction`` of the actuator's bound (no wind-up). It is
-    kept from one target to the next: what it has learnt about the plant
-    (its weight in the water) still holds there.
+    mission's gains. The integral ``F_I`` of every joint but the vessel's has
+    ``K_I = K_P / integral_time_s``, the error clip and the bound of the
+    mission's gains (:class:`FeedbackGains`). It starts from what it is given
+    (the tracking law's, at arrival) and is kept from one target to the
+    next: what it has learnt about the plant (its weight in the water) still
+    holds there.
     """
-
-    MAX_STEP_S = 0.1  # a longer gap between states (a pause) integrates as this much
 
     def __init__(self, gains: FeedbackGains, params: ModelParams, config: TrackerConfig = TrackerConfig()):
         self.gains = gains
         self.params = params
         self.config = config
         self.trim = params.gravity_trim()
-        self.reference: np.ndarray | None = None
-        self.law: FeedbackLaw | None = None
-        self.integral = np.zeros(4)  # ∫ e dt per joint [rad s, m s]
-        self._last_t: float | None = None
+        self.target: tuple | None = None
+        self.law: IntegratingLaw | None = None
+        self.integral_n = np.zeros(4)  # F_I [N]
+        self.radial_share_r = 0.0  # at the start of the hold
+        self._since_s: float | None = None
 
-    def hold(self, target_y, vessel_x_m: float | None = None) -> None:
-        """Hold the UUV at ``target_y[:2] = (x, d)`` from now on, the vessel at ``vessel_x_m``
-        (default ``target_y[2]``), both at rest."""
-        x, d, X = (float(v) for v in target_y)
-        self.reference = rest_state((x, d, X if vessel_x_m is None else float(vessel_x_m)), self.params)
+    def hold(self, target_y, integral_n=None, feedforward_n=None) -> None:
+        """Hold the UUV at ``target_y[:2] = (x, d)`` and the vessel at ``target_y[2]``, at rest, from now on.
+
+        ``integral_n``: ``F_I`` to start from (default: as it is); ``feedforward_n``: the feedforward
+        in force until now (``(4,)``, default the gravity trim): its split of the radial load is kept.
+        """
+        x_d, d_d, X_d = (float(v) for v in target_y)
+        if not d_d > 0.0:
+            raise ValueError(f"the hold target must be below the surface, got d = {d_d}")
+        self.target = (x_d, d_d, X_d)
+        share = 0.0
+        if feedforward_n is not None:
+            u_r, u_l = float(feedforward_n[1]), float(feedforward_n[2])
+            if u_r * u_l > 0.0 and math.isfinite(u_r + u_l):  # both pull the same way: keep their shares
+                share = u_r / (u_r + u_l)
+        self.radial_share_r = share
+        self._since_s = None
         k = self.config.hold_stiffness_n_per_m
         c = 2.0 * self.config.hold_damping_ratio * np.sqrt(k * self.params.m)
-        r = float(self.reference[1])
+        r = math.hypot(X_d - x_d, d_d)
         kp, kd = list(self.gains.kp), list(self.gains.kd)
         kp[0], kd[0], kp[1], kd[1] = k * r, c * r, k, c
-        self.law = FeedbackLaw(FeedbackGains(tuple(kp), tuple(kd)), self.params)
-        self._ki = np.asarray(kp, dtype=float) / self.config.integral_time_s
-        self._ki[3] = 0.0  # the vessel's model is known exactly: nothing to learn, and its 1 s lag would ring
-        limit = self.config.integral_limit_fraction * np.maximum(np.abs(self.params.u_min), np.abs(self.params.u_max))
-        with np.errstate(divide="ignore", invalid="ignore"):  # a joint without gain integrates nothing
-            self._integral_bound = np.where(self._ki > 0.0, limit / self._ki, 0.0)
-        self._last_t = None
+        # the vessel's model is known exactly: nothing to learn, and its 1 s lag would ring
+        ki = [kp[0] / self.config.integral_time_s, kp[1] / self.config.integral_time_s,
+              kp[2] / self.config.integral_time_s, 0.0]
+        gains = FeedbackGains(tuple(kp), tuple(kd), tuple(ki), self.gains.integral_error_clip,
+                              self.gains.integral_limit_fraction)
+        if integral_n is not None:
+            self.integral_n = np.array(integral_n, dtype=float)
+        self.law = IntegratingLaw(FeedbackLaw(gains, self.params), self.integral_n)
+
+    def reference(self, x: np.ndarray, t_s: float | None = None) -> np.ndarray:
+        """The state to hold for the measured ``x`` (``(12,)`` or ``(n, 12)``) at ``t_s``: the UUV at
+        the target as seen from the vessel's measured position, the vessel at its target, at rest."""
+        x_d, d_d, X_d = self.target
+        dx = x[..., 3] - x_d
+        theta = np.arctan2(dx, d_d)
+        ref = np.zeros(x.shape)
+        ref[..., 0] = theta
+        ref[..., 1] = ref[..., 2] = np.hypot(dx, d_d)
+        ref[..., 3] = X_d
+        elapsed = 0.0 if (t_s is None or self._since_s is None) else max(t_s - self._since_s, 0.0)
+        share = self.radial_share_r * math.exp(-elapsed / self.config.hold_handover_s)
+        ref[..., 8:12] = self.params.rest_trim(theta, share)
+        return ref
 
     def command(self, x: np.ndarray, t_s: float) -> np.ndarray:
         """``u`` for the measured state ``x``: ``(12,)``, or ``(n, 12)`` for a batch of plants
         (the campaign's dwell), each with its own integral."""
         x = np.asarray(x, dtype=float)
-        if np.shape(self.integral) != x[..., :4].shape:
-            self.integral = np.zeros(x[..., :4].shape)
-        dt = 0.0 if self._last_t is None else min(max(t_s - self._last_t, 0.0), self.MAX_STEP_S)
-        self._last_t = t_s
-        # the error is clipped before it is integrated: a large transient (arriving off target)
-        # is the PD's to take out; the integral only learns the small steady offset it leaves
-        clip = self.config.integral_error_clip
-        self.integral = self.integral + np.clip(self.reference[:4] - x[..., :4], -clip, clip) * dt
-        self.integral = np.clip(self.integral, -self._integral_bound, self._integral_bound)
-        return self.law(self.trim + self._ki * self.integral, np.broadcast_to(self.reference, x.shape), x)
+        if self._since_s is None:
+            self._since_s = t_s
+        ref = self.reference(x, t_s)
+        u = self.law.step(ref[..., 8:12], ref, x, t_s)
+        self.integral_n = self.law.integral_n
+        return u
 
 
 class PlanTracker:
@@ -152,6 +185,7 @@ class PlanTracker:
         self.config = config
         self.params = params
         self.law = FeedbackLaw(gains, params)
+        self.integrating = IntegratingLaw(self.law)
         self.trim = params.gravity_trim()
         self.active: Plan | None = None
         self.pending: list[tuple[float, Plan]] = []
@@ -164,15 +198,24 @@ class PlanTracker:
 
     def arrive(self, target_y, t_f_s: float) -> None:
         """The leg's target and arrival time: from ``t_f_s`` on, the UUV holds the target and the
-        vessel the position it arrived at (``hold:target``)."""
+        vessel the target's vessel position (``hold:target``). A new leg's tracking starts from
+        the integral the station keeper had."""
         self._target_y = tuple(float(v) for v in target_y)
         self.arrival_s = float(t_f_s)
+        if self._holding:
+            self.integrating.integral_n = self.keeper.integral_n.copy()
         self._holding = False
         self._flown_this_leg = False
 
     def set_gains(self, gains: FeedbackGains) -> None:
         self.law = FeedbackLaw(gains, self.params)
+        self.integrating = IntegratingLaw(self.law, self.integrating.integral_n)
         self.keeper.gains = gains
+
+    @property
+    def integral_n(self) -> np.ndarray:
+        """The law's integral state ``F_I`` [N] as it is now (the station keeper's while it holds)."""
+        return (self.keeper.integral_n if self._holding else self.integrating.integral_n).copy()
 
     def offer(self, plan: Plan, now_s: float) -> str:
         """Queue a validated plan; returns '' or why it was refused."""
@@ -203,7 +246,8 @@ class PlanTracker:
         plan = self.active
         if self.arrival_s is not None and t_s + 1e-9 >= self.arrival_s and self._flown_this_leg:
             if not self._holding:
-                self.keeper.hold(self._target_y)
+                u_ff = plan.sample(min(t_s, plan.t_end_s))[0] if plan is not None else None
+                self.keeper.hold(self._target_y, integral_n=self.integrating.integral_n, feedforward_n=u_ff)
                 self._holding = True
             u, mode = self.keeper.command(x, t_s), HOLD_TARGET
         elif plan is None:
@@ -212,11 +256,11 @@ class PlanTracker:
             u, mode = self.law(self.trim, self.hold_reference, x), HOLD_NO_PLAN
         elif t_s > plan.t_end_s + self.config.plan_timeout_s:
             self.hold_reference = self._at_rest(plan.nominal[-1])
-            u, mode = self.law(self.trim, self.hold_reference, x), HOLD_STALE_PLAN
+            u, mode = self.integrating.command(self.trim, self.hold_reference, x), HOLD_STALE_PLAN
         else:
             u_ff, x_nom = plan.sample(t_s)
             self.hold_reference = self._at_rest(x_nom)
-            u, mode = self.law(u_ff, x_nom, x), TRACK
+            u, mode = self.integrating.step(u_ff, x_nom, x, t_s), TRACK
         if not np.all(np.isfinite(u)):
             return self.trim.copy(), HOLD_BAD_STATE
         return u, mode

@@ -54,7 +54,8 @@ def register(method: Method) -> Method:
     return method
 
 
-register(Method("ra-saa-fb", "RA-SAA+FB", lambda eps: RaSaa(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb"), FeedbackGains(),
+register(Method("ra-saa-fb", "RA-SAA+FB", lambda eps: RaSaa(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb"),
+                FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2),
                 publishes_plan=True))
 register(Method("ra-saa", "RA-SAA", lambda eps: RaSaa(REGISTRY["ra-saa"].gains, eps, name="ra-saa"), FeedbackGains.open_loop(),
                 publishes_plan=True))

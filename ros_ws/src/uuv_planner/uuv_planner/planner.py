@@ -50,10 +50,18 @@ class Validation:
     spread_m: float
 
 
-def closed_loop(plan: Plan, law: FeedbackLaw, models, x0, process, sensing):
-    """Roll ``plan`` on ``models`` with the feedback law (numpy, batched)."""
+def closed_loop(plan: Plan, law: FeedbackLaw, models, x0, process, sensing, integral0_n=None):
+    """Roll ``plan`` on ``models`` with the feedback law (numpy, batched); ``integral0_n``: the law's
+    integral state ``F_I`` [N] at the start (default zero), as in the SAA's samples."""
+    integral = [np.zeros(models.n) + (0.0 if integral0_n is None else float(integral0_n[i])) for i in range(4)]
+
     def policy(k, x):  # plan entries are scalars shared by all samples: numpy broadcasts them
-        return law.components(plan.u[k], plan.nominal[k], measure(list(x), list(sensing[k])), NUMPY_OPS)
+        seen = measure(list(x), list(sensing[k]))
+        if not law.has_integral:
+            return law.components(plan.u[k], plan.nominal[k], seen, NUMPY_OPS)
+        mu = law.components(plan.u[k], plan.nominal[k], seen, NUMPY_OPS, integral)
+        integral[:] = law.integral_step(integral, plan.nominal[k], seen, plan.dt_s, NUMPY_OPS)
+        return mu
 
     return rollout(x0, policy, models, plan.dt_s, plan.steps, process)
 
@@ -132,8 +140,9 @@ class Planner:
         self.obstacles = np.asarray(estimate, dtype=float).reshape(-1, 3)
         self.obstacle_uncertainty = uncertainty
 
-    def plan(self, x: np.ndarray, t_s: float = 0.0, warm: bool = True) -> PlanResult:
-        """Plan from state ``x`` at time ``t_s`` to ``t_f``, warm-started from the last plan."""
+    def plan(self, x: np.ndarray, t_s: float = 0.0, warm: bool = True, integral_n=None) -> PlanResult:
+        """Plan from state ``x`` at time ``t_s`` to ``t_f``, warm-started from the last plan;
+        ``integral_n``: the feedback law's integral ``F_I`` [N] now (default zero)."""
         steps = self.remaining_steps(t_s)
         if steps > self.problem.steps_cap:  # a later leg's horizon: the next bucket's problem (cached)
             self.problem = get_problem(self.config, steps, self.params)
@@ -144,9 +153,10 @@ class Planner:
         previous = self.last.plan if (warm and self.last is not None) else None
         initial_u = previous.shifted_inputs(t_s, steps) if previous is not None and steps > 0 else None
         result = self.problem.solve(np.asarray(x, float), self.scenario.target_y, steps, samples, self.obstacles,
-                                    initial_u=initial_u, warm=previous is not None, t0_s=t_s)
+                                    initial_u=initial_u, warm=previous is not None, t0_s=t_s,
+                                    integral0_n=integral_n)
         if result.status == STATUS_INFEASIBLE and result.plan is not None and self.retry_from_preplan:
-            result = self._retry_from_preplan(np.asarray(x, float), t_s, steps, samples, result)
+            result = self._retry_from_preplan(np.asarray(x, float), t_s, steps, samples, result, integral_n)
         if result.plan is not None:
             self.last = result
         return result
@@ -155,18 +165,19 @@ class Planner:
         """The deterministic N = 1 problem of this structure (cached like every problem)."""
         return get_problem(dataclasses.replace(self.config, n_samples=1), steps, self.params)
 
-    def _retry_from_preplan(self, x, t_s, steps, samples, first):
+    def _retry_from_preplan(self, x, t_s, steps, samples, first, integral_n=None):
         """The authors' remedy: re-solve cold from the deterministic plan (N = 1, the expected model,
         no noise); the better of the two solves is kept (feasible first, then the lower objective)."""
         deterministic = draw_samples(np.random.default_rng(0), 1, 0.0, self.obstacles, max(steps, 1),
                                      self.config.dt_s, NoiseConfig(process_std=(0.0,) * 4, sensing_std=0.0),
                                      self.params, ObstacleUncertainty(0.0, 0.0))
         preplan = self._preplan_problem(steps).solve(
-            x, self.scenario.target_y, steps, deterministic, self.obstacles, warm=False, t0_s=t_s)
+            x, self.scenario.target_y, steps, deterministic, self.obstacles, warm=False, t0_s=t_s,
+            integral0_n=integral_n)
         if preplan.plan is None:
             return dataclasses.replace(first, retry="infeasible")
         again = self.problem.solve(x, self.scenario.target_y, steps, samples, self.obstacles,
-                                   initial_u=preplan.plan.u, warm=False, t0_s=t_s)
+                                   initial_u=preplan.plan.u, warm=False, t0_s=t_s, integral0_n=integral_n)
         if again.feasible or (again.plan is not None and again.status == first.status
                               and again.objective < first.objective):
             return dataclasses.replace(again, retry=again.status)

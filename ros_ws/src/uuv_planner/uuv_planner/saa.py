@@ -364,17 +364,25 @@ class SaaTranscription:
         dW = ca.SX.sym("dW", 4)
         nz = ca.SX.sym("nz", 8)
         obs = ca.SX.sym("obs", 3 * Ko)
-        xs = ca.vertsplit(x)
-        mu = self.law.components(ca.vertsplit(u), ca.vertsplit(x_nom), measure(xs, ca.vertsplit(nz)), ops)
+        # a sample's state: the plant's, and the feedback law's integral F_I [N] when it has one
+        self.integral = integral = self.law.has_integral
+        n_aug = N_STATE + (N_INPUT if integral else 0)
+        xa = ca.SX.sym("x_sample", n_aug)
+        xs = ca.vertsplit(xa)[:N_STATE]
+        f_i = ca.vertsplit(xa)[N_STATE:] if integral else None
+        seen = measure(xs, ca.vertsplit(nz))
+        mu = self.law.components(ca.vertsplit(u), ca.vertsplit(x_nom), seen, ops, f_i)
         p_i = param_view(params, m=xi[0], m_bar=xi[1], c=xi[2])
         xs_next = em_step(xs, mu, p_i, dt, ca.vertsplit(dW), ops, params.min_radius_m)
+        if integral:
+            xs_next = list(xs_next) + self.law.integral_step(f_i, ca.vertsplit(x_nom), seen, dt, ops)
         y_next = output(xs_next, ops)
         energy = dt * sum(m * m for m in mu) / (params.m * params.m)
         rows = [(obs[3 * j], obs[3 * j + 1], obs[3 * j + 2]) for j in range(Ko)]
         collision = penetration(y_next[0], y_next[1], rows, ops) if Ko else ca.SX(-1e3)
         sample_step = ca.Function(
             "sample_step",
-            [x, x_nom, u, xi, dW, nz, obs, dt],
+            [xa, x_nom, u, xi, dW, nz, obs, dt],
             [ca.vertcat(*xs_next), energy, collision, y_next[1]],
         )
 
@@ -382,7 +390,7 @@ class SaaTranscription:
         sample_roll = sample_step.mapaccum("sample_roll", S, [0], [0])
 
         # --- one sample's contribution: rows that depend on its rollout only
-        X0 = ca.MX.sym("x0", N_STATE)
+        X0 = ca.MX.sym("x0", n_aug)
         Xnom_prev = ca.MX.sym("x_nom_prev", N_STATE, S)
         Us = ca.MX.sym("u_steps", N_INPUT, S)
         XI = ca.MX.sym("xi", 3)
@@ -393,6 +401,7 @@ class SaaTranscription:
         W = ca.MX.sym("active", 1, S)
         YD = ca.MX.sym("y_d", 3)
         traj, energy_k, coll_k, depth_k = sample_roll(X0, Xnom_prev, Us, XI, DW, NZ, ca.repmat(OBS, 1, S), DT)
+        traj = traj[:N_STATE, :]  # the plant's states (F_I is the law's)
 
         def smooth_sup(values):
             top = ca.mmax(values)
@@ -429,15 +438,16 @@ class SaaTranscription:
         layout = [
             ("x0", (N_STATE, 1)), ("y_d", (3, 1)), ("knots", (K, S)), ("dt", (1, S)), ("active", (1, S)),
             ("xi", (3, N)), ("dW", (4, S * N)), ("nz", (8, S * N)), ("obs", (3 * Ko, N)),
-        ]
+        ] + ([("integral0", (N_INPUT, 1))] if integral else [])
         syms = {name: ca.MX.sym(name, *shape) for name, shape in layout}
         self.parameters = layout  # (name, shape) of each block of p, in order
         U_steps = ca.mtimes(U, syms["knots"])
         x_nom_traj = nominal_roll(syms["x0"], U_steps, syms["dt"])  # x_1 .. x_S
         x_nom_prev = ca.horzcat(syms["x0"], x_nom_traj[:, : S - 1])
         # sample i's rollout inputs; its noise sits in columns i*S .. i*S + S - 1
+        start = ca.vertcat(syms["x0"], syms["integral0"]) if integral else syms["x0"]  # every sample's
         rollouts = [
-            (syms["x0"], x_nom_prev, U_steps, syms["xi"][:, i], syms["dW"][:, i * S:(i + 1) * S],
+            (start, x_nom_prev, U_steps, syms["xi"][:, i], syms["dW"][:, i * S:(i + 1) * S],
              syms["nz"][:, i * S:(i + 1) * S], syms["obs"][:, i], syms["dt"])
             for i in range(N)
         ]
@@ -563,6 +573,7 @@ class SaaProblem:
         initial_u: np.ndarray | None = None,
         warm: bool = False,
         t0_s: float = 0.0,
+        integral0_n=None,
     ) -> PlanResult:
         """Plan ``steps`` steps from ``x0`` to ``target_y``.
 
@@ -571,6 +582,8 @@ class SaaProblem:
             expected_obstacles: the obstacle estimate ``(K, 3)`` (reported).
             initial_u: initial guess on the dt grid ``(steps, 4)`` (default trim).
             warm: also reuse the previous solve's primal-dual point.
+            integral0_n: the feedback law's integral ``F_I`` [N] now (every sample starts
+                from it; default zero). Ignored by a law without one.
         """
         cfg = self.config
         S, N, K = self.steps_cap, cfg.n_samples, cfg.n_knots
@@ -594,6 +607,7 @@ class SaaProblem:
             # sample i's noise sits in columns i*S .. i*S + S - 1
             "xi": samples.models.xi(), "dW": process.transpose(1, 2, 0).reshape(4, N * S),
             "nz": sensing.transpose(1, 2, 0).reshape(8, N * S), "obs": obs,
+            "integral0": np.zeros(N_INPUT) if integral0_n is None else integral0_n,
         })
         trim = self.params.gravity_trim()
         u_guess = np.tile(trim, (steps, 1)) if initial_u is None else np.asarray(initial_u, float)[:steps]

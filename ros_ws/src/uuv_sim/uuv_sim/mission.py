@@ -78,26 +78,45 @@ class TerminalConfig:
 
 @dataclass(frozen=True)
 class FeedbackGains:
-    """Diagonal PD gains of the feedback the method flies with (paper Table 2).
+    """Diagonal PID gains of the feedback the method flies with (paper Table 2, plus an integral).
 
     The law that uses them is :class:`uuv_feedback.law.FeedbackLaw`; the
-    gains live here, with the mission that names them.
+    gains live here, with the mission that names them. With ``ki = 0`` (the
+    default) the law is the paper's saturated PD.
 
     Attributes:
         kp: proportional gains per joint ``(theta, r, l, X)`` [N/rad for theta, N/m for r, l, X].
         kd: derivative gains per joint [N·s/rad, N·s/m].
+        ki: integral gains per joint [N/(rad·s), N/(m·s)]: the integral force
+            ``F_I`` grows at ``ki * e`` and takes up a steady offset the PD
+            leaves (a true plant heavier or lighter than the expected model).
+        integral_error_clip: the joint error is clipped to this before it is
+            integrated, so a transient is the PD's to take out [rad or m].
+        integral_limit_fraction: ``|F_I|`` stays within this fraction of each
+            actuator's bound (no wind-up) [-].
     """
 
     kp: tuple[float, float, float, float] = (800.0, 800.0, 800.0, 800.0)
     kd: tuple[float, float, float, float] = (80.0, 80.0, 80.0, 80.0)
+    ki: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    integral_error_clip: float = 0.1
+    integral_limit_fraction: float = 0.25
 
     def __post_init__(self) -> None:
-        for name in ("kp", "kd"):
+        for name in ("kp", "kd", "ki"):
             gains = getattr(self, name)
-            if (len(gains) != N_JOINT or not all(isinstance(g, numbers.Real) and not isinstance(g, bool)
-                                                 and math.isfinite(g) and g >= 0.0 for g in gains)):
+            if (not isinstance(gains, (tuple, list)) or len(gains) != N_JOINT
+                    or not all(isinstance(g, numbers.Real) and not isinstance(g, bool)
+                               and math.isfinite(g) and g >= 0.0 for g in gains)):
                 raise ValueError(f"FeedbackGains.{name} must be {N_JOINT} finite gains >= 0, got {gains}")
             object.__setattr__(self, name, tuple(float(g) for g in gains))
+        clip, limit = self.integral_error_clip, self.integral_limit_fraction
+        if not (isinstance(clip, numbers.Real) and math.isfinite(clip) and clip > 0.0):
+            raise ValueError(f"FeedbackGains.integral_error_clip must be positive [rad or m], got {clip!r}")
+        if not (isinstance(limit, numbers.Real) and 0.0 <= limit <= 1.0):
+            raise ValueError(f"FeedbackGains.integral_limit_fraction must be in [0, 1], got {limit!r}")
+        object.__setattr__(self, "integral_error_clip", float(clip))
+        object.__setattr__(self, "integral_limit_fraction", float(limit))
 
     @staticmethod
     def open_loop() -> FeedbackGains:
@@ -106,7 +125,12 @@ class FeedbackGains:
 
     @property
     def is_open_loop(self) -> bool:
-        return not any(self.kp) and not any(self.kd)
+        return not any(self.kp) and not any(self.kd) and not self.has_integral
+
+    @property
+    def has_integral(self) -> bool:
+        """The law carries an integral state (some ``ki > 0`` with room to act)."""
+        return any(self.ki) and self.integral_limit_fraction > 0.0
 
 
 @dataclass(frozen=True)
@@ -210,7 +234,7 @@ def mission_from_dict(data, default_gains=None) -> Mission:
     ``scenario`` is either ``{seed: N}`` (the generator's scenario N) or
     ``{start_y, target_y, obstacles[, t_f_s]}`` (without ``t_f_s``: the
     SPEC §2 horizon). ``gains`` may be left out when ``default_gains(method)``
-    is given (the registry's gains of the method, as ``(kp, kd)``).
+    is given (the registry's :class:`FeedbackGains` of the method).
     """
     if not isinstance(data, dict):
         raise ValueError(f"a mission is a mapping of keys, got {type(data).__name__}")
@@ -223,8 +247,7 @@ def mission_from_dict(data, default_gains=None) -> Mission:
     if "gains" in data:
         gains = _build(FeedbackGains, data["gains"], "gains")
     elif default_gains is not None:
-        kp, kd = default_gains(method)
-        gains = FeedbackGains(tuple(kp), tuple(kd))
+        gains = default_gains(method)
     else:
         raise ValueError("mission: 'gains' is required (no method registry to take them from)")
     if isinstance(data.get("terminal"), str):  # ``terminal: paper-squared``: the form, with its defaults

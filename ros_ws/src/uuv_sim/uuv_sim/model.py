@@ -140,6 +140,24 @@ class ModelParams:
         """The input (= steady force) that holds the UUV still at theta = 0 [N]."""
         return np.array([0.0, 0.0, -self.m_bar * self.g, 0.0])
 
+    def rest_trim(self, theta: Any, radial_share_r: float = 0.0) -> np.ndarray:
+        """The input that holds the UUV still at swing angle ``theta`` [rad] (scalar or ``(n,)``) [N].
+
+        At rest (all velocities zero) the equations of :func:`taut_rhs` ask
+        ``f_theta = m_bar g sin(theta)`` and ``f_r + f_l = -m_bar g cos(theta)``
+        (the vessel feels no tether force in this model: ``f_X = 0``). The
+        radial load is split between the UUV's thruster (``radial_share_r``)
+        and the winch (the rest); ``rest_trim(0) = gravity_trim()``.
+        Returns ``(4,)`` or ``(n, 4)``.
+        """
+        if not 0.0 <= radial_share_r <= 1.0:
+            raise ValueError(f"radial_share_r must be in [0, 1], got {radial_share_r}")
+        theta = np.asarray(theta, dtype=float)
+        weight = self.m_bar * self.g
+        radial = -weight * np.cos(theta)
+        return np.stack([weight * np.sin(theta), radial_share_r * radial, (1.0 - radial_share_r) * radial,
+                         np.zeros_like(theta)], axis=-1)
+
 
 # --------------------------------------------------------------------------
 # The equations (component-wise, backend-generic)

@@ -4,8 +4,9 @@
 #              --bag out/harbour --plot out/harbour.png
 # Keys (every one optional but scenario and method; see uuv_sim.mission):
 #   scenario: {seed: N} or {start_y, target_y, obstacles[, t_f_s]}, y = (x, depth, vessel x) [m]
-#   method, eps, gains {kp, kd} (default: the method's registry gains),
-#   model, noise, obstacle_uncertainty, terminal {delta_m2, min_final_depth_m, seabed_depth_m}
+#   method, eps, gains {kp, kd, ki, integral_error_clip, integral_limit_fraction} (default: the method's
+#   registry gains), model, noise, obstacle_uncertainty,
+#   terminal {form, delta_m, delta_v_m_s, delta_m2, min_final_depth_m, seabed_depth_m} or terminal: paper-squared
 name: harbour, two obstacles
 method: ra-saa-fb
 eps: 0.2

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from uuv_feedback.law import FeedbackGains, FeedbackLaw
+from uuv_feedback.law import FeedbackGains, FeedbackLaw, IntegratingLaw
 from uuv_feedback.tracker import StationKeeper
 from uuv_sim.model import ModelParams
 from uuv_sim.scenario import Scenario
@@ -20,7 +20,7 @@ from ..saa import SaaConfig
 
 
 class RaSaa:
-    """``gains``: the feedback's PD gains, in the plan's closed-loop samples and in tracking (zero: RA-SAA)."""
+    """``gains``: the feedback's gains, in the plan's closed-loop samples and in tracking (zero: RA-SAA)."""
 
     def __init__(self, gains: FeedbackGains = FeedbackGains(), eps: float = 0.2, config: SaaConfig | None = None,
                  params: ModelParams = ModelParams(), name: str = "ra-saa-fb"):
@@ -41,8 +41,10 @@ class RaSaa:
         self.plan = self.result.plan
         self.hold = scenario.initial_state(self.params)  # the start, at rest
         self.t_f_s = scenario.t_f_s
+        self.scenario_target = scenario.target_y
         self.keeper = StationKeeper(self.config.gains, self.params)  # after t_f, as the feedback node does
-        self.keeper.hold(scenario.target_y)
+        self.tracking = IntegratingLaw(self.law)  # each plant's F_I, as the feedback node keeps it
+        self._holding = False
         self.offline_time_s = time.perf_counter() - t0
         self.online_time_s = 0.0
 
@@ -50,11 +52,15 @@ class RaSaa:
         t0 = time.perf_counter()
         x = np.asarray(x, dtype=float).reshape(-1, 12)
         if self.plan is not None and t_s + 1e-9 >= self.t_f_s:  # the dwell: keep station at the target
+            if not self._holding:
+                self.keeper.hold(self.scenario_target, integral_n=self.tracking.integral_n,
+                                 feedforward_n=self.plan.sample(min(t_s, self.plan.t_end_s))[0])
+                self._holding = True
             u = self.keeper.command(x, t_s)
         elif self.plan is None:  # no plan at all: hold the start (the safe fallback)
             u = self.law(self.params.gravity_trim(), np.broadcast_to(self.hold, x.shape), x)
         else:
             u_ff, x_nom = self.plan.sample(t_s)
-            u = self.law(np.broadcast_to(u_ff, (x.shape[0], 4)), np.broadcast_to(x_nom, x.shape), x)
+            u = self.tracking.step(np.broadcast_to(u_ff, (x.shape[0], 4)), np.broadcast_to(x_nom, x.shape), x, t_s)
         self.online_time_s += time.perf_counter() - t0
         return u

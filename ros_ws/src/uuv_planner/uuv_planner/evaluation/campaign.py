@@ -135,7 +135,18 @@ class CampaignConfig:
                                       "method": method, "eps": float(eps), "location": int(location),
                                       **({"dwell_s": self.dwell_s} if self.dwell_s else {}),
                 "models": self.models, "seed": self.seed, "dt_s": self.dt_s, "physics_dt_s": self.physics_dt_s,
-                "gains": None if gains is None else dataclasses.asdict(gains)}))  # as it reads back
+                "gains": _gains_key(gains)}))  # as it reads back
+
+
+def _gains_key(gains) -> dict | None:
+    """The gains as a cell key: a law without integral is keyed by its PD gains alone, as before the
+    integral existed (its settings change nothing there, so those cells stay valid)."""
+    if gains is None:
+        return None
+    key = dataclasses.asdict(gains)
+    if not gains.has_integral:
+        key = {"kp": key["kp"], "kd": key["kd"]}
+    return key
 
 
 @functools.lru_cache(maxsize=4)
