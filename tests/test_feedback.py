@@ -313,7 +313,9 @@ def test_hold_target_needs_a_plan_of_the_leg_flown_and_starts_at_t_f():
     assert flown.offer(Plan(0.0, 0.5, np.tile(params.gravity_trim(), (2, 1)), np.tile(start, (3, 1))), 0.0) == ""
     assert flown.command(start, 0.5)[1] == TRACK
     u, mode = flown.command(start, 1.0)
-    assert mode == HOLD_TARGET and u[2] > params.gravity_trim()[2]  # the winch pays out toward the deeper target
+    assert mode == HOLD_TARGET and abs(u[2] - params.gravity_trim()[2]) < 1.0  # the goal starts where the UUV is
+    u, mode = flown.command(start, 4.0)  # 2 glide time constants later: the goal is most of the way there
+    assert mode == HOLD_TARGET and u[2] > params.gravity_trim()[2] + 300.0  # the winch pays out toward the deeper target
     flown.arrive((2.0, 4.0, 2.0), 5.0)  # a new leg: no plan of it flown yet
     assert flown.command(start, 5.0)[1] != HOLD_TARGET
 

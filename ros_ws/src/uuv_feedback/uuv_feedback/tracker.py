@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from uuv_msgs_py.types import Plan
 
-from uuv_sim.model import ModelParams
+from uuv_sim.model import ModelParams, output_map
 
 from .law import FeedbackGains, FeedbackLaw, IntegratingLaw
 
@@ -59,6 +59,8 @@ class TrackerConfig:
         hold_damping_ratio: station keeping: their damping ratio on the UUV's nominal mass [-].
         hold_handover_s: station keeping: time constant over which the radial load moves from the
             UUV's thruster (its share at arrival) to the winch [s].
+        hold_approach_s: station keeping: time constant over which the UUV's goal glides from
+            where it was at arrival to the target [s].
 
     The PD gains are not settings of the tracker: they are the mission's
     (:class:`uuv_sim.mission.Mission`), the same the planner's samples fly with.
@@ -70,6 +72,7 @@ class TrackerConfig:
     hold_stiffness_n_per_m: float = field(default=800.0, metadata={"range": (0.0, 1e5)})
     hold_damping_ratio: float = field(default=0.7, metadata={"range": (0.0, 10.0)})
     hold_handover_s: float = field(default=1.0, metadata={"range": (0.01, 60.0)})
+    hold_approach_s: float = field(default=1.5, metadata={"range": (0.01, 60.0)})
 
     def __post_init__(self) -> None:
         if not (self.plan_timeout_s >= 0 and self.activation_latency_s >= 0):
@@ -87,7 +90,10 @@ class StationKeeper:
     at rest, while the vessel is taken to its own target ``X_d``. A reference
     at the target's rest state in joint space (``theta = 0`` under the
     vessel) would make the UUV ride along with the vessel's last metres. The
-    feedforward is the expected model's rest trim at ``theta_ref``
+    UUV's goal ``(x_d, d_d)`` itself glides from where the UUV was at the
+    start of the hold to the target with the time constant
+    ``hold_approach_s``: a goal that jumped there would spring the arriving
+    UUV past it. The feedforward is the expected model's rest trim at ``theta_ref``
     (:meth:`ModelParams.rest_trim`). Its radial load starts split between
     thruster and winch as the plan in force split it at arrival and moves to
     the winch alone with the time constant ``hold_handover_s``: switched at
@@ -118,6 +124,7 @@ class StationKeeper:
         self.integral_n = np.zeros(4)  # F_I [N]
         self.radial_share_r = 0.0  # at the start of the hold
         self._since_s: float | None = None
+        self._start_uuv: np.ndarray | None = None  # the UUV's measured (x, d) at the start of the hold
 
     def hold(self, target_y, integral_n=None, feedforward_n=None) -> None:
         """Hold the UUV at ``target_y[:2] = (x, d)`` and the vessel at ``target_y[2]``, at rest, from now on.
@@ -136,6 +143,7 @@ class StationKeeper:
                 share = u_r / (u_r + u_l)
         self.radial_share_r = share
         self._since_s = None
+        self._start_uuv = None
         k = self.config.hold_stiffness_n_per_m
         c = 2.0 * self.config.hold_damping_ratio * np.sqrt(k * self.params.m)
         r = math.hypot(X_d - x_d, d_d)
@@ -154,13 +162,17 @@ class StationKeeper:
         """The state to hold for the measured ``x`` (``(12,)`` or ``(n, 12)``) at ``t_s``: the UUV at
         the target as seen from the vessel's measured position, the vessel at its target, at rest."""
         x_d, d_d, X_d = self.target
+        elapsed = 0.0 if (t_s is None or self._since_s is None) else max(t_s - self._since_s, 0.0)
+        if self._start_uuv is not None:  # the UUV's goal glides from where it arrived to the target
+            glide = math.exp(-elapsed / self.config.hold_approach_s)
+            x_d = x_d + (self._start_uuv[..., 0] - x_d) * glide
+            d_d = d_d + (self._start_uuv[..., 1] - d_d) * glide
         dx = x[..., 3] - x_d
         theta = np.arctan2(dx, d_d)
         ref = np.zeros(x.shape)
         ref[..., 0] = theta
         ref[..., 1] = ref[..., 2] = np.hypot(dx, d_d)
         ref[..., 3] = X_d
-        elapsed = 0.0 if (t_s is None or self._since_s is None) else max(t_s - self._since_s, 0.0)
         share = self.radial_share_r * math.exp(-elapsed / self.config.hold_handover_s)
         ref[..., 8:12] = self.params.rest_trim(theta, share)
         return ref
@@ -171,6 +183,7 @@ class StationKeeper:
         x = np.asarray(x, dtype=float)
         if self._since_s is None:
             self._since_s = t_s
+            self._start_uuv = output_map(x)[..., :2]
         ref = self.reference(x, t_s)
         u = self.law.step(ref[..., 8:12], ref, x, t_s)
         self.integral_n = self.law.integral_n
