@@ -252,9 +252,11 @@ def bench_mppi(args) -> dict:
 def bench_campaign(args) -> dict:
     """Issues 5 and 13: the paper-scale campaign (100 locations x 20 models x 6 eps x 4 methods) extrapolated.
 
-    Measured: 4 locations x 20 models x eps {0.02, 0.5} x 4 methods on 2 worker
-    processes, on the authors' scenarios when ``../shared/authors_scenarios`` is
-    there; the estimate scales its wall time to 100 locations x the authors' 6 eps.
+    Measured: 2 locations x 20 models x the authors' 6 eps x 4 methods on 2
+    worker processes, on the authors' scenarios when ``../shared/authors_scenarios``
+    is there; the estimate scales its wall time to 100 locations. Every eps is
+    sampled because the cost depends on it (RA-SAA's solves go infeasible and
+    run to their iteration limit as eps grows: 1.1 s a cell at 0.01, 6.0 s at 0.5).
     ``campaign_worker_peak_rss_mb`` is the largest peak RSS of any worker.
     """
     import json
@@ -263,7 +265,8 @@ def bench_campaign(args) -> dict:
     from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign
 
     authors = ROOT.parent / "shared" / "authors_scenarios" / "path_100_obs.json"  # issue 13: their locations
-    cfg = CampaignConfig(locations=4, models=20, eps=(0.02, 0.5), scenarios=str(authors) if authors.exists() else "")
+    cfg = CampaignConfig(locations=2, models=20, eps=(0.01, 0.02, 0.05, 0.1, 0.2, 0.5),
+                         scenarios=str(authors) if authors.exists() else "")
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         run_campaign(cfg, out, workers=2, progress=False)

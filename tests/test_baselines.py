@@ -1,5 +1,6 @@
 """The baselines reach targets and the CBF keeps its barrier."""
 import numpy as np
+import pytest
 
 from uuv_planner.baselines import AStarPidCbf, Mppi, MppiConfig
 from uuv_planner.baselines.astar_cbf import AStarCbfConfig, CbfModel
@@ -129,3 +130,39 @@ def test_the_authors_astar_variant_is_uniformly_timed_without_velocities_and_ski
     u_pid = np.array([10.0, -20.0, -900.0, 5.0])
     u = qp.solve(u_pid, np.zeros((1, 4)), np.array([1.0]))  # 0 · u >= 1: no input satisfies it
     assert np.allclose(u, u_pid) and qp.infeasible == 1
+
+
+def test_mppi_authors_is_the_authors_setting_and_its_costs_are_theirs():
+    """controllerMPPI.m / evaluateStates.m: 20 x 200, white noise of std sqrt(R^-1) = m, Q and P on positions
+    and velocities, one penalty per trajectory in the obstacle, sgolay(3, 71)."""
+    from uuv_sim.model import rest_state
+
+    cfg = MppiConfig.authors()
+    assert (cfg.samples, cfg.horizon, cfg.noise_hold_steps, cfg.noise_std_n) == (20, 200, 1, (P.m,) * 4)
+    assert (cfg.smoother, cfg.savgol_order, cfg.smoothing, cfg.collision_per) == ("savgol", 3, 71, "trajectory")
+    assert (cfg.q_weight, cfg.p_weight, cfg.velocity_weight) == (100.0, 10000.0, 1.0)
+    scenario = Scenario((0.0, 3.0, 0.0), (0.0, 3.0, 0.0), 8.0, ((0.0, 3.0, 0.5),))  # the UUV sits in the obstacle
+    authors, tuned = Mppi(cfg), Mppi(MppiConfig(samples=2, horizon=10))
+    for m in (authors, tuned):
+        m.reset(scenario, 1, np.random.default_rng(0))
+    rest = np.repeat(rest_state((0.0, 3.0, 0.0))[None, :, None], 11, axis=0)  # (H+1, 12, 1), at the target
+    u = np.zeros((10, 4, 1))
+    assert authors.costs(rest, u)[0] == pytest.approx(1000.0 ** 2)  # once per trajectory, not per step
+    assert tuned.costs(rest, u)[0] == pytest.approx(10 * 1000.0 ** 2)
+    moving = rest.copy()
+    moving[:, 5] = 0.1  # r_dot: the UUV sinks at 0.1 m/s, still at the target
+    extra = authors.costs(moving, u)[0] - authors.costs(rest, u)[0]
+    assert extra == pytest.approx(100.0 * 9 * 0.05 * 0.01 + 10000.0 * 0.01, rel=1e-6)  # Q dt and P on |y_dot|²
+    assert tuned.costs(moving, u)[0] == pytest.approx(tuned.costs(rest, u)[0])  # the tuned one: positions only
+
+
+def test_the_savgol_smoother_keeps_a_cubic_and_refuses_a_window_it_cannot_fit():
+    from scipy.signal import savgol_filter
+
+    k = np.arange(200.0)
+    cubic = 1e-4 * (k - 50.0) ** 3
+    assert np.allclose(savgol_filter(cubic, 71, 3, mode="interp"), cubic)  # what MppiConfig.authors() applies
+    with pytest.raises(ValueError, match="Savitzky"):
+        MppiConfig(smoother="savgol", smoothing=70)
+    with pytest.raises(ValueError, match="smoother"):
+        MppiConfig(smoother="median")

@@ -1,4 +1,5 @@
 """The feedback law and plan tracker: tracking, fallbacks, refusal of bad input, never NaN."""
+import math
 import numpy as np
 import pytest
 from uuv_msgs_py import convert
@@ -370,3 +371,70 @@ def test_the_integral_is_bounded_and_integrates_a_clipped_error():
     assert f[2] == pytest.approx(0.01 * 100.0 * 0.1, rel=1e-6) and f[0] == f[1] == f[3] == 0.0
     big = law.integral_step([1e4] * 4, list(x_nom), list(x), 0.01, SCALAR_OPS)
     assert big[2] == pytest.approx(0.25 * 6000.0) and big[3] == 0.0  # bounded; no gain on the vessel: nothing
+
+
+def test_the_station_keeper_takes_over_the_plans_force_split_and_hands_the_load_to_the_winch():
+    """Bumpless: the first hold command is the arrival feedforward's split of the weight (thruster and
+    winch) plus the integral handed over; after five handover time constants the thruster carries nothing."""
+    from uuv_feedback.tracker import HOLD_TARGET, StationKeeper
+
+    params, config = ModelParams(), TrackerConfig()
+    target = (0.0, 3.0, 0.0)
+    at_rest = rest_state(target, params)
+    weight = params.m_bar * params.g
+    split = np.array([0.0, -0.25 * weight, -0.75 * weight, 0.0])
+    tracker = PlanTracker(config, params, FeedbackGains())
+    tracker.arrive(target, 1.0)
+    assert tracker.offer(Plan(0.0, 0.5, np.tile(split, (2, 1)), np.tile(at_rest, (3, 1))), 0.0) == ""
+    assert tracker.command(at_rest, 0.5)[1] == TRACK
+    u, mode = tracker.command(at_rest, 1.0)
+    assert mode == HOLD_TARGET and np.allclose(u, split, atol=1e-6)
+    for k in range(1, 1001):  # 5 s, the vehicle kept still at the target
+        u, _ = tracker.command(at_rest, 1.0 + 0.005 * k)
+    assert abs(u[1]) < 0.01 * weight and u[2] == pytest.approx(-weight, rel=0.01)
+    keeper = StationKeeper(FeedbackGains(), params, config)
+    keeper.hold(target, integral_n=[5.0, -7.0, 30.0, 0.0], feedforward_n=split)
+    first = keeper.command(at_rest, 0.0)
+    assert np.allclose(first, split + np.array([5.0, -7.0, 30.0, 0.0]), atol=1e-6)  # F_I handed over
+    r, k_n, zeta = 3.0, config.hold_stiffness_n_per_m, config.hold_damping_ratio
+    gains = keeper.law.law.gains
+    c = 2.0 * zeta * np.sqrt(k_n * params.m)
+    assert np.allclose(gains.kp, (k_n * r, k_n, 800.0, 800.0)) and np.allclose(gains.kd, (c * r, c, 80.0, 80.0))
+    assert np.allclose(gains.ki, (k_n * r / 1.5, k_n / 1.5, 800.0 / 1.5, 0.0))
+    opposed = StationKeeper(FeedbackGains(), params, config)
+    opposed.hold(target, feedforward_n=np.array([0.0, 100.0, -weight - 100.0, 0.0]))  # thruster pushing down
+    assert opposed.radial_share_r == 0.0  # no share of the weight: the winch carries it from the start
+    with pytest.raises(ValueError, match="below the surface"):
+        keeper.hold((0.0, 0.0, 0.0))
+
+
+def test_the_tracking_integral_survives_a_change_of_gains_and_a_new_leg():
+    params = ModelParams()
+    pid = FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2)
+    tracker = PlanTracker(TrackerConfig(), params, pid)
+    at_rest = rest_state((0.0, 3.0, 0.0), params)
+    low = at_rest.copy()
+    low[1] = low[2] = 3.1  # 0.1 m deeper than the plan: the integral pulls up
+    assert tracker.offer(Plan(0.0, 0.5, np.tile(params.gravity_trim(), (8, 1)), np.tile(at_rest, (9, 1))), 0.0) == ""
+    for k in range(200):
+        tracker.command(low, 0.005 * k)
+    learnt = tracker.integral_n
+    assert learnt[1] < 0.0 and learnt[2] < 0.0 and learnt[3] == 0.0
+    soft = FeedbackGains((400.0,) * 4, (40.0,) * 4, (200.0, 200.0, 200.0, 0.0))
+    tracker.set_gains(soft)
+    assert tracker.law.gains == soft and tracker.keeper.gains == soft and np.allclose(tracker.integral_n, learnt)
+    u, mode = tracker.command(low, 1.0)
+    assert mode == TRACK and np.allclose(u, FeedbackLaw(soft, params)(params.gravity_trim(), at_rest, low,
+                                                                        tracker.integral_n), atol=1e-9)
+    tracker.arrive((0.0, 3.0, 0.0), 1.5)
+    tracker.command(low, 1.5)  # holding: the keeper integrates on
+    held = tracker.integral_n
+    tracker.arrive((1.0, 4.0, 1.0), 10.0)  # a new leg: tracking resumes from the keeper's integral
+    assert np.allclose(tracker.integral_n, held)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.inf, math.nan])
+def test_the_tracker_refuses_an_integral_time_that_is_not_positive_and_finite(bad):
+    with pytest.raises(ValueError, match="integral_time_s must be positive"):
+        TrackerConfig(integral_time_s=bad)
+    assert TrackerConfig(integral_time_s=0.5).integral_time_s == 0.5

@@ -320,3 +320,39 @@ def test_energy_balance_on_the_compiled_hybrid_plant():
     energy, power = _energy_j(traj, P), _power_w(traj, P)
     work = np.sum(0.5 * (power[1:] + power[:-1]) * 1e-3)
     assert energy[-1] - energy[0] == pytest.approx(work, rel=1e-4)
+
+
+@pytest.mark.parametrize("theta", [-0.6, -0.1, 0.0, 0.3, 0.9])
+@pytest.mark.parametrize("share", [0.0, 0.4, 1.0])
+def test_the_rest_trim_holds_the_uuv_still_at_any_swing_angle(theta, share):
+    """``rest_trim(theta)`` as the forces and the input of a state at rest: every acceleration is zero."""
+    from uuv_sim.model import ModelParams, state_derivative
+
+    params = ModelParams()
+    x = np.zeros(12)
+    x[0], x[1], x[2], x[3] = theta, 3.0, 3.0, 0.5
+    trim = params.rest_trim(theta, share)
+    x[8:12] = trim
+    dx = state_derivative(x, trim, params)
+    assert np.allclose(dx, 0.0, atol=1e-12)
+    assert np.allclose(params.rest_trim(0.0), params.gravity_trim())
+    assert trim[1] == pytest.approx(share * -params.m_bar * params.g * np.cos(theta))
+
+
+def test_the_output_velocity_is_the_chain_rule_of_the_output_on_a_swinging_state():
+    """``output_velocity`` against central differences of ``output`` along an exact straight-line motion
+    of the joints (theta, r, X moving, l = r): every component, both signs of the swing."""
+    from uuv_sim.model import output_map, output_velocity_map
+
+    base = np.zeros(12)
+    base[0], base[1], base[2], base[3] = 0.4, 3.0, 3.0, -1.0
+    for rates in ((0.3, -0.2, 0.5), (-0.5, 0.4, -0.3)):
+        x = base.copy()
+        x[4], x[5], x[6], x[7] = rates[0], rates[1], rates[1], rates[2]
+        h = 1e-6
+        ahead, behind = x.copy(), x.copy()
+        ahead[:4] += h * x[4:8]
+        behind[:4] -= h * x[4:8]
+        numeric = (output_map(ahead) - output_map(behind)) / (2 * h)
+        assert np.allclose(output_velocity_map(x), numeric, atol=1e-7)
+        assert np.all(np.abs(numeric) > 0.05)  # every component moves

@@ -13,10 +13,11 @@ Modes (reported with every command):
 * ``hold:target`` — from the leg's arrival time ``t_f`` on, once a plan of the
   leg has been flown (without one the vehicle never set off: it keeps
   ``hold:no-plan`` rather than head for the target on no path): station keeping
-  at the target (:class:`StationKeeper`): the PD law to the target at rest,
-  feedforward the expected model's gravity trim plus a bounded integral of
-  the joint error, which takes up what the expected model gets wrong (the
-  true plant's mass and buoyancy); it starts from the tracking law's ``F_I``;
+  at the target (:class:`StationKeeper`): the law to the target at rest (seen
+  from where the vessel is, the goal gliding there from the arrival point),
+  feedforward the expected model's rest trim plus a bounded integral of the
+  joint error, which takes up what the expected model gets wrong (the true
+  plant's mass and buoyancy); it starts from the tracking law's ``F_I``;
 * ``hold:bad-state`` — a state that cannot be used (NaN, wrong shape): the
   gravity trim alone.
 

@@ -8,6 +8,20 @@ applied, and it is shifted by one step as the next warm start. All plants and
 samples form one numpy batch. Cost (the authors' code): state weight Q on
 ``y - y_d``, terminal weight P, input weight R = I/m², a penalty for being
 inside an expected obstacle.
+
+Two settings are registered (``uuv_planner.methods``): ``mppi``, tuned here
+(64 samples x 100 steps, held noise, a moving average, a penalty per step
+inside the obstacle, the energy as input cost), and ``mppi-authors``, the
+authors' ``controllerMPPI.m`` / ``evaluateStates.m`` (:meth:`MppiConfig.authors`):
+20 samples x 200 steps of white noise with std ``sqrt(R^-1) = m`` (120 N) per
+input and step, Q = 100 and P = 10 000 on the output *and its velocity*
+``(x, d, X, x_dot, d_dot, X_dot)``, one penalty of 1000² per trajectory that
+enters an obstacle, the information-theoretic input cost
+``sum_k dt (R u_k) . (u_k - v_k)`` of the mean ``u`` against the sample ``v``,
+and a Savitzky–Golay filter (order 3, window 71) over the weighted mean.
+The authors' input cost pairs ``u_k`` with ``u_{k+1} - v_{k+1}``; here the
+indices are aligned. Their ``alpha_MPPI`` (the share of samples drawn
+around zero instead of the mean) is 0 in their runs, so it is not modelled.
 """
 from __future__ import annotations
 
@@ -16,9 +30,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.signal import savgol_filter
 
 from uuv_sim.integrate import open_loop, rollout
-from uuv_sim.model import NUMPY_OPS, ModelParams, output, penetration
+from uuv_sim.model import NUMPY_OPS, ModelParams, output, output_velocity, penetration
 from uuv_sim.scenario import Scenario
 from uuv_sim.uncertainty import ModelBatch
 
@@ -35,10 +50,21 @@ class MppiConfig:
         noise_std_n: exploration std per input (u_theta, u_r, u_l, u_X) [N].
         q_weight, p_weight: running and terminal weights on |y - y_d|² [1/m²].
         collision_penalty: cost per step inside an expected obstacle.
-        smoothing: width of the moving average over the mean sequence [steps].
+        smoothing: width of the moving average over the mean sequence [steps]
+            (``smoother="moving-average"``), or the Savitzky–Golay window
+            (``smoother="savgol"``, odd, at least ``savgol_order + 2``).
         noise_hold_steps: each perturbation is held this many steps. White
             noise at 20 Hz is averaged away by the 0.1-1 s actuator lags, so the
             rollouts would barely differ; held noise explores [steps].
+        smoother: ``moving-average`` or ``savgol`` (scipy.signal.savgol_filter, MATLAB
+            ``sgolayfilt``'s polynomial fit at the edges).
+        savgol_order: polynomial order of the Savitzky–Golay filter.
+        velocity_weight: the weight of the output's velocity in Q and P, relative to
+            the position's (0: positions only) [s²].
+        collision_per: ``step`` (the penalty per step inside an obstacle) or
+            ``trajectory`` (once per obstacle a trajectory enters, the authors').
+        input_cost: ``energy`` (``sum dt |v|²/m²`` of each sample) or ``authors``
+            (``sum dt (R u) . (u - v)``, ``u`` the mean).
     """
 
     samples: int = 256
@@ -51,8 +77,24 @@ class MppiConfig:
     collision_penalty: float = 1000.0 ** 2
     smoothing: int = 5
     noise_hold_steps: int = 10
+    smoother: str = "moving-average"
+    savgol_order: int = 3
+    velocity_weight: float = 0.0
+    collision_per: str = "step"
+    input_cost: str = "energy"
 
     def __post_init__(self) -> None:
+        choices = {"smoother": ("moving-average", "savgol"), "collision_per": ("step", "trajectory"),
+                   "input_cost": ("energy", "authors")}
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"MppiConfig.{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+        if self.smoother == "savgol" and not (self.smoothing % 2 == 1 and self.smoothing >= self.savgol_order + 2
+                                              and self.smoothing <= self.horizon and self.savgol_order >= 0):
+            raise ValueError(f"MppiConfig: a Savitzky–Golay window must be odd, >= order + 2 and <= the horizon, "
+                             f"got window {self.smoothing}, order {self.savgol_order}, horizon {self.horizon}")
+        if not (math.isfinite(self.velocity_weight) and self.velocity_weight >= 0.0):
+            raise ValueError(f"MppiConfig.velocity_weight must be finite and >= 0, got {self.velocity_weight!r}")
         for name in ("samples", "horizon", "smoothing", "noise_hold_steps"):
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 1):
@@ -67,9 +109,14 @@ class MppiConfig:
             raise ValueError(f"MppiConfig.noise_std_n needs 4 finite stds >= 0 [N], got {self.noise_std_n!r}")
 
     @staticmethod
-    def authors() -> "MppiConfig":
-        """The paper authors' setting: 20 samples, 200-step horizon, lambda 1000."""
-        return MppiConfig(samples=20, horizon=200)
+    def authors(params: ModelParams = ModelParams()) -> "MppiConfig":
+        """The paper authors' setting (``controllerMPPI.m``): 20 samples x 200 steps, lambda 1000, white
+        noise of std sqrt(R^-1) = m, Q = 100 and P = 10 000 on positions and velocities, a penalty of 1000²
+        per trajectory entering an obstacle, their input cost, sgolay(3, 71)."""
+        return MppiConfig(samples=20, horizon=200, lambda_=1000.0, noise_std_n=(params.m,) * 4, q_weight=100.0,
+                          p_weight=10000.0, collision_penalty=1000.0 ** 2, smoothing=71, noise_hold_steps=1,
+                          smoother="savgol", savgol_order=3, velocity_weight=1.0, collision_per="trajectory",
+                          input_cost="authors")
 
     @staticmethod
     def strong() -> "MppiConfig":
@@ -105,15 +152,25 @@ class Mppi:
         per_rollout = np.repeat(np.asarray(estimate, float).reshape(self.n, -1, 3), self.config.samples, axis=0)
         self._obstacle_rows = [tuple(per_rollout[:, k, j] for j in range(3)) for k in range(per_rollout.shape[1])]
 
-    def costs(self, xs: np.ndarray, us: np.ndarray) -> np.ndarray:
-        """Trajectory costs of rollouts ``xs (H+1, 12, B)``, ``us (H, 4, B)`` -> ``(B,)``."""
+    def costs(self, xs: np.ndarray, us: np.ndarray, mean: np.ndarray | None = None) -> np.ndarray:
+        """Trajectory costs of rollouts ``xs (H+1, 12, B)``, ``us (H, 4, B)`` -> ``(B,)``; ``mean``: the mean
+        sequence ``(H, 4, B)`` the samples were drawn around (the authors' input cost needs it)."""
         cfg = self.config
-        y = np.stack(output(list(xs.transpose(1, 0, 2)), NUMPY_OPS))  # (3, H+1, B)
+        states = list(xs.transpose(1, 0, 2))
+        y = np.stack(output(states, NUMPY_OPS))  # (3, H+1, B)
         err2 = np.sum((y - self.target[:, None, None]) ** 2, axis=0)  # (H+1, B)
+        if cfg.velocity_weight:
+            err2 = err2 + cfg.velocity_weight * np.sum(np.stack(output_velocity(states, NUMPY_OPS)) ** 2, axis=0)
         cost = cfg.q_weight * err2[1:-1].sum(axis=0) * cfg.dt_s + cfg.p_weight * err2[-1]
-        cost += np.sum(us ** 2, axis=(0, 1)) / self.params.m ** 2 * cfg.dt_s
+        if cfg.input_cost == "authors" and mean is not None:
+            cost += np.sum(mean * (mean - us), axis=(0, 1)) / self.params.m ** 2 * cfg.dt_s
+        else:
+            cost += np.sum(us ** 2, axis=(0, 1)) / self.params.m ** 2 * cfg.dt_s
         inside = penetration(y[0, 1:], y[1, 1:], self._obstacle_rows, NUMPY_OPS) > 0.0
-        cost += cfg.collision_penalty * np.sum(inside, axis=0)
+        if cfg.collision_per == "trajectory":
+            cost += cfg.collision_penalty * np.any(inside, axis=0)
+        else:
+            cost += cfg.collision_penalty * np.sum(inside, axis=0)
         return np.where(np.isfinite(cost), cost, np.inf)
 
     def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
@@ -130,7 +187,8 @@ class Mppi:
         np.clip(v, self.params.u_min.reshape(1, 4, 1, 1), self.params.u_max.reshape(1, 4, 1, 1), out=v)
         x0 = np.repeat(np.asarray(x, dtype=float).reshape(n, 12), K, axis=0)
         result = rollout(x0, open_loop(v.reshape(H, 4, n * K)), self.models, cfg.dt_s, H)
-        cost = self.costs(result.xs, result.us).reshape(n, K)
+        mean_b = np.broadcast_to(mean, (H, 4, n, K)).reshape(H, 4, n * K) if cfg.input_cost == "authors" else None
+        cost = self.costs(result.xs, result.us, mean_b).reshape(n, K)
         finite = np.isfinite(cost)
         low = np.min(np.where(finite, cost, np.inf), axis=1, keepdims=True)
         w = np.where(finite, np.exp(-(cost - np.where(np.isfinite(low), low, 0.0)) / cfg.lambda_), 0.0)
@@ -138,7 +196,9 @@ class Mppi:
         w = np.where(total > 0, w / np.where(total > 0, total, 1.0), 1.0 / K)
         # weighted mean of the (clipped) sampled sequences = mean + weighted perturbation
         new_mean = np.einsum("nk,hink->nhi", w, v)
-        if cfg.smoothing > 1:  # centred moving average along the horizon (edges held)
+        if cfg.smoother == "savgol":  # the authors' sgolayfilt(.., 3, 71) along the horizon
+            new_mean = savgol_filter(new_mean, cfg.smoothing, cfg.savgol_order, axis=1, mode="interp")
+        elif cfg.smoothing > 1:  # centred moving average along the horizon (edges held)
             w_s = cfg.smoothing
             pad = w_s // 2
             padded = np.pad(new_mean, ((0, 0), (pad + 1, w_s - 1 - pad), (0, 0)), mode="edge")
