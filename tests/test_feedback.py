@@ -242,8 +242,6 @@ def test_one_far_stamp_moves_no_clock_but_a_confirmed_jump_does():
 
 
 def test_a_plan_too_large_to_be_one_is_refused_by_its_size_and_the_largest_legal_one_is_not():
-    import time
-
     from rclpy.serialization import serialize_message
 
     x = rest_state((0.0, 3.0, 0.0))
@@ -254,10 +252,15 @@ def test_a_plan_too_large_to_be_one_is_refused_by_its_size_and_the_largest_legal
     flood = convert.plan_to_msg(largest)
     flood.points = [flood.points[0]] * 100_000
     raw = serialize_message(flood)
-    started = time.perf_counter()
-    with pytest.raises(convert.MessageError, match="bytes, more than 72001 points can take"):
-        convert.raw_to_plan(raw)
-    assert time.perf_counter() - started < 0.01  # refused without deserializing (that took 1.3 s)
+    import rclpy.serialization
+
+    def no_deserializing(*_args):
+        raise AssertionError("a plan over the size limit was deserialized (that took 1.3 s)")
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(rclpy.serialization, "deserialize_message", no_deserializing)
+        with pytest.raises(convert.MessageError, match="bytes, more than 72001 points can take"):
+            convert.raw_to_plan(raw)  # refused by its size alone
     with pytest.raises(convert.MessageError, match="does not deserialize"):
         convert.raw_to_plan(b"\x00\x01\x00\x00" + b"\xff" * 64)
 

@@ -385,7 +385,9 @@ def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, iso
     assert stamps[:200] == pytest.approx([k * 0.01 for k in range(200)])  # in order, none lost
 
 
-def test_player_replays_a_bag_with_clock(mission):
+def test_player_replays_a_bag_with_clock(mission, monkeypatch):
+    import types
+
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -413,9 +415,18 @@ def test_player_replays_a_bag_with_clock(mission):
         while source.count_subscribers(topics.GROUND_TRUTH) < 1 or source.count_subscribers(topics.CLOCK) < 1:
             time.sleep(0.02)
             assert time.monotonic() < deadline, "the sink never matched"
-        t0 = time.monotonic()
+        # the player's clock is a fake that only its sleeps move: the pacing is read off it, not the wall
+        fake = {"now": 0.0, "slept": 0.0}
+
+        def sleep(seconds):
+            fake["now"] += seconds
+            fake["slept"] += seconds
+
+        from uuv_msgs_py import bag as bag_module
+
+        monkeypatch.setattr(bag_module, "time", types.SimpleNamespace(monotonic=lambda: fake["now"], sleep=sleep))
         sent = player.play()
-        elapsed = time.monotonic() - t0
+        monkeypatch.undo()
         expected = sum(1 for m in player.messages if m[1] == topics.GROUND_TRUTH)
         deadline = time.monotonic() + 10
         while len(states) < expected and time.monotonic() < deadline:
@@ -424,7 +435,8 @@ def test_player_replays_a_bag_with_clock(mission):
         assert sent > 0 and len(states) == expected  # reliable, deep queue: all of them
         stamps = [c.clock.sec + c.clock.nanosec * 1e-9 for c in clocks]
         assert len(stamps) > 100 and np.all(np.diff(stamps) >= 0) and stamps[-1] > 10.0
-        assert elapsed >= 0.9 * 15.0 / 5.0  # paced at 5x the 15 s recorded, not dumped at once
+        recorded_s = (player.messages[-1][0] - player.messages[0][0]) * 1e-9
+        assert recorded_s > 14.0 and fake["slept"] == pytest.approx(recorded_s / 5.0)  # paced at 5x, not dumped
         source.destroy_node()
         sink.destroy_node()
     finally:
@@ -928,7 +940,8 @@ def test_node_entry_points_keep_discovery_on_this_machine_and_bad_domain_ids_are
 def _kill_one_node_in_lockstep(tmp_path, domain, role, command_timeout_s):
     """Start a lockstep ``--processes`` mission, ``kill -9`` node ``role`` once the run has begun.
 
-    Returns ``(returncode, stderr, summary, bag, seconds from the kill to the launcher's exit)``.
+    Returns ``(returncode, stderr, summary, bag)``. The launcher must end the run within 30 s of the kill
+    (its deadline: it notices the death, it does not wait for the wall timeout).
     """
     import json
 
@@ -950,20 +963,22 @@ def _kill_one_node_in_lockstep(tmp_path, domain, role, command_timeout_s):
     while not begun():
         time.sleep(0.05)
         assert time.monotonic() < deadline
-    killed = time.monotonic()
     os.kill(pids[role], signal.SIGKILL)
-    out, err = proc.communicate(timeout=120)
-    elapsed = time.monotonic() - killed
+    try:
+        out, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise AssertionError(f"{role}: the launcher was still running 30 s after the kill") from None
     summary = json.loads(out.strip().splitlines()[-1]) if out.strip() else {}
-    return proc.returncode, err, summary, bag, elapsed
+    return proc.returncode, err, summary, bag
 
 
 @pytest.mark.slow
 def test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher_says_so(tmp_path, isolated_domain):
     from uuv_msgs_py.bag import read_run
 
-    code, err, summary, bag, elapsed = _kill_one_node_in_lockstep(tmp_path, isolated_domain, "feedback", 3.0)
-    assert elapsed < 30.0
+    code, err, summary, bag = _kill_one_node_in_lockstep(tmp_path, isolated_domain, "feedback", 3.0)
     assert code == 1 and "feedback (exit -9)" in err, err[-2000:]
     assert summary["died"] == {"feedback": -9}
     run = read_run(bag)  # closed, scorable
@@ -979,8 +994,7 @@ def test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_ba
     from uuv_msgs_py.bag import read_run, typestore
 
     # the sim's command timeout outlasts the feedback's planner timeout (5 s): a dead planner is not a dead feedback
-    code, err, summary, bag, elapsed = _kill_one_node_in_lockstep(tmp_path, isolated_domain, role, 8.0)
-    assert elapsed < 30.0, f"{role}: the launcher took {elapsed:.1f} s after the kill"
+    code, err, summary, bag = _kill_one_node_in_lockstep(tmp_path, isolated_domain, role, 8.0)
     assert code == 1 and f"{role} (exit -9)" in err, err[-2000:]
     assert summary["died"] == {role: -9}
     assert (bag / "metadata.yaml").exists()  # closed: every rosbag2 reader opens it
