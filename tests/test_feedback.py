@@ -395,20 +395,35 @@ def test_the_station_keeper_takes_over_the_plans_force_split_and_hands_the_load_
     for k in range(1, 1001):  # 5 s, the vehicle kept still at the target
         u, _ = tracker.command(at_rest, 1.0 + 0.005 * k)
     assert abs(u[1]) < 0.01 * weight and u[2] == pytest.approx(-weight, rel=0.01)
-    keeper = StationKeeper(FeedbackGains(), params, config)
-    keeper.hold(target, integral_n=[5.0, -7.0, 30.0, 0.0], feedforward_n=split)
-    first = keeper.command(at_rest, 0.0)
-    assert np.allclose(first, split + np.array([5.0, -7.0, 30.0, 0.0]), atol=1e-6)  # F_I handed over
-    r, k_n, zeta = 3.0, config.hold_stiffness_n_per_m, config.hold_damping_ratio
+    stiff = TrackerConfig(hold_stiffness_n_per_m=1200.0, integral_time_s=2.0)
+    mission_gains = FeedbackGains((700.0, 600.0, 500.0, 400.0), (70.0, 60.0, 50.0, 40.0),
+                                  integral_error_clip=0.3, integral_limit_fraction=0.2)
+    keeper = StationKeeper(mission_gains, params, stiff)
+    off_axis = (0.5, 3.0, 1.0)  # the UUV 0.5 m beside the vessel's target
+    keeper.hold(off_axis, integral_n=[5.0, -7.0, 30.0, 0.0], feedforward_n=split)
+    still = rest_state(off_axis, params)
+    theta = still[0]
+    first = keeper.command(still, 0.0)
+    expected_ff = params.rest_trim(theta, 0.25) + np.array([5.0, -7.0, 30.0, 0.0])  # F_I handed over
+    assert np.allclose(first, expected_ff, atol=1e-6)
+    r, k_n, zeta = math.hypot(0.5, 3.0), 1200.0, stiff.hold_damping_ratio
     gains = keeper.law.law.gains
     c = 2.0 * zeta * np.sqrt(k_n * params.m)
-    assert np.allclose(gains.kp, (k_n * r, k_n, 800.0, 800.0)) and np.allclose(gains.kd, (c * r, c, 80.0, 80.0))
-    assert np.allclose(gains.ki, (k_n * r / 1.5, k_n / 1.5, 800.0 / 1.5, 0.0))
+    assert np.allclose(gains.kp, (k_n * r, k_n, 500.0, 400.0)) and np.allclose(gains.kd, (c * r, c, 50.0, 40.0))
+    assert np.allclose(gains.ki, (k_n * r / 2.0, k_n / 2.0, 500.0 / 2.0, 0.0))
+    assert (gains.integral_error_clip, gains.integral_limit_fraction) == (0.3, 0.2)
+    assert keeper.law.law.params is params
     opposed = StationKeeper(FeedbackGains(), params, config)
     opposed.hold(target, feedforward_n=np.array([0.0, 100.0, -weight - 100.0, 0.0]))  # thruster pushing down
     assert opposed.radial_share_r == 0.0  # no share of the weight: the winch carries it from the start
+    fresh = StationKeeper(FeedbackGains(), params, config)
+    fresh.hold(off_axis)  # no integral given: it starts from zero
+    assert np.allclose(fresh.command(still, 0.0), params.rest_trim(theta), atol=1e-6)
     with pytest.raises(ValueError, match="below the surface"):
         keeper.hold((0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="below the surface"):
+        keeper.hold((0.0, -0.5, 0.0))
+    keeper.hold((0.0, 0.5, 0.0))  # half a metre down is a target
 
 
 def test_the_tracking_integral_survives_a_change_of_gains_and_a_new_leg():
@@ -426,12 +441,14 @@ def test_the_tracking_integral_survives_a_change_of_gains_and_a_new_leg():
     soft = FeedbackGains((400.0,) * 4, (40.0,) * 4, (200.0, 200.0, 200.0, 0.0))
     tracker.set_gains(soft)
     assert tracker.law.gains == soft and tracker.keeper.gains == soft and np.allclose(tracker.integral_n, learnt)
+    assert tracker.law.params is params
     u, mode = tracker.command(low, 1.0)
     assert mode == TRACK and np.allclose(u, FeedbackLaw(soft, params)(params.gravity_trim(), at_rest, low,
                                                                         tracker.integral_n), atol=1e-9)
     tracker.arrive((0.0, 3.0, 0.0), 1.5)
-    tracker.command(low, 1.5)  # holding: the keeper integrates on
+    tracker.command(low, 1.5)  # holding: the keeper starts from the tracking integral and integrates on
     held = tracker.integral_n
+    assert np.allclose(held, tracker.integrating.integral_n, atol=2.0) and held[2] < 0.5 * learnt[2]
     tracker.arrive((1.0, 4.0, 1.0), 10.0)  # a new leg: tracking resumes from the keeper's integral
     assert np.allclose(tracker.integral_n, held)
 
@@ -441,3 +458,28 @@ def test_the_tracker_refuses_an_integral_time_that_is_not_positive_and_finite(ba
     with pytest.raises(ValueError, match="integral_time_s must be positive"):
         TrackerConfig(integral_time_s=bad)
     assert TrackerConfig(integral_time_s=0.5).integral_time_s == 0.5
+
+
+def test_the_batched_law_adds_each_plants_integral_and_the_integrating_law_keeps_one_per_plant():
+    from uuv_feedback.law import IntegratingLaw
+
+    params = ModelParams()
+    pid = FeedbackGains(ki=(0.5, 0.0, 300.0, 0.0))  # a small gain still integrates; a zero one in the middle
+    law = FeedbackLaw(pid, params)
+    assert law.integral_bound_n == (100.0, 0.0, 1500.0, 0.0)
+    rng = np.random.default_rng(4)
+    x_nom = np.tile(rest_state((0.0, 3.0, 0.0), params), (3, 1))
+    x = x_nom + rng.normal(0.0, 0.05, x_nom.shape)
+    u_ff = np.tile(params.gravity_trim(), (3, 1))
+    f_i = rng.normal(0.0, 20.0, (3, 4))
+    batch = law(u_ff, x_nom, x, f_i)
+    rows = np.array([law(u_ff[i], x_nom[i], x[i], f_i[i]) for i in range(3)])
+    assert np.allclose(batch, rows) and not np.allclose(batch, law(u_ff, x_nom, x))
+    step = law.integral_step([1.0, 2.0, 3.0, 4.0], list(x_nom[0]), list(x[0]), 0.01, SCALAR_OPS)
+    assert len(step) == 4 and step[1] == 0.0 and step[3] == 0.0 and step[0] != 1.0  # every channel, in order
+    shared = IntegratingLaw(law, np.array([0.0, 0.0, 50.0, 0.0]))
+    shared.command(u_ff, x_nom, x)  # one starting F_I, spread over the three plants
+    assert shared.integral_n.shape == (3, 4) and np.all(shared.integral_n[:, 2] == 50.0)
+    shared.advance(x_nom, x, 0.05)
+    assert np.allclose(shared.integral_n[:, 2], 50.0 + 0.05 * 300.0 * np.clip(x_nom[:, 2] - x[:, 2], -0.1, 0.1),
+                       atol=1e-6)  # each plant integrates its own error

@@ -356,3 +356,13 @@ def test_the_output_velocity_is_the_chain_rule_of_the_output_on_a_swinging_state
         numeric = (output_map(ahead) - output_map(behind)) / (2 * h)
         assert np.allclose(output_velocity_map(x), numeric, atol=1e-7)
         assert np.all(np.abs(numeric) > 0.05)  # every component moves
+
+
+def test_the_rest_trim_refuses_a_share_outside_zero_to_one():
+    from uuv_sim.model import ModelParams
+
+    params = ModelParams()
+    for bad in (-0.1, 1.5, 2.0):
+        with pytest.raises(ValueError, match=r"radial_share_r must be in \[0, 1\]"):
+            params.rest_trim(0.0, bad)
+    assert params.rest_trim(0.2, 1.0)[2] == 0.0 and params.rest_trim([0.0, 0.3]).shape == (2, 4)

@@ -119,7 +119,6 @@ class StationKeeper:
         self.gains = gains
         self.params = params
         self.config = config
-        self.trim = params.gravity_trim()
         self.target: tuple | None = None
         self.law: IntegratingLaw | None = None
         self.integral_n = np.zeros(4)  # F_I [N]
