@@ -41,7 +41,7 @@ class RaSaa:
         self.plan = self.result.plan
         self.hold = scenario.initial_state(self.params)  # the start, at rest
         self.t_f_s = scenario.t_f_s
-        self.scenario_target = scenario.target_y
+        self.target_y = scenario.target_y
         self.keeper = StationKeeper(self.config.gains, self.params)  # after t_f, as the feedback node does
         self.tracking = IntegratingLaw(self.law)  # each plant's F_I, as the feedback node keeps it
         self._holding = False
@@ -53,8 +53,7 @@ class RaSaa:
         x = np.asarray(x, dtype=float).reshape(-1, 12)
         if self.plan is not None and t_s + 1e-9 >= self.t_f_s:  # the dwell: keep station at the target
             if not self._holding:
-                self.keeper.hold(self.scenario_target, integral_n=self.tracking.integral_n,
-                                 feedforward_n=self.plan.sample(min(t_s, self.plan.t_end_s))[0])
+                self.keeper.take_over(self.target_y, self.plan, t_s, self.tracking.integral_n)
                 self._holding = True
             u = self.keeper.command(x, t_s)
         elif self.plan is None:  # no plan at all: hold the start (the safe fallback)
