@@ -248,16 +248,26 @@ def bench_mppi(args) -> dict:
     return out
 
 
+CAMPAIGN_SAMPLE_LOCATIONS = (10, 30, 50, 70, 90)  # evenly spaced through the authors' 100 (0-based)
+
+
 @benchmark("campaign")
 def bench_campaign(args) -> dict:
     """Issues 5 and 13: the paper-scale campaign (100 locations x 20 models x 6 eps x 4 methods) extrapolated.
 
-    Measured: 2 locations x 20 models x the authors' 6 eps x 4 methods on 2
-    worker processes, on the authors' scenarios when ``../shared/authors_scenarios``
-    is there; the estimate scales its wall time to 100 locations. Every eps is
-    sampled because the cost depends on it (RA-SAA's solves go infeasible and
-    run to their iteration limit as eps grows: 1.1 s a cell at 0.01, 6.0 s at 0.5).
+    Measured: 5 of the authors' locations, evenly spaced through their file
+    (``CAMPAIGN_SAMPLE_LOCATIONS``), x 20 models x their 6 eps x 4 methods, on 2
+    worker processes. Every eps is sampled because the cost depends on it
+    (RA-SAA's solves go infeasible and run to their iteration limit as eps
+    grows). The estimate splits the measured wall time in two: the cells'
+    compute (their summed ``cell_time_s`` over the workers), scaled to the 2 400
+    cells, and what is paid once (worker start-up, solver builds), counted
+    once. Scaling the whole wall time counted the builds 20 times over. The
+    locations' costs differ (40-180 s per location in the complete run of
+    issue 13), so five of them estimate the mean to about 15 %.
     ``campaign_worker_peak_rss_mb`` is the largest peak RSS of any worker.
+    Without ``../shared/authors_scenarios`` it samples the SPEC §2 generator's
+    locations 0-4 instead.
     """
     import json
     import tempfile
@@ -265,21 +275,31 @@ def bench_campaign(args) -> dict:
     from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign
 
     authors = ROOT.parent / "shared" / "authors_scenarios" / "path_100_obs.json"  # issue 13: their locations
-    cfg = CampaignConfig(locations=2, models=20, eps=(0.01, 0.02, 0.05, 0.1, 0.2, 0.5),
-                         scenarios=str(authors) if authors.exists() else "")
+    workers = 2
     with tempfile.TemporaryDirectory() as out:
+        scenarios = ""
+        if authors.exists():
+            data = json.loads(authors.read_text())
+            data["scenarios"] = [data["scenarios"][k] for k in CAMPAIGN_SAMPLE_LOCATIONS]
+            scenarios = str(Path(out) / "sample_scenarios.json")
+            Path(scenarios).write_text(json.dumps(data))
+        cfg = CampaignConfig(locations=len(CAMPAIGN_SAMPLE_LOCATIONS), models=20,
+                             eps=(0.01, 0.02, 0.05, 0.1, 0.2, 0.5), scenarios=scenarios)
         t0 = time.perf_counter()
-        run_campaign(cfg, out, workers=2, progress=False)
+        run_campaign(cfg, Path(out) / "run", workers=workers, progress=False)
         wall = time.perf_counter() - t0
-        cells = [json.loads(cell_file(out, cfg, *c).read_text()) for c in cfg.cells()]
+        cells = [json.loads(cell_file(Path(out) / "run", cfg, *c).read_text()) for c in cfg.cells()]
     per_method = {}
     for c in cells:
         per_method[c["method"]] = per_method.get(c["method"], 0.0) + c["cell_time_s"]
+    compute = sum(per_method.values()) / workers
+    once = max(wall - compute, 0.0)
     scale = (100 * 6) / (cfg.locations * len(cfg.eps))  # 100 locations x the authors' 6 eps: 2 400 cells
     figures = {
-        "campaign_paper_scale_estimate_s": wall * scale,
+        "campaign_paper_scale_estimate_s": once + compute * scale,
         "campaign_on_authors_scenarios": float(bool(cfg.scenarios)),
         "campaign_measured_subset_wall_s": wall,
+        "campaign_paid_once_s": once,
         "campaign_worker_peak_rss_mb": max(c["worker_peak_rss_mb"] for c in cells),
     }
     for m, t in per_method.items():

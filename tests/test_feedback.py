@@ -376,36 +376,44 @@ def test_the_integral_is_bounded_and_integrates_a_clipped_error():
     assert big[2] == pytest.approx(0.25 * 6000.0) and big[3] == 0.0  # bounded; no gain on the vessel: nothing
 
 
-def test_the_station_keeper_takes_over_the_plans_force_split_and_hands_the_load_to_the_winch():
-    """Bumpless: the first hold command is the arrival feedforward's split of the weight (thruster and
-    winch) plus the integral handed over; after five handover time constants the thruster carries nothing."""
+def test_the_station_keepers_thruster_fills_the_winchs_lag_and_the_load_ends_on_the_winch():
+    """Bumpless: at arrival the actuators carry the plan's split of the weight (thruster and winch); the
+    first hold command asks the winch for all of it and the thruster for what the winch does not yet
+    deliver. While the forces follow their lags the radial command stays the weight, and after 5 s the
+    thruster carries nothing."""
     from uuv_feedback.tracker import HOLD_TARGET, StationKeeper
 
     params, config = ModelParams(), TrackerConfig()
     target = (0.0, 3.0, 0.0)
-    at_rest = rest_state(target, params)
     weight = params.m_bar * params.g
     split = np.array([0.0, -0.25 * weight, -0.75 * weight, 0.0])
+    at_rest = rest_state(target, params)
+    at_rest[8:12] = split  # the actuators as the plan left them
     tracker = PlanTracker(config, params, FeedbackGains())
     tracker.arrive(target, 1.0)
     assert tracker.offer(Plan(0.0, 0.5, np.tile(split, (2, 1)), np.tile(at_rest, (3, 1))), 0.0) == ""
     assert tracker.command(at_rest, 0.5)[1] == TRACK
-    u, mode = tracker.command(at_rest, 1.0)
-    assert mode == HOLD_TARGET and np.allclose(u, split, atol=1e-6)
-    for k in range(1, 1001):  # 5 s, the vehicle kept still at the target
-        u, _ = tracker.command(at_rest, 1.0 + 0.005 * k)
-    assert abs(u[1]) < 0.01 * weight and u[2] == pytest.approx(-weight, rel=0.01)
+    x = at_rest.copy()
+    lags = np.array([params.T_theta, params.T_r, params.T_l, params.T_X])
+    for k in range(1001):  # 5 s, the vehicle kept still at the target, the forces following their lags
+        u, mode = tracker.command(x, 1.0 + 0.005 * k)
+        if k == 0:
+            assert mode == HOLD_TARGET and np.allclose(u, [0.0, split[1], -weight, 0.0], atol=1e-6)
+        assert u[1] + x[10] == pytest.approx(-weight, abs=1e-6)  # the thruster fills what the winch lacks
+        x[8:12] += 0.005 / lags * (u - x[8:12])
+    assert abs(u[1]) < 0.01 * weight and u[2] == pytest.approx(-weight, rel=1e-6)
     stiff = TrackerConfig(hold_stiffness_n_per_m=1200.0, integral_time_s=2.0)
     mission_gains = FeedbackGains((700.0, 600.0, 500.0, 400.0), (70.0, 60.0, 50.0, 40.0),
                                   integral_error_clip=0.3, integral_limit_fraction=0.2)
     keeper = StationKeeper(mission_gains, params, stiff)
     off_axis = (0.5, 3.0, 1.0)  # the UUV 0.5 m beside the vessel's target
-    keeper.hold(off_axis, integral_n=[5.0, -7.0, 30.0, 0.0], feedforward_n=split)
-    still = rest_state(off_axis, params)
+    keeper.hold(off_axis, integral_n=[5.0, -7.0, 30.0, 0.0])
+    still = rest_state(off_axis, params)  # its forces: the trim at theta = 0
     theta = still[0]
     first = keeper.command(still, 0.0)
-    expected_ff = params.rest_trim(theta, 0.25) + np.array([5.0, -7.0, 30.0, 0.0])  # F_I handed over
-    assert np.allclose(first, expected_ff, atol=1e-6)
+    trim = params.rest_trim(theta)
+    lag = np.array([0.0, trim[2] - still[10], 0.0, 0.0])  # the winch asked for the trim at theta
+    assert np.allclose(first, trim + lag + np.array([5.0, -7.0, 30.0, 0.0]), atol=1e-6)  # F_I handed over
     r, k_n, zeta = math.hypot(0.5, 3.0), 1200.0, stiff.hold_damping_ratio
     gains = keeper.law.law.gains
     c = 2.0 * zeta * np.sqrt(k_n * params.m)
@@ -413,12 +421,9 @@ def test_the_station_keeper_takes_over_the_plans_force_split_and_hands_the_load_
     assert np.allclose(gains.ki, (k_n * r / 2.0, k_n / 2.0, 500.0 / 2.0, 0.0))
     assert (gains.integral_error_clip, gains.integral_limit_fraction) == (0.3, 0.2)
     assert keeper.law.law.params is params
-    opposed = StationKeeper(FeedbackGains(), params, config)
-    opposed.hold(target, feedforward_n=np.array([0.0, 100.0, -weight - 100.0, 0.0]))  # thruster pushing down
-    assert opposed.radial_share_r == 0.0  # no share of the weight: the winch carries it from the start
     fresh = StationKeeper(FeedbackGains(), params, config)
     fresh.hold(off_axis)  # no integral given: it starts from zero
-    assert np.allclose(fresh.command(still, 0.0), params.rest_trim(theta), atol=1e-6)
+    assert np.allclose(fresh.command(still, 0.0), trim + lag, atol=1e-6)
     with pytest.raises(ValueError, match="below the surface"):
         keeper.hold((0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="below the surface"):

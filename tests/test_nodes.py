@@ -67,12 +67,13 @@ def test_score_bag_equals_the_in_process_metrics(mission):
     last = live["mission"]
     inproc = run_metrics(live["history_t"], live["history_x"], last.scenario.target_y,
                          np.array(live["world"]["obstacles_true"]), last.scenario.t_f_s).as_dict()
-    assert score_run(read_run(bag))["metrics"] == inproc
+    # the same states by two paths; a sum over differently laid-out arrays may differ in its last bit
+    assert score_run(read_run(bag))["metrics"] == pytest.approx(inproc, rel=1e-12, abs=0.0)
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(bag), "--json"],
                          check=True, capture_output=True, text=True)
     import json
 
-    assert json.loads(out.stdout.strip().splitlines()[-1])["metrics"] == inproc
+    assert json.loads(out.stdout.strip().splitlines()[-1])["metrics"] == pytest.approx(inproc, rel=1e-12, abs=0.0)
 
 
 def test_bag_round_trips_through_rosbags_and_the_mcap_reader(mission):

@@ -89,6 +89,9 @@ BUGS = {
                                 ["tests/test_planner.py"]),
     "rest-trim-swing-sign": ("uuv_sim/uuv_sim/model.py", "return np.stack([weight * np.sin(theta), radial_share_r",
                              "return np.stack([-weight * np.sin(theta), radial_share_r", ["tests/test_physics.py"]),
+    "lag-fill-dropped": ("uuv_feedback/uuv_feedback/tracker.py",
+                         "feedforward[..., 1] += self._winch_command_n - x[..., 10]",
+                         "feedforward[..., 1] += 0.0 * (self._winch_command_n - x[..., 10])", ["tests/test_feedback.py"]),
     "law-derivative-sign": ("uuv_feedback/uuv_feedback/law.py", "+ kd[i] * (x_nom[N_JOINT + i] - x[N_JOINT + i])",
                             "+ kd[i] * (x[N_JOINT + i] - x_nom[N_JOINT + i])", ["tests/test_feedback.py"]),
 }

@@ -58,8 +58,6 @@ class TrackerConfig:
         hold_stiffness_n_per_m: station keeping: the UUV thrusters' stiffness along the swing
             and the tether [N/m].
         hold_damping_ratio: station keeping: their damping ratio on the UUV's nominal mass [-].
-        hold_handover_s: station keeping: time constant over which the radial load moves from the
-            UUV's thruster (its share at arrival) to the winch [s].
         hold_approach_s: station keeping: time constant over which the UUV's goal glides from
             where it was at arrival to the target [s].
 
@@ -72,7 +70,6 @@ class TrackerConfig:
     integral_time_s: float = field(default=1.5, metadata={"range": (0.05, 600.0)})
     hold_stiffness_n_per_m: float = field(default=800.0, metadata={"range": (0.0, 1e5)})
     hold_damping_ratio: float = field(default=0.7, metadata={"range": (0.0, 10.0)})
-    hold_handover_s: float = field(default=1.0, metadata={"range": (0.01, 60.0)})
     hold_approach_s: float = field(default=1.5, metadata={"range": (0.01, 60.0)})
 
     def __post_init__(self) -> None:
@@ -95,12 +92,17 @@ class StationKeeper:
     start of the hold to the target with the time constant
     ``hold_approach_s``: a goal that jumped there would spring the arriving
     UUV past it. The feedforward is the expected model's rest trim at ``theta_ref``
-    (:meth:`ModelParams.rest_trim`). Its radial load starts split between
-    thruster and winch as the plan in force split it at arrival and moves to
-    the winch alone with the time constant ``hold_handover_s``: switched at
-    once, the thruster's share vanishes in 0.1 s while the winch takes 0.5 s
-    to pick it up, and the UUV sinks; left with the thruster, it leaves the
-    thruster no margin. The gains on the UUV's thrusters are for station
+    (:meth:`ModelParams.rest_trim`), its radial load all on the winch, which
+    can carry it with margin. The winch follows its command with a 0.5 s lag,
+    the UUV's radial thruster with 0.1 s, so the thruster fills the winch's
+    lag: its feedforward adds ``u_l(previous command) - f_l(measured)``, the
+    force the winch has been asked for and does not yet deliver. The radial
+    loop then acts as if the winch had no lag, and the load moves to the winch
+    as fast as the winch can take it. At arrival the plan has the thruster
+    carry up to its limit (the energy-optimal split of the weight); without the
+    fill, the thruster lets go in 0.1 s while the winch takes 0.5 s to pick the
+    load up, and the UUV sinks 0.15–0.25 m (measured on the default mission,
+    plant seeds 1–5). The gains on the UUV's thrusters are for station
     keeping: a stiffness ``hold_stiffness_n_per_m`` and damping ratio
     ``hold_damping_ratio`` in metres *along* the swing and the tether (the
     swing's gains are per radian, so they scale with the tether length ``r``:
@@ -122,28 +124,22 @@ class StationKeeper:
         self.target: tuple | None = None
         self.law: IntegratingLaw | None = None
         self.integral_n = np.zeros(4)  # F_I [N]
-        self.radial_share_r = 0.0  # at the start of the hold
         self._since_s: float | None = None
         self._start_uuv: np.ndarray | None = None  # the UUV's measured (x, d) at the start of the hold
+        self._winch_command_n: np.ndarray | None = None  # u_l of the previous command [N]
 
-    def hold(self, target_y, integral_n=None, feedforward_n=None) -> None:
+    def hold(self, target_y, integral_n=None) -> None:
         """Hold the UUV at ``target_y[:2] = (x, d)`` and the vessel at ``target_y[2]``, at rest, from now on.
 
-        ``integral_n``: ``F_I`` to start from (default: as it is); ``feedforward_n``: the feedforward
-        in force until now (``(4,)``, default the gravity trim): its split of the radial load is kept.
+        ``integral_n``: ``F_I`` to start from (default: as it is).
         """
         x_d, d_d, X_d = (float(v) for v in target_y)
         if not d_d > 0.0:
             raise ValueError(f"the hold target must be below the surface, got d = {d_d}")
         self.target = (x_d, d_d, X_d)
-        share = 0.0
-        if feedforward_n is not None:
-            u_r, u_l = float(feedforward_n[1]), float(feedforward_n[2])
-            if u_r * u_l > 0.0 and math.isfinite(u_r + u_l):  # both pull the same way: keep their shares
-                share = u_r / (u_r + u_l)
-        self.radial_share_r = share
         self._since_s = None
         self._start_uuv = None
+        self._winch_command_n = None
         k = self.config.hold_stiffness_n_per_m
         c = 2.0 * self.config.hold_damping_ratio * np.sqrt(k * self.params.m)
         r = math.hypot(X_d - x_d, d_d)
@@ -158,11 +154,9 @@ class StationKeeper:
             self.integral_n = np.array(integral_n, dtype=float)
         self.law = IntegratingLaw(FeedbackLaw(gains, self.params), self.integral_n)
 
-    def take_over(self, target_y, plan: Plan | None, t_s: float, integral_n) -> None:
-        """Start holding ``target_y`` at ``t_s`` from tracking ``plan``: its feedforward there (the force split
-        to keep) and the tracking law's integral ``integral_n``."""
-        u_ff = plan.sample(min(t_s, plan.t_end_s))[0] if plan is not None else None
-        self.hold(target_y, integral_n=integral_n, feedforward_n=u_ff)
+    def take_over(self, target_y, integral_n) -> None:
+        """Start holding ``target_y`` from tracking, with the tracking law's integral ``integral_n``."""
+        self.hold(target_y, integral_n=integral_n)
 
     def reference(self, x: np.ndarray, t_s: float | None = None) -> np.ndarray:
         """The state to hold for the measured ``x`` (``(12,)`` or ``(n, 12)``) at ``t_s``: the UUV at
@@ -179,8 +173,7 @@ class StationKeeper:
         ref[..., 0] = theta
         ref[..., 1] = ref[..., 2] = np.hypot(dx, d_d)
         ref[..., 3] = X_d
-        share = self.radial_share_r * math.exp(-elapsed / self.config.hold_handover_s)
-        ref[..., 8:12] = self.params.rest_trim(theta, share)
+        ref[..., 8:12] = self.params.rest_trim(theta)
         return ref
 
     def command(self, x: np.ndarray, t_s: float) -> np.ndarray:
@@ -191,7 +184,12 @@ class StationKeeper:
             self._since_s = t_s
             self._start_uuv = output_map(x)[..., :2]
         ref = self.reference(x, t_s)
-        u = self.law.step(ref[..., 8:12], ref, x, t_s)
+        feedforward = ref[..., 8:12].copy()
+        if self._winch_command_n is None:  # the first hold command: the winch is asked for the trim
+            self._winch_command_n = feedforward[..., 2].copy()
+        feedforward[..., 1] += self._winch_command_n - x[..., 10]  # the thruster fills the winch's lag
+        u = self.law.step(feedforward, ref, x, t_s)
+        self._winch_command_n = np.array(u[..., 2], dtype=float)
         self.integral_n = self.law.integral_n
         return u
 
@@ -265,7 +263,7 @@ class PlanTracker:
         plan = self.active
         if self.arrival_s is not None and t_s + 1e-9 >= self.arrival_s and self._flown_this_leg:
             if not self._holding:
-                self.keeper.take_over(self._target_y, plan, t_s, self.integrating.integral_n)
+                self.keeper.take_over(self._target_y, self.integrating.integral_n)
                 self._holding = True
             u, mode = self.keeper.command(x, t_s), HOLD_TARGET
         elif plan is None:

@@ -76,6 +76,14 @@ class TerminalConfig:
             raise ValueError(f"terminal.seabed_depth_m must be deeper than min_final_depth_m, got {self.seabed_depth_m}")
 
 
+MISSION_TERMINAL = TerminalConfig(delta_m=0.2)
+"""A mission's arrival: the authors' form with the mean distance bound tightened from 0.3 m to
+0.2 m. The UUV keeps station at the target after ``t_f``, so whatever of the bound the plan
+uses is distance it travels in the dwell: at 0.3 m the energy-optimal plans end 0.13–0.14 m from
+the target in ``(x, d)`` (default mission, plant seeds 1–5). The campaign and ``plan.py`` keep the
+authors' 0.3 m: they reproduce the paper."""
+
+
 @dataclass(frozen=True)
 class FeedbackGains:
     """Diagonal PID gains of the feedback the method flies with (paper Table 2, plus an integral).
@@ -145,7 +153,8 @@ class Mission:
         model: nominal physical parameters.
         noise: process and sensing noise.
         obstacle_uncertainty: how wrong the obstacle prior may be.
-        terminal: arrival settings and the seabed.
+        terminal: arrival settings and the seabed (default :data:`MISSION_TERMINAL`; a file's
+            ``terminal`` keys change it key by key).
         leg: 0 for the mission as started, +1 for each goal accepted since.
         start_s: when the leg starts from ``scenario.start_y`` [s, sim clock].
         name: a label for logs and figures.
@@ -158,7 +167,7 @@ class Mission:
     model: ModelParams = field(default_factory=ModelParams)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     obstacle_uncertainty: ObstacleUncertainty = field(default_factory=ObstacleUncertainty)
-    terminal: TerminalConfig = field(default_factory=TerminalConfig)
+    terminal: TerminalConfig = MISSION_TERMINAL
     leg: int = 0
     start_s: float = 0.0
     name: str = ""
@@ -253,6 +262,9 @@ def mission_from_dict(data, default_gains=None) -> Mission:
     if isinstance(data.get("terminal"), str):  # ``terminal: paper-squared``: the form, with its defaults
         data = {**data, "terminal": {"form": data["terminal"]}}
     kwargs = {name: _build(cls, data[name], name) for name, cls in _NESTED.items() if name in data}
+    if "terminal" in data:  # key by key over the mission's default, not the class's
+        kwargs["terminal"] = dataclasses.replace(MISSION_TERMINAL, **{
+            k: getattr(kwargs["terminal"], k) for k in data["terminal"]})
     for key in ("eps", "leg", "start_s", "name"):
         if key in data:
             kwargs[key] = data[key]
