@@ -450,12 +450,19 @@ def test_the_tracking_integral_survives_a_change_of_gains_and_a_new_leg():
     u, mode = tracker.command(low, 1.0)
     assert mode == TRACK and np.allclose(u, FeedbackLaw(soft, params)(params.gravity_trim(), at_rest, low,
                                                                         tracker.integral_n), atol=1e-9)
-    tracker.arrive((0.0, 3.0, 0.0), 1.5)
-    tracker.command(low, 1.5)  # holding: the keeper starts from the tracking integral and integrates on
+    from uuv_feedback.tracker import HOLD_TARGET
+
+    tracker.arrive((0.0, 3.0, 0.0), 1.5)  # this leg ends at 1.5 s: a plan of it is flown, then the hold
+    assert tracker.offer(Plan(1.0, 0.5, params.gravity_trim()[None], np.tile(at_rest, (2, 1))), 1.0) == ""
+    assert tracker.command(low, 1.2)[1] == TRACK
+    at_arrival = tracker.integral_n
+    for k in range(200):  # 1 s of holding: the keeper starts from the tracking integral and integrates on
+        assert tracker.command(low, 1.5 + 0.005 * k)[1] == HOLD_TARGET
     held = tracker.integral_n
-    assert np.allclose(held, tracker.integrating.integral_n, atol=2.0) and held[2] < 0.5 * learnt[2]
+    assert np.allclose(held, tracker.keeper.integral_n) and held[2] < at_arrival[2] - 1.0  # still pulling up
+    assert not np.allclose(held, tracker.integrating.integral_n)
     tracker.arrive((1.0, 4.0, 1.0), 10.0)  # a new leg: tracking resumes from the keeper's integral
-    assert np.allclose(tracker.integral_n, held)
+    assert np.allclose(tracker.integral_n, held) and np.allclose(tracker.integrating.integral_n, held)
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, math.inf, math.nan])
@@ -488,3 +495,47 @@ def test_the_batched_law_adds_each_plants_integral_and_the_integrating_law_keeps
     shared.advance(x_nom, x, 0.05)
     assert np.allclose(shared.integral_n[:, 2], 50.0 + 0.05 * 300.0 * np.clip(x_nom[:, 2] - x[:, 2], -0.1, 0.1),
                        atol=1e-6)  # each plant integrates its own error
+
+
+def test_the_station_keepers_goal_glides_from_where_the_uuv_arrived_to_the_target():
+    """The goal seen from the vessel is ``start + (target - start) (1 - exp(-t / hold_approach_s))``."""
+    from uuv_feedback.tracker import StationKeeper
+
+    params, config = ModelParams(), TrackerConfig()
+    keeper = StationKeeper(FeedbackGains(), params, config)
+    target = np.array([0.0, 3.0])
+    keeper.hold((0.0, 3.0, 0.0))
+    arrived = rest_state((0.4, 3.3, 0.2), params)  # 0.4 m aside and 0.3 m deep, the vessel 0.2 m off its target
+    keeper.command(arrived, 10.0)  # the hold starts here
+    tau = config.hold_approach_s
+    for elapsed in (0.0, 0.5 * tau, tau, 4.0 * tau):
+        ref = keeper.reference(arrived, 10.0 + elapsed)
+        goal = np.array([arrived[3] - ref[1] * np.sin(ref[0]), ref[1] * np.cos(ref[0])])  # seen from X measured
+        expected = np.array([0.4, 3.3]) + (target - [0.4, 3.3]) * (1.0 - math.exp(-elapsed / tau))
+        assert np.allclose(goal, expected, atol=1e-9), elapsed
+        assert ref[3] == 0.0 and np.all(ref[4:8] == 0.0)  # the vessel to its target, everything at rest
+    assert np.allclose(keeper.reference(arrived), keeper.reference(arrived, 10.0))  # no time: the glide's start
+
+
+def test_the_tracker_hands_its_learnt_integral_to_the_station_keeper_at_arrival():
+    from uuv_feedback.tracker import HOLD_TARGET, StationKeeper
+
+    params = ModelParams()
+    pid = FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2)
+    tracker = PlanTracker(TrackerConfig(), params, pid)
+    target = (0.0, 3.0, 0.0)
+    at_rest = rest_state(target, params)
+    tracker.arrive(target, 1.0)
+    assert tracker.offer(Plan(0.0, 0.5, np.tile(params.gravity_trim(), (2, 1)), np.tile(at_rest, (3, 1))), 0.0) == ""
+    low = at_rest.copy()
+    low[1] = low[2] = 3.1  # 0.1 m deeper than the plan: the integral learns to pull up
+    for k in range(200):
+        tracker.command(low, 0.005 * k)
+    learnt = np.array(tracker.integral_n)
+    assert learnt[1] < -1.0 and learnt[2] < -1.0
+    u, mode = tracker.command(low, 1.0)
+    assert mode == HOLD_TARGET
+    handed, fresh = StationKeeper(pid, params), StationKeeper(pid, params)
+    handed.take_over(target, learnt)
+    fresh.take_over(target, np.zeros(4))
+    assert np.allclose(u, handed.command(low, 1.0), atol=1e-9) and not np.allclose(u, fresh.command(low, 1.0))

@@ -158,3 +158,38 @@ def test_split_of_public_layout():
     comps = split(x)
     assert len(comps) == 12 and np.array_equal(comps[1], [1.0, 13.0])
     assert NUMPY_OPS.where(np.array([True, False]), 1.0, 2.0).tolist() == [1.0, 2.0]
+
+
+def test_the_smooth_ramp_is_its_piecewise_definition_and_bounds_the_ramp_from_above():
+    """``w R(z / w)``: 0 below ``-w``, ``z`` above ``+w``, ``(t + 1)³ (3 - t) / 16`` between; C¹ at ``±w``."""
+    from uuv_sim.model import smooth_ramp
+
+    width = 0.2
+    z = np.linspace(-3.0 * width, 3.0 * width, 601)  # the corner and both straight parts
+    t = z / width
+    inner = (t + 1.0) ** 3 * (3.0 - t) / 16.0
+    expected = width * np.where(t <= -1.0, 0.0, np.where(t >= 1.0, t, inner))
+    got = smooth_ramp(z, width, NUMPY_OPS)
+    assert np.allclose(got, expected, rtol=0.0, atol=1e-12)
+    assert np.all(got >= np.maximum(z, 0.0) - 1e-15) and np.max(got - np.maximum(z, 0.0)) == pytest.approx(
+        3.0 * width / 16.0, rel=1e-9)  # the largest excess, at z = 0
+    slope = np.gradient(got, z)
+    assert np.max(np.abs(np.diff(slope))) < 0.02  # no kink anywhere, the corners included
+    assert slope[0] == pytest.approx(0.0, abs=1e-9) and slope[-1] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_the_output_velocity_is_the_uuvs_own_on_a_slack_tether():
+    """``dy/dt`` against central differences of ``output`` along the joint rates, on a state whose tether
+    is slack (``r != l``, ``r_dot != l_dot``): the UUV's velocity reads the UUV's ``r``, not the reel's."""
+    from uuv_sim.model import output_map, output_velocity_map
+
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        x = np.zeros(12)
+        x[0], x[1], x[2], x[3] = rng.uniform(-0.8, 0.8), rng.uniform(1.0, 5.0), rng.uniform(5.5, 7.0), rng.normal()
+        x[4:8] = rng.normal(0.0, 0.5, 4)
+        rates = np.zeros(12)
+        rates[:4] = x[4:8]
+        h = 1e-6
+        numeric = (output_map(x + h * rates) - output_map(x - h * rates)) / (2.0 * h)
+        assert np.allclose(output_velocity_map(x), numeric, atol=1e-7)

@@ -4,6 +4,7 @@
 #   tools/mutation.sh            # a fresh run: mutate, test, print the score and the survivors
 #   tools/mutation.sh --resume   # continue a run (mutmut re-tests only changed code, not old survivors)
 #   tools/mutation.sh --report   # only the report of the last run
+#   tools/mutation.sh --confirm  # re-judge each survivor of the last run alone (tools/mutation_confirm.py)
 #
 # mutmut 3 imports the code it mutates from ./src, so the four packages and
 # the core tests are staged under build/mutation (mtimes kept, so that
@@ -54,6 +55,7 @@ export UUV_COMPILE=0 UUV_MUTATION=1
 cd "$STAGE"
 case "${1:-}" in
   --report) ;;
+  --confirm) exec python "../../tools/mutation_confirm.py" "${@:2}" ;;
   --resume) mutmut run --max-children "${MUTMUT_CHILDREN:-2}" ;;
   *) rm -rf mutants; mutmut run --max-children "${MUTMUT_CHILDREN:-2}" ;;
 esac
