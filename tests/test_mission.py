@@ -106,3 +106,21 @@ def test_a_goal_is_a_new_leg_from_where_the_vehicle_is():
     with pytest.raises(ValueError, match="depth must be > 0"):
         m.with_goal((0.0, 3.0, 0.2), (0.0, -1.0, 0.0), 5.0)
     assert isinstance(leg, Mission)
+
+
+def test_a_missions_terminal_bound_is_0_2_m_and_a_files_keys_change_it_key_by_key():
+    """Station keeping travels whatever of the bound the plan used, so a mission arrives within 0.2 m;
+    the campaign's and plan.py's problem keeps the authors' 0.3 m."""
+    from uuv_planner.saa import SaaConfig
+    from uuv_sim.mission import MISSION_TERMINAL
+
+    def gains(name):
+        return methods.get(name).gains
+
+    base = {"scenario": {"seed": 17}, "method": "ra-saa-fb"}
+    assert mission_from_dict(base, gains).terminal == MISSION_TERMINAL and MISSION_TERMINAL.delta_m == 0.2
+    slower = mission_from_dict({**base, "terminal": {"delta_v_m_s": 0.2}}, gains).terminal
+    assert (slower.delta_m, slower.delta_v_m_s, slower.form) == (0.2, 0.2, "authors")
+    squared = mission_from_dict({**base, "terminal": "paper-squared"}, gains).terminal
+    assert squared.form == "paper-squared" and squared.delta_m2 == MISSION_TERMINAL.delta_m2
+    assert SaaConfig().terminal.delta_m == 0.3

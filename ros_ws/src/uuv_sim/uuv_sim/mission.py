@@ -79,7 +79,7 @@ class TerminalConfig:
 MISSION_TERMINAL = TerminalConfig(delta_m=0.2)
 """A mission's arrival: the authors' form with the mean distance bound tightened from 0.3 m to
 0.2 m. The UUV keeps station at the target after ``t_f``, so whatever of the bound the plan
-uses is distance it travels in the dwell: at 0.3 m the energy-optimal plans end 0.13–0.14 m from
+uses is distance it travels in the dwell: at 0.3 m the energy-optimal plans end 0.07–0.14 m from
 the target in ``(x, d)`` (default mission, plant seeds 1–5). The campaign and ``plan.py`` keep the
 authors' 0.3 m: they reproduce the paper."""
 
@@ -234,6 +234,7 @@ def seeded_mission(seed: int, method: str, gains: FeedbackGains, eps: float = 0.
 # -- dictionary form ---------------------------------------------------------------------------
 _NESTED = {"model": ModelParams, "noise": NoiseConfig, "obstacle_uncertainty": ObstacleUncertainty,
            "terminal": TerminalConfig}
+_BASES = {"terminal": MISSION_TERMINAL}  # a file's keys change these key by key, not the classes' defaults
 _SCENARIO_KEYS = ("start_y", "target_y", "t_f_s", "obstacles", "seed")
 
 
@@ -261,10 +262,7 @@ def mission_from_dict(data, default_gains=None) -> Mission:
         raise ValueError("mission: 'gains' is required (no method registry to take them from)")
     if isinstance(data.get("terminal"), str):  # ``terminal: paper-squared``: the form, with its defaults
         data = {**data, "terminal": {"form": data["terminal"]}}
-    kwargs = {name: _build(cls, data[name], name) for name, cls in _NESTED.items() if name in data}
-    if "terminal" in data:  # key by key over the mission's default, not the class's
-        kwargs["terminal"] = dataclasses.replace(MISSION_TERMINAL, **{
-            k: getattr(kwargs["terminal"], k) for k in data["terminal"]})
+    kwargs = {name: _build(cls, data[name], name, _BASES.get(name)) for name, cls in _NESTED.items() if name in data}
     for key in ("eps", "leg", "start_s", "name"):
         if key in data:
             kwargs[key] = data[key]
@@ -310,7 +308,7 @@ def _numbers(value, where: str, n: int) -> tuple[float, ...]:
     return out
 
 
-def _build(cls, data, where: str):
+def _build(cls, data, where: str, base=None):
     if not isinstance(data, dict):
         raise ValueError(f"{where} is a mapping, got {type(data).__name__}")
     fields = {f.name: f for f in dataclasses.fields(cls)}
@@ -326,7 +324,7 @@ def _build(cls, data, where: str):
             raise ValueError(f"{where}.{key} must be a number or a list of numbers, got {value!r}")
         kwargs[key] = value
     try:
-        return cls(**kwargs)
+        return cls(**kwargs) if base is None else dataclasses.replace(base, **kwargs)
     except TypeError as exc:
         raise ValueError(f"{where}: {exc}") from None
 
