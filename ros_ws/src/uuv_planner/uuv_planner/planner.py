@@ -22,6 +22,7 @@ from uuv_sim.scenario import Scenario
 from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps, measure
 
 from .cvar import cvar
+from .certify import clopper_pearson_upper
 from .saa import STATUS_INFEASIBLE, PlanResult, SaaConfig, draw_samples, get_problem
 
 
@@ -37,6 +38,7 @@ class Validation:
         terminal_mean_sq_error_m2: mean ``|y(t_f) - y_d|²`` [m²].
         terminal_speed_mean_m_s: mean ``|dy/dt(t_f)|`` [m/s].
         spread_m: RMS distance of the UUV paths from their mean path [m].
+        collisions: how many of the ``n`` paths enter their true obstacle.
     """
 
     n: int
@@ -48,6 +50,11 @@ class Validation:
     terminal_mean_sq_error_m2: float
     terminal_speed_mean_m_s: float
     spread_m: float
+    collisions: int = 0
+
+    def collision_bound(self, beta: float = 0.05) -> float:
+        """The one-sided ``1 - beta`` Clopper–Pearson upper bound on P(collision) these samples certify."""
+        return clopper_pearson_upper(self.collisions, self.n, beta)
 
 
 def closed_loop(plan: Plan, law: FeedbackLaw, models, x0, process, sensing, integral0_n=None):
@@ -89,7 +96,7 @@ def validate_plan(
     speed = np.linalg.norm(output_velocity_map(result.states[:, -1]), axis=1)
     spread = float(np.sqrt(np.mean(np.sum((y[:, :, :2] - y[:, :, :2].mean(axis=0)) ** 2, axis=2))))
     return Validation(n, config.alpha, c, v, float(np.mean(sup_c > 0.0)), float(err.mean()),
-                      float(np.mean(err ** 2)), float(speed.mean()), spread)
+                      float(np.mean(err ** 2)), float(speed.mean()), spread, int(np.sum(sup_c > 0.0)))
 
 
 class Planner:
