@@ -91,7 +91,8 @@ def main(argv=None) -> int:
     }
     if args.validate and result.plan is not None:
         validation = planner.validate(result, np.random.default_rng(args.rng_seed + 1000), args.validate)
-        payload["validation"] = {**dataclasses.asdict(validation), "collision_bound_95": validation.collision_bound(0.05)}
+        payload["validation"] = {**dataclasses.asdict(validation), "collision_rate": validation.collision_rate,
+                                 "collision_bound_95": validation.collision_bound(0.05)}
         print(f"  validation on {validation.n} fresh samples: collision rate {validation.collision_rate:.3f} "
               f"({validation.collisions}; P(collision) <= {validation.collision_bound(0.05):.3f} at 95 % confidence), "
               f"CVaR {validation.cvar_m:.3f} m, mean terminal error {validation.terminal_error_mean_m:.3f} m "

@@ -536,6 +536,6 @@ def test_the_tracker_hands_its_learnt_integral_to_the_station_keeper_at_arrival(
     u, mode = tracker.command(low, 1.0)
     assert mode == HOLD_TARGET
     handed, fresh = StationKeeper(pid, params), StationKeeper(pid, params)
-    handed.take_over(target, learnt)
-    fresh.take_over(target, np.zeros(4))
+    handed.hold(target, integral_n=learnt)
+    fresh.hold(target, integral_n=np.zeros(4))
     assert np.allclose(u, handed.command(low, 1.0), atol=1e-9) and not np.allclose(u, fresh.command(low, 1.0))

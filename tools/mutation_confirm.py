@@ -25,15 +25,11 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from mutation_report import results  # this folder: the one reading of mutmut's results
+
 
 def survivors() -> list[str]:
-    out = subprocess.run(["mutmut", "results", "--all", "true"], capture_output=True, text=True, check=True).stdout
-    names = []
-    for line in out.splitlines():
-        name, _, status = line.strip().rpartition(": ")
-        if name and status == "survived":
-            names.append(name)
-    return names
+    return [name for name, status in results() if status == "survived"]
 
 
 def apply_function_diff(root: Path, body: str, function: str) -> bool:

@@ -7,14 +7,17 @@ import sys
 from collections import Counter, defaultdict
 
 
-def main() -> int:
+def results() -> list[tuple[str, str]]:
+    """``(mutant name, status)`` of every mutant of the last run."""
     out = subprocess.run(["mutmut", "results", "--all", "true"], capture_output=True, text=True, check=True).stdout
+    rows = (line.strip().rpartition(": ") for line in out.splitlines())
+    return [(name, status) for name, _, status in rows if name]
+
+
+def main() -> int:
     by_module: dict[str, Counter] = defaultdict(Counter)
     survivors = []
-    for line in out.splitlines():
-        name, _, status = line.strip().rpartition(": ")
-        if not name:
-            continue
+    for name, status in results():
         module = name.split(".x_")[0].split(".xǁ")[0]
         by_module[module][status] += 1
         if status in ("survived", "no tests"):

@@ -154,10 +154,6 @@ class StationKeeper:
             self.integral_n = np.array(integral_n, dtype=float)
         self.law = IntegratingLaw(FeedbackLaw(gains, self.params), self.integral_n)
 
-    def take_over(self, target_y, integral_n) -> None:
-        """Start holding ``target_y`` from tracking, with the tracking law's integral ``integral_n``."""
-        self.hold(target_y, integral_n=integral_n)
-
     def reference(self, x: np.ndarray, t_s: float | None = None) -> np.ndarray:
         """The state to hold for the measured ``x`` (``(12,)`` or ``(n, 12)``) at ``t_s``: the UUV at
         the target as seen from the vessel's measured position, the vessel at its target, at rest."""
@@ -263,7 +259,7 @@ class PlanTracker:
         plan = self.active
         if self.arrival_s is not None and t_s + 1e-9 >= self.arrival_s and self._flown_this_leg:
             if not self._holding:
-                self.keeper.take_over(self._target_y, self.integrating.integral_n)
+                self.keeper.hold(self._target_y, integral_n=self.integrating.integral_n)
                 self._holding = True
             u, mode = self.keeper.command(x, t_s), HOLD_TARGET
         elif plan is None:

@@ -33,24 +33,27 @@ class Validation:
     Attributes:
         n: fresh samples rolled out in closed loop.
         cvar_m, var_m: empirical CVaR_alpha and VaR of ``sup_t C`` (exact max) [m].
-        collision_rate: fraction of samples whose path enters their true obstacle.
+        collisions: how many of the ``n`` paths enter their true obstacle.
         terminal_error_mean_m: mean ``|y(t_f) - y_d|`` [m].
         terminal_mean_sq_error_m2: mean ``|y(t_f) - y_d|²`` [m²].
         terminal_speed_mean_m_s: mean ``|dy/dt(t_f)|`` [m/s].
         spread_m: RMS distance of the UUV paths from their mean path [m].
-        collisions: how many of the ``n`` paths enter their true obstacle.
     """
 
     n: int
     alpha: float
     cvar_m: float
     var_m: float
-    collision_rate: float
+    collisions: int
     terminal_error_mean_m: float
     terminal_mean_sq_error_m2: float
     terminal_speed_mean_m_s: float
     spread_m: float
-    collisions: int = 0
+
+    @property
+    def collision_rate(self) -> float:
+        """The fraction of the ``n`` paths that enter their true obstacle."""
+        return self.collisions / self.n
 
     def collision_bound(self, beta: float = 0.05) -> float:
         """The one-sided ``1 - beta`` Clopper–Pearson upper bound on P(collision) these samples certify."""
@@ -95,8 +98,8 @@ def validate_plan(
     err = np.linalg.norm(y[:, -1] - np.asarray(target_y), axis=1)
     speed = np.linalg.norm(output_velocity_map(result.states[:, -1]), axis=1)
     spread = float(np.sqrt(np.mean(np.sum((y[:, :, :2] - y[:, :, :2].mean(axis=0)) ** 2, axis=2))))
-    return Validation(n, config.alpha, c, v, float(np.mean(sup_c > 0.0)), float(err.mean()),
-                      float(np.mean(err ** 2)), float(speed.mean()), spread, int(np.sum(sup_c > 0.0)))
+    return Validation(n, config.alpha, c, v, int(np.sum(sup_c > 0.0)), float(err.mean()),
+                      float(np.mean(err ** 2)), float(speed.mean()), spread)
 
 
 class Planner:

@@ -53,7 +53,7 @@ class RaSaa:
         x = np.asarray(x, dtype=float).reshape(-1, 12)
         if self.plan is not None and t_s + 1e-9 >= self.t_f_s:  # the dwell: keep station at the target
             if not self._holding:
-                self.keeper.take_over(self.target_y, self.tracking.integral_n)
+                self.keeper.hold(self.target_y, integral_n=self.tracking.integral_n)
                 self._holding = True
             u = self.keeper.command(x, t_s)
         elif self.plan is None:  # no plan at all: hold the start (the safe fallback)
