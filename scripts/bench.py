@@ -30,14 +30,19 @@ BENCHMARKS: dict[str, Callable[[argparse.Namespace], dict]] = {}
 TARGETS: dict[str, tuple[str, float]] = {
     "rollout_state_steps_per_s": (">=", 5e6),
     "rollout_batch_s": ("<=", 0.040),
-    "plan_cold_median_s": ("<=", 2.0),
-    "plan_warm_median_s": ("<=", 0.5),
+    "plan_cold_median_s": ("<=", 0.12),  # issue 14 (issue 3: 2.0)
+    "plan_warm_median_s": ("<=", 0.05),  # issue 14 (issue 3: 0.5)
+    "plan_cold_median_s_n50": ("<=", 0.6),
+    "plan_warm_median_s_n50": ("<=", 0.25),
+    "plan_iteration_over_eval_ratio": ("<=", 5.0),
+    "certify_median_s": ("<=", 0.25),
     "plan_peak_rss_mb": ("<=", 1500.0),
     "mission_lockstep_rtf": (">=", 5.0),
     "mission_realtime_wall_over_sim": ("<=", 1.2),  # the old test: within 20 % of the wall clock
     "feedback_latency_p99_ms": ("<=", 2.0),
     "mppi_strong_rate_hz": (">=", 20.0),
     "campaign_paper_scale_estimate_s": ("<=", 3600.0),
+    "campaign_online_paper_scale_estimate_s": ("<=", 3600.0),  # issue 14: both online methods, 600 cells each
     "campaign_worker_peak_rss_mb": ("<=", 1024.0),
 }
 # Issue 3: scenarios whose obstacle lies on or near the straight start-target
@@ -119,9 +124,12 @@ def bench_plan(args) -> dict:
     from uuv_planner.saa import SaaConfig
     from uuv_sim.scenario import generate
 
+    from uuv_planner.certify import CertifyConfig
+
     figures = {}
     for n in (10, 20, 50):
         cold, warm, cold_it, warm_it, builds, feasible = [], [], [], [], [], 0
+        ratios, certify_s, certified = [], [], 0
         for seed in PLAN_SEEDS:
             scenario = generate(seed)
             planner = Planner(scenario, SaaConfig(n_samples=n), 0.2, np.random.default_rng(1))
@@ -130,9 +138,17 @@ def bench_plan(args) -> dict:
             cold.append(first.solve_time_s)
             cold_it.append(first.iterations)
             feasible += first.feasible
+            stats = planner.problem.last_stats
+            # one forward evaluation of all rollouts: a call of the rows g (the objective is their bound)
+            forward_s = stats["t_wall_nlp_g"] / max(stats["n_call_nlp_g"], 1)
+            ratios.append(first.solve_time_s / max(first.iterations, 1) / forward_s)
             again = planner.plan(first.plan.nominal[20], 1.0, warm=True)
             warm.append(again.solve_time_s)
             warm_it.append(again.iterations)
+            if n == 10 and again.plan is not None:  # certify the replan: 2 000 fresh plants per round, 2 s budget
+                kept = planner.certify(again, np.random.default_rng(seed), CertifyConfig())
+                certify_s.append(kept.certification.time_s)
+                certified += kept.certification.certified
         suffix = "" if n == 10 else f"_n{n}"
         figures[f"plan_cold_median_s{suffix}"] = statistics.median(cold)
         figures[f"plan_warm_median_s{suffix}"] = statistics.median(warm)
@@ -141,6 +157,10 @@ def bench_plan(args) -> dict:
         figures[f"plan_warm_iterations_median{suffix}"] = statistics.median(warm_it)
         figures[f"plan_build_median_s{suffix}"] = statistics.median(builds)
         figures[f"plan_feasible_of_5{suffix}"] = feasible
+        figures[f"plan_iteration_over_eval_ratio{suffix}"] = statistics.median(ratios)
+        if certify_s:
+            figures["certify_median_s"] = statistics.median(certify_s)
+            figures["certified_of_5"] = certified
     probe = (
         "import resource, numpy as np\n"
         "from uuv_planner.planner import Planner\nfrom uuv_planner.saa import SaaConfig\n"
@@ -268,6 +288,11 @@ def bench_campaign(args) -> dict:
     ``campaign_worker_peak_rss_mb`` is the largest peak RSS of any worker.
     Without ``../shared/authors_scenarios`` it samples the SPEC §2 generator's
     locations 0-4 instead.
+
+    ``campaign_online_paper_scale_estimate_s`` (issue 14): the online methods
+    ``ra-saa-fb-online`` and ``ra-saa-fb-certified`` (1 Hz replanning per
+    plant) on locations 10, 50 and 90 at eps 0.2, 20 plants, their cells'
+    compute scaled to 600 cells each on the 2 workers.
     """
     import json
     import tempfile
@@ -277,14 +302,9 @@ def bench_campaign(args) -> dict:
     authors = ROOT.parent / "shared" / "authors_scenarios" / "path_100_obs.json"  # issue 13: their locations
     workers = 2
     with tempfile.TemporaryDirectory() as out:
-        scenarios = ""
-        if authors.exists():
-            data = json.loads(authors.read_text())
-            data["scenarios"] = [data["scenarios"][k] for k in CAMPAIGN_SAMPLE_LOCATIONS]
-            scenarios = str(Path(out) / "sample_scenarios.json")
-            Path(scenarios).write_text(json.dumps(data))
         cfg = CampaignConfig(locations=len(CAMPAIGN_SAMPLE_LOCATIONS), models=20,
-                             eps=(0.01, 0.02, 0.05, 0.1, 0.2, 0.5), scenarios=scenarios)
+                             eps=(0.01, 0.02, 0.05, 0.1, 0.2, 0.5),
+                             scenarios=_subset(authors, CAMPAIGN_SAMPLE_LOCATIONS, out))
         t0 = time.perf_counter()
         run_campaign(cfg, Path(out) / "run", workers=workers, progress=False)
         wall = time.perf_counter() - t0
@@ -304,7 +324,36 @@ def bench_campaign(args) -> dict:
     }
     for m, t in per_method.items():
         figures[f"campaign_cell_s_{m}"] = t / (cfg.locations * len(cfg.eps))
+    # issue 14: the online methods (replanning at 1 Hz per plant), 3 of the 5 locations at eps 0.2; their
+    # cost hardly depends on eps (RA-SAA+FB stays feasible), so it is scaled to the 600 cells of each
+    online = ("ra-saa-fb-online", "ra-saa-fb-certified")
+    with tempfile.TemporaryDirectory() as out:
+        ocfg = CampaignConfig(locations=3, models=20, eps=(0.2,), methods=online,
+                              scenarios=_subset(authors, CAMPAIGN_SAMPLE_LOCATIONS[::2], out))
+        t0 = time.perf_counter()
+        run_campaign(ocfg, Path(out) / "run", workers=workers, progress=False)
+        wall = time.perf_counter() - t0
+        cells = [json.loads(cell_file(Path(out) / "run", ocfg, *c).read_text()) for c in ocfg.cells()]
+    per_online = {m: sum(c["cell_time_s"] for c in cells if c["method"] == m) / ocfg.locations for m in online}
+    compute = sum(per_online.values()) * 600 / workers
+    figures["campaign_online_paper_scale_estimate_s"] = max(wall - sum(c["cell_time_s"] for c in cells) / workers,
+                                                            0.0) + compute
+    for m, t in per_online.items():
+        figures[f"campaign_cell_s_{m}"] = t
     return figures
+
+
+def _subset(authors: Path, locations, out: str) -> str:
+    """A scenario file of the authors' ``locations`` in ``out`` (empty: the generator, when theirs is absent)."""
+    import json
+
+    if not authors.exists():
+        return ""
+    data = json.loads(authors.read_text())
+    data["scenarios"] = [data["scenarios"][k] for k in locations]
+    path = Path(out) / "sample_scenarios.json"
+    path.write_text(json.dumps(data))
+    return str(path)
 
 
 def check(name: str, value: float) -> str:

@@ -15,6 +15,7 @@ Examples:
     python scripts/mission.py --seed 17 --eps 0.2 --bag out/bag17 --plot out/mission17.png
     python scripts/mission.py --seed 17 --processes --bag out/bag17p
     python scripts/mission.py --seed 17 --realtime --bag out/bag17rt
+    python scripts/mission.py --seed 17 --certify --bag out/bag17c --plot out/mission17c.png
     python scripts/mission.py --mission ros_ws/src/uuv_bringup/uuv_bringup/missions/harbour_two_obstacles.yaml \
         --bag out/harbour --plot out/harbour.png
 """
@@ -74,6 +75,10 @@ def main(argv=None) -> int:
     ap.add_argument("--goal", dest="goals", nargs=3, type=float, action="append", default=[],
                     metavar=("T", "X", "DEPTH"),
                     help="operator: at sim time T, send the vehicle on to (X, DEPTH) [s, m, m]; repeatable")
+    ap.add_argument("--certify", action="store_true",
+                    help="the planner certifies every plan on fresh samples before it is flown (issue 14)")
+    ap.add_argument("--risk-target", type=float, default=MissionOptions.risk_target,
+                    help="with --certify: the P(collision) to certify")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON on the last line")
     args = ap.parse_args(argv)
     given = [f"--{k}" for k in ("seed", "eps", "method") if getattr(args, k) is not None]
@@ -168,6 +173,10 @@ def print_summary(s: dict) -> None:
         ("feedback modes", ", ".join(f"{k} {v}" for k, v in s.get("feedback_modes", s["command_modes"]).items())),
         ("wall time", f"{s['wall_s']:.1f} s"),
     ]
+    if s.get("replans_certified", 0) + s.get("replans_uncertified", 0):
+        rows.append(("replans certified / uncertified", f"{s['replans_certified']} / {s['replans_uncertified']}"))
+        rows.append(("certified P(collision) bound median / max",
+                     f"{s['certified_bound_median']:.4f} / {s['certified_bound_max']:.4f}"))
     if "rtf" in s:
         rows.append(("simulated s per wall s", f"{s['rtf']:.2f}"))
         rows.append(("feedback latency p99 (in process)", f"{s['feedback_latency_p99_ms']:.2f} ms"))

@@ -5,9 +5,13 @@ Examples:
     python scripts/plan.py --seed 17 --eps 0.2 --samples 10 --plot out/plan.png
     python scripts/plan.py --seed 17 --method ra-saa --json | tail -1 | python -m json.tool
     python scripts/plan.py --seed 17 --validate 1000      # out-of-sample check
+    python scripts/plan.py --seed 34 --certify --json     # certified collision bound, tightened if needed
 
 With --json the last line is one JSON object: status, reason, solve_time_s,
-iterations, objective, cvar, terminal_mean_sq_error, terminal_mean_distance, dt_s, u (one
+iterations, objective, cvar, terminal_mean_sq_error, terminal_mean_distance, obstacle_margin_m,
+with --certify certification (certified / uncertified), certified_collision_bound,
+validation_collision_rate, margin_m, n_samples_used, certification_rounds,
+certification_time_s, certification_beta and risk_target, dt_s, u (one
 [u_theta, u_r, u_l, u_X] per dt step), nominal (one 12-state list per dt step,
 starting with the initial state), obstacle ([x_O, d_O, a_O] of the expected
 obstacle), target ([xd, dd, Xd]), t_f_s, and validation when asked for.
@@ -25,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from uuv_planner import methods
+from uuv_planner.certify import CertifyConfig
 from uuv_planner.planner import Planner
 from uuv_planner.saa import SaaConfig
 from uuv_sim.mission import TERMINAL_FORMS, TerminalConfig
@@ -45,6 +50,14 @@ def main(argv=None) -> int:
     ap.add_argument("--method", choices=methods.names(planning_only=True), default="ra-saa-fb")
     ap.add_argument("--rng-seed", type=int, default=1, help="seed of the sampled models and noise")
     ap.add_argument("--validate", type=int, default=0, metavar="N", help="roll the plan on N fresh samples")
+    ap.add_argument("--certify", action="store_true",
+                    help="certify the plan: validate on fresh samples, tighten until the bound meets the target")
+    ap.add_argument("--risk-target", type=float, default=CertifyConfig.risk_target,
+                    help="with --certify: the collision probability to certify")
+    ap.add_argument("--certify-samples", type=int, default=CertifyConfig.validation_samples,
+                    help="with --certify: fresh samples per validation round")
+    ap.add_argument("--budget", type=float, default=CertifyConfig.budget_s,
+                    help="with --certify: wall time for all rounds [s]")
     ap.add_argument("--no-compile", action="store_true", help="use CasADi's interpreter (no gcc codegen)")
     ap.add_argument("--json", action="store_true", help="print the plan as one JSON object on the last line")
     ap.add_argument("--plot", default=None, help="write the trajectory figure to this PNG")
@@ -68,9 +81,18 @@ def main(argv=None) -> int:
         config = SaaConfig(n_samples=args.samples, gains=methods.get(args.method).gains, compile=not args.no_compile,
                            terminal=TerminalConfig(form=args.terminal))
         planner = Planner(scenario, config, args.eps, np.random.default_rng(args.rng_seed))
+        certify = CertifyConfig(validation_samples=args.certify_samples, risk_target=args.risk_target,
+                                budget_s=args.budget) if args.certify else None
     except ValueError as exc:
         ap.error(str(exc))
     result = planner.plan(scenario.initial_state(), 0.0, warm=False)
+    if certify is not None and result.plan is not None:
+        result = planner.certify(result, np.random.default_rng(args.rng_seed + 2000), certify)
+        c = result.certification
+        print(f"  certification: {c.status}, P(collision) <= {c.certified_collision_bound:.4f} at "
+              f"{100 * (1 - c.beta):.0f} % confidence (target {c.risk_target}); validation rate "
+              f"{c.validation_collision_rate:.4f}, margin {c.margin_m:.3f} m, {c.rounds} rounds, {c.time_s:.2f} s",
+              file=sys.stderr)
     print(f"scenario {args.seed}: t_f {scenario.t_f_s:.0f} s, target {np.round(scenario.target_y, 2).tolist()}, "
           f"obstacle {np.round(scenario.obstacle_array[0], 2).tolist()}", file=sys.stderr)
     print(f"{args.method} N={args.samples} eps={args.eps}: {result.status} {result.reason}".rstrip(), file=sys.stderr)

@@ -67,7 +67,7 @@ def test_cbf_keeps_h_nonnegative_on_a_head_on_approach():
     # without the filter the same reference collides: the test can fail
     no_filter = AStarPidCbf()
     no_filter.reset(sc, 1, np.random.default_rng(0))
-    no_filter.path, no_filter.arc, no_filter.qp = ctrl.path, ctrl.arc, []
+    no_filter.path, no_filter.arc, no_filter.qp = ctrl.path, ctrl.arc, None
     y_free = output_map(closed_loop_keep(no_filter, sc)[0])
     assert np.min(np.hypot(y_free[:, 0], y_free[:, 1] - 3.0)) < 0.8
 
@@ -95,7 +95,8 @@ def test_in_the_campaign_a_baselines_obstacle_estimate_sharpens_as_its_plant_app
     def recording(name, eps):
         controller = make(name, eps)
         observe = controller.observe_obstacles
-        controller.observe_obstacles = lambda estimate: (seen.append(np.array(estimate)), observe(estimate))
+        controller.observe_obstacles = lambda estimate, fraction: (seen.append(np.array(estimate)),
+                                                                   observe(estimate, fraction))
         return controller
 
     monkeypatch.setattr(methods, "make_controller", recording)
@@ -126,10 +127,33 @@ def test_the_authors_astar_variant_is_uniformly_timed_without_velocities_and_ski
     assert all(np.all(authors.reference(t)[1] == 0.0) for t in (0.0, 3.0, 6.0))  # zero velocity references
     assert np.linalg.norm(tuned.reference(0.0)[1]) == 0.0 and np.linalg.norm(tuned.reference(6.0)[1]) > 0.1
     # an infeasible CBF row without slack: the PID input goes through, and it is counted
-    qp = authors.qp[0]
-    u_pid = np.array([10.0, -20.0, -900.0, 5.0])
-    u = qp.solve(u_pid, np.zeros((1, 4)), np.array([1.0]))  # 0 · u >= 1: no input satisfies it
+    qp = authors.qp
+    u_pid = np.array([[10.0, -20.0, -900.0, 5.0]])
+    u = qp.solve(u_pid, np.zeros((1, 1, 4)), np.array([[1.0]]))  # 0 · u >= 1: no input satisfies it
     assert np.allclose(u, u_pid) and qp.infeasible == 1
+
+
+def test_the_stacked_cbf_qp_is_each_plants_qp_and_an_infeasible_plant_leaves_the_others_filtered():
+    """Three plants in one OSQP problem against each alone: the same inputs; the plant whose row no
+    input can meet gets its clipped PID input, and the others are still filtered."""
+    from uuv_planner.baselines.astar_cbf import CbfQp
+
+    rng = np.random.default_rng(4)
+    u_pid = rng.uniform(-300.0, 300.0, (3, 4))
+    lgh = rng.normal(0.0, 1.0, (3, 1, 4))
+    bound = np.einsum("nkj,nj->nk", lgh, u_pid) + 50.0  # every PID input violates its row by 50
+    lgh[1], bound[1] = 0.0, 50.0  # plant 1: 0 · u >= 50, infeasible
+    for slack in (False, True):
+        stacked = CbfQp(P, 1, 1e4, slack=slack, n_plants=3)
+        alone = [CbfQp(P, 1, 1e4, slack=slack) for _ in range(3)]
+        u = stacked.solve(u_pid, lgh, bound)
+        each = np.vstack([alone[i].solve(u_pid[i:i + 1], lgh[i:i + 1], bound[i:i + 1]) for i in range(3)])
+        assert np.allclose(u, each, atol=1e-2)
+        for i in (0, 2):  # filtered: the input moved, and without slack the row now holds
+            assert np.abs(u[i] - u_pid[i]).max() > 1.0
+            assert slack or lgh[i, 0] @ u[i] >= bound[i, 0] - 1e-2
+        if not slack:
+            assert np.allclose(u[1], np.clip(u_pid[1], P.u_min, P.u_max)) and stacked.infeasible == 1
 
 
 def test_mppi_authors_is_the_authors_setting_and_its_costs_are_theirs():
@@ -166,3 +190,43 @@ def test_the_savgol_smoother_keeps_a_cubic_and_refuses_a_window_it_cannot_fit():
         MppiConfig(smoother="savgol", smoothing=70)
     with pytest.raises(ValueError, match="smoother"):
         MppiConfig(smoother="median")
+
+
+def test_online_ra_saa_fb_replans_each_plant_from_its_own_state_through_the_planner():
+    """The paper's online phase in the campaign: every plant replans at 1 Hz from its measured state
+    on its own sharpening estimate; each plant then flies a plan of its own, and arrives."""
+    from uuv_planner import methods
+    from uuv_planner.evaluation.campaign import run_cell
+
+    made = []
+    make = methods.make_controller
+
+    def keep(name, eps):
+        made.append(make(name, eps))
+        return made[-1]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(methods, "make_controller", keep)
+        cell = run_cell("ra-saa-fb-online", 0.2, 17, models=2)
+        certified = run_cell("ra-saa-fb-certified", 0.2, 17, models=2)
+    online, cert = made
+    ticks = 9  # t = 1 .. 9 s of scenario 17's 10 s
+    assert online.replans == 2 * ticks and online.replans_feasible >= 2 * ticks - 2
+    first, second = online.plans  # what each plant flies at the end
+    assert first.t0_s == second.t0_s == 9.0 and not np.allclose(first.nominal[0], second.nominal[0])
+    assert max(cell["final_error_m"]) < 0.5 and not any(cell["collision"])
+    # certified: every feasible replan was certified, its bound is in the cell, and it is the same planner
+    assert certified["certification"]["replans"] == cert.replans_feasible >= 2 * ticks - 2
+    assert all((c["status"] == "certified") == (c["bound"] <= 0.02) for c in cert.certifications)
+    assert certified["certification"]["bound_max"] == max(c["bound"] for c in cert.certifications)
+    assert max(certified["final_error_m"]) < 0.5 and not any(certified["collision"])
+
+
+def test_a_warm_start_of_another_problem_is_refused():
+    from uuv_planner.saa import SaaConfig, WarmStart, get_problem
+
+    problem = get_problem(SaaConfig(), 200)
+    with pytest.raises(ValueError, match="warm start"):
+        problem.restore(WarmStart(np.zeros(3), np.zeros(3), np.zeros(2)))
+    problem.restore(None)
+    assert problem.warm_point is None

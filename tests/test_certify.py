@@ -62,3 +62,87 @@ def test_a_validation_reports_its_collision_count_and_the_bound_it_certifies():
     assert validation.collisions == round(validation.collision_rate * 400)
     assert validation.collision_bound(0.05) == clopper_pearson_upper(validation.collisions, 400, 0.05)
     assert validation.collision_bound(0.05) > validation.collision_rate
+
+
+def _planner(seed):
+    from uuv_planner import methods
+    from uuv_planner.planner import Planner
+    from uuv_planner.saa import SaaConfig
+    from uuv_sim.scenario import generate
+
+    scenario = generate(seed)
+    planner = Planner(scenario, SaaConfig(n_samples=10, gains=methods.get("ra-saa-fb").gains), 0.2,
+                      np.random.default_rng(1))
+    return planner, planner.plan(scenario.initial_state(), 0.0, warm=False)
+
+
+def test_tightening_lowers_the_collision_rate_of_a_plan_built_to_fail_until_it_is_certified():
+    """Scenario 34 at N = 10: the SAA's plan collides on ~10 % of fresh plants. Certification adds a
+    margin to the sampled obstacles and re-solves until the bound, at beta / rounds, is below 2 %."""
+    from uuv_planner.certify import CertifyConfig
+
+    planner, result = _planner(34)
+    before = planner.validate(result, np.random.default_rng(5), 2000)
+    assert before.collision_bound(0.05) > 0.02  # uncertifiable as planned: the test can fail
+    config = CertifyConfig(budget_s=600.0)  # rounds, not the clock, end it: the same on any machine
+    kept = planner.certify(result, np.random.default_rng(6), config)
+    c = kept.certification
+    assert c.status == "certified" and c.certified_collision_bound <= 0.02
+    assert c.margin_m > 0.0 and kept.obstacle_margin_m == c.margin_m and kept.feasible
+    assert 2 <= c.rounds <= config.max_rounds and c.n_samples_used == 10
+    # the bound is the Clopper-Pearson bound of that round's count, at the split confidence
+    events = round(c.validation_collision_rate * config.validation_samples)
+    assert c.certified_collision_bound == pytest.approx(
+        clopper_pearson_upper(events, config.validation_samples, config.beta / config.max_rounds), rel=1e-12)
+    after = planner.validate(kept, np.random.default_rng(5), 2000)  # the same fresh plants as before
+    assert after.collision_rate < 0.5 * before.collision_rate
+    assert kept.objective >= result.objective * 0.99  # the margin costs energy, it does not save it
+    assert planner.last is kept and planner.obstacle_margin_m == c.margin_m  # the next replan starts there
+
+
+def test_a_safe_plan_is_certified_as_it_is_in_one_round():
+    from uuv_planner.certify import CertifyConfig
+
+    planner, result = _planner(6)
+    kept = planner.certify(result, np.random.default_rng(6), CertifyConfig(budget_s=600.0))
+    c = kept.certification
+    assert c.status == "certified" and c.rounds == 1 and c.margin_m == 0.0
+    assert np.array_equal(kept.plan.u, result.plan.u)
+
+
+def test_a_plan_that_cannot_be_certified_in_its_rounds_is_reported_uncertified_with_its_best_bound():
+    from uuv_planner.certify import CertifyConfig
+
+    planner, result = _planner(34)
+    config = CertifyConfig(budget_s=600.0, max_rounds=1, validation_samples=400, risk_target=0.5 / 100 * 2)
+    kept = planner.certify(result, np.random.default_rng(6), config)
+    c = kept.certification
+    assert c.status == "uncertified" and c.rounds == 1 and c.certified_collision_bound > config.risk_target
+    assert kept.summary()["certification"] == "uncertified" and kept.summary()["certified_collision_bound"] > 0.01
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"validation_samples": 0}, "validation_samples"), ({"beta": 1.0}, "beta"), ({"risk_target": 0.0}, "risk_target"),
+    ({"max_rounds": 0}, "max_rounds"), ({"first_margin_m": 0.0}, "first_margin_m"), ({"budget_s": -1.0}, "budget_s"),
+    ({"validation_samples": 100}, "cannot certify"),
+])
+def test_a_certification_that_could_never_hold_is_refused(kw, match):
+    from uuv_planner.certify import CertifyConfig
+
+    with pytest.raises(ValueError, match=match):
+        CertifyConfig(**kw)
+
+
+def test_a_margin_carried_from_the_last_replan_comes_down_when_less_also_certifies():
+    """Online the margin of the last certified plan starts the next replan. When that plan certifies
+    as it is, the search brackets [0, that margin] and bisects down: a margin does not ratchet up."""
+    from uuv_planner.certify import CertifyConfig
+
+    planner, _ = _planner(34)
+    planner.obstacle_margin_m = 0.6  # more than scenario 34 needs (0.1-0.2 m)
+    result = planner.plan(planner.scenario.initial_state(), 0.0, warm=False)
+    assert result.obstacle_margin_m == 0.6
+    kept = planner.certify(result, np.random.default_rng(8), CertifyConfig(budget_s=600.0))
+    c = kept.certification
+    assert c.status == "certified" and c.margin_m < 0.6 and c.rounds >= 2
+    assert kept.objective < result.objective  # less margin, less energy

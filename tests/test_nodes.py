@@ -1175,3 +1175,33 @@ def test_recorder_parameters_are_checked_before_the_bag_exists_and_refused_at_ru
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.slow
+def test_a_certified_missions_plans_carry_their_status_and_bound_into_the_bag(tmp_path):
+    """With certify on, every replan's status on /uuv/planner/status names its certification, bound,
+    validation rate and margin, the plot's panel reads them back, and a certified plan's bound meets
+    the risk target at the confidence it states."""
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.certify import clopper_pearson_upper
+    from uuv_planner.evaluation.figures import mission_figure
+    from uuv_planner.evaluation.score import score_run
+
+    bag = tmp_path / "bag"
+    _mission(bag, seed=5, dwell_s=0.0, certify=True, risk_target=0.02)
+    run = read_run(bag)
+    statuses = [v for _t, _m, v in run.planner if "certification" in v]
+    assert len(statuses) == 4  # ticks 0..3 s of seed 5's mission, every one certified or flagged
+    for v in statuses:
+        bound, rate = float(v["certified_collision_bound"]), float(v["validation_collision_rate"])
+        assert v["certification"] in ("certified", "uncertified") and rate <= bound <= 1.0
+        assert float(v["margin_m"]) >= 0.0 and int(v["certification_rounds"]) >= 1
+        assert (v["certification"] == "certified") == (bound <= 0.02)
+        # the bound is Clopper-Pearson's for 2 000 fresh plants at beta 0.05 over 5 rounds
+        assert bound == pytest.approx(clopper_pearson_upper(round(rate * 2000), 2000, 0.01), rel=1e-9)
+    scores = score_run(run)
+    assert scores["replans_certified"] + scores["replans_uncertified"] == 4
+    assert scores["certified_bound_max"] == pytest.approx(max(float(v["certified_collision_bound"])
+                                                               for v in statuses))
+    mission_figure(str(tmp_path / "m.png"), run, "certified")
+    assert (tmp_path / "m.png").stat().st_size > 10_000

@@ -209,16 +209,29 @@ def test_an_active_seabed_keeps_every_sample_above_it():
 
 def test_the_nlp_names_its_variables_and_rows():
     worst = get_problem(SaaConfig(), 200)
-    assert list(worst.variables.blocks) == ["knots_n"] and worst.variables.size == 4 * 25
-    assert list(worst.rows.blocks) == ["terminal_mean_distance_m", "terminal_mean_speed_m_s", "final_depth_m",
-                                       "sample_risk_m"]
-    assert worst.rows["final_depth_m"] == slice(2, 12) and worst.rows["sample_risk_m"] == slice(12, 22)  # per sample
+    assert list(worst.variables.blocks) == ["knots_n", "objective_bound"] and worst.variables.size == 4 * 25 + 1
+    assert list(worst.rows.blocks) == ["objective_excess", "terminal_mean_distance_m", "terminal_mean_speed_m_s",
+                                       "final_depth_m", "sample_risk_m"]
+    assert worst.rows["final_depth_m"] == slice(3, 13) and worst.rows["sample_risk_m"] == slice(13, 23)  # per sample
     ru = get_problem(SaaConfig(alpha=0.2, compile=False, terminal=TerminalConfig(form="paper-squared")), 200)
-    assert list(ru.variables.blocks) == ["knots_n", "s_collision_mm", "s_seabed_mm"]
-    assert list(ru.rows.blocks) == ["terminal_mean_sq_error_m2", "final_depth_m", "cvar_collision_m", "cvar_seabed_m"]
-    assert ru.rows.fill({"terminal_mean_sq_error_m2": 0.3}, 0.0).tolist() == [0.3, 0.0, 0.0, 0.0]
+    assert list(ru.variables.blocks) == ["knots_n", "s_collision_mm", "s_seabed_mm", "objective_bound"]
+    assert list(ru.rows.blocks) == ["objective_excess", "terminal_mean_sq_error_m2", "final_depth_m",
+                                    "cvar_collision_m", "cvar_seabed_m"]
+    assert ru.rows.fill({"terminal_mean_sq_error_m2": 0.3}, 0.0).tolist() == [0.0, 0.3, 0.0, 0.0, 0.0]
     with pytest.raises(KeyError):
         ru.rows.fill({"collision": 1.0}, 0.0)
+
+
+def test_the_objective_is_minimised_through_its_bound_and_the_bound_is_tight():
+    """Epigraph form: IPOPT's objective is the bound t, the row keeps mean energy <= t, and at the
+    optimum t is the mean energy (the reported objective), to the solver's tolerance."""
+    planner, result = _plan()
+    assert result.feasible, result.reason
+    problem = planner.problem
+    w = problem._warm.w
+    bound = float(w[problem.variables["objective_bound"]])
+    assert bound == pytest.approx(result.objective, rel=1e-3)
+    assert bound >= result.objective * (1 - 1e-6)  # the row holds: the energy is below its bound
 
 
 def _terminal_values(result):

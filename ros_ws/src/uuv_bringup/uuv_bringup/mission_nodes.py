@@ -32,6 +32,7 @@ from uuv_msgs_py import topics
 from uuv_msgs_py.processes import die_with_parent
 from uuv_msgs_py.runner import executable
 from uuv_planner import methods
+from uuv_planner.certify import CertifyConfig
 
 from . import missions
 
@@ -89,6 +90,8 @@ class MissionOptions:
     namespace: str = topics.NAMESPACE  # the graph's namespace: its topics are <namespace>/state, ...
     foxglove_port: int = 0  # > 0: the recorder serves every topic to Foxglove on this WebSocket port
     goals: tuple = ()  # (t_s, (x, d)) goals an operator sends at these sim times (uuv_bringup.operator_node)
+    certify: bool = False  # the planner certifies every plan (uuv_planner.online.OnlineConfig.certify)
+    risk_target: float = CertifyConfig.risk_target  # with certify: the P(collision) to certify
 
 
 def mission_of(args: MissionOptions):
@@ -127,7 +130,8 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
                                   "expect_first_tick_s": 0.0 if lockstep else -1.0}
         params["uuv_planner"] = {"use_sim_time": not lockstep, "n_samples": args.samples, "rng_seed": args.planner_seed,
                                  "realtime": args.realtime, "period_s": float(args.period),
-                                 "compile": not args.no_compile}
+                                 "compile": not args.no_compile, "certify": bool(args.certify),
+                                 "risk_target": float(args.risk_target)}
     else:
         params["uuv_method"] = {"use_sim_time": not lockstep}
     return params

@@ -275,21 +275,23 @@ def tick_answer_values(answer: TickAnswer) -> dict:
 # The typed form of a tick's answer, on /uuv/planner/tick: a std_msgs/Float64MultiArray whose one
 # dimension is labelled with these field names, in this order; NaN means "none" (no next tick, no plan).
 TICK_FIELDS = ("tick_s", "next_tick_s", "plan_t0_s", "solve_time_s", "iterations", "cvar_m",
-               "terminal_mean_sq_error_m2", "feasible")
+               "terminal_mean_sq_error_m2", "feasible", "certified_collision_bound")
 TICK_LABEL = "|".join(TICK_FIELDS)
 
 
 def tick_msg(answer: TickAnswer, solve_time_s: float = math.nan, iterations: float = math.nan,
              cvar_m: float = math.nan, terminal_mean_sq_error_m2: float = math.nan,
-             feasible: bool = False) -> Float64MultiArray:
-    """A tick's answer and its solve's figures, typed (decoded by :func:`msg_to_tick`); Foxglove plots ``data[k]``."""
+             feasible: bool = False, certified_collision_bound: float = math.nan) -> Float64MultiArray:
+    """A tick's answer and its solve's figures, typed (decoded by :func:`msg_to_tick`); Foxglove plots ``data[k]``.
+    ``certified_collision_bound``: the plan's certified P(collision) bound, NaN when it was not certified."""
     def none_nan(v):
         return math.nan if v is None else float(v)
 
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label=TICK_LABEL, size=len(TICK_FIELDS), stride=len(TICK_FIELDS))]
     msg.data = [float(answer.tick_s), none_nan(answer.next_tick_s), none_nan(answer.plan_t0_s), float(solve_time_s),
-                float(iterations), float(cvar_m), float(terminal_mean_sq_error_m2), 1.0 if feasible else 0.0]
+                float(iterations), float(cvar_m), float(terminal_mean_sq_error_m2), 1.0 if feasible else 0.0,
+                float(certified_collision_bound)]
     return msg
 
 

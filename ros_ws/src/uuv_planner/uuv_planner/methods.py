@@ -20,7 +20,8 @@ from uuv_feedback.law import FeedbackGains
 from .baselines.astar_cbf import AStarCbfConfig, AStarPidCbf
 from .baselines.base import Controller
 from .baselines.mppi import Mppi, MppiConfig
-from .baselines.ra_saa import RaSaa
+from .baselines.ra_saa import RaSaa, RaSaaOnline
+from .certify import CertifyConfig
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,13 @@ register(Method("mppi", "MPPI (64×100)", lambda eps: Mppi(MppiConfig(samples=64
 register(Method("mppi-authors", "MPPI (authors, 20×200)", lambda eps: Mppi(MppiConfig.authors()), in_campaign=False))
 register(Method("astar-pid-cbf-tuned", "A*+PID+CBF (min-jerk, slack)", lambda eps: AStarPidCbf(AStarCbfConfig.tuned()),
                 in_campaign=False))
+register(Method("ra-saa-fb-online", "RA-SAA+FB online (1 Hz)",
+                lambda eps: RaSaaOnline(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb-online"),
+                REGISTRY["ra-saa-fb"].gains, in_campaign=False))
+register(Method("ra-saa-fb-certified", "RA-SAA+FB online, certified",
+                lambda eps: RaSaaOnline(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb-certified",
+                                        certify=CertifyConfig(budget_s=1e9)),
+                REGISTRY["ra-saa-fb"].gains, in_campaign=False))
 
 
 def get(name: str) -> Method:

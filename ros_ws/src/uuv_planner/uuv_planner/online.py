@@ -9,7 +9,10 @@ import numpy as np
 from uuv_sim.mission import Mission
 
 from . import methods
+from .certify import CertifyConfig
 from .planner import Planner
+
+UNCERTIFIED_POLICIES = ("keep-certified", "fly-flagged")
 from .saa import SaaConfig
 
 
@@ -23,6 +26,19 @@ class OnlineConfig:
         rng_seed: seed of the planner's samples (reproducible replans).
         compile: use the compiled NLP (codegen cache).
         realtime: the graph runs on the wall clock (solves can be late).
+        certify: certify every feasible plan before it is flown
+            (:meth:`Planner.certify`): validated on fresh samples, tightened
+            by an obstacle margin until its collision bound meets ``risk_target``.
+        risk_target: the P(collision) a plan must be certified to [1].
+        certify_samples: fresh closed-loop samples per validation round.
+        certify_budget_s: wall time for a certification's rounds; in
+            lockstep it is not applied (the rounds alone end it), so a
+            replay certifies the same on any machine [wall s].
+        uncertified_policy: what an uncertified plan does. ``keep-certified``
+            (the default): it is not published while the last certified plan
+            still covers the tick; that plan stays in force, and the status says
+            so. With no certified plan in force, or with ``fly-flagged``, it is
+            published, and its status is ``warn`` with its bound.
     """
 
     n_samples: int = field(default=10, metadata={"range": (1, 500)})
@@ -30,6 +46,22 @@ class OnlineConfig:
     rng_seed: int = field(default=1, metadata={"range": (0, 2**31 - 1)})
     compile: bool = True
     realtime: bool = False
+    certify: bool = False
+    risk_target: float = field(default=CertifyConfig.risk_target, metadata={"range": (1e-4, 0.5)})
+    certify_samples: int = field(default=CertifyConfig.validation_samples, metadata={"range": (100, 100000)})
+    certify_budget_s: float = field(default=0.8, metadata={"range": (0.01, 600.0)})
+    uncertified_policy: str = field(default="keep-certified", metadata={"choices": UNCERTIFIED_POLICIES})
+
+    def __post_init__(self) -> None:
+        if self.uncertified_policy not in UNCERTIFIED_POLICIES:
+            raise ValueError(f"uncertified_policy must be one of {UNCERTIFIED_POLICIES}, got {self.uncertified_policy!r}")
+        if self.certify:
+            self.certify_config()  # refuses settings that could never certify
+
+    def certify_config(self) -> CertifyConfig:
+        """The certification the node runs (its budget only on the wall clock)."""
+        return CertifyConfig(validation_samples=self.certify_samples, risk_target=self.risk_target,
+                             budget_s=self.certify_budget_s if self.realtime else 1e9)
 
 
 def saa_config(cfg: OnlineConfig, mission: Mission) -> SaaConfig:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,7 +23,7 @@ from uuv_sim.scenario import Scenario
 from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps, measure
 
 from .cvar import cvar
-from .certify import clopper_pearson_upper
+from .certify import STATUS_CERTIFIED, STATUS_UNCERTIFIED, Certification, CertifyConfig, clopper_pearson_upper
 from .saa import STATUS_INFEASIBLE, PlanResult, SaaConfig, draw_samples, get_problem
 
 
@@ -132,6 +133,9 @@ class Planner:
         if retry_from_preplan:  # built now, so that a retry in the loop costs a solve, not a build
             self._preplan_problem(scenario.steps(config.dt_s))
         self._cold_next = False
+        self.obstacle_margin_m = 0.0  # on every sampled obstacle's radius; certification moves it
+        self._solved = None  # (x, t_s, steps, samples, integral_n) of the last plan, for re-solves
+        self._warm_point = None  # this planner's own warm start: planners of one structure share its problem
 
     def retarget(self, scenario: Scenario) -> None:
         """Plan toward ``scenario``'s target and arrival time from the next call on.
@@ -156,20 +160,111 @@ class Planner:
         steps = self.remaining_steps(t_s)
         if steps > self.problem.steps_cap:  # a later leg's horizon: the next bucket's problem (cached)
             self.problem = get_problem(self.config, steps, self.params)
+            self._warm_point = None  # the old problem's point does not fit the new one
         warm = warm and not self._cold_next
         self._cold_next = False
         samples = draw_samples(self.rng, self.config.n_samples, self.eps, self.obstacles, max(steps, 1),
                                self.config.dt_s, self.noise, self.params, self.obstacle_uncertainty)
         previous = self.last.plan if (warm and self.last is not None) else None
+        if previous is not None:
+            self.problem.restore(self._warm_point)
         initial_u = previous.shifted_inputs(t_s, steps) if previous is not None and steps > 0 else None
         result = self.problem.solve(np.asarray(x, float), self.scenario.target_y, steps, samples, self.obstacles,
                                     initial_u=initial_u, warm=previous is not None, t0_s=t_s,
-                                    integral0_n=integral_n)
+                                    integral0_n=integral_n, obstacle_margin_m=self.obstacle_margin_m)
         if result.status == STATUS_INFEASIBLE and result.plan is not None and self.retry_from_preplan:
             result = self._retry_from_preplan(np.asarray(x, float), t_s, steps, samples, result, integral_n)
         if result.plan is not None:
             self.last = result
+            self._solved = (np.asarray(x, float), t_s, steps, samples, integral_n)
+        self._warm_point = self.problem.warm_point
         return result
+
+    def certify(self, result: PlanResult, rng: np.random.Generator,
+                config: CertifyConfig = CertifyConfig()) -> PlanResult:
+        """Certify this planner's last plan: validate it on fresh samples and, while its bound is above
+        ``config.risk_target``, re-solve with a margin on every sampled obstacle and validate again.
+
+        Each round draws ``config.validation_samples`` fresh plants from the
+        planner's uncertainty (``rng``) and bounds P(collision) at
+        ``config.beta_per_round``, so every round's bound holds together with
+        probability ``>= 1 - beta`` and the one reported is valid whichever
+        round it comes from. The margin is doubled from ``first_margin_m``
+        until a plan certifies, then bisected toward the smallest margin that
+        does, while rounds and ``budget_s`` last. Re-solves reuse the plan's
+        sampled models and warm-start; nothing is rebuilt.
+
+        Returns the plan kept, with its :class:`Certification`: the
+        certified plan of least margin, or (``uncertified``) the plan of
+        lowest bound. It becomes the planner's last plan, and its margin the
+        next replan's.
+        """
+        started = time.perf_counter()
+        if result.plan is None or result is not self.last:
+            raise ValueError("certify the planner's last plan (one with a trajectory)")
+        x, t_s, steps, samples, integral_n = self._solved
+        self.problem.restore(self._warm_point)
+        beta = config.beta_per_round
+        rounds = 0
+        last_round_s = 0.0
+
+        def judge(candidate):
+            nonlocal rounds
+            validation = self.validate(candidate, rng, config.validation_samples)
+            rounds += 1
+            return clopper_pearson_upper(validation.collisions, validation.n, beta), validation
+
+        def time_left() -> bool:
+            return rounds < config.max_rounds and time.perf_counter() - started + last_round_s <= config.budget_s
+
+        def solve(margin):
+            return self.problem.solve(x, self.scenario.target_y, steps, samples, self.obstacles,
+                                      initial_u=result.plan.u, warm=True, t0_s=t_s, integral0_n=integral_n,
+                                      obstacle_margin_m=margin)
+
+        bound, validation = judge(result)
+        tried = [(bound, result, validation)]
+        certified = tried[0] if bound <= config.risk_target else None
+        # bisection bracket: the largest margin that did not certify, the least that did. A plan that
+        # certifies with the margin carried from the last replan brackets [0, that margin], so the
+        # margin can come down again as the vehicle leaves the obstacle behind.
+        low = 0.0 if certified is not None else result.obstacle_margin_m
+        high = result.obstacle_margin_m if certified is not None else None
+        margin = min(max(2.0 * low, low + config.first_margin_m), config.max_margin_m)
+        while time_left():
+            if certified is not None:  # bisect down toward the least margin that certifies
+                if high - low < 0.25 * config.first_margin_m:
+                    break
+                margin = 0.5 * (low + high)
+            round_start = time.perf_counter()
+            candidate = solve(margin)
+            if candidate.feasible:
+                bound, validation = judge(candidate)
+                tried.append((bound, candidate, validation))
+                if bound <= config.risk_target:
+                    certified, high = tried[-1], margin
+                else:
+                    low = margin
+            elif certified is None:  # more margin leaves no feasible plan: stop climbing
+                break
+            else:
+                low = margin
+            last_round_s = time.perf_counter() - round_start
+            if certified is None:  # climb: double, up to the largest margin, then stop
+                if margin >= config.max_margin_m:
+                    break
+                margin = min(2.0 * margin, config.max_margin_m)
+        bound, kept, validation = certified if certified is not None else min(tried, key=lambda t: t[0])
+        certification = Certification(
+            status=STATUS_CERTIFIED if certified is not None else STATUS_UNCERTIFIED,
+            certified_collision_bound=bound, validation_collision_rate=validation.collision_rate,
+            margin_m=kept.obstacle_margin_m, n_samples_used=self.config.n_samples, rounds=rounds,
+            time_s=time.perf_counter() - started, beta=config.beta, risk_target=config.risk_target)
+        kept = dataclasses.replace(kept, certification=certification)
+        self.last = kept
+        self._warm_point = self.problem.warm_point
+        self.obstacle_margin_m = kept.obstacle_margin_m
+        return kept
 
     def _preplan_problem(self, steps: int):
         """The deterministic N = 1 problem of this structure (cached like every problem)."""
@@ -187,7 +282,8 @@ class Planner:
         if preplan.plan is None:
             return dataclasses.replace(first, retry="infeasible")
         again = self.problem.solve(x, self.scenario.target_y, steps, samples, self.obstacles,
-                                   initial_u=preplan.plan.u, warm=False, t0_s=t_s, integral0_n=integral_n)
+                                   initial_u=preplan.plan.u, warm=False, t0_s=t_s, integral0_n=integral_n,
+                                   obstacle_margin_m=self.obstacle_margin_m)
         if again.feasible or (again.plan is not None and again.status == first.status
                               and again.objective < first.objective):
             return dataclasses.replace(again, retry=again.status)

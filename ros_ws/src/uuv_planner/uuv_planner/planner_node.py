@@ -19,6 +19,11 @@ Every tick is answered on ``/uuv/planner/status`` (tick, next tick, status,
 reason, solve time, iterations, CVaR, terminal error, the stamp of the plan
 published or -1). Only feasible plans are published; a failed, infeasible or
 late solve keeps the last feasible plan in force and says so.
+
+With ``certify`` on, every feasible plan is certified before it is
+published (:meth:`uuv_planner.planner.Planner.certify`), and the status
+carries its certification, bound, validation rate, margin and rounds. An
+uncertified plan follows ``uncertified_policy`` (:class:`OnlineConfig`).
 """
 from __future__ import annotations
 
@@ -40,6 +45,8 @@ from uuv_msgs_py.params import declare_config
 from uuv_msgs_py.runner import run_node, state_in_stream, subscribe_json
 from uuv_msgs_py.types import ObstacleEstimate, TickAnswer
 from visualization_msgs.msg import MarkerArray
+
+import numpy as np
 
 from uuv_sim.mission import Mission, mission_from_dict
 from uuv_sim.model import output_map
@@ -116,6 +123,9 @@ class PlannerNode(Node):
         self._last_state_s = 0.0
         self.solve_times_s: list[float] = []
         self.results: list[dict] = []
+        # certification's fresh samples: a stream of their own, so certifying changes no plan's samples
+        self._certify_rng = np.random.default_rng([self.online_cfg.rng_seed, 14])
+        self._certified_until_s = -math.inf  # the end of the last certified plan published [sim s]
         self._worker.start()
 
     def destroy_node(self):
@@ -229,25 +239,45 @@ class PlannerNode(Node):
                 estimate.position_halfwidth_m, estimate.size_rel))
         wall0 = time.perf_counter()
         result = self.planner.plan(x, tick)
+        solve_wall = time.perf_counter() - wall0
+        if self.online_cfg.certify and result.feasible and result.plan is not None:
+            result = self.planner.certify(result, self._certify_rng, self.online_cfg.certify_config())
         wall = time.perf_counter() - wall0
         self.solve_times_s.append(wall)
         late = self.online_cfg.realtime and wall > self.cfg.late_after_s
         publish = result.feasible and result.plan is not None and not late
+        certification = result.certification
+        held = (publish and certification is not None and not certification.certified
+                and self.online_cfg.uncertified_policy == "keep-certified" and self._certified_until_s > tick)
+        publish = publish and not held
+        if publish and certification is not None and certification.certified:
+            self._certified_until_s = tick + result.plan.steps * result.plan.dt_s
         if publish:
             self._pub_plan.publish(convert.plan_to_msg(result.plan))
             self._pub_path.publish(convert.path_msg(output_map(result.plan.nominal), tick))
             if result.samples is not None:
                 self._pub_samples.publish(convert.plan_samples_markers(output_map(result.samples), tick))
-        level = "ok" if publish else ("warn" if result.plan is not None else "error")
-        message = ("plan published" if publish else
-                   f"{'late' if late else result.status}: keeping the last feasible plan in force")
+        flagged = certification is not None and not certification.certified
+        level = "ok" if publish and not flagged else ("warn" if result.plan is not None else "error")
+        if held:
+            message = "uncertified: keeping the last certified plan in force"
+        elif publish:
+            message = "uncertified plan published (flagged)" if flagged else "plan published"
+        else:
+            message = f"{'late' if late else result.status}: keeping the last feasible plan in force"
+        certified = {} if certification is None else {
+            "certification": certification.status,
+            "certified_collision_bound": certification.certified_collision_bound,
+            "validation_collision_rate": certification.validation_collision_rate,
+            "margin_m": certification.margin_m, "certification_rounds": certification.rounds,
+            "certification_time_s": certification.time_s, "solve_only_time_s": solve_wall}
         self._answer(tick, level, message, tick if publish else None, {
             "status": result.status, "reason": result.reason,
             "method": self.mission.method, "solve_time_s": wall, "iterations": result.iterations,
             "cvar_m": _num(result.cvar_m), "objective": _num(result.objective),
             "terminal_mean_sq_error_m2": _num(result.terminal_mean_sq_error_m2),
             "terminal_mean_distance_m": _num(result.terminal_mean_distance_m),
-            "terminal_mean_speed_m_s": _num(result.terminal_mean_speed_m_s), "late": late,
+            "terminal_mean_speed_m_s": _num(result.terminal_mean_speed_m_s), "late": late, **certified,
         })
 
     def _answer(self, tick: float, level: str, message: str, plan_t0_s: float | None, values: dict) -> None:
@@ -261,7 +291,7 @@ class PlannerNode(Node):
         self._pub_tick.publish(convert.tick_msg(
             answer, values.get("solve_time_s", math.nan), values.get("iterations", math.nan),
             _finite_or_nan(values.get("cvar_m")), _finite_or_nan(values.get("terminal_mean_sq_error_m2")),
-            values.get("status") == "feasible"))
+            values.get("status") == "feasible", _finite_or_nan(values.get("certified_collision_bound"))))
         with self._lock:
             self._next_tick, self._request, self._job = next_tick, None, None
 

@@ -46,12 +46,20 @@ Engineering (the speed of this module):
 * one problem per (N, step cap, knots): a shrinking horizon sets per-step
   ``dt`` parameters (0 on the frozen tail) and a knot-to-step matrix, so
   replanning never rebuilds; problems are cached per structure;
+* the objective in epigraph form, ``min t`` with the row ``mean energy - t
+  <= 0``: IPOPT then evaluates the rollouts once per point for the
+  objective and the rows, and once per iterate for all their derivatives
+  (the energy's gradient is one more reverse direction in the rows'
+  Jacobian). With the objective as IPOPT's ``f`` it evaluated them four
+  times per iteration (``f``, ``g``, ``grad_f``, ``jac_g``): the cold N = 10
+  solves took 25 % longer (bench.py, issue 14);
 * IPOPT with a limited-memory Hessian (exact second derivatives of the
   rollouts cost ~100 sweeps), tolerances sized for a plan, warm starts with
   the previous primal-dual point.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -62,6 +70,7 @@ from uuv_msgs_py.types import Plan
 from uuv_feedback.law import FeedbackGains, FeedbackLaw
 from uuv_sim.integrate import em_step
 from uuv_sim.mission import TerminalConfig
+from uuv_sim.threads import one_blas_thread
 from uuv_sim.model import (
     N_INPUT, N_STATE, ModelParams, casadi_ops, output, output_velocity, output_velocity_map, param_view, penetration,
     smooth_ramp,
@@ -74,6 +83,7 @@ from uuv_sim.uncertainty import (
     sample_models,
 )
 
+from .certify import Certification
 from .codegen import compiled_nlp
 from .cvar import check_alpha, cvar
 
@@ -228,6 +238,8 @@ class PlanResult:
         final_depth_min_m: the shallowest sample's final depth [m].
         retry: ``""``, or how a re-solve from the deterministic N = 1 plan ended
             (``feasible`` / ``infeasible``) after this problem's first solve was not feasible.
+        obstacle_margin_m: added to every sampled obstacle's radius in the problem [m].
+        certification: what validation on fresh samples certified (``None``: not certified).
     """
 
     status: str
@@ -252,6 +264,8 @@ class PlanResult:
     target_y: tuple[float, float, float]
     obstacles: np.ndarray
     retry: str = ""
+    obstacle_margin_m: float = 0.0
+    certification: Certification | None = None
 
     @property
     def feasible(self) -> bool:
@@ -276,6 +290,8 @@ class PlanResult:
             "solver_status": self.solver_status,
             "warm_started": self.warm_started,
             "retry": self.retry,
+            "obstacle_margin_m": self.obstacle_margin_m,
+            **({} if self.certification is None else self.certification.summary()),
         }
 
 
@@ -435,6 +451,10 @@ class SaaTranscription:
                 self.variables.add(f"s_{name}_mm", 1)
             decision += raw
             aux = [s_j / _RU_AUX_MM_PER_M for s_j in raw]
+        # the objective in epigraph form: IPOPT minimises a bound t with the row mean energy - t <= 0
+        objective_bound = ca.MX.sym("objective_bound")
+        self.variables.add("objective_bound", 1)
+        decision.append(objective_bound)
         layout = [
             ("x0", (N_STATE, 1)), ("y_d", (3, 1)), ("knots", (K, S)), ("dt", (1, S)), ("active", (1, S)),
             ("xi", (3, N)), ("dW", (4, S * N)), ("nz", (8, S * N)), ("obs", (3 * Ko, N)),
@@ -466,6 +486,7 @@ class SaaTranscription:
             self.rows.add(name, expr.shape[0])
             g.append(expr)
 
+        row("objective_excess", objective - objective_bound)
         if terminal.form == "authors":
             row("terminal_mean_distance_m", ca.sum1(distances) / N)
             row("terminal_mean_speed_m_s", ca.sum1(speeds) / N)
@@ -490,7 +511,7 @@ class SaaTranscription:
         # Reverse mode for every derivative: rows are few (N + 2), columns are
         # the 4 x n_knots inputs; CasADi's heuristic picks forward mode past
         # N ~ 30, which costs 100 sweeps through every sample.
-        nlp = ca.Function("nlp", [w, p], [objective, ca.vertcat(*g)], ["x", "p"], ["f", "g"],
+        nlp = ca.Function("nlp", [w, p], [objective_bound, ca.vertcat(*g)], ["x", "p"], ["f", "g"],
                           {"ad_weight": 1.0, "ad_weight_sp": 1.0})
         if self.variables.size != w.shape[0] or self.rows.size != nlp.size1_out("g"):
             raise RuntimeError("the variable or row layout does not match the NLP it names")
@@ -534,6 +555,7 @@ class SaaProblem:
             "error_on_fail": False,
         }
         name = "saa_closed_loop" if config.closed_loop else "saa_open_loop"
+        one_blas_thread()  # before IPOPT's OpenBLAS loads: its idle worker would spin on the other core
         self._solver = ca.nlpsol(name, "ipopt", nlp, opts)
         self.compiled = False
         if config.compile:
@@ -542,6 +564,7 @@ class SaaProblem:
                 self._solver = ca.nlpsol(name, "ipopt", library, opts)
                 self.compiled = True
         source = library if self.compiled else nlp
+        self._rows_at = ca.external("nlp", library) if self.compiled else nlp  # (w, p) -> (f, g)
         warm = dict(opts)
         warm.update({
             "ipopt.warm_start_init_point": "yes",
@@ -552,7 +575,19 @@ class SaaProblem:
         self._warm_solver = ca.nlpsol(f"{name}_warm", "ipopt", source, warm)
         self.build_time_s = time.perf_counter() - t0
         self._warm: WarmStart | None = None
+        self.last_stats: dict = {}
 
+    @property
+    def warm_point(self) -> WarmStart | None:
+        """The last solve's primal-dual point, the next warm start's (``None`` before any solve)."""
+        return self._warm
+
+    def restore(self, point: WarmStart | None) -> None:
+        """Warm-start the next solve from ``point`` (a point of this problem): several planners may
+        share one built problem and each keep its own warm start."""
+        if point is not None and point.w.shape != (self.variables.size,):
+            raise ValueError(f"warm start of {point.w.shape[0]} variables for a problem of {self.variables.size}")
+        self._warm = point
 
     # -- parameter packing -------------------------------------------------
     def _pack(self, values: dict) -> np.ndarray:
@@ -574,6 +609,7 @@ class SaaProblem:
         warm: bool = False,
         t0_s: float = 0.0,
         integral0_n=None,
+        obstacle_margin_m: float = 0.0,
     ) -> PlanResult:
         """Plan ``steps`` steps from ``x0`` to ``target_y``.
 
@@ -584,6 +620,8 @@ class SaaProblem:
             warm: also reuse the previous solve's primal-dual point.
             integral0_n: the feedback law's integral ``F_I`` [N] now (every sample starts
                 from it; default zero). Ignored by a law without one.
+            obstacle_margin_m: added to every sampled obstacle's radius [m] (a parameter:
+                nothing is rebuilt); certification's tightening.
         """
         cfg = self.config
         S, N, K = self.steps_cap, cfg.n_samples, cfg.n_knots
@@ -601,7 +639,11 @@ class SaaProblem:
         sensing = np.zeros((S, 8, N))
         process[:steps] = samples.process[:steps]
         sensing[:steps] = samples.sensing[:steps]
-        obs = samples.models.obstacles.reshape(N, -1).T if cfg.n_obstacles else np.zeros((0, N))
+        if not (math.isfinite(obstacle_margin_m) and obstacle_margin_m >= 0.0):
+            return self._no_plan(STATUS_INFEASIBLE, f"obstacle margin must be >= 0 m, got {obstacle_margin_m!r}",
+                                 target_y, obstacles, started)
+        inflated = samples.models.obstacles + np.array([0.0, 0.0, obstacle_margin_m])
+        obs = inflated.reshape(N, -1).T if cfg.n_obstacles else np.zeros((0, N))
         p = self._pack({
             "x0": x0, "y_d": target_y, "knots": knots, "dt": cfg.dt_s * active, "active": active,
             # sample i's noise sits in columns i*S .. i*S + S - 1
@@ -626,6 +668,9 @@ class SaaProblem:
             worst = {"collision": sups, "seabed": sups_b}
             w0 = self.variables.fill({**knots_n, **{f"s_{name}_mm": _RU_AUX_MM_PER_M * float(np.max(np.asarray(
                 worst[name]))) for name in self.transcription.cvar_names}}, 0.0)
+        # the objective's bound starts at the guess's objective (its row met, with the bound at 0 it reads it)
+        excess = self._rows_at(w0, p)[1][self.rows["objective_excess"]]
+        w0[self.variables["objective_bound"]] = float(np.asarray(excess).item())
         lbw = self.variables.fill({"knots_n": lbU.ravel(order="F")}, -np.inf)
         ubw = self.variables.fill({"knots_n": ubU.ravel(order="F")}, np.inf)
         lbg = self.rows.fill({}, -np.inf)
@@ -643,9 +688,11 @@ class SaaProblem:
         except RuntimeError as exc:  # CasADi raises on NaN in evaluation etc.
             return self._no_plan(STATUS_FAILED, f"solver error: {exc}", target_y, obstacles, started)
         stats = solver.stats()
+        self.last_stats = stats  # IPOPT's counts and per-function times of this solve (bench.py reads them)
         w_opt = np.asarray(sol["x"]).ravel()
         self._warm = WarmStart(w_opt, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
-        return self._classify(w_opt, p, stats, steps, target_y, obstacles, started, use_warm, t0_s)
+        result = self._classify(w_opt, p, stats, steps, target_y, obstacles, started, use_warm, t0_s)
+        return dataclasses.replace(result, obstacle_margin_m=float(obstacle_margin_m)) if obstacle_margin_m else result
 
     def _precheck(self, x0, target_y, steps, samples, obstacles) -> str:
         cfg = self.config

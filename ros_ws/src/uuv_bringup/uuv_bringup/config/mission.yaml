@@ -15,10 +15,12 @@
     use_sim_time: false
 /**/uuv_planner:
   ros__parameters:
+    certify: false
     compile: true
     n_samples: 10
     period_s: 1.0
     realtime: false
+    risk_target: 0.02
     rng_seed: 1
     use_sim_time: false
 /**/uuv_recorder:

@@ -186,53 +186,103 @@ class CbfModel:
 
 
 class CbfQp:
-    """``min |W(u - u_ref)|² + rho s²`` s.t. one CBF row per obstacle and the input bounds (OSQP)."""
+    """The CBF filters of ``n`` plants as one OSQP problem, solved in one call per control step.
 
-    def __init__(self, params: ModelParams, n_obstacles: int, slack_weight: float, slack: bool = True):
+    Plant i: ``min |W(u_i - u_ref,i)|² + rho |s_i|²`` s.t. one CBF row per
+    obstacle ``lgh_ij u_i + s_ij >= bound_ij`` and the input bounds, ``W`` the
+    inputs' ranges. The plants' problems are independent, so the stacked
+    problem is block diagonal and its solution is theirs. Its tolerance is
+    absolute (``eps_rel`` 0, polished): a relative one would be relative to
+    the largest plant's residual, and one plant's large slack then left the
+    others 100s of N from their optimum. One call instead of ``n`` took the
+    campaign's A*+PID+CBF cell (20 plants, location 50, eps 0.2) from 2.8 s
+    to 0.6 s: OSQP's per-call overhead was the cost.
+
+    Without slack (``slack=False``, the authors' rule) a plant's QP may be
+    infeasible; that plant gets its clipped PID input, and it is counted
+    (:attr:`infeasible`). A row no input in the box can meet is found before
+    the solve (``max_u lgh_ij u < bound_ij``) and switched off, so one plant
+    does not make the whole stack infeasible; with several obstacles their
+    rows can still conflict, and then each plant is solved alone.
+    """
+
+    def __init__(self, params: ModelParams, n_obstacles: int, slack_weight: float, slack: bool = True,
+                 n_plants: int = 1):
         import osqp
 
         self.slack = slack  # without it the slack is fixed at 0: the QP may be infeasible
-
+        self.params, self.slack_weight = params, slack_weight
         self.lo, self.hi = params.u_min, params.u_max
         self.scale = np.maximum(np.abs(self.lo), np.abs(self.hi))
-        k = n_obstacles
+        self.k, self.n = k, n = n_obstacles, n_plants
         nv = 4 + k
-        self.P = sp.diags(np.concatenate([2.0 / self.scale ** 2, np.full(k, 2.0 * slack_weight)])).tocsc()
-        rows = [sp.hstack([sp.csr_matrix(np.ones((k, 4))), sp.identity(k)]), sp.identity(nv)]
-        self.A = sp.vstack(rows).tocsc()
-        self._cbf_entries = self._locate(k)
-        self.k = k
-        self.infeasible = 0  # QPs skipped (infeasible or failed): the PID input was applied
+        # solved in v = u / range and sigma = sqrt(rho) s, whose weights are all 1: in newtons the winch's and
+        # the vessel's weights (1 / 6000²) sat 4 orders below the thrusters' and 8 below the slack's, and OSQP
+        # stopped 100s of N short of the optimum
+        block_p = sp.diags(np.full(nv, 2.0))
+        block_a = sp.vstack([sp.hstack([sp.csr_matrix(np.ones((k, 4))), sp.identity(k) / math.sqrt(slack_weight)]),
+                             sp.identity(nv)])
+        self.P = sp.block_diag([block_p] * n, format="csc")
+        self.A = sp.block_diag([block_a] * n, format="csc")
+        self._cbf_entries = self._locate(k, n)
+        self.infeasible = 0  # plants' QPs skipped (infeasible or failed): their PID input was applied
+        self._alone: CbfQp | None = None  # one plant's problem, for stacks whose rows conflict
         self.solver = osqp.OSQP()
-        self.solver.setup(self.P, np.zeros(nv), self.A, np.full(k + nv, -np.inf), np.full(k + nv, np.inf),
-                          verbose=False, warm_starting=True, polishing=False, eps_abs=1e-5, eps_rel=1e-5,
+        rows = n * (k + nv)
+        self.solver.setup(self.P, np.zeros(n * nv), self.A, np.full(rows, -np.inf), np.full(rows, np.inf),
+                          verbose=False, warm_starting=True, polishing=True, eps_abs=1e-6, eps_rel=0.0,
                           max_iter=20000)
 
-    def _locate(self, k):
-        """Indices into A's CSC data of the k x 4 block of L_g h."""
-        idx = np.zeros((k, 4), dtype=int)
+    def _locate(self, k, n):
+        """Indices into A's CSC data of each plant's k x 4 block of L_g h, ``(n, k, 4)``."""
+        nv, m = 4 + k, 2 * k + 4
+        idx = np.zeros((n, k, 4), dtype=int)
         A = self.A
-        for j in range(4):
-            for pos in range(A.indptr[j], A.indptr[j + 1]):
-                if A.indices[pos] < k:
-                    idx[A.indices[pos], j] = pos
+        for i in range(n):
+            for j in range(4):
+                col = i * nv + j
+                for pos in range(A.indptr[col], A.indptr[col + 1]):
+                    row = A.indices[pos] - i * m
+                    if row < k:
+                        idx[i, row, j] = pos
         return idx
 
     def solve(self, u_ref: np.ndarray, lgh: np.ndarray, bound: np.ndarray) -> np.ndarray:
-        """``lgh (k, 4)``, ``bound (k,)``: rows ``lgh u + s >= bound``."""
-        k = self.k
+        """``u_ref (n, 4)``, ``lgh (n, k, 4)``, ``bound (n, k)``: rows ``lgh u + s >= bound``; returns ``(n, 4)``."""
+        n, k = self.n, self.k
+        u_ref = np.asarray(u_ref, float).reshape(n, 4)
+        lgh = np.asarray(lgh, float).reshape(n, k, 4)
+        bound = np.asarray(bound, float).reshape(n, k)
+        fallback = np.clip(u_ref, self.lo, self.hi)
+        skip = np.zeros(n, bool)
+        if not self.slack:  # a row no input in the box can meet: that plant's QP is infeasible
+            reach = np.maximum(lgh * self.lo, lgh * self.hi).sum(axis=2)
+            skip = ~np.all(np.isfinite(lgh), axis=(1, 2)) | np.any(~(reach >= bound), axis=1)
         ax = self.A.data.copy()
-        ax[self._cbf_entries] = lgh
-        q = np.concatenate([-2.0 * u_ref / self.scale ** 2, np.zeros(k)])
-        l = np.concatenate([bound, self.lo, np.zeros(k)])
-        u = np.concatenate([np.full(k, np.inf), self.hi, np.full(k, np.inf) if self.slack else np.zeros(k)])
-        self.solver.update(q=q, Ax=ax, l=l, u=u)
+        ax[self._cbf_entries] = np.nan_to_num(lgh * self.scale)
+        q = np.concatenate([-2.0 * u_ref / self.scale, np.zeros((n, k))], axis=1)
+        lower = np.where(skip[:, None], -np.inf, np.nan_to_num(bound, nan=-np.inf))
+        l = np.concatenate([lower, np.tile(self.lo / self.scale, (n, 1)), np.zeros((n, k))], axis=1)
+        u = np.concatenate([np.full((n, k), np.inf), np.tile(self.hi / self.scale, (n, 1)),
+                            np.full((n, k), np.inf) if self.slack else np.zeros((n, k))], axis=1)
+        self.solver.update(q=q.ravel(), Ax=ax, l=l.ravel(), u=u.ravel())
         res = self.solver.solve(raise_error=False)  # a failed QP falls back to the clipped PID input
-        self.last_solved = res.info.status_val in (1, 2)  # solved (or solved inaccurately)
-        if not self.last_solved or res.x is None or not np.all(np.isfinite(res.x[:4])):
-            self.infeasible += 1
-            return np.clip(u_ref, self.lo, self.hi)
-        return np.clip(res.x[:4], self.lo, self.hi)
+        x = None if res.x is None else np.asarray(res.x).reshape(n, 4 + k)[:, :4] * self.scale
+        if res.info.status_val not in (1, 2) or x is None or not np.all(np.isfinite(x)):  # solved (inaccurately)
+            if n == 1:
+                self.infeasible += 1
+                return fallback
+            return self._each_alone(u_ref, lgh, bound)
+        self.infeasible += int(skip.sum())
+        return np.where(skip[:, None], fallback, np.clip(x, self.lo, self.hi))
+
+    def _each_alone(self, u_ref, lgh, bound) -> np.ndarray:
+        if self._alone is None:
+            self._alone = CbfQp(self.params, self.k, self.slack_weight, self.slack, n_plants=1)
+        before = self._alone.infeasible
+        out = np.vstack([self._alone.solve(u_ref[i:i + 1], lgh[i:i + 1], bound[i:i + 1]) for i in range(self.n)])
+        self.infeasible += self._alone.infeasible - before
+        return out
 
 
 class AStarPidCbf:
@@ -275,14 +325,14 @@ class AStarPidCbf:
         self.arc = np.concatenate([[0.0], np.cumsum(seg)])
         self.X0, self.Xd = X0, Xd
         self.integral = np.zeros((n, 4))
-        self.qp = [CbfQp(self.params, len(self.obstacles), cfg.slack_weight, cfg.cbf_slack) for _ in range(n)] if len(
-            self.obstacles) else []
+        self.qp = CbfQp(self.params, len(self.obstacles), cfg.slack_weight, cfg.cbf_slack, n_plants=n) if len(
+            self.obstacles) else None
         self._timed = self._uniform_reference(scenario) if cfg.timing == "uniform" else None
         self.seen = np.broadcast_to(self.obstacles, (n, *self.obstacles.shape))  # the CBF's: the prior, until observed
         self.offline_time_s = time.perf_counter() - t0
         self.online_time_s = 0.0
 
-    def observe_obstacles(self, estimate: np.ndarray) -> None:
+    def observe_obstacles(self, estimate: np.ndarray, fraction: np.ndarray | None = None) -> None:
         """Each plant's obstacle estimate ``(n, K, 3)``: its CBF keeps it out of that one (the path stays)."""
         self.seen = np.asarray(estimate, float).reshape(self.n, -1, 3)
 
@@ -342,12 +392,11 @@ class AStarPidCbf:
                             -self.params.m_bar * self.params.g * np.cos(th), np.zeros_like(th)], axis=1)
         u_pid = gravity + cfg.kp * err + cfg.kd * (qd_ref - x[:, 4:8]) + cfg.ki * self.integral
         u = np.clip(u_pid, self.params.u_min, self.params.u_max)
-        if self.qp:
+        if self.qp is not None:
             g2 = cfg.gammas[2]
-            rows = [self.cbf(x, self.seen[:, k]) for k in range(self.seen.shape[1])]
-            for i in range(x.shape[0]):
-                lgh = np.array([r[2][i] for r in rows])
-                bound = np.array([-(r[1][i] + g2 * r[0][i]) for r in rows])
-                u[i] = self.qp[i].solve(u_pid[i], lgh, bound)
+            rows = [self.cbf(x, self.seen[:, j]) for j in range(self.seen.shape[1])]  # (h, L_f h, L_g h) per obstacle
+            lgh = np.stack([r[2] for r in rows], axis=1)  # (n, K, 4)
+            bound = np.stack([-(r[1] + g2 * r[0]) for r in rows], axis=1)  # (n, K)
+            u = self.qp.solve(u_pid, lgh, bound)
         self.online_time_s += time.perf_counter() - t0
         return u

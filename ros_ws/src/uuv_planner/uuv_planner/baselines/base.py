@@ -6,11 +6,13 @@ all plants ``(n, 12)`` at control step ``k`` to inputs ``(n, 4)`` [N]. The
 Monte Carlo (``evaluation.campaign``) runs every method through this.
 
 A controller that reacts to what it sees of the obstacle also has
-``observe_obstacles(estimate)``: before each command, the campaign hands it
+``observe_obstacles(estimate, fraction)``: before each command, the campaign hands it
 each plant's current estimate ``(n, K, 3)``, the simulator's perception model
 (:func:`uuv_sim.simulation.perceived_obstacles`: the prior's error shrinks as
-the UUV approaches), as in the authors' experiment. RA-SAA(+FB) plans once at
-the start, on the prior, as in the paper.
+the UUV approaches), as in the authors' experiment, and ``fraction (n,)``, the
+share of the prior's error and uncertainty left (1: nothing seen yet).
+RA-SAA(+FB) plans once at the start, on the prior, as in the paper; its
+online variant replans on the estimate.
 """
 from __future__ import annotations
 

@@ -147,7 +147,7 @@ class Mppi:
         self.offline_time_s = 0.0
         self.online_time_s = 0.0
 
-    def observe_obstacles(self, estimate: np.ndarray) -> None:
+    def observe_obstacles(self, estimate: np.ndarray, fraction: np.ndarray | None = None) -> None:
         """Each plant's obstacle estimate ``(n, K, 3)``: its rollouts are costed against it."""
         per_rollout = np.repeat(np.asarray(estimate, float).reshape(self.n, -1, 3), self.config.samples, axis=0)
         self._obstacle_rows = [tuple(per_rollout[:, k, j] for j in range(3)) for k in range(per_rollout.shape[1])]

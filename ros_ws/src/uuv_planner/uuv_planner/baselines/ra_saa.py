@@ -1,8 +1,9 @@
-"""RA-SAA(+FB) as a controller: plan once offline (t = 0), then track.
+"""RA-SAA(+FB) as a controller: plan once offline (t = 0), then track; or replan online.
 
 As in the paper's experiment: one SAA solve from the start over the whole
 horizon with the expected obstacle, then the plan is applied open loop
 (RA-SAA, K = 0) or tracked by the saturated PD law (RA-SAA+FB).
+:class:`RaSaaOnline` is the paper's online phase: replanning at 1 Hz per plant.
 """
 from __future__ import annotations
 
@@ -14,7 +15,9 @@ from uuv_feedback.law import FeedbackGains, FeedbackLaw, IntegratingLaw
 from uuv_feedback.tracker import StationKeeper
 from uuv_sim.model import ModelParams
 from uuv_sim.scenario import Scenario
+from uuv_sim.uncertainty import ObstacleUncertainty
 
+from ..certify import CertifyConfig
 from ..planner import Planner
 from ..saa import SaaConfig
 
@@ -63,3 +66,92 @@ class RaSaa:
             u = self.tracking.step(np.broadcast_to(u_ff, (x.shape[0], 4)), np.broadcast_to(x_nom, x.shape), x, t_s)
         self.online_time_s += time.perf_counter() - t0
         return u
+
+
+class RaSaaOnline(RaSaa):
+    """RA-SAA+FB online, the paper's second phase: every plant replans every ``period_s`` from its
+    measured state, on its own obstacle estimate as it sharpens, through the :class:`Planner` the
+    planner node runs, and tracks its newest plan with the feedback law.
+
+    The first plan (t = 0) is the offline one, shared by all plants (they start alike). A replan
+    that is not feasible leaves the plant on its last plan, as the node does. Plans apply at once:
+    the campaign leaves out the node's compute latency. With ``certify``, each replan is certified
+    (:meth:`Planner.certify`) and an uncertified one is used only while no certified plan of the
+    plant still covers the tick (the node's ``keep-certified`` policy); every certification's bound
+    and realized share are kept in :attr:`certifications`.
+
+    The plants' planners share one built problem (the cache) and each keeps its own warm start.
+    """
+
+    def __init__(self, gains: FeedbackGains = FeedbackGains(), eps: float = 0.2, config: SaaConfig | None = None,
+                 params: ModelParams = ModelParams(), name: str = "ra-saa-fb-online", period_s: float = 1.0,
+                 min_remaining_s: float = 1.0, certify: CertifyConfig | None = None):
+        super().__init__(gains, eps, config, params, name)
+        if not (period_s > 0.0 and min_remaining_s > 0.0):
+            raise ValueError(f"period_s and min_remaining_s must be > 0, got {period_s}, {min_remaining_s}")
+        self.period_s, self.min_remaining_s, self.certify = period_s, min_remaining_s, certify
+        self.certifications: list[dict] = []
+
+    def reset(self, scenario: Scenario, n: int, rng: np.random.Generator) -> None:
+        super().reset(scenario, n, rng)
+        t0 = time.perf_counter()
+        self.scenario, self.n = scenario, n
+        self.prior = ObstacleUncertainty()
+        streams = rng.spawn(2 * n)
+        self.planners = []
+        for i in range(n):
+            planner = Planner(scenario, self.config, self.eps, streams[i], self.params)
+            planner.last, planner._warm_point = self.result, None  # the shared offline plan seeds its warm start
+            self.planners.append(planner)
+        self._certify_rngs = streams[n:]
+        self.plans = [self.plan] * n
+        self._certified_until = np.full(n, -np.inf)
+        self._estimate = np.broadcast_to(scenario.obstacle_array, (n, *scenario.obstacle_array.shape))
+        self._fraction = np.ones(n)
+        self._next_tick = self.period_s
+        self.replans = self.replans_feasible = 0
+        self.certifications = []
+        self.offline_time_s += time.perf_counter() - t0
+
+    def observe_obstacles(self, estimate: np.ndarray, fraction: np.ndarray | None = None) -> None:
+        self._estimate = np.asarray(estimate, float).reshape(self.n, -1, 3)
+        if fraction is not None:
+            self._fraction = np.asarray(fraction, float).reshape(self.n)
+
+    def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float).reshape(-1, 12)
+        if (self.plan is not None and t_s + 1e-9 >= self._next_tick
+                and self.t_f_s - self._next_tick >= self.min_remaining_s - 1e-9):
+            t0 = time.perf_counter()
+            self._replan(x, self._next_tick)
+            self._next_tick = round(self._next_tick + self.period_s, 9)
+            self.online_time_s += time.perf_counter() - t0
+        if self.plan is None or t_s + 1e-9 >= self.t_f_s:
+            return super().command(k, t_s, x)
+        t0 = time.perf_counter()
+        samples = [plan.sample(t_s) for plan in self.plans]
+        u_ff = np.stack([s[0] for s in samples])
+        x_nom = np.stack([s[1] for s in samples])
+        u = self.tracking.step(u_ff, x_nom, x, t_s)
+        self.online_time_s += time.perf_counter() - t0
+        return u
+
+    def _replan(self, x: np.ndarray, tick: float) -> None:
+        integral = np.broadcast_to(self.tracking.integral_n, (self.n, 4))
+        for i, planner in enumerate(self.planners):
+            planner.update_obstacles(self._estimate[i], self.prior.scaled(float(self._fraction[i])))
+            result = planner.plan(x[i], tick, integral_n=integral[i])
+            self.replans += 1
+            if not result.feasible or result.plan is None:
+                continue
+            self.replans_feasible += 1
+            if self.certify is not None:
+                result = planner.certify(result, self._certify_rngs[i], self.certify)
+                c = result.certification
+                self.certifications.append({"plant": i, "t_s": tick, "status": c.status,
+                                            "bound": c.certified_collision_bound, "margin_m": c.margin_m})
+                if not c.certified and self._certified_until[i] > tick:
+                    continue  # keep-certified: the last certified plan still covers the tick
+                if c.certified:
+                    self._certified_until[i] = result.plan.t_end_s
+            self.plans[i] = result.plan

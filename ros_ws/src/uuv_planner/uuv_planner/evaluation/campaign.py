@@ -43,6 +43,7 @@ from uuv_sim.metrics import run_metrics, signed_clearance
 from uuv_sim.model import NUMPY_OPS, ModelParams, join, output
 from uuv_sim.scenario import Scenario, generate, load_scenarios
 from uuv_sim.simulation import SimConfig, estimate_fraction, perceived_obstacles
+from uuv_sim.threads import one_blas_thread
 from uuv_sim.uncertainty import NoiseConfig, check_eps, measure, sample_models
 
 from .. import methods as methods_registry
@@ -206,7 +207,7 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     def policy(k: int, x: np.ndarray) -> np.ndarray:  # state-major (12, n) -> (4, n)
         if observe is not None:  # the simulator's perception model, per plant, on the true state
             fraction = estimate_fraction(clearance(x), clearance0, min_fraction)
-            observe(perceived_obstacles(prior, true_obstacles, fraction))
+            observe(perceived_obstacles(prior, true_obstacles, fraction), fraction)
         measured = join(measure(list(x), list(sensing[k])))  # (n, 12), as the controllers take it
         u = np.array(controller.command(k, k * dt_s, measured), dtype=float)
         u[~np.all(np.isfinite(u), axis=1)] = trim  # a controller that fails for a plant leaves it at trim
@@ -230,6 +231,13 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     if result is not None:  # a method that solves: did its solve (after the preplan retry) end feasible?
         out["plan_status"] = result.status
         out["plan_retry"] = result.retry
+    certified = getattr(controller, "certifications", None)
+    if certified:  # an online certified method: what its replans' certifications said
+        bounds = [c["bound"] for c in certified]
+        out["certification"] = {"replans": len(certified),
+                                "certified": sum(c["status"] == "certified" for c in certified),
+                                "bound_mean": float(np.mean(bounds)), "bound_max": float(np.max(bounds)),
+                                "margin_mean_m": float(np.mean([c["margin_m"] for c in certified]))}
     if keep_paths:
         out["paths"] = states[:, :, :].tolist()
     return out
@@ -280,8 +288,10 @@ def _write_atomic(path: Path, payload: dict) -> None:
 
 
 def _worker_init() -> None:
-    """A local worker ends with the campaign, and leaves Ctrl-C to it (which ends the workers itself)."""
+    """A local worker ends with the campaign, leaves Ctrl-C to it (which ends the workers itself), and
+    runs one BLAS thread: two workers already fill the two cores (:mod:`uuv_sim.threads`)."""
     die_with_parent()
+    one_blas_thread()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 

@@ -61,6 +61,18 @@ def mission_figure(path: str, run, title: str) -> None:
     ax4.set_ylabel("solve [s]")
     ax4.set_xlabel("simulated time [s]")
     ax4.grid(alpha=0.3)
+    certified = [(tt, float(v["certified_collision_bound"]), v["certification"]) for tt, _m, v in run.planner
+                 if "certified_collision_bound" in v and "certification" in v]
+    if certified:  # the certified P(collision) bound of each replan, beside its solve time
+        ax5 = ax4.twinx()
+        tt, bound, status = zip(*certified)
+        ax5.plot(tt, bound, "k.", ms=5, label="certified P(collision) bound")
+        for t_k, b_k, s_k in certified:
+            if s_k != "certified":
+                ax5.plot(t_k, b_k, "x", color="tab:red", ms=7)
+        ax5.set_ylim(0.0, max(0.03, 1.2 * max(bound)))
+        ax5.set_ylabel("bound [1]")
+        ax5.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
     save(fig, path)
     plt.close(fig)

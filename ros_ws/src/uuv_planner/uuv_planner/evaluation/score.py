@@ -49,6 +49,9 @@ def score_run(run) -> dict:
     metrics = run_metrics(run.truth_t, run.truth, last.scenario.target_y, obstacles, last.scenario.t_f_s)
     solve = [float(v["solve_time_s"]) for _t, _m, v in run.planner if "solve_time_s" in v]
     feasible = sum(1 for _t, _m, v in run.planner if v.get("status") == "feasible")
+    certified = [(v["certification"], float(v["certified_collision_bound"])) for _t, _m, v in run.planner
+                 if "certification" in v and "certified_collision_bound" in v]
+    bounds = [b for _c, b in certified]
     last_sim = run.sim[-1][2] if run.sim else {}
     modes: dict[str, int] = {}
     for mode in run.command_modes:
@@ -61,6 +64,10 @@ def score_run(run) -> dict:
         "replans": len(solve), "replans_feasible": feasible,
         "solve_time_median_s": statistics.median(solve) if solve else float("nan"),
         "solve_time_max_s": max(solve) if solve else float("nan"),
+        "replans_certified": sum(1 for c, _b in certified if c == "certified"),
+        "replans_uncertified": sum(1 for c, _b in certified if c != "certified"),
+        "certified_bound_median": statistics.median(bounds) if bounds else float("nan"),
+        "certified_bound_max": max(bounds) if bounds else float("nan"),
         "plans": len(run.plans), "command_modes": modes, "messages": dict(run.counts),
         "legs": len(legs), "ignored_missions": len(run.missions) - len(legs),
         "rejected_messages": dict(run.rejected), "read_from": run.source,
