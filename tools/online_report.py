@@ -1,0 +1,104 @@
+#!/usr/bin/env python3
+"""Issue 14's online-phase figures from a campaign folder: offline against online against certified
+over eps, and each location's realized collision rate against the bounds its replans certified.
+
+    python tools/online_report.py out/eval-online --out docs/online
+
+Reads the cells of ``ra-saa-fb``, ``ra-saa-fb-online`` and ``ra-saa-fb-certified`` (any of them
+may be missing) and writes ``online.png`` and ``online.json``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+METHODS = ("ra-saa-fb", "ra-saa-fb-online", "ra-saa-fb-certified")
+LABELS = {"ra-saa-fb": "offline (plan once)", "ra-saa-fb-online": "online (1 Hz)",
+          "ra-saa-fb-certified": "online, certified"}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("campaign", type=Path, help="an evaluate.py --out folder")
+    ap.add_argument("--out", type=Path, required=True, help="folder for online.png and online.json")
+    args = ap.parse_args(argv)
+    cells = defaultdict(dict)  # (method, eps) -> location -> cell
+    for path in sorted(args.campaign.glob("cells/*/*/eps*/loc*.json")):
+        cell = json.loads(path.read_text())
+        if cell.get("method") in METHODS:
+            cells[(cell["method"], float(cell["eps"]))][int(cell["location"])] = cell
+    if not cells:
+        print(f"no cells of {', '.join(METHODS)} under {args.campaign}", file=sys.stderr)
+        return 1
+    eps_grid = sorted({e for _m, e in cells})
+    table = []
+    for eps in eps_grid:
+        for m in METHODS:
+            by_loc = cells.get((m, eps), {})
+            if not by_loc:
+                continue
+            coll = np.array([np.mean(c["collision"]) for c in by_loc.values()])
+            row = {"method": m, "eps": eps, "locations": len(by_loc), "plants": sum(c["models"] for c in by_loc.values()),
+                   "collision_rate": float(coll.mean()),
+                   "final_error_m": float(np.mean([np.mean(c["final_error_m"]) for c in by_loc.values()])),
+                   "energy_ns": float(np.mean([np.mean(c["energy_ns"]) for c in by_loc.values()])),
+                   "cell_time_s": float(np.mean([c["cell_time_s"] for c in by_loc.values()]))}
+            cert = [c["certification"] for c in by_loc.values() if "certification" in c]
+            if cert:
+                row.update({"replans_certified_share": sum(c["certified"] for c in cert) / sum(c["replans"] for c in cert),
+                            "bound_mean": float(np.mean([c["bound_mean"] for c in cert])),
+                            "bound_max": float(np.max([c["bound_max"] for c in cert])),
+                            "margin_mean_m": float(np.mean([c["margin_mean_m"] for c in cert])),
+                            "per_location": {str(k): {"realized": float(np.mean(c["collision"])),
+                                                      "bound_mean": c["certification"]["bound_mean"],
+                                                      "bound_max": c["certification"]["bound_max"]}
+                                             for k, c in sorted(by_loc.items()) if "certification" in c}})
+            table.append(row)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "online.json").write_text(json.dumps(table, indent=2))
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), dpi=110)
+    width = 0.8 / len(METHODS)
+    for j, m in enumerate(METHODS):
+        rates = [next((r["collision_rate"] for r in table if r["method"] == m and r["eps"] == e), np.nan)
+                 for e in eps_grid]
+        ax1.bar(np.arange(len(eps_grid)) + (j - 1) * width, rates, width, label=LABELS[m])
+    ax1.set_xticks(np.arange(len(eps_grid)), [f"{e:g}" for e in eps_grid])
+    ax1.set_xlabel("ε")
+    ax1.set_ylabel("collision rate (mean over locations)")
+    ax1.set_title("RA-SAA+FB: offline, online, online certified")
+    ax1.legend(fontsize=8)
+    for r in table:
+        if "per_location" in r:
+            loc = r["per_location"].values()
+            ax2.plot([v["bound_mean"] for v in loc], [v["realized"] for v in loc], "o", ms=5, label=f"ε {r['eps']:g}")
+    top = max([0.03] + [v for r in table if "per_location" in r for v in
+                        [max(x["realized"] for x in r["per_location"].values())]])
+    ax2.plot([0, top], [0, top], "k:", lw=0.8, label="realized = bound")
+    ax2.set_xlabel("mean certified bound of the location's replans")
+    ax2.set_ylabel("realized collision rate (20 plants)")
+    ax2.set_title("per location: realized against certified")
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(args.out / "online.png")
+    for r in table:
+        extra = (f", certified share {r['replans_certified_share']:.2f}, bound mean {r['bound_mean']:.4f} "
+                 f"(max {r['bound_max']:.4f}), margin {r['margin_mean_m']:.3f} m") if "bound_mean" in r else ""
+        print(f"{r['method']:<22} eps {r['eps']:<4g} {r['locations']} locations: collision {r['collision_rate']:.4f}, "
+              f"final error {r['final_error_m']:.3f} m, energy {r['energy_ns']:.0f} N s, "
+              f"cell {r['cell_time_s']:.1f} s{extra}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
