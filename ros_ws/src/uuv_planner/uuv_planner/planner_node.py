@@ -265,12 +265,7 @@ class PlannerNode(Node):
             message = "uncertified plan published (flagged)" if flagged else "plan published"
         else:
             message = f"{'late' if late else result.status}: keeping the last feasible plan in force"
-        certified = {} if certification is None else {
-            "certification": certification.status,
-            "certified_collision_bound": certification.certified_collision_bound,
-            "validation_collision_rate": certification.validation_collision_rate,
-            "margin_m": certification.margin_m, "certification_rounds": certification.rounds,
-            "certification_time_s": certification.time_s, "solve_only_time_s": solve_wall}
+        certified = {} if certification is None else {**certification.summary(), "solve_only_time_s": solve_wall}
         self._answer(tick, level, message, tick if publish else None, {
             "status": result.status, "reason": result.reason,
             "method": self.mission.method, "solve_time_s": wall, "iterations": result.iterations,

@@ -101,7 +101,7 @@ class RaSaaOnline(RaSaa):
         self.planners = []
         for i in range(n):
             planner = Planner(scenario, self.config, self.eps, streams[i], self.params)
-            planner.last, planner._warm_point = self.result, None  # the shared offline plan seeds its warm start
+            planner.last = self.result  # the shared offline plan seeds the first replan's guess
             self.planners.append(planner)
         self._certify_rngs = streams[n:]
         self.plans = [self.plan] * n
