@@ -215,8 +215,12 @@ def test_online_ra_saa_fb_replans_each_plant_from_its_own_state_through_the_plan
     first, second = online.plans  # what each plant flies at the end
     assert first.t0_s == second.t0_s == 9.0 and not np.allclose(first.nominal[0], second.nominal[0])
     assert max(cell["final_error_m"]) < 0.5 and not any(cell["collision"])
-    # certified: every feasible replan was certified, its bound is in the cell, and it is the same planner
-    assert certified["certification"]["replans"] == cert.replans_feasible >= 2 * ticks - 2
+    # certified: the shared first plan (as the node certifies its first) and every feasible replan were
+    # certified, one record per plant that flies the plan; their bounds are in the cell
+    shared = [c for c in cert.certifications if c["t_s"] == 0.0]
+    assert [c["plant"] for c in shared] == [0, 1] and cert.result.certification is not None
+    assert certified["certification"]["replans"] == cert.replans_feasible + 2
+    assert cert.replans_feasible >= 2 * ticks - 2
     assert all((c["status"] == "certified") == (c["bound"] <= 0.02) for c in cert.certifications)
     assert certified["certification"]["bound_max"] == max(c["bound"] for c in cert.certifications)
     assert max(certified["final_error_m"]) < 0.5 and not any(certified["collision"])

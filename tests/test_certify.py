@@ -146,3 +146,36 @@ def test_a_margin_carried_from_the_last_replan_comes_down_when_less_also_certifi
     c = kept.certification
     assert c.status == "certified" and c.margin_m < 0.6 and c.rounds >= 2
     assert kept.objective < result.objective  # less margin, less energy
+
+
+def test_a_margin_that_leaves_no_plan_is_a_ceiling_and_the_search_looks_below_it():
+    """The authors' location 9 (file entry 8) at eps 0.5: the start lies 0.87 m from the obstacle. While
+    no plan certifies, the margin doubles until one leaves no feasible plan; the search then bisects
+    between the last feasible margin and that ceiling instead of stopping there."""
+    from uuv_planner import methods
+    from uuv_planner.certify import CertifyConfig
+    from uuv_planner.planner import Planner
+    from uuv_planner.saa import SaaConfig
+    from uuv_sim.scenario import Scenario
+
+    scenario = Scenario((-2.0371734766628222, 2.1450755291088677, -0.2632131651732976),
+                        (-2.5223858487908526, 5.424443930345709, -2.5223858487908526), 12.0,
+                        ((0.07095307542210483, 3.9372258193245475, 1.8928282058897108),))
+    planner = Planner(scenario, SaaConfig(gains=methods.get("ra-saa-fb").gains), 0.5, np.random.default_rng(5))
+    result = planner.plan(scenario.initial_state(), 0.0, warm=False)
+    assert result.feasible, result.reason
+    tried = []
+    solve = planner.problem.solve
+
+    def spy(*args, **kw):
+        out = solve(*args, **kw)
+        tried.append((kw["obstacle_margin_m"], out.feasible))
+        return out
+
+    planner.problem.solve = spy
+    kept = planner.certify(result, np.random.default_rng(9), CertifyConfig(budget_s=600.0))
+    ceiling = next(i for i, (_m, feasible) in enumerate(tried) if not feasible)
+    assert ceiling >= 1 and all(feasible for _m, feasible in tried[:ceiling])  # climbed while none certified
+    after = [m for m, _f in tried[ceiling + 1:]]
+    assert after and all(tried[ceiling - 1][0] < m < tried[ceiling][0] for m in after[:1])  # looked below it
+    assert kept.certification.margin_m < tried[ceiling][0]

@@ -118,9 +118,49 @@ def test_warm_start_needs_fewer_iterations_than_cold():
 def test_replanning_reuses_the_built_problem():
     planner, _ = _plan()
     problem = planner.problem
-    planner.plan(planner.last.plan.nominal[40], 2.0)
+    planner.plan(planner.last.plan.nominal[10], 0.5)  # 190 steps left: still the 200-step problem
     assert planner.problem is problem
     assert get_problem(planner.config, 200) is problem  # same structure, same object
+
+
+def test_a_shorter_horizon_solves_the_same_problem_on_a_smaller_build():
+    """An iteration costs in proportion to the horizon built: a replan takes the smallest bucket that
+    holds its remaining steps. The steps beyond are frozen (dt = 0) in a larger build, so both builds
+    solve the same problem: the same iterates, the same plan."""
+    planner, first = _plan()
+    x = first.plan.nominal[100]
+    samples = draw_samples(np.random.default_rng(5), 10, 0.2, planner.scenario.obstacle_array, 100, 0.05)
+    full = get_problem(planner.config, 200).solve(x, planner.scenario.target_y, 100, samples,
+                                                  planner.scenario.obstacle_array, t0_s=5.0)
+    small = get_problem(planner.config, 100)
+    assert small.steps_cap == 120
+    short = small.solve(x, planner.scenario.target_y, 100, samples, planner.scenario.obstacle_array, t0_s=5.0)
+    assert short.iterations == full.iterations and short.objective == pytest.approx(full.objective, rel=1e-9)
+    assert np.allclose(short.plan.u, full.plan.u, rtol=0, atol=1e-6)
+    # the planner switches as its horizon shrinks, and its warm start carries across builds
+    replan = planner.plan(x, 5.0)
+    assert planner.problem is small and replan.warm_started and replan.feasible, replan.reason
+    assert planner.prepare_horizons() == 5  # 40, 80, ..., 200 steps: every bucket of this leg
+
+
+def test_a_warm_replan_is_bounded_and_a_failed_one_is_not_retried_cold():
+    """A replan must fit its period: the warm solver stops at its limit (iterations x steps: the same
+    time at every horizon, 300 over 40 steps, 60 over 200); a warm replan that
+    fails leaves the last plan in force instead of paying the preplan retry's cold solves."""
+    sc = generate(BLOCKED)
+    assert [SaaConfig().warm_max_iter(cap) for cap in (40, 120, 200)] == [300, 100, 60]
+    planner = Planner(sc, SaaConfig(warm_iteration_steps=200), 0.2, np.random.default_rng(1))  # 1 over 200
+    first = planner.plan(sc.initial_state(), 0.0, warm=False)
+    assert first.feasible and first.iterations > 1  # cold: the full limit
+    pushed = first.plan.nominal[20].copy()
+    pushed[0] += 0.2  # 0.2 rad off the plan, swinging: one iteration cannot recover
+    pushed[4] += 0.2
+    replan = planner.plan(pushed, 1.0)
+    assert replan.warm_started and replan.iterations == 1 and "Maximum_Iterations" in replan.solver_status
+    assert replan.status == "infeasible" and replan.retry == ""  # failed, and not retried
+    cold = planner.plan(pushed, 1.0, warm=False)
+    assert not cold.warm_started and cold.iterations > 1
+    assert cold.retry != "" or cold.feasible  # a cold failure is retried from the preplan
 
 
 def test_bad_samples_or_horizon_are_reported_not_raised():

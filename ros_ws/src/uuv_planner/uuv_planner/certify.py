@@ -60,6 +60,8 @@ class CertifyConfig:
         first_margin_m: the first margin added to every sampled obstacle's
             radius in the re-solve [m]; doubled until a plan certifies, then
             bisected toward the smallest margin that does (less margin, less energy).
+            A margin that leaves no feasible plan before then is a ceiling: the
+            search bisects between the last feasible margin and it.
         max_margin_m: the largest margin tried [m].
         budget_s: wall time for all rounds, solves and validations [s].
     """

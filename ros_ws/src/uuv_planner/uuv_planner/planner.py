@@ -151,6 +151,24 @@ class Planner:
         self._solved = None  # (x, t_s, steps, samples, integral_n) of the last plan, for re-solves
         self._warm_point = None  # this planner's own warm start: planners of one structure share its problem
 
+    def continue_from(self, other: "Planner") -> None:
+        """Replan next from ``other``'s last plan, its primal-dual point and its certification margin, as
+        if this planner had made it (a planner of the same problem): each plant's planner from the plan
+        all plants share."""
+        if other.config != self.config or other.params != self.params:
+            raise ValueError("continue from a planner of the same problem")
+        self.last, self._warm_point, self.obstacle_margin_m = other.last, other._warm_point, other.obstacle_margin_m
+
+    def prepare_horizons(self) -> int:
+        """Build now every shorter horizon's problem a replan of this leg will use, so that no replan
+        waits for a build; returns how many were fetched (cached ones cost a lookup: 0.1-0.2 s each
+        from the compiled cache, 5-8 s each to compile at N = 10)."""
+        bucket = self.config.horizon_bucket_steps
+        caps = range(bucket, self.config.steps_cap(self.scenario.steps(self.config.dt_s)) + 1, bucket)
+        for cap in caps:  # (a retry's preplan problem, for cold solves only, is built when one needs it)
+            get_problem(self.config, cap, self.params)
+        return len(caps)
+
     def retarget(self, scenario: Scenario) -> None:
         """Plan toward ``scenario``'s target and arrival time from the next call on.
 
@@ -179,9 +197,10 @@ class Planner:
         """Plan from state ``x`` at time ``t_s`` to ``t_f``, warm-started from the last plan;
         ``integral_n``: the feedback law's integral ``F_I`` [N] now (default zero)."""
         steps = self.remaining_steps(t_s)
-        if steps > self.problem.steps_cap:  # a later leg's horizon: the next bucket's problem (cached)
-            self.problem = get_problem(self.config, steps, self.params)
-            self._warm_point = None  # the old problem's point does not fit the new one
+        # the smallest built horizon that holds the remaining steps (cached): an iteration's cost is
+        # proportional to the horizon built, so a shrinking horizon gets cheaper. Every horizon's problem
+        # has the same variables and rows, so the warm start carries over.
+        self.problem = get_problem(self.config, max(steps, 1), self.params)
         warm = warm and not self._cold_next
         self._cold_next = False
         samples = draw_samples(self.rng, self.config.n_samples, self.eps, self.obstacles, max(steps, 1),
@@ -195,7 +214,10 @@ class Planner:
                                     initial_u=initial_u, warm=previous is not None, t0_s=t_s,
                                     integral0_n=integral_n, obstacle_margin_m=self.obstacle_margin_m,
                                     expected_environment=self.environment)
-        if result.status == STATUS_INFEASIBLE and result.plan is not None and self.retry_from_preplan:
+        # a cold solve that fails has no plan behind it: retry. A warm replan that fails leaves the last
+        # plan in force (the node and the campaign keep it), and the retry's cold solves take seconds
+        if (result.status == STATUS_INFEASIBLE and result.plan is not None and self.retry_from_preplan
+                and not result.warm_started):
             result = self._retry_from_preplan(np.asarray(x, float), t_s, steps, samples, result, integral_n)
         if result.plan is not None:
             self.last = result
@@ -214,8 +236,10 @@ class Planner:
         probability ``>= 1 - beta`` and the one reported is valid whichever
         round it comes from. The margin is doubled from ``first_margin_m``
         until a plan certifies, then bisected toward the smallest margin that
-        does, while rounds and ``budget_s`` last. Re-solves reuse the plan's
-        sampled models and warm-start; nothing is rebuilt.
+        does, while rounds and ``budget_s`` last; a margin that leaves no
+        feasible plan before any certified is a ceiling, and the margin is
+        bisected between the largest uncertified one and it. Re-solves reuse
+        the plan's sampled models and warm-start; nothing is rebuilt.
 
         Returns the plan kept, with its :class:`Certification`: the
         certified plan of least margin, or (``uncertified``) the plan of
@@ -253,10 +277,12 @@ class Planner:
         # margin can come down again as the vehicle leaves the obstacle behind.
         low = 0.0 if certified is not None else result.obstacle_margin_m
         high = result.obstacle_margin_m if certified is not None else None
+        ceiling = None  # the least margin that left no feasible plan, while none certified
+        resolution = 0.25 * config.first_margin_m
         margin = min(max(2.0 * low, low + config.first_margin_m), config.max_margin_m)
         while time_left():
             if certified is not None:  # bisect down toward the least margin that certifies
-                if high - low < 0.25 * config.first_margin_m:
+                if high - low < resolution:
                     break
                 margin = 0.5 * (low + high)
             round_start = time.perf_counter()
@@ -268,15 +294,20 @@ class Planner:
                     certified, high = tried[-1], margin
                 else:
                     low = margin
-            elif certified is None:  # more margin leaves no feasible plan: stop climbing
-                break
+            elif certified is None:  # more margin leaves no feasible plan: look below it
+                ceiling = margin
             else:
                 low = margin
             last_round_s = time.perf_counter() - round_start
-            if certified is None:  # climb: double, up to the largest margin, then stop
-                if margin >= config.max_margin_m:
+            if certified is None:  # climb: double up to the largest margin, or halve the gap below a ceiling
+                if ceiling is not None:
+                    if ceiling - low < resolution:
+                        break
+                    margin = 0.5 * (low + ceiling)
+                elif margin >= config.max_margin_m:
                     break
-                margin = min(2.0 * margin, config.max_margin_m)
+                else:
+                    margin = min(2.0 * margin, config.max_margin_m)
         bound, kept, validation = certified if certified is not None else min(tried, key=lambda t: t[0])
         certification = Certification(
             status=STATUS_CERTIFIED if certified is not None else STATUS_UNCERTIFIED,

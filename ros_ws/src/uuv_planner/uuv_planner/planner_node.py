@@ -22,7 +22,12 @@ for the 200 Hz loop here; see :mod:`uuv_msgs_py.executors`).
 Every tick is answered on ``/uuv/planner/status`` (tick, next tick, status,
 reason, solve time, iterations, CVaR, terminal error, the stamp of the plan
 published or -1). Only feasible plans are published; a failed, infeasible or
-late solve keeps the last feasible plan in force and says so.
+late solve keeps the last feasible plan in force and says so. A replan
+solves the smallest built horizon that holds its remaining steps; all of
+the first leg's are built before the node subscribes to the state (from
+the compiled cache 0.1-0.2 s each, 5-8 s each to compile the first time;
+the simulator waits ``peer_timeout_s`` for the subscription), so no tick
+waits for a build.
 
 With ``certify`` on, every feasible plan is certified before it is
 published (:meth:`uuv_planner.planner.Planner.certify`), and the status
@@ -172,6 +177,7 @@ class PlannerNode(Node):
             except ValueError as exc:
                 self.get_logger().error(f"cannot plan this mission: {exc}; waiting for another")
                 return
+            self.planner.prepare_horizons()  # before the state subscription: the simulator waits for it
             self.mission = mission
             # raw: the stamp is read from the bytes; only a tick's state is deserialized
             topics.subscription(self, JointState, topics.STATE, self._on_state, self._intake, raw=True)

@@ -121,6 +121,20 @@ class SaaConfig:
         n_obstacles: obstacles in the problem structure.
         horizon_bucket_steps: problems are built for step caps rounded up to this.
         max_iter, tol, acceptable_tol: IPOPT termination.
+        warm_iteration_steps: IPOPT's iteration limit for a warm-started solve
+            (a replan, a certification's re-solve), counted in iterations ×
+            steps of the horizon built, so that a warm solve fits about the same
+            time at every horizon: 12 000 is 60 iterations over 200 steps (0.7 s
+            at N = 10) and ``max_iter`` over 40. Warm replans take a median of
+            12–23 iterations; over 200 steps those that reach 60 mostly ended
+            infeasible after 300 (3–4 s). A replan stopped at its limit is
+            judged on its constraints like any other.
+        warm_tol, warm_acceptable_tol: IPOPT's tolerances for a warm solve
+            (accepted after 2 iterations at the second): a replan starts near
+            its optimum and is flown for one period. Against the cold solve's
+            1e-4 / 1e-3 (after 5): 13 % less online compute on 4 of the
+            authors' locations, the same collisions and final errors, energy
+            within 0.3 % (README, issue 14).
         lbfgs_history: pairs kept by IPOPT's limited-memory Hessian. 20 against
             IPOPT's 6: the cold N = 10 solves of bench.py's scenarios took
             0.53 s on average against 0.79 s over 15 draws (the longest 1.5 s
@@ -149,6 +163,9 @@ class SaaConfig:
     n_obstacles: int = 1
     horizon_bucket_steps: int = 40
     max_iter: int = 300
+    warm_iteration_steps: int = 12_000
+    warm_tol: float = 1e-3
+    warm_acceptable_tol: float = 1e-2
     tol: float = 1e-4
     acceptable_tol: float = 1e-3
     lbfgs_history: int = 20
@@ -174,10 +191,19 @@ class SaaConfig:
             raise ValueError("cvar_smoothing_m must be positive")
         if not 0 <= self.ipopt_print_level <= 12:
             raise ValueError("ipopt_print_level must be in 0..12")
+        if not all(math.isfinite(v) and v > 0.0 for v in (self.tol, self.acceptable_tol, self.warm_tol,
+                                                          self.warm_acceptable_tol)):
+            raise ValueError("IPOPT's tolerances must be positive")
         if int(self.lbfgs_history) != self.lbfgs_history or not 1 <= self.lbfgs_history <= 200:
             raise ValueError(f"lbfgs_history must be a whole number in 1..200, got {self.lbfgs_history}")
-        if self.n_obstacles < 0 or self.horizon_bucket_steps < 1 or self.max_iter < 1:
-            raise ValueError("n_obstacles >= 0, horizon_bucket_steps >= 1 and max_iter >= 1 required")
+        if (self.n_obstacles < 0 or self.horizon_bucket_steps < 1 or self.max_iter < 1
+                or self.warm_iteration_steps < 1):
+            raise ValueError("n_obstacles >= 0, horizon_bucket_steps >= 1, max_iter >= 1 and warm_iteration_steps "
+                             ">= 1 required")
+
+    def warm_max_iter(self, steps_cap: int) -> int:
+        """The warm solver's iteration limit for a build of ``steps_cap`` steps (1 .. ``max_iter``)."""
+        return int(min(self.max_iter, max(1, self.warm_iteration_steps // max(int(steps_cap), 1))))
 
     @property
     def closed_loop(self) -> bool:
@@ -622,7 +648,12 @@ class SaaProblem:
             "ipopt.warm_start_bound_push": 1e-6,
             "ipopt.warm_start_mult_bound_push": 1e-6,
             "ipopt.mu_init": 1e-4,
+            "ipopt.max_iter": config.warm_max_iter(t.steps_cap),
+            "ipopt.tol": config.warm_tol,
+            "ipopt.acceptable_tol": config.warm_acceptable_tol,
+            "ipopt.acceptable_iter": 2,
         })
+
         self._warm_solver = ca.nlpsol(f"{name}_warm", "ipopt", source, warm)
         self.build_time_s = time.perf_counter() - t0
         self._warm: WarmStart | None = None

@@ -69,7 +69,7 @@ class SimNodeConfig:
     estimate_period_s: float = field(default=0.5, metadata={"range": (0.05, 60.0)})
     min_state_subscribers: int = field(default=1, metadata={"range": (0, 100)})
     wait_for_recorder_bag: str = ""
-    peer_timeout_s: float = field(default=30.0, metadata={"range": (0.0, 600.0)})
+    peer_timeout_s: float = field(default=120.0, metadata={"range": (0.0, 600.0)})
 
 
 class SimNode(Node):

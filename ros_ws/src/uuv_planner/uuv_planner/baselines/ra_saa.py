@@ -54,6 +54,7 @@ class RaSaa:
         t0 = time.perf_counter()
         planner = Planner(scenario, self.config, self.eps, rng, self.params, environment=self.planning_environment)
         self.result = planner.plan(scenario.initial_state(self.params), 0.0, warm=False)
+        self.offline_planner = planner
         self.plan = self.result.plan
         self.hold = scenario.initial_state(self.params)  # the start, at rest
         self.t_f_s = scenario.t_f_s
@@ -88,12 +89,14 @@ class RaSaaOnline(RaSaa):
 
     The first plan (t = 0) is the offline one, shared by all plants (they start alike). A replan
     that is not feasible leaves the plant on its last plan, as the node does. Plans apply at once:
-    the campaign leaves out the node's compute latency. With ``certify``, each replan is certified
-    (:meth:`Planner.certify`) and an uncertified one is used only while no certified plan of the
-    plant still covers the tick (the node's ``keep-certified`` policy); every certification's bound
-    and realized share are kept in :attr:`certifications`.
+    the campaign leaves out the node's compute latency. With ``certify``, the first plan and each
+    replan are certified (:meth:`Planner.certify`), as the node certifies every plan, and an
+    uncertified replan is used only while no certified plan of the plant still covers the tick (the
+    node's ``keep-certified`` policy); every certification's bound is kept in :attr:`certifications`,
+    one record per plant that flies the plan.
 
-    The plants' planners share one built problem (the cache) and each keeps its own warm start.
+    The plants' planners share the built problems (the cache); each keeps its own warm start, the
+    first from the shared plan's.
     """
 
     def __init__(self, gains: FeedbackGains = FeedbackGains(), eps: float = 0.2, config: SaaConfig | None = None,
@@ -110,21 +113,26 @@ class RaSaaOnline(RaSaa):
         t0 = time.perf_counter()
         self.scenario, self.n = scenario, n
         self.prior = ObstacleUncertainty()
-        streams = rng.spawn(2 * n)
+        streams = rng.spawn(2 * n + 1)
+        self.certifications = []
+        self._certified_until = np.full(n, -np.inf)
+        if self.certify is not None and self.result.feasible:  # the shared first plan is flown too: certify it
+            self.result = self.offline_planner.certify(self.result, streams[2 * n], self.certify)
+            self.plan = self.result.plan
+            self._record(range(n), 0.0, self.result)
         self.planners = []
         for i in range(n):
             planner = Planner(scenario, self.config, self.eps, streams[i], self.params,
                               environment=self.planning_environment)
-            planner.last = self.result  # the shared offline plan seeds the first replan's guess
+            planner.continue_from(self.offline_planner)  # the first replan warm-starts from the offline plan
             self.planners.append(planner)
-        self._certify_rngs = streams[n:]
+        self._certify_rngs = streams[n:2 * n]
         self.plans = [self.plan] * n
-        self._certified_until = np.full(n, -np.inf)
+        self.offline_planner.prepare_horizons()  # the replans' shorter horizons, built before the clock runs
         self._estimate = np.broadcast_to(scenario.obstacle_array, (n, *scenario.obstacle_array.shape))
         self._fraction = np.ones(n)
         self._next_tick = self.period_s
         self.replans = self.replans_feasible = 0
-        self.certifications = []
         self.offline_time_s += time.perf_counter() - t0
 
     def observe_obstacles(self, estimate: np.ndarray, fraction: np.ndarray | None = None) -> None:
@@ -161,11 +169,16 @@ class RaSaaOnline(RaSaa):
             self.replans_feasible += 1
             if self.certify is not None:
                 result = planner.certify(result, self._certify_rngs[i], self.certify)
-                c = result.certification
-                self.certifications.append({"plant": i, "t_s": tick, "status": c.status,
-                                            "bound": c.certified_collision_bound, "margin_m": c.margin_m})
-                if not c.certified and self._certified_until[i] > tick:
+                self._record([i], tick, result)
+                if not result.certification.certified and self._certified_until[i] > tick:
                     continue  # keep-certified: the last certified plan still covers the tick
-                if c.certified:
-                    self._certified_until[i] = result.plan.t_end_s
             self.plans[i] = result.plan
+
+    def _record(self, plants, t_s: float, result) -> None:
+        """Keep a certification's bound for each plant that flies the plan, and how long it covers them."""
+        c = result.certification
+        for i in plants:
+            self.certifications.append({"plant": i, "t_s": t_s, "status": c.status,
+                                        "bound": c.certified_collision_bound, "margin_m": c.margin_m})
+            if c.certified:
+                self._certified_until[i] = result.plan.t_end_s
