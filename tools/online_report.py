@@ -85,8 +85,9 @@ def main(argv=None) -> int:
     top = max([0.03] + [v for r in table if "per_location" in r for v in
                         [max(x["realized"] for x in r["per_location"].values())]])
     ax2.plot([0, top], [0, top], "k:", lw=0.8, label="realized = bound")
-    ax2.set_xlabel("mean certified bound of the location's replans")
-    ax2.set_ylabel("realized collision rate (20 plants)")
+    ax2.set_xlabel("mean certified bound of the location's plans")
+    plants = sorted({r["plants"] // r["locations"] for r in table if "per_location" in r})
+    ax2.set_ylabel(f"realized collision rate ({'/'.join(map(str, plants))} plants per location)")
     ax2.set_title("per location: realized against certified")
     ax2.legend(fontsize=8)
     fig.tight_layout()
