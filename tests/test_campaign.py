@@ -102,3 +102,34 @@ def test_no_campaign_worker_outlives_evaluate(tmp_path, how):
     err = proc.stderr.read()
     if how == "Ctrl-C":
         assert proc.returncode == 130 and "the finished cells are kept" in err and "Traceback" not in err, err
+
+
+def test_the_online_report_puts_each_locations_realized_rate_beside_its_certified_bounds(tmp_path):
+    """tools/online_report.py on two locations' cells: the means over locations, the certified share
+    over all plans, and per location the realized rate next to the mean and largest bound."""
+    import importlib.util
+    import json
+
+    spec = importlib.util.spec_from_file_location("online_report", Path(__file__).resolve().parents[1]
+                                                  / "tools" / "online_report.py")
+    report = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(report)
+    run = tmp_path / "cells" / "run"
+    for method, loc, hits, cert in (("ra-saa-fb", 0, 2, None), ("ra-saa-fb", 1, 0, None),
+                                    ("ra-saa-fb-certified", 0, 1, (10, 9, 0.01, 0.05)),
+                                    ("ra-saa-fb-certified", 1, 0, (30, 30, 0.002, 0.002))):
+        cell = {"method": method, "eps": 0.2, "location": loc, "models": 10, "collision": [1.0] * hits + [0.0] * (10 - hits),
+                "final_error_m": [0.3] * 10, "energy_ns": [100.0 + loc] * 10, "cell_time_s": 2.0}
+        if cert:
+            cell["certification"] = {"replans": cert[0], "certified": cert[1], "bound_mean": cert[2],
+                                     "bound_max": cert[3], "margin_mean_m": 0.01}
+        path = run / method / "eps0.2" / f"loc{loc:04d}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(cell))
+    assert report.main([str(tmp_path), "--out", str(tmp_path / "out")]) == 0
+    rows = {r["method"]: r for r in json.loads((tmp_path / "out" / "online.json").read_text())}
+    assert rows["ra-saa-fb"]["collision_rate"] == pytest.approx(0.1) and rows["ra-saa-fb"]["plants"] == 20
+    certified = rows["ra-saa-fb-certified"]
+    assert certified["collision_rate"] == pytest.approx(0.05) and certified["replans_certified_share"] == 39 / 40
+    assert certified["per_location"]["0"] == {"realized": 0.1, "bound_mean": 0.01, "bound_max": 0.05}
+    assert certified["bound_max"] == 0.05 and (tmp_path / "out" / "online.png").stat().st_size > 10_000
