@@ -653,7 +653,6 @@ class SaaProblem:
             "ipopt.acceptable_tol": config.warm_acceptable_tol,
             "ipopt.acceptable_iter": 2,
         })
-
         self._warm_solver = ca.nlpsol(f"{name}_warm", "ipopt", source, warm)
         self.build_time_s = time.perf_counter() - t0
         self._warm: WarmStart | None = None
