@@ -317,6 +317,26 @@ def test_the_output_velocity_is_the_time_derivative_of_the_output():
     assert np.max(np.abs(left)) > 0.5  # a moving trajectory, not a trivially resting one
 
 
+def test_validation_flies_the_closed_loop_the_saa_solved_from_the_integral_it_was_given():
+    """A plan solved from a feedback integral ``F_I`` is validated from that integral: the fresh plants
+    fly the loop the SAA's samples flew. Validating from ``F_I = 0`` (what it did before issue 14's
+    fourth stop) is another closed loop, with other collisions and errors."""
+    from uuv_planner.planner import validate_plan
+
+    pid = FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2)
+    scenario = generate(BLOCKED)
+    planner = Planner(scenario, SaaConfig(n_samples=4, gains=pid, compile=False), 0.2, np.random.default_rng(3))
+    start = np.array([300.0, -600.0, 1500.0, 0.0])  # what a heavier plant taught the feedback so far [N]
+    result = planner.plan(scenario.initial_state(), integral_n=start)
+    assert result.plan is not None
+    args = (result.plan, scenario.target_y, planner.obstacles)
+    rest = (60, 0.2, planner.config, planner.params, planner.noise, planner.obstacle_uncertainty)
+    validated = planner.validate(result, np.random.default_rng(5), 60)
+    assert validated == validate_plan(*args, np.random.default_rng(5), *rest, integral0_n=start)
+    from_zero = validate_plan(*args, np.random.default_rng(5), *rest)
+    assert abs(validated.terminal_error_mean_m - from_zero.terminal_error_mean_m) > 1e-3
+
+
 def test_the_nlps_samples_carry_the_laws_integral_from_the_state_they_are_given():
     """With ``ki > 0`` each sample's state holds ``F_I``: the NLP's samples equal the numpy closed loop with
     the integral, started from the ``F_I`` given; without it, or from another start, they differ."""

@@ -92,13 +92,15 @@ def validate_plan(
     obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
     environment: Environment | None = None,
     environment_uncertainty: EnvironmentUncertainty = EnvironmentUncertainty(),
+    integral0_n=None,
 ) -> Validation:
     """Roll the plan in closed loop on ``n`` fresh samples: what the SAA promised, checked (in
-    currents and waves drawn around ``environment``, when given)."""
+    currents and waves drawn around ``environment``, when given). ``integral0_n``: the feedback
+    law's integral ``F_I`` [N] at the plan's start, as the SAA's samples had it (default zero)."""
     fresh = draw_samples(rng, n, eps, obstacles, plan.steps, plan.dt_s, noise, params, obstacle_uncertainty,
                          environment, environment_uncertainty)
     result = closed_loop(plan, FeedbackLaw(config.gains, params), fresh.models, plan.nominal[0], fresh.process,
-                         fresh.sensing)
+                         fresh.sensing, integral0_n)
     y = result.outputs
     sup_c = signed_clearance(y[:, 1:], fresh.models.obstacles[:, None]).max(axis=1)
     c, v = cvar(sup_c, config.alpha)
@@ -347,11 +349,15 @@ class Planner:
         return dataclasses.replace(first, retry=again.status)
 
     def validate(self, result: PlanResult, rng: np.random.Generator, n: int = 1000) -> Validation:
+        """Validate a plan of this planner's last start on ``n`` fresh samples, from that start's
+        state and feedback integral: the closed loop its SAA solved (certification validates
+        every candidate this way)."""
         if result.plan is None:
             raise ValueError(f"nothing to validate: {result.status} ({result.reason})")
+        integral_n = self._solved[4] if self._solved is not None else None
         return validate_plan(result.plan, self.scenario.target_y, self.obstacles, rng, n, self.eps, self.config,
                              self.params, self.noise, self.obstacle_uncertainty, self.environment,
-                             self.environment_uncertainty)
+                             self.environment_uncertainty, integral_n)
 
     def nominal_outputs(self, result: PlanResult) -> np.ndarray:
         return output_map(result.plan.nominal)
