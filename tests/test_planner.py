@@ -1,4 +1,5 @@
 """RA-SAA(+FB): CVaR against its definition, feasibility, out-of-sample risk, warm starts."""
+import dataclasses
 import json
 import math
 import subprocess
@@ -324,8 +325,8 @@ def test_validation_flies_the_closed_loop_the_saa_solved_from_the_integral_it_wa
     from uuv_planner.planner import validate_plan
 
     pid = FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2)
-    scenario = generate(BLOCKED)
-    planner = Planner(scenario, SaaConfig(n_samples=4, gains=pid, compile=False), 0.2, np.random.default_rng(3))
+    scenario = dataclasses.replace(generate(BLOCKED), t_f_s=3.0)  # a short horizon: a quick uncompiled solve
+    planner = Planner(scenario, SaaConfig(n_samples=2, gains=pid, compile=False), 0.2, np.random.default_rng(3))
     start = np.array([300.0, -600.0, 1500.0, 0.0])  # what a heavier plant taught the feedback so far [N]
     result = planner.plan(scenario.initial_state(), integral_n=start)
     assert result.plan is not None
