@@ -8,6 +8,11 @@ by an obstacle margin, ``--budget`` seconds), and then the kept plan is flown
 in closed loop on ``--fresh`` further plants drawn independently of the
 planner and of the certification (their own seed). The bound holds on a
 scenario when the realized collision rate is at most the certified bound.
+The plan is flown twice: on the validation's own rollouts (the taut model at
+the plan's step), and on the simulator's plant as the campaign flies it (the
+hybrid tether at 0.01 s, states sensed with noise): ``plant_collision_rate``,
+``bound_holds_on_plant``. Only the second is independent of the model the
+certificate was computed on.
 
 With ``--scenarios FILE`` the scenarios are that file's entries ``--first`` ..
 (default 0: e.g. the authors' first 20 locations, issue 14's large-sample check).
@@ -27,10 +32,31 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from uuv_planner.baselines.ra_saa import RaSaa
 from uuv_planner.certify import CertifyConfig
+from uuv_planner.evaluation.campaign import fly
 from uuv_planner.planner import Planner
-from uuv_planner.saa import SaaConfig
-from uuv_sim.scenario import generate, load_scenarios
+from uuv_planner.saa import PlanResult, SaaConfig
+from uuv_sim.metrics import signed_clearance, world_outputs
+from uuv_sim.scenario import Scenario, generate, load_scenarios
+from uuv_sim.uncertainty import NoiseConfig, sample_models
+
+
+def plant_collision_rate(result: PlanResult, scenario: Scenario, config: SaaConfig, eps: float, n: int,
+                         seed: list) -> float:
+    """The share of ``n`` of the simulator's plants that collide flying ``result``'s plan under its feedback.
+
+    The plants are the campaign's (:func:`uuv_planner.evaluation.campaign.fly`): the hybrid tether
+    model (slack and re-tension) at 0.01 s with sensed states, not the taut rollouts at the plan's
+    ``dt_s`` that the SAA and the validation fly. Parameters, obstacles and noise come from
+    generators seeded ``seed + [0..2]``, apart from the planner's and the certification's."""
+    plants = sample_models(np.random.default_rng(seed + [0]), n, eps, scenario.obstacle_array)
+    tracker = RaSaa(config.gains, eps, config)
+    tracker.track(result, scenario)
+    states = fly(tracker, scenario, plants, NoiseConfig(), np.random.default_rng(seed + [1]),
+                 np.random.default_rng(seed + [2]), result.plan.steps, result.plan.dt_s)
+    sup_c = signed_clearance(world_outputs(states[:, 1:]), plants.obstacles[:, None]).max(axis=1)
+    return float(np.mean(sup_c > 0.0))
 
 
 def main(argv=None) -> int:
@@ -74,8 +100,10 @@ def main(argv=None) -> int:
             realized = planner.validate(kept, np.random.default_rng([seed, 3]), args.fresh)
             c = kept.certification
             row.update(c.summary())
+            on_plant = plant_collision_rate(kept, scenario, config, args.eps, args.fresh, [seed, 4])
             row.update({"realized_collision_rate": realized.collision_rate, "fresh_plants": realized.n,
                         "holds": realized.collision_rate <= c.certified_collision_bound,
+                        "plant_collision_rate": on_plant, "holds_on_plant": on_plant <= c.certified_collision_bound,
                         "uncertified_plan_rate": planner.validate(result, np.random.default_rng([seed, 3]),
                                                                   args.fresh).collision_rate,
                         "objective_increase": kept.objective / result.objective - 1.0})
@@ -84,6 +112,7 @@ def main(argv=None) -> int:
     summary = {
         "scenarios": len(rows), "planned": len(judged),
         "bound_holds": sum(r["holds"] for r in judged),
+        "bound_holds_on_plant": sum(r["holds_on_plant"] for r in judged),
         "certified": sum(r["certification"] == "certified" for r in judged),
         "certify_time_median_s": float(np.median([r["certification_time_s"] for r in judged])) if judged else None,
         "settings": vars(args) | {"out": str(args.out)}, "rows": rows,
@@ -100,13 +129,16 @@ def main(argv=None) -> int:
         ax.bar(x - 0.2, [r["uncertified_plan_rate"] for r in judged], 0.4, color="0.7", label="SAA plan, realized")
         ax.bar(x + 0.2, [r["realized_collision_rate"] for r in judged], 0.4, color="tab:blue",
                label="certified plan, realized")
+        ax.plot(x + 0.2, [r["plant_collision_rate"] for r in judged], "o", color="tab:orange", ms=4,
+                label="certified plan, realized on the simulator's plant")
         ax.plot(x + 0.2, [r["certified_collision_bound"] for r in judged], "k_", ms=14, mew=2,
                 label="certified bound (95 %)")
         ax.axhline(args.risk_target, color="tab:red", ls=":", label="risk target")
         ax.set_xticks(x, [str(r["seed"]) for r in judged], rotation=90, fontsize=7)
         ax.set_xlabel("scenario (file entry)" if listed is not None else "scenario (generator seed)")
         ax.set_ylabel(f"P(collision) over {args.fresh} fresh plants")
-        ax.set_title(f"eps {args.eps}, N {args.samples}: bound holds on {summary['bound_holds']} of {len(judged)}")
+        ax.set_title(f"eps {args.eps}, N {args.samples}: bound holds on {summary['bound_holds']} of {len(judged)} "
+                     f"({summary['bound_holds_on_plant']} on the plant)", fontsize=9)
         ax.legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(args.out / "certify_check.png")

@@ -179,3 +179,28 @@ def test_a_margin_that_leaves_no_plan_is_a_ceiling_and_the_search_looks_below_it
     after = [m for m, _f in tried[ceiling + 1:]]
     assert after and all(tried[ceiling - 1][0] < m < tried[ceiling][0] for m in after[:1])  # looked below it
     assert kept.certification.margin_m < tried[ceiling][0]
+
+
+def test_a_plan_handed_to_the_tracker_flies_on_the_campaigns_plants_as_the_method_flies_its_own():
+    # certify_check.py's independent check flies a kept plan this way: it must be the campaign's flight
+    from uuv_planner import methods
+    from uuv_planner.baselines.ra_saa import RaSaa
+    from uuv_planner.evaluation.campaign import _streams, cell_plants, fly, run_cell, scenario_at
+    from uuv_sim.metrics import clearance_m
+    from uuv_sim.uncertainty import NoiseConfig
+
+    scenario, eps, n = scenario_at(3), 0.2, 3
+    cell = run_cell("ra-saa-fb", eps, 3, models=n)
+    plant_rng, _, _, ctrl_rng = _streams(0, 3, eps)
+    plants = cell_plants(plant_rng, n, eps, scenario)
+    method = methods.make_controller("ra-saa-fb", eps)
+    method.reset(scenario, n, ctrl_rng)
+    tracker = RaSaa(methods.get("ra-saa-fb").gains, eps)
+    tracker.track(method.result, scenario)
+    steps = scenario.steps(0.05)
+    flown = [fly(c, scenario, plants, NoiseConfig(), _streams(0, 3, eps)[1], _streams(0, 3, eps)[2], steps)
+             for c in (method, tracker)]
+    np.testing.assert_array_equal(flown[0], flown[1])
+    np.testing.assert_allclose([clearance_m(flown[1][j], plants.obstacles[j]).min() for j in range(n)],
+                               cell["min_clearance_m"], rtol=1e-12)
+    assert np.ptp(flown[1][:, :, 0]) > 0.1  # it went somewhere: the comparison is not of two rests

@@ -20,7 +20,7 @@ from uuv_sim.uncertainty import ObstacleUncertainty
 
 from ..certify import CertifyConfig
 from ..planner import Planner
-from ..saa import SaaConfig
+from ..saa import PlanResult, SaaConfig
 
 
 class RaSaa:
@@ -53,17 +53,22 @@ class RaSaa:
     def reset(self, scenario: Scenario, n: int, rng: np.random.Generator) -> None:
         t0 = time.perf_counter()
         planner = Planner(scenario, self.config, self.eps, rng, self.params, environment=self.planning_environment)
-        self.result = planner.plan(scenario.initial_state(self.params), 0.0, warm=False)
         self.offline_planner = planner
-        self.plan = self.result.plan
+        self.track(planner.plan(scenario.initial_state(self.params), 0.0, warm=False), scenario)
+        self.offline_time_s = time.perf_counter() - t0
+        self.online_time_s = 0.0
+
+    def track(self, result: PlanResult, scenario: Scenario) -> None:
+        """Fly ``result``'s plan from the scenario's start, as :meth:`reset` flies its own (a mission's first
+        plan: the feedback integral at zero; the dwell at the target after ``t_f``)."""
+        self.result = result
+        self.plan = result.plan
         self.hold = scenario.initial_state(self.params)  # the start, at rest
         self.t_f_s = scenario.t_f_s
         self.target_y = scenario.target_y
         self.keeper = StationKeeper(self.config.gains, self.params)  # after t_f, as the feedback node does
         self.tracking = IntegratingLaw(self.law)  # each plant's F_I, as the feedback node keeps it
         self._holding = False
-        self.offline_time_s = time.perf_counter() - t0
-        self.online_time_s = 0.0
 
     def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
         t0 = time.perf_counter()

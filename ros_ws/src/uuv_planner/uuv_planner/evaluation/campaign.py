@@ -214,36 +214,13 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     environment = environment_of(current_m_s, waves_m)
     plant_rng, process_rng, sensing_rng, ctrl_rng = _streams(seed, location, eps)
     plants = cell_plants(plant_rng, models, eps, scenario, params, environment)
-    noise = NoiseConfig()
-    x0 = scenario.initial_state(params)
-    plant = HybridPlant(plants, x0, noise, process_rng, physics_dt_s)
     controller = methods_registry.make_controller(method, eps)
     if environment is not None and hasattr(controller, "set_environment"):
         controller.set_environment(environment)
     controller.reset(scenario, models, ctrl_rng)
     steps = scenario.steps(dt_s) + int(round(dwell_s / dt_s))
-    sensing = noise.sensing_noise(sensing_rng, steps, models, dt_s)  # (steps, 8, n)
-    trim = params.gravity_trim()
-
-    observe = getattr(controller, "observe_obstacles", None)
-    prior, true_obstacles = scenario.obstacle_array, plants.obstacles  # (K, 3), (n, K, 3)
-    min_fraction = SimConfig().min_uncertainty_fraction
-
-    def clearance(x):  # each plant's distance to its true obstacle [m], (n,); x state-major (12, n)
-        return -signed_clearance(np.stack(output(list(x), NUMPY_OPS), axis=-1), true_obstacles)
-
-    clearance0 = clearance(x0[:, None].repeat(models, axis=1))
-
-    def policy(k: int, x: np.ndarray) -> np.ndarray:  # state-major (12, n) -> (4, n)
-        if observe is not None:  # the simulator's perception model, per plant, on the true state
-            fraction = estimate_fraction(clearance(x), clearance0, min_fraction)
-            observe(perceived_obstacles(prior, true_obstacles, fraction), fraction)
-        measured = join(measure(list(x), list(sensing[k])))  # (n, 12), as the controllers take it
-        u = np.array(controller.command(k, k * dt_s, measured), dtype=float)
-        u[~np.all(np.isfinite(u), axis=1)] = trim  # a controller that fails for a plant leaves it at trim
-        return u.T
-
-    states, _ = run_plant(plant, policy, steps, dt_s)  # (n, steps + 1, 12)
+    states = fly(controller, scenario, plants, NoiseConfig(), process_rng, sensing_rng, steps, dt_s, physics_dt_s,
+                 params)
     times = dt_s * np.arange(steps + 1)
     heave = None if plants.environment is None else heave_map(plants.environment, times)  # (T, n): the true position
     rows = [run_metrics(times, states[j], scenario.target_y, plants.obstacles[j], scenario.t_f_s,
@@ -274,6 +251,39 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     if keep_paths:
         out["paths"] = states[:, :, :].tolist()
     return out
+
+
+def fly(controller, scenario: Scenario, plants, noise: NoiseConfig, process_rng: np.random.Generator,
+        sensing_rng: np.random.Generator, steps: int, dt_s: float = 0.05, physics_dt_s: float = 0.01,
+        params: ModelParams = ModelParams()) -> np.ndarray:
+    """Fly a reset ``controller`` on the true ``plants`` (a :class:`ModelBatch`) from the scenario's start for
+    ``steps`` steps of ``dt_s``: the hybrid plant at ``physics_dt_s`` with process noise from ``process_rng``,
+    the controller seeing each state through sensing noise from ``sensing_rng`` and, if it perceives
+    obstacles, the simulator's estimate of each plant's. Returns the true states ``(n, steps + 1, 12)``."""
+    n = plants.n
+    x0 = scenario.initial_state(params)
+    plant = HybridPlant(plants, x0, noise, process_rng, physics_dt_s)
+    sensing = noise.sensing_noise(sensing_rng, steps, n, dt_s)  # (steps, 8, n)
+    trim = params.gravity_trim()
+    observe = getattr(controller, "observe_obstacles", None)
+    prior, true_obstacles = scenario.obstacle_array, plants.obstacles  # (K, 3), (n, K, 3)
+    min_fraction = SimConfig().min_uncertainty_fraction
+
+    def clearance(x):  # each plant's distance to its true obstacle [m], (n,); x state-major (12, n)
+        return -signed_clearance(np.stack(output(list(x), NUMPY_OPS), axis=-1), true_obstacles)
+
+    clearance0 = clearance(x0[:, None].repeat(n, axis=1))
+
+    def policy(k: int, x: np.ndarray) -> np.ndarray:  # state-major (12, n) -> (4, n)
+        if observe is not None:  # the simulator's perception model, per plant, on the true state
+            fraction = estimate_fraction(clearance(x), clearance0, min_fraction)
+            observe(perceived_obstacles(prior, true_obstacles, fraction), fraction)
+        measured = join(measure(list(x), list(sensing[k])))  # (n, 12), as the controllers take it
+        u = np.array(controller.command(k, k * dt_s, measured), dtype=float)
+        u[~np.all(np.isfinite(u), axis=1)] = trim  # a controller that fails for a plant leaves it at trim
+        return u.T
+
+    return run_plant(plant, policy, steps, dt_s)[0]
 
 
 def cell_file(out: str | Path, config: CampaignConfig, method: str, eps: float, location: int) -> Path:
