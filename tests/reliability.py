@@ -29,10 +29,10 @@ ATTACKS = (
            "exact saturation; the plant stays finite; actuators deliver at most their bounds",
            ("tests/test_fuzz.py::test_sat_is_exact_for_any_finite_input",
             "tests/test_fuzz.py::test_the_plant_stays_finite_under_random_commands_of_any_magnitude")),
-    Attack("Malformed payloads", "10 000 per decoder (state, command, plan, estimate, tick, goal, mission): "
+    Attack("Malformed payloads", "10 000 per decoder (state, command, feedback integral, plan, estimate, tick, goal, mission): "
            "wrong shapes and types, valid JSON of the wrong shape, huge, NaN, giant arrays",
            "a typed object or a `MessageError`, never another exception",
-           ("tests/test_fuzz.py::test_any_joint_state_is_a_state_and_a_command_or_a_message_error",
+           ("tests/test_fuzz.py::test_any_joint_state_is_a_state_a_command_and_an_integral_or_a_message_error",
             "tests/test_fuzz.py::test_any_marker_array_is_an_obstacle_estimate_or_a_message_error",
             "tests/test_fuzz.py::test_any_float_array_is_a_tick_answer_or_a_message_error",
             "tests/test_fuzz.py::test_any_point_is_a_goal_or_a_message_error",

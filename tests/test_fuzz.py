@@ -21,7 +21,7 @@ from uuv_msgs_py import convert
 @pytest.mark.slow
 @FUZZ
 @given(names, float_lists, float_lists, float_lists, seconds, nanoseconds)
-def test_any_joint_state_is_a_state_and_a_command_or_a_message_error(name, pos, vel, eff, sec, nsec):
+def test_any_joint_state_is_a_state_a_command_and_an_integral_or_a_message_error(name, pos, vel, eff, sec, nsec):
     from sensor_msgs.msg import JointState
 
     for p, v, e in zip(variants(pos), variants(vel), variants(eff)):
@@ -29,6 +29,7 @@ def test_any_joint_state_is_a_state_and_a_command_or_a_message_error(name, pos, 
         stamp(msg, sec, nsec)
         decodes_or_refuses(convert.msg_to_state, msg)
         decodes_or_refuses(convert.msg_to_command, msg)
+        decodes_or_refuses(convert.msg_to_integral, msg)
 
 
 @pytest.mark.slow

@@ -149,15 +149,33 @@ def test_every_recorded_command_is_the_tracker_on_the_recorded_state_and_plan(mi
     for plan in run.plans:
         assert tracker.offer(plan, -1.0) == ""
     by_stamp = {round(t, 9): (u, mode) for t, u, mode in zip(run.command_t, run.commands, run.command_modes)}
-    assert len(by_stamp) >= len(run.state_t) - 1
+    integral_at = {round(t, 9): v for t, v in zip(run.integral_t, run.integrals)}
+    assert len(by_stamp) >= len(run.state_t) - 1 and integral_at.keys() == by_stamp.keys()
     checked = 0
     for t, x in zip(run.state_t, run.states):
         if round(t, 9) not in by_stamp:
             continue  # the last state of the run may go unanswered
         u, mode = tracker.command(x, float(t))
         assert (mode, u.tolist()) == (by_stamp[round(t, 9)][1], by_stamp[round(t, 9)][0].tolist()), t
+        assert tracker.integral_n.tolist() == integral_at[round(t, 9)].tolist(), t  # and the integral it published
         checked += 1
     assert checked > 2000
+
+
+def test_every_replan_starts_its_samples_from_the_feedbacks_integral_at_its_state(mission):
+    """The SAA's samples (and the certification's fresh plants) start from F_I as the vehicle has it."""
+    from uuv_msgs_py.bag import read_run
+
+    bag, _ = mission
+    run = read_run(bag)
+    integral_at = {round(t, 6): v for t, v in zip(run.integral_t, run.integrals)}
+    nonzero = 0
+    for _t, _message, values in run.planner:
+        assert values["integral_source"] == "feedback", values
+        expected = integral_at[round(float(values["tick_s"]), 6)]  # the tick's state: the first at or after it
+        assert [float(values[f"integral0_n_{j}"]) for j in range(4)] == expected.tolist()
+        nonzero += bool(np.any(expected != 0.0))
+    assert len(run.planner) == 10 and nonzero >= 8  # from tick 1 s on the vehicle's integral is not zero
 
 
 def test_a_planner_killed_mid_mission_leaves_safe_hold_and_a_readable_bag(tmp_path):
@@ -186,7 +204,7 @@ def test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds(tm
     from uuv_msgs_py.bag import read_run
     from uuv_planner.planner import Planner
 
-    def broken(self, x, t_s=0.0, warm=True):
+    def broken(self, x, t_s=0.0, warm=True, integral_n=None):
         raise RuntimeError("solver bug")
 
     monkeypatch.setattr(Planner, "plan", broken)

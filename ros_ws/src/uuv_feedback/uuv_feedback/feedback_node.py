@@ -1,7 +1,8 @@
 """uuv_feedback_node: the high-rate saturated PD law on every measured state.
 
 Each ``/uuv/state`` is answered with one ``/uuv/command`` carrying the same
-stamp (each change of mode is published on ``/uuv/feedback/status`` and ``/diagnostics``): ``sat(u_ff + K (x_nom - x))`` on the
+stamp, and with the law's integral ``F_I`` it was made with on ``/uuv/feedback/integral``
+(the planner's replans start their samples from it; each change of mode is published on ``/uuv/feedback/status`` and ``/diagnostics``): ``sat(u_ff + K (x_nom - x))`` on the
 plan in force, or a documented safe hold (see ``uuv_feedback.tracker``).
 Plans are validated (joint names, lengths, strictly increasing times, NaN);
 a bad plan is logged and the previous one kept. The gains and the model are
@@ -56,7 +57,7 @@ class FeedbackNodeConfig:
 
 class FeedbackNode(Node):
     CONFIGS = (TrackerConfig, FeedbackNodeConfig)  # its parameters (``--help`` lists them)
-    PUBLISHES = (topics.COMMAND, topics.FEEDBACK_STATUS, topics.DIAGNOSTICS)
+    PUBLISHES = (topics.COMMAND, topics.FEEDBACK_INTEGRAL, topics.FEEDBACK_STATUS, topics.DIAGNOSTICS)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_feedback", **kwargs)
@@ -66,6 +67,7 @@ class FeedbackNode(Node):
         self.mission: Mission | None = None
         self._group = group = MutuallyExclusiveCallbackGroup()
         self._pub_cmd = topics.publisher(self, JointState, topics.COMMAND)
+        self._pub_integral = topics.publisher(self, JointState, topics.FEEDBACK_INTEGRAL)
         self.status = self._pub_status = topics.StatusPublisher(self, topics.FEEDBACK_STATUS)
         subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, group)
         # raw: a plan too large to be one is refused by its size, before it costs a deserialization
@@ -146,6 +148,9 @@ class FeedbackNode(Node):
 
     def _answer(self, msg: JointState) -> None:
         answer_state(self, msg, self.tracker.command, self._pub_cmd, in_stream=True)
+        # the integral the command was made with: the planner's replan from this state starts from it
+        t = convert.from_stamp(msg.header.stamp)
+        self._pub_integral.publish(convert.integral_to_msg(self.tracker.integral_n, t))
 
     def _on_plan(self, raw: bytes) -> None:
         if self.tracker is None:

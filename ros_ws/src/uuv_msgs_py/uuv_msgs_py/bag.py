@@ -176,6 +176,9 @@ class Run:
     rejected: dict = field(default_factory=dict)  # topic -> messages skipped (corrupt, or refused by their decoder)
     source: str = "rosbags"  # or the mcap fallback for a bag whose recorder was killed
     worlds: list = field(default_factory=list)  # every /uuv/sim/world document, in order (``world`` is the last)
+    # the feedback's integral F_I (N, 4) [N] with which it answered the state at each of integral_t
+    integral_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    integrals: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
 
     @property
     def mission(self) -> dict:
@@ -242,7 +245,8 @@ def read_run(path: str | Path) -> Run:
 
     path = Path(path)
     store = typestore()
-    out = {"state": [], "truth": [], "command": [], "plans": [], "planner": [], "sim": [], "feedback": []}
+    out = {"state": [], "truth": [], "command": [], "integral": [], "plans": [], "planner": [], "sim": [],
+           "feedback": []}
     diagnostics = {topics.PLANNER_STATUS: "planner", topics.SIM_STATUS: "sim", topics.FEEDBACK_STATUS: "feedback"}
     missions, worlds = [], []
     counts, rejected = {}, {}
@@ -263,6 +267,8 @@ def read_run(path: str | Path) -> Run:
                     raw_states.append(raw)
             elif topic == topics.COMMAND:
                 out["command"].append(convert.msg_to_command(msg))
+            elif topic == topics.FEEDBACK_INTEGRAL:
+                out["integral"].append(convert.msg_to_integral(msg))
             elif topic == topics.PLAN:
                 out["plans"].append(convert.msg_to_plan(msg))
             elif topic in diagnostics:
@@ -284,11 +290,13 @@ def read_run(path: str | Path) -> Run:
     st, sx = stack(out["state"], N_STATE)
     tt, tx = stack(out["truth"], N_STATE)
     ct, cu = stack(out["command"], 4)
+    it, iv = stack(out["integral"], 4)
     # the mode of each command: the last change the feedback (or method node) announced at or before it
     changes = sorted((t, values.get("mode", "")) for t, message, values in out["feedback"]
                      if message == convert.MODE_MESSAGE)
     return Run(st, sx, tt, tx, ct, cu, convert.modes_at(ct, changes), out["plans"], out["planner"], out["sim"],
-               out["feedback"], missions, worlds[-1] if worlds else {}, counts, raw_states, rejected, source, worlds)
+               out["feedback"], missions, worlds[-1] if worlds else {}, counts, raw_states, rejected, source, worlds,
+               it, iv)
 
 
 def read_custom_metadata(path: str | Path) -> dict[str, str]:

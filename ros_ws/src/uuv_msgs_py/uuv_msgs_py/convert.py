@@ -127,6 +127,21 @@ def msg_to_command(msg: JointState) -> tuple[float, np.ndarray]:
     return from_stamp(msg.header.stamp), _finite(msg.effort, "command effort", N_JOINT)
 
 
+def integral_to_msg(integral_n: np.ndarray, t_s: float) -> JointState:
+    """The feedback law's integral ``F_I (4,)`` [N] with which the state stamped ``t_s`` was answered (effort)."""
+    return command_to_msg(integral_n, t_s)
+
+
+def msg_to_integral(msg: JointState) -> tuple[float, np.ndarray]:
+    """``(stamp [s], F_I (4,) [N])`` of :func:`integral_to_msg`; a :class:`MessageError` says what is wrong."""
+    try:
+        names, effort, t = msg.name, msg.effort, from_stamp(msg.header.stamp)
+    except (AttributeError, TypeError) as exc:
+        raise MessageError(f"feedback integral: not a JointState ({exc})") from None
+    _check_joint_names(names, "feedback integral")
+    return t, _finite(effort, "feedback integral effort", N_JOINT)
+
+
 # -- plan ------------------------------------------------------------------------
 def plan_to_msg(plan: Plan) -> JointTrajectory:
     """Plan -> JointTrajectory: ``S + 1`` points; effort of point k is ``u_k`` (the last repeats).

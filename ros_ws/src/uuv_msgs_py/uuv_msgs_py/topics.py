@@ -23,6 +23,9 @@ PLANNER_STATUS = "planner/status"  # diagnostic_msgs/DiagnosticArray, one per re
 # std_msgs/Float64MultiArray, one per replan tick: the lockstep handshake, typed (convert.TICK_FIELDS)
 PLANNER_TICK = "planner/tick"
 FEEDBACK_STATUS = "feedback/status"
+# sensor_msgs/JointState, effort = the feedback law's integral F_I [N] with which it answered the state of the
+# same stamp: a replan's samples start from it, as the vehicle does (issue 14)
+FEEDBACK_INTEGRAL = "feedback/integral"
 SIM_STATUS = "sim/status"  # slack events, hull stops, sim time
 OBSTACLE_ESTIMATE = "obstacles/estimate"  # visualization_msgs/MarkerArray (contract in convert.py)
 MARKERS = "markers"  # vessel, UUV, tether, true obstacle for Foxglove
@@ -51,6 +54,7 @@ TOPIC_TYPES = {
     PLANNER_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
     PLANNER_TICK: "std_msgs/msg/Float64MultiArray",
     FEEDBACK_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
+    FEEDBACK_INTEGRAL: "sensor_msgs/msg/JointState",
     SIM_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
     OBSTACLE_ESTIMATE: "visualization_msgs/msg/MarkerArray",
     MARKERS: "visualization_msgs/msg/MarkerArray",

@@ -348,6 +348,12 @@ class Planner:
             return dataclasses.replace(again, retry=again.status)
         return dataclasses.replace(first, retry=again.status)
 
+    @property
+    def start_integral_n(self) -> np.ndarray | None:
+        """The feedback law's integral ``F_I`` [N] that the last plan was solved, and is validated, from
+        (``None``: zero, or no plan yet)."""
+        return None if self._solved is None or self._solved[4] is None else np.array(self._solved[4], dtype=float)
+
     def validate(self, result: PlanResult, rng: np.random.Generator, n: int = 1000) -> Validation:
         """Validate a plan of this planner's last start on ``n`` fresh samples, from that start's
         state and feedback integral: the closed loop its SAA solved (certification validates

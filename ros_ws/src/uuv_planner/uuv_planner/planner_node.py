@@ -75,7 +75,9 @@ class PlannerNodeConfig:
         min_remaining_s: no replanning when less than this is left to t_f [s].
         late_after_s: real time: a solve that takes longer is discarded as late [wall s].
         estimate_wait_s: how long a tick waits for the obstacle estimate in force at
-            its state before it is planned on the newest one held (or the prior) [wall s].
+            its state (and, with an integrating law, for the feedback's integral ``F_I``
+            at that state) before it is planned on the newest estimate held (or the prior)
+            and from the newest integral before the state (or zero) [wall s].
     """
 
     period_s: float = field(default=1.0, metadata={"range": (0.05, 60.0)})
@@ -132,6 +134,8 @@ class PlannerNode(Node):
         self._job: tuple | None = None  # (tick, state, estimate or None, current or None) handed to the worker
         self._estimates: list[tuple[float, ObstacleEstimate]] = []  # by stamp, the last few
         self._currents: dict[float, float] = {}  # current measurements by stamp [s] -> [m/s]
+        # the feedback's integral F_I by the stamp of the state it answered, raw (decoded when a tick needs it)
+        self._integrals: dict[float, bytes] = {}
         self._next_tick: float | None = 0.0
         self._last_state_s = 0.0
         self.solve_times_s: list[float] = []
@@ -181,6 +185,9 @@ class PlannerNode(Node):
             self.mission = mission
             # raw: the stamp is read from the bytes; only a tick's state is deserialized
             topics.subscription(self, JointState, topics.STATE, self._on_state, self._intake, raw=True)
+            if self.planner.config.gains.has_integral:  # the samples start from the vehicle's F_I
+                topics.subscription(self, JointState, topics.FEEDBACK_INTEGRAL, self._on_integral, self._intake,
+                                    raw=True)
             return
         if mission.method != self.mission.method or mission.gains != self.mission.gains:
             self.get_logger().error(f"ignored mission leg {mission.leg}: a running planner keeps its method "
@@ -215,6 +222,40 @@ class PlannerNode(Node):
         with self._lock:
             self._currents[round(stamp, 6)] = value
         self._launch()
+
+    def _on_integral(self, raw: bytes) -> None:
+        stamp = convert.raw_header_stamp_s(raw)
+        if not math.isfinite(stamp):
+            return
+        with self._lock:
+            self._integrals[round(stamp, 6)] = raw
+            if len(self._integrals) > 2 * topics.STREAM_DEPTH:  # the oldest half: no tick will ask for them
+                for key in sorted(self._integrals)[: topics.STREAM_DEPTH]:
+                    del self._integrals[key]
+        if self._request is not None:
+            self._launch()
+
+    def _integral_in_force(self, t_s: float, give_up: bool) -> tuple[bool, np.ndarray | None, str]:
+        """The feedback's integral ``F_I`` [N] with which it answered the state at ``t_s``: ``(found, F_I or
+        None (zero), source)``. Giving up, the newest one before ``t_s``; none, or one that does not decode:
+        zero, as the first plan of a mission."""
+        if not self.planner.config.gains.has_integral:
+            return True, None, "none"
+        raw = self._integrals.get(round(t_s, 6))
+        source = "feedback"
+        if raw is None:
+            if not give_up:
+                return False, None, ""
+            before = [k for k in self._integrals if k <= t_s + 1e-9]
+            raw, source = (self._integrals[max(before)], "feedback (earlier)") if before else (None, "zero")
+        if raw is None:
+            return True, None, source
+        try:
+            _, integral = convert.msg_to_integral(deserialize_message(raw, JointState))
+        except Exception as exc:  # noqa: BLE001 - any payload (corrupt CDR, refused values): plan from zero
+            self.get_logger().error(f"unusable feedback integral at t = {t_s:.3f} s ({exc}); planning from zero")
+            return True, None, "zero"
+        return True, integral, source
 
     def _current_in_force(self, t_s: float, give_up: bool) -> tuple[bool, float | None]:
         """The current estimate at ``t_s`` [m/s]: the mean of the measurements stamped at or before it,
@@ -257,15 +298,21 @@ class PlannerNode(Node):
             waited = time.monotonic() - since
             found, est = estimate_in_force(self._estimates, t, give_up=waited > self.cfg.estimate_wait_s)
             found_current, current = self._current_in_force(t, give_up=waited > self.cfg.estimate_wait_s)
-            if not (found and found_current):
+            found_integral, integral, source = self._integral_in_force(t, give_up=waited > self.cfg.estimate_wait_s)
+            if not (found and found_current and found_integral):
                 return
             if waited > self.cfg.estimate_wait_s:
-                self.get_logger().warning(f"tick {tick:.2f} s: no obstacle estimate for t = {t:.3f} s within "
-                                          f"{self.cfg.estimate_wait_s} s; planning on the newest one held")
-            self._job = (tick, x, est, current)
+                self.get_logger().warning(f"tick {tick:.2f} s: no obstacle estimate or feedback integral for "
+                                          f"t = {t:.3f} s within {self.cfg.estimate_wait_s} s; planning on the "
+                                          f"newest estimate held, from the integral of: {source}")
+            self._job = (tick, x, est, current, (integral, source))
         self._wake.set()
 
-    def _solve(self, tick: float, x, estimate: ObstacleEstimate | None, current_m_s: float | None = None) -> None:
+    def _solve(self, tick: float, x, estimate: ObstacleEstimate | None, current_m_s: float | None = None,
+               integral: tuple = (None, "none")) -> None:
+        """Replan from the tick's state ``x`` and the feedback's ``integral``: ``(F_I [N] or None (zero), where
+        it came from)``."""
+        integral_n, integral_source = integral
         with self._lock:
             mission = self.mission
         if mission.scenario != self.planner.scenario:
@@ -277,7 +324,7 @@ class PlannerNode(Node):
             self.planner.update_obstacles(estimate.obstacles, ObstacleUncertainty(
                 estimate.position_halfwidth_m, estimate.size_rel))
         wall0 = time.perf_counter()
-        result = self.planner.plan(x, tick)
+        result = self.planner.plan(x, tick, integral_n=integral_n)
         solve_wall = time.perf_counter() - wall0
         if self.online_cfg.certify and result.feasible and result.plan is not None:
             result = self.planner.certify(result, self._certify_rng, self.online_cfg.certify_config())
@@ -305,6 +352,8 @@ class PlannerNode(Node):
         else:
             message = f"{'late' if late else result.status}: keeping the last feasible plan in force"
         certified = {} if certification is None else {**certification.summary(), "solve_only_time_s": solve_wall}
+        solved_from = self.planner.start_integral_n if result.plan is not None else integral_n
+        integral_values = {} if solved_from is None else {f"integral0_n_{j}": float(v) for j, v in enumerate(solved_from)}
         self._answer(tick, level, message, tick if publish else None, {
             "status": result.status, "reason": result.reason,
             "method": self.mission.method, "solve_time_s": wall, "iterations": result.iterations,
@@ -312,6 +361,7 @@ class PlannerNode(Node):
             "terminal_mean_sq_error_m2": _num(result.terminal_mean_sq_error_m2),
             "terminal_mean_distance_m": _num(result.terminal_mean_distance_m),
             "terminal_mean_speed_m_s": _num(result.terminal_mean_speed_m_s), "late": late, **certified,
+            "integral_source": integral_source, **integral_values,
             **({} if self.planner.environment is None  # the water planned in: the current estimate in force
                else {"current_estimate_m_s": self.planner.environment.current_surface_m_s}),
         })
