@@ -29,6 +29,7 @@
     expect_publishers:
     - /clock
     - command
+    - feedback/integral
     - feedback/status
     - ground_truth
     - markers
