@@ -150,14 +150,15 @@ def test_every_recorded_command_is_the_tracker_on_the_recorded_state_and_plan(mi
         assert tracker.offer(plan, -1.0) == ""
     by_stamp = {round(t, 9): (u, mode) for t, u, mode in zip(run.command_t, run.commands, run.command_modes)}
     integral_at = {round(t, 9): v for t, v in zip(run.integral_t, run.integrals)}
-    assert len(by_stamp) >= len(run.state_t) - 1 and integral_at.keys() == by_stamp.keys()
+    assert len(by_stamp) >= len(run.state_t) - 1 and integral_at.keys() <= by_stamp.keys()
     checked = 0
     for t, x in zip(run.state_t, run.states):
         if round(t, 9) not in by_stamp:
             continue  # the last state of the run may go unanswered
         u, mode = tracker.command(x, float(t))
         assert (mode, u.tolist()) == (by_stamp[round(t, 9)][1], by_stamp[round(t, 9)][0].tolist()), t
-        assert tracker.integral_n.tolist() == integral_at[round(t, 9)].tolist(), t  # and the integral it published
+        if round(t, 9) in integral_at:  # and the integral it published for the planner's states
+            assert tracker.integral_n.tolist() == integral_at[round(t, 9)].tolist(), t
         checked += 1
     assert checked > 2000
 

@@ -1,9 +1,12 @@
 """uuv_feedback_node: the high-rate saturated PD law on every measured state.
 
 Each ``/uuv/state`` is answered with one ``/uuv/command`` carrying the same
-stamp, and with the law's integral ``F_I`` it was made with on ``/uuv/feedback/integral``
-(the planner's replans start their samples from it; each change of mode is published on ``/uuv/feedback/status`` and ``/diagnostics``): ``sat(u_ff + K (x_nom - x))`` on the
-plan in force, or a documented safe hold (see ``uuv_feedback.tracker``).
+stamp (each change of mode is published on ``/uuv/feedback/status`` and
+``/diagnostics``): ``sat(u_ff + K (x_nom - x))`` on the plan in force, or a
+documented safe hold (see ``uuv_feedback.tracker``). The law's integral ``F_I``
+that a command was made with goes on ``/uuv/feedback/integral`` for the states
+the planner plans from (in lockstep the first at or after each tick, otherwise
+every one): the replans start their samples from it.
 Plans are validated (joint names, lengths, strictly increasing times, NaN);
 a bad plan is logged and the previous one kept. The gains and the model are
 the mission's (``/uuv/mission``): the node answers no state before the first
@@ -77,6 +80,7 @@ class FeedbackNode(Node):
         self._lock = threading.Lock()
         self._next_tick = self.cfg.expect_first_tick_s if self.cfg.lockstep and self.cfg.expect_first_tick_s >= 0 else None
         self._answers: dict = {}  # tick -> (plan t0 or None, next tick or None)
+        self._integral_tick: float | None = None  # the tick whose state's integral was published last
         self._plans_seen: set[int] = set()
         self._deferred: tuple[float, JointState, float] | None = None
         self.planner_alive = True
@@ -148,9 +152,20 @@ class FeedbackNode(Node):
 
     def _answer(self, msg: JointState) -> None:
         answer_state(self, msg, self.tracker.command, self._pub_cmd, in_stream=True)
-        # the integral the command was made with: the planner's replan from this state starts from it
         t = convert.from_stamp(msg.header.stamp)
-        self._pub_integral.publish(convert.integral_to_msg(self.tracker.integral_n, t))
+        if self._integral_due(t):  # the integral the command was made with: a replan from this state starts from it
+            self._pub_integral.publish(convert.integral_to_msg(self.tracker.integral_n, t))
+
+    def _integral_due(self, t: float) -> bool:
+        """Lockstep, with the planner's next tick known: only the first state at or after that tick, the
+        one the planner plans from (a 200 Hz stream of them cost a fifth of the loop's speed). Otherwise
+        every state, whichever the planner takes."""
+        if not self.cfg.lockstep or self._next_tick is None:
+            return True
+        if t + 1e-9 >= self._next_tick and self._integral_tick != self._next_tick:
+            self._integral_tick = self._next_tick
+            return True
+        return False
 
     def _on_plan(self, raw: bytes) -> None:
         if self.tracker is None:
