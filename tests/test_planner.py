@@ -338,6 +338,29 @@ def test_validation_flies_the_closed_loop_the_saa_solved_from_the_integral_it_wa
     assert abs(validated.terminal_error_mean_m - from_zero.terminal_error_mean_m) > 1e-3
 
 
+def test_a_replan_from_a_measured_state_is_validated_from_where_the_vehicle_may_truly_be():
+    """A replan starts from a sensed state; the vehicle is there only up to the sensing noise. Its fresh
+    plants start at the measurement minus their own noise draw: the same models and noise as from the
+    exact start (drawn first), and paths that spread by the start's error. Issue 14's fifth stop: from the
+    measurement alone, a plan certified 0 collisions in 2 000 while 6 of 20 campaign plants collided."""
+    from uuv_planner.planner import validate_plan
+
+    scenario = dataclasses.replace(generate(BLOCKED), t_f_s=3.0)
+    planner = Planner(scenario, SaaConfig(n_samples=2, compile=False), 0.2, np.random.default_rng(3))
+    sensed = planner.plan(scenario.initial_state(), measured=True)
+    assert sensed.plan is not None
+    args = (sensed.plan, scenario.target_y, planner.obstacles)
+    rest = (400, 0.2, planner.config, planner.params, planner.noise, planner.obstacle_uncertainty)
+    validated = planner.validate(sensed, np.random.default_rng(5), 400)
+    assert validated == validate_plan(*args, np.random.default_rng(5), *rest, measured_start=True)
+    exact = validate_plan(*args, np.random.default_rng(5), *rest)
+    # the start's error: 0.2 per sqrt(s) over the plan's 0.05 s on q, q_dot, about 0.045 rad on the swing
+    assert validated.spread_m > exact.spread_m + 0.02
+    known = planner.plan(scenario.initial_state(), warm=False)  # the known start of a mission: no draw
+    assert planner.validate(known, np.random.default_rng(5), 400) == validate_plan(
+        known.plan, scenario.target_y, planner.obstacles, np.random.default_rng(5), *rest)
+
+
 def test_the_nlps_samples_carry_the_laws_integral_from_the_state_they_are_given():
     """With ``ki > 0`` each sample's state holds ``F_I``: the NLP's samples equal the numpy closed loop with
     the integral, started from the ``F_I`` given; without it, or from another start, they differ."""

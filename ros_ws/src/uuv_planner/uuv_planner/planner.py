@@ -93,13 +93,25 @@ def validate_plan(
     environment: Environment | None = None,
     environment_uncertainty: EnvironmentUncertainty = EnvironmentUncertainty(),
     integral0_n=None,
+    measured_start: bool = False,
 ) -> Validation:
     """Roll the plan in closed loop on ``n`` fresh samples: what the SAA promised, checked (in
     currents and waves drawn around ``environment``, when given). ``integral0_n``: the feedback
-    law's integral ``F_I`` [N] at the plan's start, as the SAA's samples had it (default zero)."""
+    law's integral ``F_I`` [N] at the plan's start, as the SAA's samples had it (default zero).
+
+    ``measured_start``: the plan starts from a measured state (a replan), so the vehicle is not
+    exactly there: each fresh plant starts at the measurement minus its own draw of the sensing
+    noise on ``(q, q_dot)`` (:meth:`NoiseConfig.sensing_noise` over the plan's ``dt_s``, the
+    campaign's measurement interval; the node's 200 Hz states are less noisy, so it is
+    conservative there). The SAA's samples all start from the measurement, as in the paper; the
+    validation is what judges the plan against where the vehicle may be."""
     fresh = draw_samples(rng, n, eps, obstacles, plan.steps, plan.dt_s, noise, params, obstacle_uncertainty,
                          environment, environment_uncertainty)
-    result = closed_loop(plan, FeedbackLaw(config.gains, params), fresh.models, plan.nominal[0], fresh.process,
+    x0 = np.asarray(plan.nominal[0], dtype=float)
+    if measured_start:  # drawn after the samples, so an exact start's validation is what it was
+        x0 = np.repeat(x0[None, :], n, axis=0)
+        x0[:, :8] -= noise.sensing_noise(rng, 1, n, plan.dt_s)[0].T
+    result = closed_loop(plan, FeedbackLaw(config.gains, params), fresh.models, x0, fresh.process,
                          fresh.sensing, integral0_n)
     y = result.outputs
     sup_c = signed_clearance(y[:, 1:], fresh.models.obstacles[:, None]).max(axis=1)
@@ -150,7 +162,7 @@ class Planner:
             self._preplan_problem(scenario.steps(config.dt_s))
         self._cold_next = False
         self.obstacle_margin_m = 0.0  # on every sampled obstacle's radius; certification moves it
-        self._solved = None  # (x, t_s, steps, samples, integral_n) of the last plan, for re-solves
+        self._solved = None  # (x, t_s, steps, samples, integral_n, measured) of the last plan, for re-solves
         self._warm_point = None  # this planner's own warm start: planners of one structure share its problem
 
     def continue_from(self, other: "Planner") -> None:
@@ -195,9 +207,12 @@ class Planner:
             raise ValueError("this planner plans for still water: build it with an environment to model one")
         self.environment = estimate
 
-    def plan(self, x: np.ndarray, t_s: float = 0.0, warm: bool = True, integral_n=None) -> PlanResult:
+    def plan(self, x: np.ndarray, t_s: float = 0.0, warm: bool = True, integral_n=None,
+             measured: bool = False) -> PlanResult:
         """Plan from state ``x`` at time ``t_s`` to ``t_f``, warm-started from the last plan;
-        ``integral_n``: the feedback law's integral ``F_I`` [N] now (default zero)."""
+        ``integral_n``: the feedback law's integral ``F_I`` [N] now (default zero); ``measured``:
+        ``x`` is a measurement (sensing noise), not the known start, and validation
+        (:meth:`validate`, :meth:`certify`) draws each fresh plant's start around it."""
         steps = self.remaining_steps(t_s)
         # the smallest built horizon that holds the remaining steps (cached): an iteration's cost is
         # proportional to the horizon built, so a shrinking horizon gets cheaper. Every horizon's problem
@@ -223,7 +238,7 @@ class Planner:
             result = self._retry_from_preplan(np.asarray(x, float), t_s, steps, samples, result, integral_n)
         if result.plan is not None:
             self.last = result
-            self._solved = (np.asarray(x, float), t_s, steps, samples, integral_n)
+            self._solved = (np.asarray(x, float), t_s, steps, samples, integral_n, bool(measured))
         self._warm_point = self.problem.warm_point
         return result
 
@@ -251,7 +266,7 @@ class Planner:
         started = time.perf_counter()
         if result.plan is None or result is not self.last:
             raise ValueError("certify the planner's last plan (one with a trajectory)")
-        x, t_s, steps, samples, integral_n = self._solved
+        x, t_s, steps, samples, integral_n, _measured = self._solved
         self.problem.restore(self._warm_point)
         beta = config.beta_per_round
         rounds = 0
@@ -357,13 +372,13 @@ class Planner:
     def validate(self, result: PlanResult, rng: np.random.Generator, n: int = 1000) -> Validation:
         """Validate a plan of this planner's last start on ``n`` fresh samples, from that start's
         state and feedback integral: the closed loop its SAA solved (certification validates
-        every candidate this way)."""
+        every candidate this way), from starts drawn around a measured state."""
         if result.plan is None:
             raise ValueError(f"nothing to validate: {result.status} ({result.reason})")
-        integral_n = self._solved[4] if self._solved is not None else None
+        integral_n, measured = self._solved[4:6] if self._solved is not None else (None, False)
         return validate_plan(result.plan, self.scenario.target_y, self.obstacles, rng, n, self.eps, self.config,
                              self.params, self.noise, self.obstacle_uncertainty, self.environment,
-                             self.environment_uncertainty, integral_n)
+                             self.environment_uncertainty, integral_n, measured)
 
     def nominal_outputs(self, result: PlanResult) -> np.ndarray:
         return output_map(result.plan.nominal)

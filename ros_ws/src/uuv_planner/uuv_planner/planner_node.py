@@ -324,7 +324,7 @@ class PlannerNode(Node):
             self.planner.update_obstacles(estimate.obstacles, ObstacleUncertainty(
                 estimate.position_halfwidth_m, estimate.size_rel))
         wall0 = time.perf_counter()
-        result = self.planner.plan(x, tick, integral_n=integral_n)
+        result = self.planner.plan(x, tick, integral_n=integral_n, measured=True)  # x: the sensed /uuv/state
         solve_wall = time.perf_counter() - wall0
         if self.online_cfg.certify and result.feasible and result.plan is not None:
             result = self.planner.certify(result, self._certify_rng, self.online_cfg.certify_config())

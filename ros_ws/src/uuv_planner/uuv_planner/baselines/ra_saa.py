@@ -167,7 +167,7 @@ class RaSaaOnline(RaSaa):
         integral = np.broadcast_to(self.tracking.integral_n, (self.n, 4))
         for i, planner in enumerate(self.planners):
             planner.update_obstacles(self._estimate[i], self.prior.scaled(float(self._fraction[i])))
-            result = planner.plan(x[i], tick, integral_n=integral[i])
+            result = planner.plan(x[i], tick, integral_n=integral[i], measured=True)
             self.replans += 1
             if not result.feasible or result.plan is None:
                 continue
