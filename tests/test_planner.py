@@ -318,24 +318,32 @@ def test_the_output_velocity_is_the_time_derivative_of_the_output():
     assert np.max(np.abs(left)) > 0.5  # a moving trajectory, not a trivially resting one
 
 
+def _validated_both_ways(n, gains=FeedbackGains(), **plan_kw):
+    """A short uncompiled plan of the blocked scenario, solved with ``plan_kw``; returns the planner, the
+    result, its validation by the planner (seed 5) and ``validate_plan`` on the same draw, ``(**kw) ->``."""
+    from uuv_planner.planner import validate_plan
+
+    scenario = dataclasses.replace(generate(BLOCKED), t_f_s=3.0)  # a short horizon: a quick uncompiled solve
+    planner = Planner(scenario, SaaConfig(n_samples=2, gains=gains, compile=False), 0.2, np.random.default_rng(3))
+    result = planner.plan(scenario.initial_state(), **plan_kw)
+    assert result.plan is not None
+
+    def direct(plan=result.plan, **kw):
+        return validate_plan(plan, scenario.target_y, planner.obstacles, np.random.default_rng(5), n, 0.2,
+                             planner.config, planner.params, planner.noise, planner.obstacle_uncertainty, **kw)
+
+    return planner, result, planner.validate(result, np.random.default_rng(5), n), direct
+
+
 def test_validation_flies_the_closed_loop_the_saa_solved_from_the_integral_it_was_given():
     """A plan solved from a feedback integral ``F_I`` is validated from that integral: the fresh plants
     fly the loop the SAA's samples flew. Validating from ``F_I = 0`` (what it did before issue 14's
     fourth stop) is another closed loop, with other collisions and errors."""
-    from uuv_planner.planner import validate_plan
-
     pid = FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2)
-    scenario = dataclasses.replace(generate(BLOCKED), t_f_s=3.0)  # a short horizon: a quick uncompiled solve
-    planner = Planner(scenario, SaaConfig(n_samples=2, gains=pid, compile=False), 0.2, np.random.default_rng(3))
     start = np.array([300.0, -600.0, 1500.0, 0.0])  # what a heavier plant taught the feedback so far [N]
-    result = planner.plan(scenario.initial_state(), integral_n=start)
-    assert result.plan is not None
-    args = (result.plan, scenario.target_y, planner.obstacles)
-    rest = (60, 0.2, planner.config, planner.params, planner.noise, planner.obstacle_uncertainty)
-    validated = planner.validate(result, np.random.default_rng(5), 60)
-    assert validated == validate_plan(*args, np.random.default_rng(5), *rest, integral0_n=start)
-    from_zero = validate_plan(*args, np.random.default_rng(5), *rest)
-    assert abs(validated.terminal_error_mean_m - from_zero.terminal_error_mean_m) > 1e-3
+    _planner, _result, validated, direct = _validated_both_ways(60, pid, integral_n=start)
+    assert validated == direct(integral0_n=start)
+    assert abs(validated.terminal_error_mean_m - direct().terminal_error_mean_m) > 1e-3
 
 
 def test_a_replan_from_a_measured_state_is_validated_from_where_the_vehicle_may_truly_be():
@@ -343,22 +351,12 @@ def test_a_replan_from_a_measured_state_is_validated_from_where_the_vehicle_may_
     plants start at the measurement minus their own noise draw: the same models and noise as from the
     exact start (drawn first), and paths that spread by the start's error. Issue 14's fifth stop: from the
     measurement alone, a plan certified 0 collisions in 2 000 while 6 of 20 campaign plants collided."""
-    from uuv_planner.planner import validate_plan
-
-    scenario = dataclasses.replace(generate(BLOCKED), t_f_s=3.0)
-    planner = Planner(scenario, SaaConfig(n_samples=2, compile=False), 0.2, np.random.default_rng(3))
-    sensed = planner.plan(scenario.initial_state(), measured=True)
-    assert sensed.plan is not None
-    args = (sensed.plan, scenario.target_y, planner.obstacles)
-    rest = (400, 0.2, planner.config, planner.params, planner.noise, planner.obstacle_uncertainty)
-    validated = planner.validate(sensed, np.random.default_rng(5), 400)
-    assert validated == validate_plan(*args, np.random.default_rng(5), *rest, measured_start=True)
-    exact = validate_plan(*args, np.random.default_rng(5), *rest)
+    planner, _sensed, validated, direct = _validated_both_ways(400, measured=True)
+    assert validated == direct(measured_start=True)
     # the start's error: 0.2 per sqrt(s) over the plan's 0.05 s on q, q_dot, about 0.045 rad on the swing
-    assert validated.spread_m > exact.spread_m + 0.02
-    known = planner.plan(scenario.initial_state(), warm=False)  # the known start of a mission: no draw
-    assert planner.validate(known, np.random.default_rng(5), 400) == validate_plan(
-        known.plan, scenario.target_y, planner.obstacles, np.random.default_rng(5), *rest)
+    assert validated.spread_m > direct().spread_m + 0.02
+    known = planner.plan(planner.scenario.initial_state(), warm=False)  # a mission's known start: no draw
+    assert planner.validate(known, np.random.default_rng(5), 400) == direct(known.plan)
 
 
 def test_the_nlps_samples_carry_the_laws_integral_from_the_state_they_are_given():
