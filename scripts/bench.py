@@ -150,7 +150,8 @@ def bench_plan(args) -> dict:
             # one forward evaluation of all rollouts: a call of the rows g (the objective is their bound)
             forward_s = stats["t_wall_nlp_g"] / max(stats["n_call_nlp_g"], 1)
             ratios.append(first.solve_time_s / max(first.iterations, 1) / forward_s)
-            again = planner.plan(first.plan.nominal[20], 1.0, warm=True)
+            # a replan at 1 s, from a state the vehicle measured (as the node and the campaign replan)
+            again = planner.plan(first.plan.nominal[20], 1.0, warm=True, measured=True)
             warm.append(again.solve_time_s)
             warm_it.append(again.iterations)
             if n == 10 and again.plan is not None:  # certify the replan: 2 000 fresh plants per round, 2 s budget
