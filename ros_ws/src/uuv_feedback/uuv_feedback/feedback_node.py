@@ -158,8 +158,8 @@ class FeedbackNode(Node):
 
     def _integral_due(self, t: float) -> bool:
         """Lockstep, with the planner's next tick known: only the first state at or after that tick, the
-        one the planner plans from (a 200 Hz stream of them cost a fifth of the loop's speed). Otherwise
-        every state, whichever the planner takes."""
+        one the planner plans from (a 200 Hz stream would be sent, recorded and read for nothing).
+        Otherwise every state, whichever the planner takes."""
         if not self.cfg.lockstep or self._next_tick is None:
             return True
         if t + 1e-9 >= self._next_tick and self._integral_tick != self._next_tick:

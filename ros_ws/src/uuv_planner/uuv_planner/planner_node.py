@@ -131,7 +131,8 @@ class PlannerNode(Node):
         self._closing = False
         self._worker = threading.Thread(target=self._work, name="uuv_planner_solve", daemon=True)
         self._request: tuple | None = None  # (tick, state stamp, state, wall time taken) until answered
-        self._job: tuple | None = None  # (tick, state, estimate or None, current or None) handed to the worker
+        # (tick, state, estimate or None, current or None, (F_I or None, its source)) handed to the worker
+        self._job: tuple | None = None
         self._estimates: list[tuple[float, ObstacleEstimate]] = []  # by stamp, the last few
         self._currents: dict[float, float] = {}  # current measurements by stamp [s] -> [m/s]
         # the feedback's integral F_I by the stamp of the state it answered, raw (decoded when a tick needs it)
