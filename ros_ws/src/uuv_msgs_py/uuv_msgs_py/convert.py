@@ -122,9 +122,18 @@ def command_to_msg(u: np.ndarray, t_s: float) -> JointState:
     return msg
 
 
+def _stamped_effort(msg: JointState, what: str) -> tuple[float, np.ndarray]:
+    """``(stamp [s], effort (4,))`` of a JointState over the joints; a :class:`MessageError` otherwise."""
+    try:
+        names, effort, t = msg.name, msg.effort, from_stamp(msg.header.stamp)
+    except (AttributeError, TypeError) as exc:
+        raise MessageError(f"{what}: not a JointState ({exc})") from None
+    _check_joint_names(names, what)
+    return t, _finite(effort, f"{what} effort", N_JOINT)
+
+
 def msg_to_command(msg: JointState) -> tuple[float, np.ndarray]:
-    _check_joint_names(msg.name, "command")
-    return from_stamp(msg.header.stamp), _finite(msg.effort, "command effort", N_JOINT)
+    return _stamped_effort(msg, "command")
 
 
 def integral_to_msg(integral_n: np.ndarray, t_s: float) -> JointState:
@@ -134,12 +143,7 @@ def integral_to_msg(integral_n: np.ndarray, t_s: float) -> JointState:
 
 def msg_to_integral(msg: JointState) -> tuple[float, np.ndarray]:
     """``(stamp [s], F_I (4,) [N])`` of :func:`integral_to_msg`; a :class:`MessageError` says what is wrong."""
-    try:
-        names, effort, t = msg.name, msg.effort, from_stamp(msg.header.stamp)
-    except (AttributeError, TypeError) as exc:
-        raise MessageError(f"feedback integral: not a JointState ({exc})") from None
-    _check_joint_names(names, "feedback integral")
-    return t, _finite(effort, "feedback integral effort", N_JOINT)
+    return _stamped_effort(msg, "feedback integral")
 
 
 # -- plan ------------------------------------------------------------------------
