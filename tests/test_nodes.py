@@ -302,6 +302,61 @@ def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
         rclpy.try_shutdown(context=ctx)
 
 
+def test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hung_one_given_up():
+    """Issue 14 (CI): a cold harbour solve took 21 s under load; the feedback, waiting 5 s for any answer, took
+    the planner for dead and the mission flew 6 of its 12 replans. A planner's heartbeat keeps it alive (and,
+    passed on by the feedback, the feedback alive to the simulator) up to ``planner_solve_timeout_s``."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Header, String
+    from uuv_msgs_py import convert, topics
+
+    from uuv_bringup import missions
+    from uuv_feedback.feedback_node import FeedbackNode
+    from uuv_sim.sim_node import SimNode
+
+    silence_s, hung_s = 1.0, 3.0  # the planner "solves" tick 0 for ever, saying so every 0.25 s
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        sim = SimNode(context=ctx, parameter_overrides=[rclpy.Parameter("command_timeout_s", value=silence_s)])
+        fb = FeedbackNode(context=ctx, parameter_overrides=[
+            rclpy.Parameter("planner_answer_timeout_s", value=silence_s),
+            rclpy.Parameter("planner_solve_timeout_s", value=hung_s)])
+        planner = rclpy.create_node("fake_planner", context=ctx)
+        topics.publisher(planner, String, topics.MISSION).publish(convert.json_msg(missions.seeded(17).to_dict()))
+        heartbeat = topics.publisher(planner, Header, topics.PLANNER_HEARTBEAT)
+        relayed = []
+        topics.subscription(planner, Header, topics.FEEDBACK_HEARTBEAT, lambda m: relayed.append(convert.msg_to_heartbeat(m)))
+        ex = SingleThreadedExecutor(context=ctx)
+        for node in (sim, fb, planner):
+            ex.add_node(node)
+        sim.start()
+        held_since = dead_at = None
+        deadline = time.monotonic() + 60
+        next_beat = 0.0
+        while dead_at is None or sim.sim.t_s < 1.0:
+            ex.spin_once(timeout_sec=0.01)
+            now = time.monotonic()
+            assert now < deadline, (held_since, dead_at)
+            if now > next_beat:
+                heartbeat.publish(convert.heartbeat_msg(0.0, "fake_planner"))
+                next_beat = now + 0.25
+            if held_since is None and fb._deferred is not None:
+                held_since = now
+            if dead_at is None and not fb.planner_alive:
+                dead_at = now
+        assert held_since is not None and hung_s - 0.1 < dead_at - held_since < hung_s + 1.0  # 3x the silence
+        assert sim.command_timeouts == 0 and not sim.feedback_dead  # the feedback's relay kept it alive
+        assert len(relayed) >= 8 and relayed == pytest.approx([fb.tracker_cfg.activation_latency_s] * len(relayed))
+        ex.shutdown()
+        for node in (sim, fb, planner):
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def test_out_of_range_parameters_are_refused_with_a_message():
     import rclpy
     from rclpy.context import Context

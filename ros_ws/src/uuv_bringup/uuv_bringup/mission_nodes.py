@@ -96,11 +96,6 @@ class MissionOptions:
     risk_target: float = CertifyConfig.risk_target  # with certify: the P(collision) to certify
 
 
-WATER_PLANNER_WAIT_S = 30.0
-"""Lockstep in water: how long [wall s] the feedback waits for a tick's answer before holding (5 s in still
-water). A cold solve in sampled waves takes up to 300 iterations of about 12 ms, its retry as many again."""
-
-
 def mission_of(args: MissionOptions):
     """The mission these options describe (a ``ValueError`` says what is wrong with it)."""
     if args.mission_file is not None:
@@ -118,7 +113,6 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
     """
     lockstep = not args.realtime
     method = methods.get(mission_of(args).method)
-    water = mission_of(args).environment is not None
     mission = ({"mission_file": str(args.mission_file)} if args.mission_file is not None
                else {"seed": args.seed, "eps": args.eps, "method": args.method,
                      **({"current_m_s": float(args.current_m_s), "waves_m": float(args.waves_m)}
@@ -129,8 +123,7 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
                     "physics_rate_hz": float(args.physics_rate), "state_rate_hz": float(args.state_rate),
                     "lockstep": lockstep, "dwell_s": float(args.dwell_s),
                     "min_state_subscribers": 3 if method.publishes_plan else 2,  # with the recorder
-                    "wait_for_recorder_bag": str(args.bag), "command_timeout_s": float(args.command_timeout) if not water
-                    else max(float(args.command_timeout), WATER_PLANNER_WAIT_S + 10.0)},
+                    "wait_for_recorder_bag": str(args.bag), "command_timeout_s": float(args.command_timeout)},
         "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag), "foxglove_port": int(args.foxglove_port),
                          "expect_publishers": published_topics(method.publishes_plan)},
     }
@@ -138,8 +131,7 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
         # feedback and planner run on message stamps; only the recorder times by /clock
         params["uuv_feedback"] = {"use_sim_time": not lockstep, "lockstep": lockstep,
                                   "activation_latency_s": float(args.latency) if lockstep else 0.0,
-                                  "expect_first_tick_s": 0.0 if lockstep else -1.0,
-                                  **({"planner_answer_timeout_s": WATER_PLANNER_WAIT_S} if water else {})}
+                                  "expect_first_tick_s": 0.0 if lockstep else -1.0}
         params["uuv_planner"] = {"use_sim_time": not lockstep, "n_samples": args.samples, "rng_seed": args.planner_seed,
                                  "realtime": args.realtime, "period_s": float(args.period),
                                  "compile": not args.no_compile, "certify": bool(args.certify),

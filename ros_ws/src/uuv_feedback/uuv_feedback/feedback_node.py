@@ -15,9 +15,13 @@ mission, and takes the gains of each later leg.
 Lockstep: the planner answers every replan tick on ``/uuv/planner/tick`` (typed:
 ``convert.TICK_FIELDS``), naming the next tick and the plan it published, if any. At ``t >= tick + activation_latency_s`` the
 answer to state t waits until that status and plan are both here, so the plan
-takes over at exactly the same simulated instant on every run. A planner that
-does not answer within ``planner_answer_timeout_s`` (wall) is declared dead and
-the vehicle carries on with the plan in force, then holds.
+takes over at exactly the same simulated instant on every run. A solve may
+take long (a cold one under load, 20 s was seen); a planner at work says so on
+``/uuv/planner/heartbeat``, and the node passes it on to the simulator on
+``/uuv/feedback/heartbeat`` while it holds a state for it. A planner silent for
+``planner_answer_timeout_s``, or with no answer after
+``planner_solve_timeout_s`` however alive (wall), is declared dead and the
+vehicle carries on with the plan in force, then holds.
 """
 from __future__ import annotations
 
@@ -30,7 +34,7 @@ from dataclasses import dataclass, field
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, Header
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
@@ -48,19 +52,24 @@ class FeedbackNodeConfig:
     Attributes:
         lockstep: wait for the planner's answer at each tick (deterministic runs).
         expect_first_tick_s: lockstep: the first planner tick to wait for; < 0: none [s].
-        planner_answer_timeout_s: lockstep: declare the planner dead after this [wall s].
+        planner_answer_timeout_s: lockstep: declare a planner dead that is silent (neither answer nor
+            heartbeat) this long while a state waits for it [wall s].
+        planner_solve_timeout_s: lockstep: declare it dead when a tick's answer takes this long, heartbeats
+            or not (a hung solve) [wall s].
         state_timeout_s: real time: with no state for this long, command the trim [wall s].
     """
 
     lockstep: bool = True
     expect_first_tick_s: float = field(default=0.0, metadata={"range": (-1.0, 1e6)})
     planner_answer_timeout_s: float = field(default=5.0, metadata={"range": (0.01, 600.0)})
+    planner_solve_timeout_s: float = field(default=120.0, metadata={"range": (0.01, 3600.0)})
     state_timeout_s: float = field(default=0.5, metadata={"range": (0.01, 60.0)})
 
 
 class FeedbackNode(Node):
     CONFIGS = (TrackerConfig, FeedbackNodeConfig)  # its parameters (``--help`` lists them)
-    PUBLISHES = (topics.COMMAND, topics.FEEDBACK_INTEGRAL, topics.FEEDBACK_STATUS, topics.DIAGNOSTICS)
+    PUBLISHES = (topics.COMMAND, topics.FEEDBACK_INTEGRAL, topics.FEEDBACK_STATUS, topics.FEEDBACK_HEARTBEAT,
+                 topics.DIAGNOSTICS)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_feedback", **kwargs)
@@ -71,11 +80,13 @@ class FeedbackNode(Node):
         self._group = group = MutuallyExclusiveCallbackGroup()
         self._pub_cmd = topics.publisher(self, JointState, topics.COMMAND)
         self._pub_integral = topics.publisher(self, JointState, topics.FEEDBACK_INTEGRAL)
+        self._pub_heartbeat = topics.publisher(self, Header, topics.FEEDBACK_HEARTBEAT)
         self.status = self._pub_status = topics.StatusPublisher(self, topics.FEEDBACK_STATUS)
         subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, group)
         # raw: a plan too large to be one is refused by its size, before it costs a deserialization
         topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group, raw=True)
         topics.subscription(self, Float64MultiArray, topics.PLANNER_TICK, self._on_planner_tick, group)
+        topics.subscription(self, Header, topics.PLANNER_HEARTBEAT, self._on_planner_heartbeat, group)
         topics.wall_timer(self, 0.05, self._watchdog, group)
         self._lock = threading.Lock()
         self._next_tick = self.cfg.expect_first_tick_s if self.cfg.lockstep and self.cfg.expect_first_tick_s >= 0 else None
@@ -84,6 +95,7 @@ class FeedbackNode(Node):
         self._plans_seen: set[int] = set()
         self._deferred: tuple[float, JointState, float] | None = None
         self.planner_alive = True
+        self._planner_heard_wall = -float("inf")  # the planner's last heartbeat [monotonic s]
         self._last_state_wall = time.monotonic()
         self._last_t = 0.0
         self.modes: dict[str, int] = {}
@@ -198,13 +210,28 @@ class FeedbackNode(Node):
         self.planner_alive = True
         self._release()
 
+    def _on_planner_heartbeat(self, msg: Header) -> None:
+        try:
+            convert.msg_to_heartbeat(msg)
+        except convert.MessageError as exc:
+            self.get_logger().error(f"ignored planner heartbeat: {exc}")
+            return
+        self._planner_heard_wall = time.monotonic()
+        if self._deferred is not None and self.planner_alive:  # the simulator waits on the state held
+            self._pub_heartbeat.publish(convert.heartbeat_msg(self._deferred[0], self.get_name()))
+
     def _watchdog(self) -> None:
         now = time.monotonic()
-        if self._deferred is not None and now - self._deferred[2] > self.cfg.planner_answer_timeout_s:
+        if self._deferred is not None:
+            since = self._deferred[2]
+            silent = now - max(since, self._planner_heard_wall) > self.cfg.planner_answer_timeout_s
+            hung = now - since > self.cfg.planner_solve_timeout_s
+        if self._deferred is not None and (silent or hung):
             t = self._deferred[0]
-            self.get_logger().error(f"no planner answer for the tick due at t = {t:.3f} s within "
-                                    f"{self.cfg.planner_answer_timeout_s} s: planner presumed dead, "
-                                    "continuing on the plan in force, then holding")
+            why = (f"silent for {self.cfg.planner_answer_timeout_s} s" if silent
+                   else f"at work but unanswered for {self.cfg.planner_solve_timeout_s} s")
+            self.get_logger().error(f"no planner answer for the tick due at t = {t:.3f} s, {why}: planner "
+                                    "presumed dead, continuing on the plan in force, then holding")
             self._status("error", "planner presumed dead")
             self.planner_alive = False
             self._release()

@@ -17,7 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, TwistStamped
 from nav_msgs.msg import Path
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -328,6 +328,18 @@ def msg_to_tick(msg: Float64MultiArray) -> tuple[TickAnswer, dict[str, float]]:
     except (TypeError, ValueError) as exc:
         raise MessageError(f"planner tick: bad answer {values!r}: {exc}") from None
     return answer, values
+
+
+def heartbeat_msg(t_s: float, who: str) -> Header:
+    """``who`` is at work on the state stamped ``t_s`` (``topics.PLANNER_HEARTBEAT``, ``FEEDBACK_HEARTBEAT``)."""
+    return Header(stamp=to_stamp(t_s), frame_id=who)
+
+
+def msg_to_heartbeat(msg: Header) -> float:
+    """The stamp [s] of the state a heartbeat is about; a :class:`MessageError` if it is not one."""
+    if not isinstance(msg, Header):
+        raise MessageError(f"heartbeat: expected a std_msgs/Header, got {type(msg).__name__}")
+    return from_stamp(msg.stamp)
 
 
 # -- obstacles ------------------------------------------------------------------------

@@ -42,6 +42,13 @@ RECORDER_STATUS = "recorder/status"
 # every node's status also goes here, as ROS tools expect (rqt's monitor, Foxglove's diagnostics panel);
 # not recorded: the bag has each node's own status topic
 DIAGNOSTICS = "/diagnostics"
+# std_msgs/Header, lockstep liveness in wall time (not recorded: how many there are depends on the machine's
+# speed, not on the run). A solve may take longer than a silence may last: while the planner works on a tick
+# it says so every HEARTBEAT_PERIOD_S (stamp = the tick's state), and while the feedback holds a state for a
+# planner that says so, it tells the simulator (stamp = that state). A silent peer is presumed dead.
+PLANNER_HEARTBEAT = "planner/heartbeat"
+FEEDBACK_HEARTBEAT = "feedback/heartbeat"
+HEARTBEAT_PERIOD_S = 0.5
 
 TOPIC_TYPES = {
     CLOCK: "rosgraph_msgs/msg/Clock",
@@ -89,6 +96,8 @@ STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=
 # for a moment must lose none of them either (at depth 10 it lost 59 of 2142 clocks)
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
+HEARTBEAT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
 VIS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
 
@@ -106,6 +115,8 @@ TOPIC_QOS = {
     WORLD: LATCHED_QOS,
     CURRENT: ESTIMATE_QOS,
     RECORDER_STATUS: LATCHED_QOS,
+    PLANNER_HEARTBEAT: HEARTBEAT_QOS,
+    FEEDBACK_HEARTBEAT: HEARTBEAT_QOS,
 }
 
 

@@ -22,7 +22,10 @@ for the 200 Hz loop here; see :mod:`uuv_msgs_py.executors`).
 Every tick is answered on ``/uuv/planner/status`` (tick, next tick, status,
 reason, solve time, iterations, CVaR, terminal error, the stamp of the plan
 published or -1). Only feasible plans are published; a failed, infeasible or
-late solve keeps the last feasible plan in force and says so. A replan
+late solve keeps the last feasible plan in force and says so. From taking a
+tick's state until answering it, the node says it is at work on
+``/uuv/planner/heartbeat`` every ``topics.HEARTBEAT_PERIOD_S`` (wall), so the
+lockstep feedback tells a long solve from a dead planner. A replan
 solves the smallest built horizon that holds its remaining steps; all of
 the first leg's are built before the node subscribes to the state (from
 the compiled cache 0.1-0.2 s each, 5-8 s each to compile the first time;
@@ -49,7 +52,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, Header
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
@@ -108,7 +111,7 @@ def estimate_in_force(estimates: list[tuple[float, ObstacleEstimate]], t_s: floa
 class PlannerNode(Node):
     CONFIGS = (PlannerNodeConfig, OnlineConfig)  # its parameters (``--help`` lists them)
     PUBLISHES = (topics.PLAN, topics.PLAN_PATH, topics.PLAN_SAMPLES, topics.PLANNER_STATUS, topics.PLANNER_TICK,
-                 topics.DIAGNOSTICS)
+                 topics.PLANNER_HEARTBEAT, topics.DIAGNOSTICS)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_planner", **kwargs)
@@ -122,10 +125,12 @@ class PlannerNode(Node):
         self._pub_samples = topics.publisher(self, MarkerArray, topics.PLAN_SAMPLES)
         self._pub_status = topics.StatusPublisher(self, topics.PLANNER_STATUS)
         self._pub_tick = topics.publisher(self, Float64MultiArray, topics.PLANNER_TICK)
+        self._pub_heartbeat = topics.publisher(self, Header, topics.PLANNER_HEARTBEAT)
         subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, intake)
         topics.subscription(self, MarkerArray, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
         topics.subscription(self, TwistStamped, topics.CURRENT, self._on_current, intake)
         topics.wall_timer(self, 0.05, self._launch, intake)
+        topics.wall_timer(self, topics.HEARTBEAT_PERIOD_S, self._heartbeat, intake)
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._closing = False
@@ -289,6 +294,14 @@ class PlannerNode(Node):
                 return
             self._request = (self._next_tick, t, x, time.monotonic())
         self._launch()
+
+    def _heartbeat(self) -> None:
+        """Taken a tick's state and not yet answered it (waiting for its estimate, or solving): say so, so
+        that a long solve is not taken for a dead planner."""
+        with self._lock:
+            request = self._request
+        if request is not None:
+            self._pub_heartbeat.publish(convert.heartbeat_msg(request[1], self.get_name()))
 
     def _launch(self) -> None:
         """Hand the tick's state to the solver once the estimate in force at it is here."""

@@ -7,8 +7,10 @@ leg of the mission moves only the end of the run (its arrival time plus
 ``dwell_s``: the station keeping after arrival). Nothing is simulated before the first mission.
 
 Lockstep (default): state at t is published, and time advances only when the
-command stamped t has arrived (or ``command_timeout_s`` of wall time passed;
-then the gravity trim is applied and it says so). It is event-driven: the
+command stamped t has arrived (or the feedback was silent for ``command_timeout_s``
+of wall time: neither that command nor a heartbeat on ``/uuv/feedback/heartbeat``
+saying it holds state t for a planner at work; then the gravity trim is applied
+and it says so). It is event-driven: the
 command callback integrates one state period and publishes the next state,
 so a step never crosses threads. Real time: a stepping thread advances by
 one state period per wall-clock tick (x ``realtime_factor``), applying the
@@ -34,7 +36,7 @@ from uuv_msgs_py.types import ObstacleEstimate
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
-from std_msgs.msg import String
+from std_msgs.msg import Header, String
 from visualization_msgs.msg import MarkerArray
 
 from .mission import Mission, mission_from_dict
@@ -96,6 +98,7 @@ class SimNode(Node):
         self._group = MutuallyExclusiveCallbackGroup()
         subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, self._group)
         topics.subscription(self, JointState, topics.COMMAND, self._on_command, self._group)
+        topics.subscription(self, Header, topics.FEEDBACK_HEARTBEAT, self._on_feedback_heartbeat, self._group)
         self._recorder_ready = not self.node_cfg.wait_for_recorder_bag
         topics.subscription(self, DiagnosticArray, topics.RECORDER_STATUS, self._on_recorder_status, self._group)
         self._lock = threading.Lock()
@@ -116,6 +119,7 @@ class SimNode(Node):
         self._started = False
         self._ready_since: float | None = None
         self._wall0 = self._last_publish_wall = math.nan
+        self._feedback_heard_wall = -math.inf  # the feedback's last heartbeat about the state in flight
         self.wall_duration_s = math.nan
 
     # -- lifecycle --------------------------------------------------------------------------
@@ -214,13 +218,23 @@ class SimNode(Node):
             while not self.done.is_set() and self.feedback_dead and time.monotonic() < until:
                 self._lockstep_step(trim)
             return
-        if now - self._last_publish_wall > self.node_cfg.command_timeout_s:
+        if now - max(self._last_publish_wall, self._feedback_heard_wall) > self.node_cfg.command_timeout_s:
             self.command_timeouts += 1
             self.feedback_dead = True
             self.get_logger().error(f"no command for the state at t = {self.sim.t_s:.3f} s within "
                                     f"{self.node_cfg.command_timeout_s} s: the feedback is presumed dead; "
                                     "finishing the run on the gravity trim")
             self._lockstep_step(self.sim.params.gravity_trim())
+
+    def _on_feedback_heartbeat(self, msg: Header) -> None:
+        """The feedback holds the state in flight for a planner at work: it is not dead."""
+        try:
+            t = convert.msg_to_heartbeat(msg)
+        except convert.MessageError as exc:
+            self.get_logger().error(f"ignored feedback heartbeat: {exc}")
+            return
+        if self._expected_ns >= 0 and abs(round(t * 1e9) - self._expected_ns) <= 1000:
+            self._feedback_heard_wall = time.monotonic()
 
     def stop(self) -> None:
         self._stop.set()
