@@ -28,7 +28,7 @@ from pathlib import Path
 
 from uuv_planner import methods as registry
 from uuv_planner.evaluation.campaign import (
-    CampaignConfig, run_campaign, run_cell, scenario_at, true_obstacles_of_cell,
+    CampaignConfig, cell_with_paths, run_campaign, scenario_at, true_obstacles_of_cell,
 )
 from uuv_planner.evaluation.figures import result_figure, trajectory_panel_figure, water_figure
 
@@ -106,12 +106,11 @@ def main(argv=None) -> int:
 def _campaign(config: CampaignConfig, out: Path, args, loc: int) -> dict:
     """One water's campaign, its figures and its table; returns the summary."""
     out.mkdir(parents=True, exist_ok=True)
-    summary = run_campaign(config, out, args.workers, args.scheduler, progress=not args.no_progress)
-    result_figure(str(out / "result.png"), summary)
     e, methods = max(config.eps), config.methods
-    cells = {m: run_cell(m, e, loc, args.models, args.seed, keep_paths=True, scenarios=args.scenarios,
-                         current_m_s=config.current_m_s, waves_m=config.waves_m)
-             for m in methods[:4]}
+    summary = run_campaign(config, out, args.workers, args.scheduler, progress=not args.no_progress,
+                           keep_paths_at=(e, loc))
+    result_figure(str(out / "result.png"), summary)
+    cells = {m: cell_with_paths(config, out, m, e, loc) for m in methods[:4]}
     scenario = scenario_at(loc, args.scenarios)
     truth = true_obstacles_of_cell(args.seed, loc, e, args.models, args.scenarios)
     water = "" if config.environment is None else f", current {config.current_m_s:g} m/s, waves {config.waves_m:g} m"

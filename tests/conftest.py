@@ -13,6 +13,17 @@ def rng():
     return np.random.default_rng(12345)
 
 
+@pytest.fixture
+def isolated_domain(monkeypatch):
+    """A ROS domain no other test uses at the same time (every test of the graph modules: their ``pytestmark``)."""
+    import domain_coordinator
+
+    with domain_coordinator.domain_id() as domain:
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        yield int(domain)
+
+
 @pytest.fixture(autouse=True)
 def _trace_the_plant_afresh_in_mutation_runs():
     """Mutation runs (tools/mutation.sh): every test re-traces the compiled plant step.

@@ -57,13 +57,19 @@ ATTACKS = (
            "mid-run (`--processes`)",
            "the mission ends within 30 s; exit 1 naming the node; the bag closed (recovered if the recorder "
            "died) and scorable",
-           ("tests/test_nodes.py::test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher_says_so",
-            "tests/test_nodes.py::test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_bag",
-            "tests/test_nodes.py::test_a_planner_killed_mid_mission_leaves_safe_hold_and_a_readable_bag",
-            "tests/test_nodes.py::test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds")),
+           ("tests/test_faults.py::test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher_says_so",
+            "tests/test_faults.py::test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_bag",
+            "tests/test_faults.py::test_a_planner_killed_mid_mission_leaves_safe_hold_and_a_readable_bag",
+            "tests/test_faults.py::test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds")),
+    Attack("A slow or hung planner in lockstep", "a solve longer than the feedback's 5 s silence (a cold "
+           "harbour solve took 21 s under CI's load); a planner at work that never answers",
+           "the slow solve waited for on its heartbeat, passed on to the simulator (no command timeout); the "
+           "hung one given up after `planner_solve_timeout_s`, the vehicle on the plan in force, then holding",
+           ("tests/test_faults.py::test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hung_one_given_up",  # noqa: E501
+            "tests/test_nodes.py::test_a_mission_file_with_its_own_start_target_and_two_obstacles_runs_end_to_end")),
     Attack("A killed launcher", "`kill -9` and Ctrl-C of `mission.py --processes`",
            "no node alive after 20 s, no temporary file left; on Ctrl-C exit 130 with the bag closed",
-           ("tests/test_nodes.py::test_no_node_and_no_file_outlives_a_killed_launcher",)),
+           ("tests/test_faults.py::test_no_node_and_no_file_outlives_a_killed_launcher",)),
     Attack("A killed or mixed campaign", "`kill -9` and Ctrl-C of `evaluate.py --workers 2`; resuming with "
            "another seed or models; truncated, empty and edited cell files",
            "no worker alive after 3 s; Ctrl-C exits 130 keeping finished cells; cells keyed by every setting; "
@@ -73,7 +79,7 @@ ATTACKS = (
             "tests/test_metrics_stats.py::test_a_cell_is_refused_naming_what_does_not_match_this_campaign")),
     Attack("A killed recorder", "`kill -9` of the recorder mid-run",
            "the MCAP chunks up to the last flush are read; the launcher rewrites them as a closed bag",
-           ("tests/test_nodes.py::test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads",)),
+           ("tests/test_faults.py::test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads",)),
     Attack("Bad bags", "NaN states, malformed plans and corrupt CDR inside a bag; zero-byte, garbage and "
            "missing files, an empty folder",
            "bad messages skipped and counted, the rest scored; a broken bag refused in one line (exit 2)",

@@ -23,7 +23,18 @@ def numbers(summary):
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("tiny")
-    return out, run_campaign(TINY, out, workers=2, progress=False)
+    return out, run_campaign(TINY, out, workers=2, progress=False, keep_paths_at=(0.2, 1))  # evaluate's figure
+
+
+def _all_but(ref_out, out, missing):
+    """``out`` holds the reference campaign's cells but ``missing``: what a campaign stopped there left."""
+    import shutil
+
+    for cell in TINY.cells():
+        if cell not in missing:
+            target = cell_file(out, TINY, *cell)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(cell_file(ref_out, TINY, *cell), target)
 
 
 def test_tiny_campaign_is_complete(tiny):
@@ -50,10 +61,12 @@ def test_tiny_campaign_is_complete(tiny):
 
 def test_a_killed_campaign_resumes_without_redoing_cells(tiny, tmp_path):
     ref_out, ref = tiny
-    partial = run_campaign(TINY, tmp_path, workers=1, progress=False, max_cells=3)  # "killed" after 3 cells
+    missing = [("ra-saa-fb", 0.2, 0), ("astar-pid-cbf", 0.2, 1), ("ra-saa", 0.2, 1)]  # the cheaper cells
+    _all_but(ref_out, tmp_path, missing)
+    partial = run_campaign(TINY, tmp_path, workers=1, progress=False, max_cells=1)  # "killed" after 1 more cell
     assert partial == {"complete": False}
     done = {c: cell_file(tmp_path, TINY, *c).stat().st_mtime_ns for c in TINY.cells() if cell_file(tmp_path, TINY, *c).exists()}
-    assert len(done) == 3
+    assert len(done) == len(TINY.cells()) - 2
     resumed = run_campaign(TINY, tmp_path, workers=2, progress=False)
     assert all(cell_file(tmp_path, TINY, *c).stat().st_mtime_ns == t for c, t in done.items())  # not redone
     assert numbers(resumed) == numbers(ref)  # and the same numbers as one uninterrupted run
@@ -62,7 +75,8 @@ def test_a_killed_campaign_resumes_without_redoing_cells(tiny, tmp_path):
 def test_dask_gives_the_same_numbers_as_the_local_pool(tiny, tmp_path):
     from dask.distributed import Client, LocalCluster
 
-    _, ref = tiny
+    ref_out, ref = tiny
+    _all_but(ref_out, tmp_path, [("ra-saa-fb", 0.2, 1), ("mppi", 0.2, 0)])  # two methods' cells on Dask
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         with Client(cluster) as client:
             summary = run_campaign(TINY, tmp_path, scheduler=client, progress=False)
@@ -77,6 +91,12 @@ def test_evaluate_script_writes_tables_and_figures(tiny, tmp_path):
     assert "RA-SAA+FB" in out.stdout
     for name in ("summary.csv", "summary.json", "results.csv", "result.png", "trajectories.png"):
         assert (out_dir / name).stat().st_size > 100
+    # the figure's paths are the ones the campaign's cell kept, the plants it flew: flown again, the same
+    from uuv_planner.evaluation.campaign import cell_with_paths, run_cell
+
+    kept = cell_with_paths(TINY, out_dir, "astar-pid-cbf", 0.2, 1)
+    assert np.asarray(kept["paths_y"]).shape == (3, 241, 3)  # 3 plants, 12 s at 0.05 s, y = (x, d, X)
+    assert run_cell("astar-pid-cbf", 0.2, 1, 3, keep_paths=True)["paths_y"] == kept["paths_y"]
 
 
 @pytest.mark.parametrize("how", ["kill -9", "Ctrl-C"])

@@ -1,7 +1,7 @@
-"""The ROS 2 graph: real nodes on real topics — missions, determinism, bags, faults, modes."""
+"""The ROS 2 graph: real nodes on real topics — missions, determinism, bags, modes, forged input
+(a node lost, silent or killed: ``test_faults.py``)."""
 import math
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -10,27 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from process_support import alive, started_nodes
+from graph_support import ROOT, run_mission
 
-ROOT = Path(__file__).resolve().parents[1]
-PLANT_SEED = 3  # the true plant of the mission tests (final errors over plant seeds: see README)
-
-
-@pytest.fixture(autouse=True)
-def isolated_domain(monkeypatch):
-    import domain_coordinator
-
-    with domain_coordinator.domain_id() as domain:
-        monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        yield int(domain)
-
-
-def _mission(bag, **kw):
-    from uuv_bringup.mission_nodes import MissionOptions, run_in_process
-
-    return run_in_process(MissionOptions(bag=bag, seed=kw.pop("seed", 17), plant_seed=kw.pop("plant_seed", PLANT_SEED),
-                                         **kw))
+pytestmark = pytest.mark.usefixtures("isolated_domain")  # each test in a ROS domain of its own
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +22,7 @@ def mission(tmp_path_factory):
     bag = tmp_path_factory.mktemp("mission") / "bag"
     with domain_coordinator.domain_id() as domain:
         os.environ["ROS_DOMAIN_ID"] = str(domain)
-        live = _mission(bag)
+        live = run_mission(bag)
     return bag, live
 
 
@@ -99,7 +81,7 @@ def test_the_same_seed_twice_records_identical_state_messages(mission, tmp_path)
 
     bag, _ = mission
     # on the other executor too: what is recorded must not depend on how callbacks are dispatched
-    _mission(tmp_path / "again", executor="single")
+    run_mission(tmp_path / "again", executor="single")
     first, second = read_run(bag), read_run(tmp_path / "again")
     assert len(first.raw_states) == len(second.raw_states)
     assert first.raw_states == second.raw_states  # byte for byte
@@ -177,45 +159,6 @@ def test_every_replan_starts_its_samples_from_the_feedbacks_integral_at_its_stat
         assert [float(values[f"integral0_n_{j}"]) for j in range(4)] == expected.tolist()
         nonzero += bool(np.any(expected != 0.0))
     assert len(run.planner) == 10 and nonzero >= 8  # from tick 1 s on the vehicle's integral is not zero
-
-
-def test_a_planner_killed_mid_mission_leaves_safe_hold_and_a_readable_bag(tmp_path):
-    from uuv_msgs_py.bag import read_run
-    from uuv_planner.evaluation.score import score_run
-
-    live = _mission(tmp_path / "bag", kill_planner_at=3.0)
-    run = read_run(tmp_path / "bag")
-    scores = score_run(run)
-    assert live["t_end_s"] >= 10.0  # the mission ran to its end
-    assert scores["replans"] <= 4
-    modes = scores["command_modes"]
-    # the last plan (solved at 2 s) runs to t_f; from then on the vehicle keeps station at the target
-    assert modes.get("hold:target", 0) > 0 and modes.get("track", 0) > 0
-    assert np.all(np.isfinite(run.commands))
-    from uuv_sim.model import output_map
-
-    hold = run.truth_t > 10.0  # from t_f on: station keeping
-    y = output_map(run.truth)
-    speed = np.hypot(np.gradient(y[:, 0], run.truth_t), np.gradient(y[:, 1], run.truth_t))
-    assert np.all(y[:, 1] > 0.2)  # below the surface throughout
-    assert np.max(speed) < 2.0 and speed[hold][-1] < speed[hold][0] + 0.05  # bounded, settling
-
-
-def test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds(tmp_path, monkeypatch):
-    from uuv_msgs_py.bag import read_run
-    from uuv_planner.planner import Planner
-
-    def broken(self, x, t_s=0.0, warm=True, integral_n=None):
-        raise RuntimeError("solver bug")
-
-    monkeypatch.setattr(Planner, "plan", broken)
-    live = _mission(tmp_path / "bag")
-    run = read_run(tmp_path / "bag")
-    statuses = [values["status"] for _t, _msg, values in run.planner]
-    assert statuses == ["failed"] * 10  # ticks 0..9 s, each answered, so the lockstep never stalled
-    assert live["command_timeouts"] == 0
-    assert not any("presumed dead" in message for _t, message, _v in run.feedback)  # answered, so never dead
-    assert set(live["modes"]) == {"hold:no-plan"} and np.all(np.isfinite(run.commands))
 
 
 def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
@@ -302,61 +245,6 @@ def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
         rclpy.try_shutdown(context=ctx)
 
 
-def test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hung_one_given_up():
-    """Issue 14 (CI): a cold harbour solve took 21 s under load; the feedback, waiting 5 s for any answer, took
-    the planner for dead and the mission flew 6 of its 12 replans. A planner's heartbeat keeps it alive (and,
-    passed on by the feedback, the feedback alive to the simulator) up to ``planner_solve_timeout_s``."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-    from std_msgs.msg import Header, String
-    from uuv_msgs_py import convert, topics
-
-    from uuv_bringup import missions
-    from uuv_feedback.feedback_node import FeedbackNode
-    from uuv_sim.sim_node import SimNode
-
-    silence_s, hung_s = 1.0, 3.0  # the planner "solves" tick 0 for ever, saying so every 0.25 s
-    ctx = Context()
-    rclpy.init(context=ctx, args=["--ros-args"])
-    try:
-        sim = SimNode(context=ctx, parameter_overrides=[rclpy.Parameter("command_timeout_s", value=silence_s)])
-        fb = FeedbackNode(context=ctx, parameter_overrides=[
-            rclpy.Parameter("planner_answer_timeout_s", value=silence_s),
-            rclpy.Parameter("planner_solve_timeout_s", value=hung_s)])
-        planner = rclpy.create_node("fake_planner", context=ctx)
-        topics.publisher(planner, String, topics.MISSION).publish(convert.json_msg(missions.seeded(17).to_dict()))
-        heartbeat = topics.publisher(planner, Header, topics.PLANNER_HEARTBEAT)
-        relayed = []
-        topics.subscription(planner, Header, topics.FEEDBACK_HEARTBEAT, lambda m: relayed.append(convert.msg_to_heartbeat(m)))
-        ex = SingleThreadedExecutor(context=ctx)
-        for node in (sim, fb, planner):
-            ex.add_node(node)
-        sim.start()
-        held_since = dead_at = None
-        deadline = time.monotonic() + 60
-        next_beat = 0.0
-        while dead_at is None or sim.sim.t_s < 1.0:
-            ex.spin_once(timeout_sec=0.01)
-            now = time.monotonic()
-            assert now < deadline, (held_since, dead_at)
-            if now > next_beat:
-                heartbeat.publish(convert.heartbeat_msg(0.0, "fake_planner"))
-                next_beat = now + 0.25
-            if held_since is None and fb._deferred is not None:
-                held_since = now
-            if dead_at is None and not fb.planner_alive:
-                dead_at = now
-        assert held_since is not None and hung_s - 0.1 < dead_at - held_since < hung_s + 1.0  # 3x the silence
-        assert sim.command_timeouts == 0 and not sim.feedback_dead  # the feedback's relay kept it alive
-        assert len(relayed) >= 8 and relayed == pytest.approx([fb.tracker_cfg.activation_latency_s] * len(relayed))
-        ex.shutdown()
-        for node in (sim, fb, planner):
-            node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
-
-
 def test_out_of_range_parameters_are_refused_with_a_message():
     import rclpy
     from rclpy.context import Context
@@ -403,61 +291,12 @@ def test_processes_mode_runs_a_short_mission(tmp_path, isolated_domain):
 
 @pytest.mark.slow
 def test_realtime_mode_keeps_to_the_wall_clock(tmp_path):
-    live = _mission(tmp_path / "bag", seed=5, realtime=True)
+    live = run_mission(tmp_path / "bag", seed=5, realtime=True)
     simulated = live["t_end_s"]
     assert simulated >= 4.9
     # paced by the wall clock, never ahead of it (how closely it keeps up is bench.py's realtime figure)
     assert live["sim_wall_s"] >= 0.95 * simulated, (live["sim_wall_s"], simulated)
     assert live["command_timeouts"] == 0
-
-
-def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, isolated_domain):
-    import rclpy
-    from rclpy.context import Context
-    from sensor_msgs.msg import JointState
-    from uuv_msgs_py import convert, topics
-    from uuv_msgs_py.bag import read_mcap_messages
-
-    from uuv_sim.model import rest_state
-
-    bag = tmp_path / "bag"
-    from uuv_msgs_py.runner import executable
-
-    proc = subprocess.Popen([str(executable("uuv_msgs_py", "uuv_recorder")), "--ros-args", "-p", f"bag:={bag}",
-                             "-p", "flush_period_s:=0.2"])
-    ctx = Context()
-    rclpy.init(context=ctx, args=["--ros-args"])
-    try:
-        node = rclpy.create_node("publisher", context=ctx)
-        pub = topics.publisher(node, JointState, topics.STATE)
-        deadline = time.monotonic() + 30
-        while pub.get_subscription_count() < 1:
-            time.sleep(0.05)
-            assert time.monotonic() < deadline, "recorder did not subscribe"
-        x = rest_state((0.0, 3.0, 0.0))
-        for k in range(200):
-            pub.publish(convert.state_to_msg(x, k * 0.01))
-        # wait (bounded) until the recorder's periodic flush has put them on disk, then kill it mid-run
-        deadline = time.monotonic() + 30
-        while sum(1 for topic, _t, _d in read_mcap_messages(bag) if topic == topics.resolve(topics.STATE, "/")) < 200:
-            time.sleep(0.1)
-            assert time.monotonic() < deadline, "the recorder never flushed"
-        for k in range(200, 210):  # and a few more that may or may not make it
-            pub.publish(convert.state_to_msg(x, k * 0.01))
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=10)
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
-    assert not (bag / "metadata.yaml").exists()  # never closed
-    from uuv_msgs_py.bag import read_run
-
-    recovered = read_run(bag)  # the reader falls back to what the MCAP chunks hold
-    assert recovered.source.startswith("mcap") and 200 <= len(recovered.states) <= 210
-    states = [data for topic, _t, data in read_mcap_messages(bag) if topic == topics.resolve(topics.STATE, "/")]
-    assert 200 <= len(states) <= 210
-    stamps = [convert.raw_header_stamp_s(d) for d in states]
-    assert stamps[:200] == pytest.approx([k * 0.01 for k in range(200)])  # in order, none lost
 
 
 def test_player_replays_a_bag_with_clock(mission, monkeypatch):
@@ -524,7 +363,7 @@ def test_every_method_runs_in_the_graph(tmp_path, method):
     from uuv_msgs_py.bag import read_run
     from uuv_planner.evaluation.score import score_run
 
-    live = _mission(tmp_path / "bag", seed=5, method=method)
+    live = run_mission(tmp_path / "bag", seed=5, method=method)
     scores = score_run(read_run(tmp_path / "bag"))
     assert live["t_end_s"] >= 4.9 and live["command_timeouts"] == 0
     assert scores["command_modes"] == {method: len(read_run(tmp_path / "bag").command_t)}
@@ -639,7 +478,7 @@ def test_a_goal_sent_mid_mission_is_planned_to_and_reached(tmp_path):
     from uuv_sim.model import output_map
 
     goal = (-1.0, 4.0)
-    live = _mission(tmp_path / "bag", goals=((5.0, goal),))
+    live = run_mission(tmp_path / "bag", goals=((5.0, goal),))
     answers = [message for _t, _level, message in live["mission_answers"]]
     assert "leg 1: goal accepted" in answers, answers
     run = read_run(tmp_path / "bag")
@@ -677,7 +516,7 @@ def test_malformed_goals_are_refused_and_the_vehicle_flies_on_exactly_as_without
     wrong_frame = convert.goal_msg((-1.0, 4.0, -1.0))
     wrong_frame.header.frame_id = "base_link"
     goals = ((1.0, nan), (2.0, (0.0, -1.0)), (3.0, (0.0, 25.0)), (4.0, (0.656, 2.03)), (5.0, wrong_frame))
-    live = _mission(tmp_path / "bag", goals=goals)
+    live = run_mission(tmp_path / "bag", goals=goals)
     answers = [message for _t, _level, message in live["mission_answers"]]
     assert len(live["goals_sent_s"]) == 5
     refusals = [a for a in answers if a.startswith("refused goal")]
@@ -784,7 +623,7 @@ def test_foxglove_clients_receive_and_decode_the_states_of_a_running_mission(tmp
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     result: dict = {}
-    run = threading.Thread(target=lambda: result.update(live=_mission(tmp_path / "bag", seed=17, realtime=True,
+    run = threading.Thread(target=lambda: result.update(live=run_mission(tmp_path / "bag", seed=17, realtime=True,
                                                                       foxglove_port=port)))
     run.start()
 
@@ -1013,114 +852,6 @@ def test_node_entry_points_keep_discovery_on_this_machine_and_bad_domain_ids_are
         assert out.returncode == 2 and "--domain-id must be in 0..232" in out.stderr
 
 
-def _kill_one_node_in_lockstep(tmp_path, domain, role, command_timeout_s):
-    """Start a lockstep ``--processes`` mission, ``kill -9`` node ``role`` once the run has begun.
-
-    Returns ``(returncode, stderr, summary, bag)``. The launcher must end the run within 30 s of the kill
-    (its deadline: it notices the death, it does not wait for the wall timeout).
-    """
-    import json
-
-    from uuv_msgs_py import topics
-    from uuv_msgs_py.bag import read_mcap_messages
-
-    bag = tmp_path / "bag"
-    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "17", "--processes",
-                             "--bag", str(bag), "--domain-id", str(domain), "--command-timeout", str(command_timeout_s),
-                             "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    pids = started_nodes(proc)
-    state, plan = topics.resolve(topics.STATE), topics.resolve(topics.PLAN)
-
-    def begun():  # the recorder has flushed 20 states and a plan
-        names = [t for t, _l, _d in read_mcap_messages(bag)] if bag.exists() else []
-        return names.count(state) >= 20 and plan in names
-
-    deadline = time.monotonic() + 120
-    while not begun():
-        time.sleep(0.05)
-        assert time.monotonic() < deadline
-    os.kill(pids[role], signal.SIGKILL)
-    try:
-        out, err = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.communicate()
-        raise AssertionError(f"{role}: the launcher was still running 30 s after the kill") from None
-    summary = json.loads(out.strip().splitlines()[-1]) if out.strip() else {}
-    return proc.returncode, err, summary, bag
-
-
-@pytest.mark.slow
-def test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher_says_so(tmp_path, isolated_domain):
-    from uuv_msgs_py.bag import read_run
-
-    code, err, summary, bag = _kill_one_node_in_lockstep(tmp_path, isolated_domain, "feedback", 3.0)
-    assert code == 1 and "feedback (exit -9)" in err, err[-2000:]
-    assert summary["died"] == {"feedback": -9}
-    run = read_run(bag)  # closed, scorable
-    assert run.source == "rosbags" and int(float(run.sim[-1][2]["feedback_dead"])) == 1
-    assert run.truth_t[-1] == pytest.approx(15.0)  # the whole run and its dwell, finished on the hold
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("role", ["sim", "planner", "mission", "recorder"])
-def test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_bag(tmp_path, isolated_domain, role):
-    from rosbags.highlevel import AnyReader
-
-    from uuv_msgs_py.bag import read_run, typestore
-
-    # the sim's command timeout outlasts the feedback's planner timeout (5 s): a dead planner is not a dead feedback
-    code, err, summary, bag = _kill_one_node_in_lockstep(tmp_path, isolated_domain, role, 8.0)
-    assert code == 1 and f"{role} (exit -9)" in err, err[-2000:]
-    assert summary["died"] == {role: -9}
-    assert (bag / "metadata.yaml").exists()  # closed: every rosbag2 reader opens it
-    with AnyReader([bag], default_typestore=typestore()) as reader:
-        assert reader.message_count > 0
-    run = read_run(bag)
-    assert run.source == "rosbags" and not run.rejected and summary["metrics"]["final_error_m"] >= 0.0
-    if role == "sim":  # the clock's owner: the run ends where it was killed
-        assert 0.0 < run.truth_t[-1] < 15.0
-    elif role == "recorder":  # the run went on unrecorded; the bag holds what was flushed before the kill
-        assert list(bag.glob("*.mcap.partial")) and 0.0 < run.truth_t[-1] < 15.0
-    else:  # the run goes on to its end: on the plan in force, then the hold, without a planner
-        assert run.truth_t[-1] == pytest.approx(15.0)
-        if role == "planner":  # flew the plan in force to t_f, then kept station
-            assert summary["command_modes"].get("hold:target", 0) > 0, summary["command_modes"]
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("how", ["kill -9", "Ctrl-C"])
-def test_no_node_and_no_file_outlives_a_killed_launcher(tmp_path, isolated_domain, how):
-    """Issue 12: after ``kill -9`` of mission.py its nodes ran on, the bag stayed open, the params YAML stayed."""
-    scratch = tmp_path / "tmp"  # the launcher's TMPDIR: what it leaves there, it left behind
-    scratch.mkdir()
-    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "17", "--processes",
-                             "--realtime", "--bag", str(tmp_path / "bag"), "--domain-id", str(isolated_domain)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "TMPDIR": str(scratch)})
-    pids = started_nodes(proc)
-    from uuv_msgs_py import topics
-    from uuv_msgs_py.bag import read_mcap_messages
-
-    bag, state = tmp_path / "bag", topics.resolve(topics.STATE)
-    deadline = time.monotonic() + 120
-    while not (bag.exists() and any(t == state for t, _l, _d in read_mcap_messages(bag))):
-        time.sleep(0.05)  # the run has begun
-        assert time.monotonic() < deadline
-    proc.send_signal(signal.SIGKILL if how == "kill -9" else signal.SIGINT)
-    proc.wait(timeout=30)
-
-    deadline = time.monotonic() + 20
-    while any(alive(pid) for pid in pids.values()):
-        assert time.monotonic() < deadline, {name: pid for name, pid in pids.items() if alive(pid)}
-        time.sleep(0.1)
-    assert list(scratch.iterdir()) == []
-    if how == "Ctrl-C":
-        err = proc.stderr.read()
-        assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err[-2000:]
-        assert (tmp_path / "bag" / "metadata.yaml").exists()  # the recorder closed the bag
-
-
 def _forgeries():
     """``(topic, message)`` for each forged input of issue 12, each one a reproduced defect or a boundary."""
     from diagnostic_msgs.msg import KeyValue
@@ -1195,7 +926,7 @@ def test_forged_messages_on_every_input_change_nothing_in_a_running_mission(miss
     spinner.start()
     attacker.start()
     try:
-        live = _mission(tmp_path / "bag")
+        live = run_mission(tmp_path / "bag")
     finally:
         stop.set()
         attacker.join(10)
@@ -1263,7 +994,7 @@ def test_a_certified_missions_plans_carry_their_status_and_bound_into_the_bag(tm
     from uuv_planner.evaluation.score import score_run
 
     bag = tmp_path / "bag"
-    _mission(bag, seed=5, dwell_s=0.0, certify=True, risk_target=0.02)
+    run_mission(bag, seed=5, dwell_s=0.0, certify=True, risk_target=0.02)
     run = read_run(bag)
     statuses = [v for _t, _m, v in run.planner if "certification" in v]
     assert len(statuses) == 4  # ticks 0..3 s of seed 5's mission, every one certified or flagged
@@ -1292,7 +1023,7 @@ def test_a_mission_in_a_current_and_waves_runs_in_lockstep_and_its_bag_holds_the
 
     bag = tmp_path / "bag"
     file = ROOT / "ros_ws" / "src" / "uuv_bringup" / "uuv_bringup" / "missions" / "seed17_current_waves.yaml"
-    live = _mission(bag, mission_file=file)
+    live = run_mission(bag, mission_file=file)
     run = read_run(bag)
     mission = missions_of(run)[-1]
     assert mission.environment.current_surface_m_s == 0.2 and mission.environment.wave_amplitude_m == 0.2

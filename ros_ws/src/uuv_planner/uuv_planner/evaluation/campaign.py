@@ -41,7 +41,7 @@ from uuv_msgs_py.processes import die_with_parent
 from uuv_sim.environment import Environment, environment_of
 from uuv_sim.plant import HybridPlant, run_plant
 from uuv_sim.metrics import run_metrics, signed_clearance
-from uuv_sim.model import NUMPY_OPS, ModelParams, heave_map, join, output
+from uuv_sim.model import NUMPY_OPS, ModelParams, heave_map, join, output, output_map
 from uuv_sim.scenario import Scenario, generate, load_scenarios
 from uuv_sim.simulation import SimConfig, estimate_fraction, perceived_obstacles
 from uuv_sim.threads import one_blas_thread
@@ -207,7 +207,9 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
 
     In a current or waves (:func:`environment_of`) every method flies the same plants in the same
     water; a method that models water (``set_environment``: RA-SAA(+FB)) is told the mean water and
-    its uncertainty, not each plant's draw, as it is told ``eps`` and not the masses."""
+    its uncertainty, not each plant's draw, as it is told ``eps`` and not the masses.
+    ``keep_paths``: the cell also holds ``paths_y``, each plant's output path ``y = (x, d, X)`` [m, to the mm],
+    ``(models, steps + 1, 3)``, for the trajectory figure."""
     t0 = time.perf_counter()
     params = ModelParams()
     scenario = scenario_at(location, scenarios)
@@ -249,7 +251,7 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
                                 "bound_mean": float(np.mean(bounds)), "bound_max": float(np.max(bounds)),
                                 "margin_mean_m": float(np.mean([c["margin_m"] for c in certified]))}
     if keep_paths:
-        out["paths"] = states[:, :, :].tolist()
+        out["paths_y"] = np.round(output_map(states), 3).tolist()
     return out
 
 
@@ -355,8 +357,12 @@ def _todo(config: CampaignConfig, out: Path) -> list:
 
 
 def run_campaign(config: CampaignConfig, out: str | Path, workers: int = 2, scheduler=None,
-                 progress: bool = True, max_cells: int | None = None) -> dict:
+                 progress: bool = True, max_cells: int | None = None,
+                 keep_paths_at: tuple[float, int] | None = None) -> dict:
     """Run every missing or invalid cell (at most ``max_cells`` this call), then aggregate. Returns the summary.
+
+    The cells computed at ``keep_paths_at = (eps, location)`` keep their plants' paths (``run_cell``'s
+    ``keep_paths``), so the trajectory figure need not fly them again (:func:`cell_with_paths`).
 
     Local worker processes are ended when this process ends, however it ends
     (``kill -9`` too: :func:`uuv_msgs_py.processes.die_with_parent`).
@@ -365,8 +371,8 @@ def run_campaign(config: CampaignConfig, out: str | Path, workers: int = 2, sche
     todo = _todo(config, out)
     if max_cells is not None:
         todo = todo[:max_cells]
-    args = [(m, e, loc, config.models, config.seed, config.dt_s, config.physics_dt_s, False, config.scenarios,
-             config.dwell_s, config.current_m_s, config.waves_m) for m, e, loc in todo]
+    args = [(m, e, loc, config.models, config.seed, config.dt_s, config.physics_dt_s, (e, loc) == keep_paths_at,
+             config.scenarios, config.dwell_s, config.current_m_s, config.waves_m) for m, e, loc in todo]
     bar = None
     if progress:
         from tqdm import tqdm
@@ -409,6 +415,16 @@ def run_campaign(config: CampaignConfig, out: str | Path, workers: int = 2, sche
             bar.close()
     complete = not _todo(config, out)
     return aggregate(config, out) if complete else {"complete": False}
+
+
+def cell_with_paths(config: CampaignConfig, out: str | Path, method: str, eps: float, location: int) -> dict:
+    """The cell of ``out`` with its plants' paths (``paths_y``) when it kept them, else that cell flown again
+    with them (a cell computed without ``keep_paths_at``, or by an older run)."""
+    cell, _reason = load_cell(cell_file(out, config, method, eps, location), config.cell_key(method, eps, location))
+    if cell is not None and "paths_y" in cell:
+        return cell
+    return run_cell(method, eps, location, config.models, config.seed, config.dt_s, config.physics_dt_s, True,
+                    config.scenarios, config.dwell_s, config.current_m_s, config.waves_m)
 
 
 def load_cells(config: CampaignConfig, out: Path) -> dict:

@@ -165,8 +165,7 @@ def trajectory_panel_figure(path: str, scenario: Scenario, cells: dict, true_obs
     fig, axes = plt.subplots(2, 2, figsize=(11, 9), dpi=110)
     for ax, (method, cell) in zip(axes.ravel(), cells.items()):
         draw_scene(ax, scenario, true_obstacles=true_obstacles)
-        paths = np.asarray(cell["paths"])
-        draw_paths(ax, output_map(paths), label="sampled plants")
+        draw_paths(ax, np.asarray(cell["paths_y"]), label="sampled plants")
         collided = np.mean(cell["collision"])
         finish_axes(ax, f"{label(method)}: mean error {np.mean(cell['final_error_m']):.2f} m, "
                         f"collisions {collided:.0%}")

@@ -1,0 +1,266 @@
+"""A graph that loses a node, or waits on a slow one: a planner killed, raising, silent or at work for long,
+a feedback, simulator, mission node or recorder killed in lockstep, a killed launcher. The run goes on to
+its end on a documented fallback, the launcher names the dead, the bag stays readable."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from graph_support import ROOT, run_mission
+from process_support import alive, started_nodes
+
+pytestmark = pytest.mark.usefixtures("isolated_domain")  # each test in a ROS domain of its own
+
+
+def test_a_planner_killed_mid_mission_leaves_safe_hold_and_a_readable_bag(tmp_path):
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.evaluation.score import score_run
+
+    live = run_mission(tmp_path / "bag", kill_planner_at=3.0)
+    run = read_run(tmp_path / "bag")
+    scores = score_run(run)
+    assert live["t_end_s"] >= 10.0  # the mission ran to its end
+    assert scores["replans"] <= 4
+    modes = scores["command_modes"]
+    # the last plan (solved at 2 s) runs to t_f; from then on the vehicle keeps station at the target
+    assert modes.get("hold:target", 0) > 0 and modes.get("track", 0) > 0
+    assert np.all(np.isfinite(run.commands))
+    from uuv_sim.model import output_map
+
+    hold = run.truth_t > 10.0  # from t_f on: station keeping
+    y = output_map(run.truth)
+    speed = np.hypot(np.gradient(y[:, 0], run.truth_t), np.gradient(y[:, 1], run.truth_t))
+    assert np.all(y[:, 1] > 0.2)  # below the surface throughout
+    assert np.max(speed) < 2.0 and speed[hold][-1] < speed[hold][0] + 0.05  # bounded, settling
+
+
+def test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds(tmp_path, monkeypatch):
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.planner import Planner
+
+    def broken(self, x, t_s=0.0, warm=True, integral_n=None):
+        raise RuntimeError("solver bug")
+
+    monkeypatch.setattr(Planner, "plan", broken)
+    live = run_mission(tmp_path / "bag")
+    run = read_run(tmp_path / "bag")
+    statuses = [values["status"] for _t, _msg, values in run.planner]
+    assert statuses == ["failed"] * 10  # ticks 0..9 s, each answered, so the lockstep never stalled
+    assert live["command_timeouts"] == 0
+    assert not any("presumed dead" in message for _t, message, _v in run.feedback)  # answered, so never dead
+    assert set(live["modes"]) == {"hold:no-plan"} and np.all(np.isfinite(run.commands))
+
+
+def test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hung_one_given_up():
+    """Issue 14 (CI): a cold harbour solve took 21 s under load; the feedback, waiting 5 s for any answer, took
+    the planner for dead and the mission flew 6 of its 12 replans. A planner's heartbeat keeps it alive (and,
+    passed on by the feedback, the feedback alive to the simulator) up to ``planner_solve_timeout_s``."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Header, String
+    from uuv_msgs_py import convert, topics
+
+    from uuv_bringup import missions
+    from uuv_feedback.feedback_node import FeedbackNode
+    from uuv_sim.sim_node import SimNode
+
+    silence_s, hung_s = 1.0, 3.0  # the planner "solves" tick 0 for ever, saying so every 0.25 s
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        sim = SimNode(context=ctx, parameter_overrides=[rclpy.Parameter("command_timeout_s", value=silence_s)])
+        fb = FeedbackNode(context=ctx, parameter_overrides=[
+            rclpy.Parameter("planner_answer_timeout_s", value=silence_s),
+            rclpy.Parameter("planner_solve_timeout_s", value=hung_s)])
+        planner = rclpy.create_node("fake_planner", context=ctx)
+        topics.publisher(planner, String, topics.MISSION).publish(convert.json_msg(missions.seeded(17).to_dict()))
+        heartbeat = topics.publisher(planner, Header, topics.PLANNER_HEARTBEAT)
+        relayed = []
+        topics.subscription(planner, Header, topics.FEEDBACK_HEARTBEAT, lambda m: relayed.append(convert.msg_to_heartbeat(m)))
+        ex = SingleThreadedExecutor(context=ctx)
+        for node in (sim, fb, planner):
+            ex.add_node(node)
+        sim.start()
+        held_since = dead_at = None
+        deadline = time.monotonic() + 60
+        next_beat = 0.0
+        while dead_at is None or sim.sim.t_s < 1.0:
+            ex.spin_once(timeout_sec=0.01)
+            now = time.monotonic()
+            assert now < deadline, (held_since, dead_at)
+            if now > next_beat:
+                heartbeat.publish(convert.heartbeat_msg(0.0, "fake_planner"))
+                next_beat = now + 0.25
+            if held_since is None and fb._deferred is not None:
+                held_since = now
+            if dead_at is None and not fb.planner_alive:
+                dead_at = now
+        assert held_since is not None and hung_s - 0.1 < dead_at - held_since < hung_s + 1.0  # 3x the silence
+        assert sim.command_timeouts == 0 and not sim.feedback_dead  # the feedback's relay kept it alive
+        assert len(relayed) >= 8 and relayed == pytest.approx([fb.tracker_cfg.activation_latency_s] * len(relayed))
+        ex.shutdown()
+        for node in (sim, fb, planner):
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, isolated_domain):
+    import rclpy
+    from rclpy.context import Context
+    from sensor_msgs.msg import JointState
+    from uuv_msgs_py import convert, topics
+    from uuv_msgs_py.bag import read_mcap_messages
+
+    from uuv_sim.model import rest_state
+
+    bag = tmp_path / "bag"
+    from uuv_msgs_py.runner import executable
+
+    proc = subprocess.Popen([str(executable("uuv_msgs_py", "uuv_recorder")), "--ros-args", "-p", f"bag:={bag}",
+                             "-p", "flush_period_s:=0.2"])
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        node = rclpy.create_node("publisher", context=ctx)
+        pub = topics.publisher(node, JointState, topics.STATE)
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() < 1:
+            time.sleep(0.05)
+            assert time.monotonic() < deadline, "recorder did not subscribe"
+        x = rest_state((0.0, 3.0, 0.0))
+        for k in range(200):
+            pub.publish(convert.state_to_msg(x, k * 0.01))
+        # wait (bounded) until the recorder's periodic flush has put them on disk, then kill it mid-run
+        deadline = time.monotonic() + 30
+        while sum(1 for topic, _t, _d in read_mcap_messages(bag) if topic == topics.resolve(topics.STATE, "/")) < 200:
+            time.sleep(0.1)
+            assert time.monotonic() < deadline, "the recorder never flushed"
+        for k in range(200, 210):  # and a few more that may or may not make it
+            pub.publish(convert.state_to_msg(x, k * 0.01))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert not (bag / "metadata.yaml").exists()  # never closed
+    from uuv_msgs_py.bag import read_run
+
+    recovered = read_run(bag)  # the reader falls back to what the MCAP chunks hold
+    assert recovered.source.startswith("mcap") and 200 <= len(recovered.states) <= 210
+    states = [data for topic, _t, data in read_mcap_messages(bag) if topic == topics.resolve(topics.STATE, "/")]
+    assert 200 <= len(states) <= 210
+    stamps = [convert.raw_header_stamp_s(d) for d in states]
+    assert stamps[:200] == pytest.approx([k * 0.01 for k in range(200)])  # in order, none lost
+
+
+def _kill_one_node_in_lockstep(tmp_path, domain, role, command_timeout_s):
+    """Start a lockstep ``--processes`` mission, ``kill -9`` node ``role`` once the run has begun.
+
+    Returns ``(returncode, stderr, summary, bag)``. The launcher must end the run within 30 s of the kill
+    (its deadline: it notices the death, it does not wait for the wall timeout).
+    """
+    import json
+
+    from uuv_msgs_py import topics
+    from uuv_msgs_py.bag import read_mcap_messages
+
+    bag = tmp_path / "bag"
+    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "17", "--processes",
+                             "--bag", str(bag), "--domain-id", str(domain), "--command-timeout", str(command_timeout_s),
+                             "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    pids = started_nodes(proc)
+    state, plan = topics.resolve(topics.STATE), topics.resolve(topics.PLAN)
+
+    def begun():  # the recorder has flushed 20 states and a plan
+        names = [t for t, _l, _d in read_mcap_messages(bag)] if bag.exists() else []
+        return names.count(state) >= 20 and plan in names
+
+    deadline = time.monotonic() + 120
+    while not begun():
+        time.sleep(0.05)
+        assert time.monotonic() < deadline
+    os.kill(pids[role], signal.SIGKILL)
+    try:
+        out, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise AssertionError(f"{role}: the launcher was still running 30 s after the kill") from None
+    summary = json.loads(out.strip().splitlines()[-1]) if out.strip() else {}
+    return proc.returncode, err, summary, bag
+
+
+@pytest.mark.slow
+def test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher_says_so(tmp_path, isolated_domain):
+    from uuv_msgs_py.bag import read_run
+
+    code, err, summary, bag = _kill_one_node_in_lockstep(tmp_path, isolated_domain, "feedback", 3.0)
+    assert code == 1 and "feedback (exit -9)" in err, err[-2000:]
+    assert summary["died"] == {"feedback": -9}
+    run = read_run(bag)  # closed, scorable
+    assert run.source == "rosbags" and int(float(run.sim[-1][2]["feedback_dead"])) == 1
+    assert run.truth_t[-1] == pytest.approx(15.0)  # the whole run and its dwell, finished on the hold
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("role", ["sim", "planner", "mission", "recorder"])
+def test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_bag(tmp_path, isolated_domain, role):
+    from rosbags.highlevel import AnyReader
+
+    from uuv_msgs_py.bag import read_run, typestore
+
+    # the sim's command timeout outlasts the feedback's planner timeout (5 s): a dead planner is not a dead feedback
+    code, err, summary, bag = _kill_one_node_in_lockstep(tmp_path, isolated_domain, role, 8.0)
+    assert code == 1 and f"{role} (exit -9)" in err, err[-2000:]
+    assert summary["died"] == {role: -9}
+    assert (bag / "metadata.yaml").exists()  # closed: every rosbag2 reader opens it
+    with AnyReader([bag], default_typestore=typestore()) as reader:
+        assert reader.message_count > 0
+    run = read_run(bag)
+    assert run.source == "rosbags" and not run.rejected and summary["metrics"]["final_error_m"] >= 0.0
+    if role == "sim":  # the clock's owner: the run ends where it was killed
+        assert 0.0 < run.truth_t[-1] < 15.0
+    elif role == "recorder":  # the run went on unrecorded; the bag holds what was flushed before the kill
+        assert list(bag.glob("*.mcap.partial")) and 0.0 < run.truth_t[-1] < 15.0
+    else:  # the run goes on to its end: on the plan in force, then the hold, without a planner
+        assert run.truth_t[-1] == pytest.approx(15.0)
+        if role == "planner":  # flew the plan in force to t_f, then kept station
+            assert summary["command_modes"].get("hold:target", 0) > 0, summary["command_modes"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", ["kill -9", "Ctrl-C"])
+def test_no_node_and_no_file_outlives_a_killed_launcher(tmp_path, isolated_domain, how):
+    """Issue 12: after ``kill -9`` of mission.py its nodes ran on, the bag stayed open, the params YAML stayed."""
+    scratch = tmp_path / "tmp"  # the launcher's TMPDIR: what it leaves there, it left behind
+    scratch.mkdir()
+    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "17", "--processes",
+                             "--realtime", "--bag", str(tmp_path / "bag"), "--domain-id", str(isolated_domain)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "TMPDIR": str(scratch)})
+    pids = started_nodes(proc)
+    from uuv_msgs_py import topics
+    from uuv_msgs_py.bag import read_mcap_messages
+
+    bag, state = tmp_path / "bag", topics.resolve(topics.STATE)
+    deadline = time.monotonic() + 120
+    while not (bag.exists() and any(t == state for t, _l, _d in read_mcap_messages(bag))):
+        time.sleep(0.05)  # the run has begun
+        assert time.monotonic() < deadline
+    proc.send_signal(signal.SIGKILL if how == "kill -9" else signal.SIGINT)
+    proc.wait(timeout=30)
+
+    deadline = time.monotonic() + 20
+    while any(alive(pid) for pid in pids.values()):
+        assert time.monotonic() < deadline, {name: pid for name, pid in pids.items() if alive(pid)}
+        time.sleep(0.1)
+    assert list(scratch.iterdir()) == []
+    if how == "Ctrl-C":
+        err = proc.stderr.read()
+        assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err[-2000:]
+        assert (tmp_path / "bag" / "metadata.yaml").exists()  # the recorder closed the bag
