@@ -7,8 +7,10 @@ from hypothesis import strategies as st
 from uuv_msgs_py import convert
 from uuv_msgs_py.layout import JOINT_NAMES
 
-EXAMPLES = 10_000  # payloads per decoder: 2000 generated ones, each also sent in the 4 adversarial variants below
-FUZZ = settings(max_examples=EXAMPLES // 5, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True,
+EXAMPLES = 10_000  # payloads per decoder: 1000 generated ones, each sent as itself and 9 adversarial variants
+SPOILS = 10  # the payloads each generated example becomes (drawing the example costs more than decoding one)
+SCALES = (1.0, 1e300, -1e300, math.nan, math.inf, -math.inf, -1.0, 0.0, 1e-300, 5e-324)  # for scalar fields
+FUZZ = settings(max_examples=EXAMPLES // SPOILS, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True,
                 database=None)
 
 # floats a sender can put in a float64 field: ordinary, huge, tiny, NaN and the infinities
@@ -29,8 +31,10 @@ def decodes_or_refuses(decode, msg):
 
 
 def variants(values: list) -> list[list]:
-    """A generated float list and 4 adversarial variants: huge, poisoned, truncated, giant."""
-    return [values, [v * 1e300 for v in values], [math.nan, *values[1:]], values[:-1], (values or [1.0]) * 1000]
+    """A generated float list and its ``SPOILS - 1`` adversarial variants: huge of either sign, poisoned with
+    NaN and with an infinity, truncated, one too long, empty, reversed, giant."""
+    return [values, [v * 1e300 for v in values], [v * -1e300 for v in values], [math.nan, *values[1:]],
+            [*values[:-1], -math.inf], values[:-1], [*values, 0.0], [], values[::-1], (values or [1.0]) * 1000]
 
 
 def stamp(msg, sec, nsec):

@@ -5,14 +5,12 @@ for the mission's dictionary form); nothing else may escape. The plant must
 stay finite under any finite command, however large.
 """
 
-import math
-
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fuzz_support import (EXAMPLES, FUZZ, any_float, decodes_or_refuses, float_lists, names, nanoseconds,
+from fuzz_support import (EXAMPLES, FUZZ, SCALES, any_float, decodes_or_refuses, float_lists, names, nanoseconds,
                           seconds, stamp, variants)
 
 from uuv_msgs_py import convert
@@ -41,7 +39,7 @@ def test_any_marker_array_is_an_obstacle_estimate_or_a_message_error(markers, se
     from builtin_interfaces.msg import Duration
     from visualization_msgs.msg import Marker, MarkerArray
 
-    for scale in (1.0, 1e300, math.nan, -1.0, 1e-300):
+    for scale in SCALES:
         msg = MarkerArray()
         for ns, mid, x, z, sx, sy, life in markers:
             m = Marker(ns=ns, id=mid, lifetime=Duration(sec=life))
@@ -72,7 +70,7 @@ def test_any_float_array_is_a_tick_answer_or_a_message_error(dims, data):
 def test_any_point_is_a_goal_or_a_message_error(frame, x, y, z):
     from geometry_msgs.msg import PointStamped
 
-    for scale in (1.0, 1e300, math.nan, -1.0, 0.0):
+    for scale in SCALES:
         msg = PointStamped()
         msg.header.frame_id = frame
         msg.point.x, msg.point.y, msg.point.z = x * scale, y, z * scale

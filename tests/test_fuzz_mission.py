@@ -11,7 +11,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from fuzz_support import (FUZZ, any_float, decodes_or_refuses, float_lists, names, seconds, variants)
+from fuzz_support import (FUZZ, SPOILS, any_float, decodes_or_refuses, float_lists, names, seconds, variants)
 
 from uuv_msgs_py import convert
 
@@ -24,7 +24,7 @@ def test_any_joint_trajectory_is_a_plan_or_a_message_error(name, points, sec):
     from builtin_interfaces.msg import Duration
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-    for k in range(5):
+    for k in range(SPOILS):
         msg = JointTrajectory(joint_names=name)
         msg.header.stamp.sec = sec
         msg.points = [JointTrajectoryPoint(positions=variants(p)[k], velocities=v, effort=variants(e)[k],
@@ -56,8 +56,12 @@ def test_any_string_is_a_mission_or_a_clear_refusal(value):
         text = value if isinstance(value, str) else json.dumps(value)
     except (ValueError, TypeError):
         assume(False)
-    # the document, and four spoilt versions of it: cut short, doubled, NaN-laden, wrapped in a list
-    for payload in (text, text[: len(text) // 2], text + text, text.replace("0", "NaN", 1), f"[{text}]"):
+    # the document, and nine spoilt versions of it: cut short, doubled, NaN-laden, an overflowing number,
+    # wrapped in a list, its first character gone, its quotes gone, upper case, reversed
+    spoilt = (text, text[: len(text) // 2], text + text, text.replace("0", "NaN", 1), text.replace("1", "1e999", 1),
+              f"[{text}]", text[1:], text.replace('"', ""), text.upper(), text[::-1])
+    assert len(spoilt) == SPOILS
+    for payload in spoilt:
         try:
             mission = mission_from_dict(convert.msg_to_json(String(data=payload), "mission"))
         except ValueError:
