@@ -241,7 +241,7 @@ def test_a_planner_in_water_samples_it_and_changing_the_water_rebuilds_nothing()
     problem = planner.problem
     assert planner.config.water and problem.transcription.water
     first = planner.plan(scenario.initial_state(), 0.0, warm=False)
-    water = first.samples is not None and planner._solved[3].models.environment
+    water = first.samples is not None and planner._solved.samples.models.environment
     assert water is not None and water.n == 6 and np.ptp(water.wave_phase_rad) > 0.5  # each sample its own wave
     planner.update_environment(dataclasses.replace(HARBOUR, current_surface_m_s=0.1, wave_phase_rad=2.0))
     again = planner.plan(first.plan.nominal[20], 1.0)

@@ -29,6 +29,25 @@ from .saa import STATUS_INFEASIBLE, PlanResult, SaaConfig, draw_samples, get_pro
 
 
 @dataclass(frozen=True)
+class SolvedFrom:
+    """Where a plan was solved from, so that it can be re-solved (certification) and validated as solved.
+
+    Attributes:
+        x: the start state ``(12,)``; t_s: its time [s]; steps: the horizon solved [steps];
+        samples: the SAA's sampled models and noise; integral_n: the feedback law's integral
+        ``F_I`` ``(4,)`` [N] at the start (``None``: zero); measured: ``x`` is a measurement (the
+        validation draws where the vehicle may truly be around it).
+    """
+
+    x: np.ndarray
+    t_s: float
+    steps: int
+    samples: object
+    integral_n: np.ndarray | None
+    measured: bool
+
+
+@dataclass(frozen=True)
 class Validation:
     """Out-of-sample behaviour of a plan on fresh sampled models.
 
@@ -162,7 +181,7 @@ class Planner:
             self._preplan_problem(scenario.steps(config.dt_s))
         self._cold_next = False
         self.obstacle_margin_m = 0.0  # on every sampled obstacle's radius; certification moves it
-        self._solved = None  # (x, t_s, steps, samples, integral_n, measured) of the last plan, for re-solves
+        self._solved: SolvedFrom | None = None  # of the last plan
         self._warm_point = None  # this planner's own warm start: planners of one structure share its problem
 
     def continue_from(self, other: "Planner") -> None:
@@ -238,7 +257,7 @@ class Planner:
             result = self._retry_from_preplan(np.asarray(x, float), t_s, steps, samples, result, integral_n)
         if result.plan is not None:
             self.last = result
-            self._solved = (np.asarray(x, float), t_s, steps, samples, integral_n, bool(measured))
+            self._solved = SolvedFrom(np.asarray(x, float), t_s, steps, samples, integral_n, bool(measured))
         self._warm_point = self.problem.warm_point
         return result
 
@@ -266,7 +285,8 @@ class Planner:
         started = time.perf_counter()
         if result.plan is None or result is not self.last:
             raise ValueError("certify the planner's last plan (one with a trajectory)")
-        x, t_s, steps, samples, integral_n, _measured = self._solved
+        solved = self._solved
+        x, t_s, steps, samples, integral_n = solved.x, solved.t_s, solved.steps, solved.samples, solved.integral_n
         self.problem.restore(self._warm_point)
         beta = config.beta_per_round
         rounds = 0
@@ -367,7 +387,8 @@ class Planner:
     def start_integral_n(self) -> np.ndarray | None:
         """The feedback law's integral ``F_I`` [N] that the last plan was solved, and is validated, from
         (``None``: zero, or no plan yet)."""
-        return None if self._solved is None or self._solved[4] is None else np.array(self._solved[4], dtype=float)
+        solved = self._solved
+        return None if solved is None or solved.integral_n is None else np.array(solved.integral_n, dtype=float)
 
     def validate(self, result: PlanResult, rng: np.random.Generator, n: int = 1000) -> Validation:
         """Validate a plan of this planner's last start on ``n`` fresh samples, from that start's
@@ -375,10 +396,11 @@ class Planner:
         every candidate this way), from starts drawn around a measured state."""
         if result.plan is None:
             raise ValueError(f"nothing to validate: {result.status} ({result.reason})")
-        integral_n, measured = self._solved[4:6] if self._solved is not None else (None, False)
+        solved = self._solved
         return validate_plan(result.plan, self.scenario.target_y, self.obstacles, rng, n, self.eps, self.config,
                              self.params, self.noise, self.obstacle_uncertainty, self.environment,
-                             self.environment_uncertainty, integral_n, measured)
+                             self.environment_uncertainty, None if solved is None else solved.integral_n,
+                             solved is not None and solved.measured)
 
     def nominal_outputs(self, result: PlanResult) -> np.ndarray:
         return output_map(result.plan.nominal)
