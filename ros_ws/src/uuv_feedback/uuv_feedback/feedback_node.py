@@ -220,18 +220,23 @@ class FeedbackNode(Node):
         if self._deferred is not None and self.planner_alive:  # the simulator waits on the state held
             self._pub_heartbeat.publish(convert.heartbeat_msg(self._deferred[0], self.get_name()))
 
+    def _planner_presumed_dead(self, now: float) -> str:
+        """Why the planner a state waits for is presumed dead (empty: it is not, or nothing waits)."""
+        if self._deferred is None:
+            return ""
+        since = self._deferred[2]
+        if now - max(since, self._planner_heard_wall) > self.cfg.planner_answer_timeout_s:
+            return f"silent for {self.cfg.planner_answer_timeout_s} s"
+        if now - since > self.cfg.planner_solve_timeout_s:
+            return f"at work but unanswered for {self.cfg.planner_solve_timeout_s} s"
+        return ""
+
     def _watchdog(self) -> None:
         now = time.monotonic()
-        if self._deferred is not None:
-            since = self._deferred[2]
-            silent = now - max(since, self._planner_heard_wall) > self.cfg.planner_answer_timeout_s
-            hung = now - since > self.cfg.planner_solve_timeout_s
-        if self._deferred is not None and (silent or hung):
-            t = self._deferred[0]
-            why = (f"silent for {self.cfg.planner_answer_timeout_s} s" if silent
-                   else f"at work but unanswered for {self.cfg.planner_solve_timeout_s} s")
-            self.get_logger().error(f"no planner answer for the tick due at t = {t:.3f} s, {why}: planner "
-                                    "presumed dead, continuing on the plan in force, then holding")
+        why = self._planner_presumed_dead(now)
+        if why:
+            self.get_logger().error(f"no planner answer for the tick due at t = {self._deferred[0]:.3f} s, {why}: "
+                                    "planner presumed dead, continuing on the plan in force, then holding")
             self._status("error", "planner presumed dead")
             self.planner_alive = False
             self._release()
