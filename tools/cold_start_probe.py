@@ -1,0 +1,64 @@
+#!/usr/bin/env python3
+"""Issue 14's cold-start probe: a mission's first solve from the gravity trim (what ``Planner.plan``
+does) against one started from the deterministic N = 1 plan (the preplan that today only retries a
+cold solve that ends infeasible). Prints iterations, wall time and objective of each.
+
+    python tools/cold_start_probe.py                 # the harbour mission and the bench's 5 seeds
+    python tools/cold_start_probe.py --seeds 3 8     # other seeded missions
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from uuv_bringup import missions
+from uuv_planner.online import OnlineConfig, make_online_planner
+from uuv_planner.saa import draw_samples
+from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty
+
+HARBOUR = Path(__file__).resolve().parents[1] / "ros_ws/src/uuv_bringup/uuv_bringup/missions/harbour_two_obstacles.yaml"
+
+
+def from_trim(mission) -> tuple[int, float, float]:
+    planner = make_online_planner(OnlineConfig(), mission)
+    t0 = time.perf_counter()
+    result = planner.plan(mission.scenario.initial_state(mission.model), 0.0)
+    return result.iterations, time.perf_counter() - t0, result.objective
+
+
+def from_preplan(mission) -> tuple[int, int, float, float]:
+    """The same samples as :func:`from_trim` (a planner of the same seed), started from the N = 1 plan."""
+    planner = make_online_planner(OnlineConfig(), mission)
+    x0, steps = mission.scenario.initial_state(mission.model), planner.remaining_steps(0.0)
+    t0 = time.perf_counter()
+    quiet = NoiseConfig(process_std=(0.0,) * 4, sensing_std=0.0)
+    deterministic = draw_samples(np.random.default_rng(0), 1, 0.0, planner.obstacles, steps, planner.config.dt_s,
+                                 quiet, planner.params, ObstacleUncertainty(0.0, 0.0))
+    preplan = planner._preplan_problem(steps).solve(x0, planner.scenario.target_y, steps, deterministic,
+                                                    planner.obstacles, warm=False, t0_s=0.0)
+    samples = draw_samples(planner.rng, planner.config.n_samples, planner.eps, planner.obstacles, steps,
+                           planner.config.dt_s, planner.noise, planner.params, planner.obstacle_uncertainty)
+    result = planner.problem.solve(x0, planner.scenario.target_y, steps, samples, planner.obstacles,
+                                   initial_u=preplan.plan.u, warm=False, t0_s=0.0)
+    return preplan.iterations, result.iterations, time.perf_counter() - t0, result.objective
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, nargs="*", default=[6, 17, 34, 46, 51], help="seeded missions (eps 0.2)")
+    args = ap.parse_args(argv)
+    print(f"{'mission':<24} {'from the trim':>28} | {'from the preplan':>34}")
+    for name, mission in [("harbour", missions.load(HARBOUR))] + [(f"seed {s}", missions.seeded(s)) for s in args.seeds]:
+        it, wall, objective = from_trim(mission)
+        pre_it, it2, wall2, objective2 = from_preplan(mission)
+        print(f"{name:<24} {it:>5} it. {wall:6.2f} s obj {objective:7.1f} | {pre_it:>4} + {it2:>3} it. {wall2:6.2f} s "
+              f"obj {objective2:7.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
