@@ -61,7 +61,9 @@ def main(argv=None) -> int:
     ap.add_argument("--physics-rate", type=float, default=1000.0, help="physics substep rate [Hz]")
     ap.add_argument("--dwell", dest="dwell_s", type=float, default=5.0,
                     help="after t_f, hold the target this long (station keeping, hold:target) [s]")
-    ap.add_argument("--command-timeout", type=float, default=10.0, help="sim waits this long for a command [wall s]")
+    ap.add_argument("--command-timeout", type=float, default=10.0,
+                    help="lockstep: the sim presumes a feedback dead that is silent this long: no command and no "
+                         "heartbeat [wall s]")
     ap.add_argument("--kill-planner-at", type=float, default=None,
                     help="fault injection: kill the planner at this sim time (in-process) / wall time (--processes)")
     ap.add_argument("--wall-timeout", type=float, default=600.0, help="give up after this long [wall s]")
