@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from uuv_planner import methods
+from uuv_planner.planner import COLD_STARTS
 from uuv_bringup.mission_nodes import (MissionOptions, free_domain_id, mission_of, node_parameters, run_in_process,
                                        run_processes)
 
@@ -85,6 +86,9 @@ def main(argv=None) -> int:
                     help="the planner certifies every plan on fresh samples before it is flown (issue 14)")
     ap.add_argument("--risk-target", type=float, default=MissionOptions.risk_target,
                     help="with --certify: the P(collision) to certify")
+    ap.add_argument("--cold-start", choices=COLD_STARTS, default=MissionOptions.cold_start,
+                    help="where the planner's first solve starts: the gravity trim, or the deterministic N = 1 "
+                         "plan (fewer iterations in a blocked scene)")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON on the last line")
     args = ap.parse_args(argv)
     given = [f"--{k}" for k in ("seed", "eps", "method") if getattr(args, k) is not None]

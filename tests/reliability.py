@@ -65,8 +65,7 @@ ATTACKS = (
            "harbour solve took 21 s under CI's load); a planner at work that never answers",
            "the slow solve waited for on its heartbeat, passed on to the simulator (no command timeout); the "
            "hung one given up after `planner_solve_timeout_s`, the vehicle on the plan in force, then holding",
-           ("tests/test_faults.py::test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hung_one_given_up",  # noqa: E501
-            "tests/test_nodes.py::test_a_mission_file_with_its_own_start_target_and_two_obstacles_runs_end_to_end")),
+           ("tests/test_faults.py::test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hung_one_given_up",)),  # noqa: E501
     Attack("A killed launcher", "`kill -9` and Ctrl-C of `mission.py --processes`",
            "no node alive after 20 s, no temporary file left; on Ctrl-C exit 130 with the bag closed",
            ("tests/test_faults.py::test_no_node_and_no_file_outlives_a_killed_launcher",)),

@@ -534,7 +534,7 @@ def test_a_mission_file_with_its_own_start_target_and_two_obstacles_runs_end_to_
     harbour = ROOT / "ros_ws" / "src" / "uuv_bringup" / "uuv_bringup" / "missions" / "harbour_two_obstacles.yaml"
     out = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "mission.py"), "--mission", str(harbour), "--bag", str(tmp_path / "bag"),
-         "--plot", str(tmp_path / "p.png"), "--domain-id", str(isolated_domain), "--json"],
+         "--plot", str(tmp_path / "p.png"), "--domain-id", str(isolated_domain), "--json", "--cold-start", "preplan"],
         capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     summary = json.loads(out.stdout.strip().splitlines()[-1])
@@ -545,6 +545,8 @@ def test_a_mission_file_with_its_own_start_target_and_two_obstacles_runs_end_to_
 
     run = read_run(tmp_path / "bag")
     assert len(run.world["obstacles_true"]) == 2 and run.mission["name"] == "harbour, two obstacles"
+    first = next(v for _t, _m, v in run.planner if "solve_time_s" in v)
+    assert int(float(first["iterations"])) < 77  # --cold-start preplan reached the node: 153 from the trim
 
 
 def _assert_lossless(run, expected_ticks: int):

@@ -85,6 +85,25 @@ def test_target_inside_the_obstacle_is_infeasible_quickly():
     assert result.iterations == 0 and result.solver_status == "not solved"  # refused before any solve
 
 
+def test_a_cold_solve_from_the_preplan_cuts_the_iterations_of_a_blocked_scene_to_the_same_plan():
+    """The harbour mission's first solve from the trim took 153 iterations (21 s under CI's load); from the
+    deterministic N = 1 plan it takes 32 (after the preplan's 37), to a plan of the same energy."""
+    from uuv_bringup import missions
+    from uuv_planner.online import OnlineConfig, make_online_planner
+
+    mission = missions.load(ROOT / "ros_ws/src/uuv_bringup/uuv_bringup/missions/harbour_two_obstacles.yaml")
+    x0 = mission.scenario.initial_state(mission.model)
+    trim, preplan = (make_online_planner(OnlineConfig(cold_start=c), mission) for c in ("trim", "preplan"))
+    from_trim, from_preplan = trim.plan(x0), preplan.plan(x0)
+    assert from_trim.feasible and from_preplan.feasible and from_preplan.retry == ""
+    assert from_preplan.iterations < from_trim.iterations / 2  # measured: 32 against 153
+    assert from_preplan.objective == pytest.approx(from_trim.objective, rel=0.02)  # 350.8 against 349.8
+    replan = preplan.plan(x0, 1.0)  # with a plan behind it, a replan starts warm from it, not from a preplan
+    assert replan.warm_started
+    with pytest.raises(ValueError, match="cold_start must be one of"):
+        OnlineConfig(cold_start="zero")
+
+
 def test_unreachable_target_returns_best_plan_marked_infeasible():
     sc = generate(BLOCKED)
     rushed = Scenario(sc.start_y, sc.target_y, 1.0, sc.obstacles)  # 4 m in one second

@@ -94,6 +94,7 @@ class MissionOptions:
     goals: tuple = ()  # (t_s, (x, d)) goals an operator sends at these sim times (uuv_bringup.operator_node)
     certify: bool = False  # the planner certifies every plan (uuv_planner.online.OnlineConfig.certify)
     risk_target: float = CertifyConfig.risk_target  # with certify: the P(collision) to certify
+    cold_start: str = "trim"  # where the planner's first solve starts (uuv_planner.online.OnlineConfig.cold_start)
 
 
 def mission_of(args: MissionOptions):
@@ -135,7 +136,7 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
         params["uuv_planner"] = {"use_sim_time": not lockstep, "n_samples": args.samples, "rng_seed": args.planner_seed,
                                  "realtime": args.realtime, "period_s": float(args.period),
                                  "compile": not args.no_compile, "certify": bool(args.certify),
-                                 "risk_target": float(args.risk_target)}
+                                 "risk_target": float(args.risk_target), "cold_start": args.cold_start}
     else:
         params["uuv_method"] = {"use_sim_time": not lockstep}
     return params

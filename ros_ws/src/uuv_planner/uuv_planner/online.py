@@ -10,7 +10,7 @@ from uuv_sim.mission import Mission
 
 from . import methods
 from .certify import CertifyConfig
-from .planner import Planner
+from .planner import COLD_STARTS, Planner
 
 UNCERTIFIED_POLICIES = ("keep-certified", "fly-flagged")
 from .saa import SaaConfig
@@ -39,6 +39,9 @@ class OnlineConfig:
             still covers the tick; that plan stays in force, and the status says
             so. With no certified plan in force, or with ``fly-flagged``, it is
             published, and its status is ``warn`` with its bound.
+        cold_start: where a solve with no plan behind it starts: ``trim`` (the default, the
+            campaign's) or ``preplan`` (the deterministic N = 1 plan, solved first: fewer iterations
+            in a blocked scene such as the harbour mission's, more in an open one).
     """
 
     n_samples: int = field(default=10, metadata={"range": (1, 500)})
@@ -51,10 +54,13 @@ class OnlineConfig:
     certify_samples: int = field(default=CertifyConfig.validation_samples, metadata={"range": (100, 100000)})
     certify_budget_s: float = field(default=0.8, metadata={"range": (0.01, 600.0)})
     uncertified_policy: str = field(default="keep-certified", metadata={"choices": UNCERTIFIED_POLICIES})
+    cold_start: str = field(default="trim", metadata={"choices": COLD_STARTS})
 
     def __post_init__(self) -> None:
         if self.uncertified_policy not in UNCERTIFIED_POLICIES:
             raise ValueError(f"uncertified_policy must be one of {UNCERTIFIED_POLICIES}, got {self.uncertified_policy!r}")
+        if self.cold_start not in COLD_STARTS:
+            raise ValueError(f"cold_start must be one of {COLD_STARTS}, got {self.cold_start!r}")
         if self.certify:
             self.certify_config()  # refuses settings that could never certify
 
@@ -80,7 +86,7 @@ def make_online_planner(cfg: OnlineConfig, mission: Mission) -> Planner:
     return Planner(mission.scenario, saa_config(cfg, mission), mission.eps, np.random.default_rng(cfg.rng_seed),
                    params=mission.model, noise=mission.noise, obstacle_uncertainty=mission.obstacle_uncertainty,
                    environment=mission.environment if models_water else None,
-                   environment_uncertainty=mission.environment_uncertainty)
+                   environment_uncertainty=mission.environment_uncertainty, cold_start=cfg.cold_start)
 
 
 def retarget(planner: Planner, mission: Mission) -> None:

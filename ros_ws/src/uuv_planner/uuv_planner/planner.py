@@ -28,6 +28,9 @@ from .certify import STATUS_CERTIFIED, STATUS_UNCERTIFIED, Certification, Certif
 from .saa import STATUS_INFEASIBLE, PlanResult, SaaConfig, draw_samples, get_problem
 
 
+COLD_STARTS = ("trim", "preplan")  # where a solve with no plan behind it starts (Planner's cold_start)
+
+
 @dataclass(frozen=True)
 class SolvedFrom:
     """Where a plan was solved from, so that it can be re-solved (certification) and validated as solved.
@@ -157,9 +160,15 @@ class Planner:
         retry_from_preplan: bool = True,
         environment: Environment | None = None,
         environment_uncertainty: EnvironmentUncertainty = EnvironmentUncertainty(),
+        cold_start: str = "trim",
     ):
         """``environment``: the estimated current and wave, around which each solve draws its samples'
-        (the problem then has ``water``); ``None``: planning for still water (blind to any current)."""
+        (the problem then has ``water``); ``None``: planning for still water (blind to any current).
+        ``cold_start``: where a solve with no plan behind it starts. ``trim``: the gravity trim (the
+        campaign's); ``preplan``: the deterministic N = 1 plan, solved first (in a blocked scene it
+        cuts the iterations; in an open one it costs the preplan: README, "Certifying a plan")."""
+        if cold_start not in COLD_STARTS:
+            raise ValueError(f"cold_start must be one of {COLD_STARTS}, got {cold_start!r}")
         if environment is not None:
             config = dataclasses.replace(config, water=True)
         if len(scenario.obstacles) != config.n_obstacles:
@@ -177,7 +186,8 @@ class Planner:
         self.last: PlanResult | None = None
         self.problem = get_problem(config, scenario.steps(config.dt_s), params)
         self.retry_from_preplan = retry_from_preplan
-        if retry_from_preplan:  # built now, so that a retry in the loop costs a solve, not a build
+        self.cold_start = cold_start
+        if retry_from_preplan or cold_start == "preplan":  # built now, so that a retry in the loop costs a solve, not a build
             self._preplan_problem(scenario.steps(config.dt_s))
         self._cold_next = False
         self.obstacle_margin_m = 0.0  # on every sampled obstacle's radius; certification moves it
@@ -246,6 +256,10 @@ class Planner:
         if previous is not None:
             self.problem.restore(self._warm_point)
         initial_u = previous.shifted_inputs(t_s, steps) if previous is not None and steps > 0 else None
+        from_preplan = previous is None and self.cold_start == "preplan" and steps > 0
+        if from_preplan:
+            preplan = self._deterministic_plan(np.asarray(x, float), t_s, steps, integral_n)
+            initial_u = None if preplan.plan is None else preplan.plan.u
         result = self.problem.solve(np.asarray(x, float), self.scenario.target_y, steps, samples, self.obstacles,
                                     initial_u=initial_u, warm=previous is not None, t0_s=t_s,
                                     integral0_n=integral_n, obstacle_margin_m=self.obstacle_margin_m,
@@ -253,7 +267,7 @@ class Planner:
         # a cold solve that fails has no plan behind it: retry. A warm replan that fails leaves the last
         # plan in force (the node and the campaign keep it), and the retry's cold solves take seconds
         if (result.status == STATUS_INFEASIBLE and result.plan is not None and self.retry_from_preplan
-                and not result.warm_started):
+                and not result.warm_started and not from_preplan):  # (a solve from the preplan is its retry)
             result = self._retry_from_preplan(np.asarray(x, float), t_s, steps, samples, result, integral_n)
         if result.plan is not None:
             self.last = result
@@ -361,18 +375,22 @@ class Planner:
         """The deterministic N = 1 problem of this structure (cached like every problem)."""
         return get_problem(dataclasses.replace(self.config, n_samples=1), steps, self.params)
 
-    def _retry_from_preplan(self, x, t_s, steps, samples, first, integral_n=None):
-        """The authors' remedy: re-solve cold from the deterministic plan (N = 1, the expected model,
-        no noise); the better of the two solves is kept (feasible first, then the lower objective)."""
+    def _deterministic_plan(self, x, t_s, steps, integral_n=None) -> PlanResult:
+        """The deterministic plan (N = 1, the expected model, no noise), solved cold."""
         # the expected model in the estimated current, on flat water (a wave of unknown phase has zero mean)
         expected = None if self.environment is None else dataclasses.replace(self.environment, wave_amplitude_m=0.0)
         deterministic = draw_samples(np.random.default_rng(0), 1, 0.0, self.obstacles, max(steps, 1),
                                      self.config.dt_s, NoiseConfig(process_std=(0.0,) * 4, sensing_std=0.0),
                                      self.params, ObstacleUncertainty(0.0, 0.0), expected,
                                      EnvironmentUncertainty.none())
-        preplan = self._preplan_problem(steps).solve(
+        return self._preplan_problem(steps).solve(
             x, self.scenario.target_y, steps, deterministic, self.obstacles, warm=False, t0_s=t_s,
             integral0_n=integral_n, expected_environment=self.environment)
+
+    def _retry_from_preplan(self, x, t_s, steps, samples, first, integral_n=None):
+        """The authors' remedy: re-solve cold from the deterministic plan; the better of the two
+        solves is kept (feasible first, then the lower objective)."""
+        preplan = self._deterministic_plan(x, t_s, steps, integral_n)
         if preplan.plan is None:
             return dataclasses.replace(first, retry="infeasible")
         again = self.problem.solve(x, self.scenario.target_y, steps, samples, self.obstacles,

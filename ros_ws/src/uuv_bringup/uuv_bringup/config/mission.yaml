@@ -16,6 +16,7 @@
 /**/uuv_planner:
   ros__parameters:
     certify: false
+    cold_start: trim
     compile: true
     n_samples: 10
     period_s: 1.0

@@ -1,7 +1,9 @@
 # A litter item past two obstacles: the UUV starts high on the right, the item
 # lies low on the left, behind a mooring block and under a hull wreck.
 # Run it:  python scripts/mission.py --mission ros_ws/src/uuv_bringup/uuv_bringup/missions/harbour_two_obstacles.yaml \
-#              --bag out/harbour --plot out/harbour.png
+#              --bag out/harbour --plot out/harbour.png [--cold-start preplan]
+# The scene is blocked: the first solve from the gravity trim takes ~150 iterations; from the deterministic
+# N = 1 plan (--cold-start preplan) ~30 after the preplan's ~40, to a plan of the same energy.
 # Keys (every one optional but scenario and method; see uuv_sim.mission):
 #   scenario: {seed: N} or {start_y, target_y, obstacles[, t_f_s]}, y = (x, depth, vessel x) [m]
 #   method, eps, gains {kp, kd, ki, integral_error_clip, integral_limit_fraction} (default: the method's
