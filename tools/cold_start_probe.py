@@ -13,12 +13,8 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from uuv_bringup import missions
 from uuv_planner.online import OnlineConfig, make_online_planner
-from uuv_planner.saa import draw_samples
-from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty
 
 HARBOUR = Path(__file__).resolve().parents[1] / "ros_ws/src/uuv_bringup/uuv_bringup/missions/harbour_two_obstacles.yaml"
 
@@ -32,19 +28,13 @@ def from_trim(mission) -> tuple[int, float, float]:
 
 def from_preplan(mission) -> tuple[int, int, float, float]:
     """The same samples as :func:`from_trim` (a planner of the same seed), started from the N = 1 plan."""
-    planner = make_online_planner(OnlineConfig(), mission)
-    x0, steps = mission.scenario.initial_state(mission.model), planner.remaining_steps(0.0)
+    planner = make_online_planner(OnlineConfig(cold_start="preplan"), mission)
+    x0 = mission.scenario.initial_state(mission.model)
     t0 = time.perf_counter()
-    quiet = NoiseConfig(process_std=(0.0,) * 4, sensing_std=0.0)
-    deterministic = draw_samples(np.random.default_rng(0), 1, 0.0, planner.obstacles, steps, planner.config.dt_s,
-                                 quiet, planner.params, ObstacleUncertainty(0.0, 0.0))
-    preplan = planner._preplan_problem(steps).solve(x0, planner.scenario.target_y, steps, deterministic,
-                                                    planner.obstacles, warm=False, t0_s=0.0)
-    samples = draw_samples(planner.rng, planner.config.n_samples, planner.eps, planner.obstacles, steps,
-                           planner.config.dt_s, planner.noise, planner.params, planner.obstacle_uncertainty)
-    result = planner.problem.solve(x0, planner.scenario.target_y, steps, samples, planner.obstacles,
-                                   initial_u=preplan.plan.u, warm=False, t0_s=0.0)
-    return preplan.iterations, result.iterations, time.perf_counter() - t0, result.objective
+    result = planner.plan(x0, 0.0)
+    wall = time.perf_counter() - t0
+    preplan = planner._deterministic_plan(x0, 0.0, planner.remaining_steps(0.0))  # solved again, for its count
+    return preplan.iterations, result.iterations, wall, result.objective
 
 
 def main(argv=None) -> int:
