@@ -25,7 +25,7 @@ from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps, mea
 
 from .cvar import cvar
 from .certify import STATUS_CERTIFIED, STATUS_UNCERTIFIED, Certification, CertifyConfig, clopper_pearson_upper
-from .saa import STATUS_INFEASIBLE, PlanResult, SaaConfig, draw_samples, get_problem
+from .saa import STATUS_INFEASIBLE, PlanResult, SaaConfig, SampleSet, draw_samples, get_problem
 
 
 COLD_STARTS = ("trim", "preplan")  # where a solve with no plan behind it starts (Planner's cold_start)
@@ -45,7 +45,7 @@ class SolvedFrom:
     x: np.ndarray
     t_s: float
     steps: int
-    samples: object
+    samples: SampleSet
     integral_n: np.ndarray | None
     measured: bool
 
