@@ -399,3 +399,51 @@ def test_the_nlps_samples_carry_the_laws_integral_from_the_state_they_are_given(
     assert not np.allclose(closed_loop(*args).states, result.samples, atol=1e-3)  # from F_I = 0: other samples
     pd = closed_loop(result.plan, FeedbackLaw(FeedbackGains()), *args[2:])
     assert not np.allclose(pd.states, result.samples, atol=1e-3)  # the PD alone: other samples
+
+
+@pytest.mark.parametrize("case", ["pd", "pid_in_water", "rockafellar_uryasev"])
+def test_the_nlps_constraint_jacobian_is_the_derivative_of_its_rows(case):
+    """IPOPT's ``jac_g`` against central differences of ``g``, at a perturbed trim and with the real
+    parameters of a solve: the step functions declare which inputs the decision variables reach
+    (``is_diff_in``), and a flag that cut a real dependence would zero part of the Jacobian."""
+    import casadi as ca
+
+    from uuv_sim.environment import Environment, sample_environments
+
+    gains = FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2) if case == "pid_in_water" \
+        else FeedbackGains()
+    n = 6 if case == "rockafellar_uryasev" else 3
+    config = SaaConfig(n_samples=n, gains=gains, compile=False, water=case == "pid_in_water",
+                       alpha=0.5 if case == "rockafellar_uryasev" else 0.02)
+    scenario = generate(BLOCKED)
+    steps = scenario.steps(config.dt_s)
+    rng = np.random.default_rng(4)
+    samples = draw_samples(rng, n, 0.2, scenario.obstacle_array, steps, config.dt_s)
+    water = None
+    if config.water:
+        water = Environment(0.2, 0.0, 0.2)
+        samples = dataclasses.replace(samples, models=samples.models.with_environment(
+            sample_environments(rng, n, water)))
+    problem = get_problem(config, steps)
+    assert problem.epigraph == (case == "rockafellar_uryasev")
+    p = problem.parameters(scenario.initial_state(), scenario.target_y, steps, samples, 3.0,
+                           np.array([20.0, -30.0, 40.0, 0.0]), 0.05, water)
+    trim = problem.params.gravity_trim()
+    w = problem.variables.fill({"knots_n": np.tile(trim, config.n_knots) + rng.normal(0.0, 20.0, 4 * config.n_knots)},
+                               0.0)
+    if problem.epigraph:
+        w[problem.variables["s_collision_mm"]] = -150.0
+    nlp = problem.transcription.nlp
+    jacobian = np.asarray(ca.densify(nlp.factory("constraint_jacobian", ["x", "p"], ["jac:g:x"])(w, p)))
+    rows = lambda v: np.asarray(nlp(v, p)[1]).ravel()  # noqa: E731
+    knots = problem.variables["knots_n"]
+    columns = [knots.start + 4 * k + i for k in (0, 9, 24) for i in range(4)] + \
+        list(range(knots.stop, problem.variables.size))
+    h = 1e-3
+    for j in columns:
+        step = np.zeros_like(w)
+        step[j] = h
+        numeric = (rows(w + step) - rows(w - step)) / (2.0 * h)
+        scale = max(1.0, float(np.max(np.abs(numeric))))
+        assert np.allclose(jacobian[:, j], numeric, rtol=1e-4, atol=1e-5 * scale), (case, j)
+    assert np.count_nonzero(jacobian[:, columns[:4]]) >= n  # the first knot moves every sample's rows

@@ -43,6 +43,16 @@ Engineering (the speed of this module):
   sharing the nominal trajectory. The constraint rows of sample i then depend
   on sample i's rollout only, so CasADi's reverse-mode Jacobian costs O(N)
   sample sweeps (a single SX function over all samples costs O(N²));
+* the step functions and a sample's terms declare which inputs the
+  decision variables reach (``is_diff_in``: the state, the nominal, the
+  feedforward); the rest are data (noise, sampled masses and obstacles,
+  ``dt``). Without it every reverse sweep also computed, and copied up
+  through ``mapaccum``'s tower, the adjoints of the data, which IPOPT never
+  reads: ``nlp_jac_g`` took 20 % longer at N = 10 (13.8 ``g`` against 11.4,
+  issue 14). What is left is the formulation's: a sample's five rows (energy,
+  risk, the two terminal means, the final depth) are five adjoint directions
+  through its whole rollout, and ``mapaccum``'s tower recomputes the rollout
+  at each of its levels;
 * one problem per (N, step cap, knots): a shrinking horizon sets per-step
   ``dt`` parameters (0 on the frozen tail) and a knot-to-step matrix, so
   replanning never rebuilds; problems are cached per structure;
@@ -437,7 +447,8 @@ class SaaTranscription:
         nominal_p = param_view(params, environment=[current[0], current[1], 0.0, 0.0, 0.0, 0.0]) if water \
             else params.view()
         x_next = ca.vertcat(*em_step(ca.vertsplit(x), ca.vertsplit(u), nominal_p, dt, None, ops, params.min_radius_m))
-        nominal_step = ca.Function("nominal_step", [x, u, dt] + ([current] if water else []), [x_next])
+        nominal_step = ca.Function("nominal_step", [x, u, dt] + ([current] if water else []), [x_next],
+                                   {"is_diff_in": [True, True, False] + ([False] if water else [])})
 
         x_nom = ca.SX.sym("x_nom", N_STATE)
         xi = ca.SX.sym("xi", 3)
@@ -465,6 +476,8 @@ class SaaTranscription:
             "sample_step",
             [xa, x_nom, u, xi, dW, nz, obs, dt] + ([env, t] if water else []),
             [ca.vertcat(*xs_next), energy, collision, y_next[1]],
+            # the decision variables reach a sample through its state, the nominal and the feedforward only
+            {"is_diff_in": [True, True, True, False, False, False, False, False] + ([False, False] if water else [])},
         )
 
         nominal_roll = nominal_step.mapaccum("nominal_roll", S)
@@ -503,7 +516,9 @@ class SaaTranscription:
         speed = ca.sqrt(ca.sumsqr(ca.vertcat(*arrival_velocity(x_f, ops, water))) + _NORM_SMOOTHING_M ** 2)
         outs = [ca.sum2(energy_k), smooth_sup(coll_k), sq_err, ca.mmax(coll_k + (W - 1.0) * 1e6),
                 smooth_sup(depth_k - seabed), distance, speed, y_f[1]]
-        sample_terms = ca.Function("sample_terms", [X0, Xnom_prev, Us, XI, DW, NZ, OBS, DT] + water_in + [W, YD], outs)
+        sample_terms = ca.Function(  # every sample starts at the parameter x0: only the nominal and U_steps vary
+            "sample_terms", [X0, Xnom_prev, Us, XI, DW, NZ, OBS, DT] + water_in + [W, YD], outs,
+            {"is_diff_in": [False, True, True] + [False] * (5 + len(water_in) + 2)})
         sample_trajectory = ca.Function("sample_trajectory", [X0, Xnom_prev, Us, XI, DW, NZ, OBS, DT] + water_in,
                                         [traj])
 
@@ -689,6 +704,29 @@ class SaaProblem:
             parts.append(a.ravel(order="F"))
         return np.concatenate(parts)
 
+    def parameters(self, x0, target_y, steps: int, samples: SampleSet, t0_s: float = 0.0, integral0_n=None,
+                   obstacle_margin_m: float = 0.0, expected_environment: Environment | None = None) -> np.ndarray:
+        """The NLP's parameter vector ``p`` of a solve (:meth:`solve`'s arguments, checked there)."""
+        cfg = self.config
+        S, N = self.steps_cap, cfg.n_samples
+        active = np.zeros(S)
+        active[:steps] = 1.0
+        process = np.zeros((S, 4, N))
+        sensing = np.zeros((S, 8, N))
+        process[:steps] = samples.process[:steps]
+        sensing[:steps] = samples.sensing[:steps]
+        inflated = samples.models.obstacles + np.array([0.0, 0.0, obstacle_margin_m])
+        obs = inflated.reshape(N, -1).T if cfg.n_obstacles else np.zeros((0, N))
+        return self._pack({
+            "x0": x0, "y_d": target_y, "knots": knot_matrix(cfg.n_knots, S, steps), "dt": cfg.dt_s * active,
+            "active": active,
+            # sample i's noise sits in columns i*S .. i*S + S - 1
+            "xi": samples.models.xi(), "dW": process.transpose(1, 2, 0).reshape(4, N * S),
+            "nz": sensing.transpose(1, 2, 0).reshape(8, N * S), "obs": obs,
+            "integral0": np.zeros(N_INPUT) if integral0_n is None else integral0_n,
+            **(self._water_parameters(samples, expected_environment, t0_s, steps) if self.transcription.water else {}),
+        })
+
     # -- solve -----------------------------------------------------------------
     def solve(
         self,
@@ -720,7 +758,7 @@ class SaaProblem:
                 ``samples.models.environment`` (``None``: still water for all).
         """
         cfg = self.config
-        S, N, K = self.steps_cap, cfg.n_samples, cfg.n_knots
+        S, K = self.steps_cap, cfg.n_knots
         started = time.perf_counter()
         target_y = tuple(float(v) for v in target_y)
         obstacles = np.asarray(expected_obstacles, dtype=float).reshape(-1, 3)
@@ -728,26 +766,11 @@ class SaaProblem:
         if precheck:
             return self._no_plan(STATUS_INFEASIBLE, precheck, target_y, obstacles, started)
 
-        knots = knot_matrix(K, S, steps)
-        active = np.zeros(S)
-        active[:steps] = 1.0
-        process = np.zeros((S, 4, N))
-        sensing = np.zeros((S, 8, N))
-        process[:steps] = samples.process[:steps]
-        sensing[:steps] = samples.sensing[:steps]
         if not (math.isfinite(obstacle_margin_m) and obstacle_margin_m >= 0.0):
             return self._no_plan(STATUS_INFEASIBLE, f"obstacle margin must be >= 0 m, got {obstacle_margin_m!r}",
                                  target_y, obstacles, started)
-        inflated = samples.models.obstacles + np.array([0.0, 0.0, obstacle_margin_m])
-        obs = inflated.reshape(N, -1).T if cfg.n_obstacles else np.zeros((0, N))
-        p = self._pack({
-            "x0": x0, "y_d": target_y, "knots": knots, "dt": cfg.dt_s * active, "active": active,
-            # sample i's noise sits in columns i*S .. i*S + S - 1
-            "xi": samples.models.xi(), "dW": process.transpose(1, 2, 0).reshape(4, N * S),
-            "nz": sensing.transpose(1, 2, 0).reshape(8, N * S), "obs": obs,
-            "integral0": np.zeros(N_INPUT) if integral0_n is None else integral0_n,
-            **(self._water_parameters(samples, expected_environment, t0_s, steps) if self.transcription.water else {}),
-        })
+        p = self.parameters(x0, target_y, steps, samples, t0_s, integral0_n, obstacle_margin_m, expected_environment)
+        knots = knot_matrix(K, S, steps)
         trim = self.params.gravity_trim()
         u_guess = np.tile(trim, (steps, 1)) if initial_u is None else np.asarray(initial_u, float)[:steps]
         counts = knots.sum(axis=1)
