@@ -153,3 +153,24 @@ def test_the_online_report_puts_each_locations_realized_rate_beside_its_certifie
     assert certified["collision_rate"] == pytest.approx(0.05) and certified["replans_certified_share"] == 39 / 40
     assert certified["per_location"]["0"] == {"realized": 0.1, "bound_mean": 0.01, "bound_max": 0.05}
     assert certified["bound_max"] == 0.05 and (tmp_path / "out" / "online.png").stat().st_size > 10_000
+
+
+def test_a_stored_cell_recomputed_by_the_same_code_is_identical_and_a_changed_one_is_named(tiny, tmp_path):
+    """What carries a long run across code changes: ``recompute_cell`` compares every field but the
+    machine's, exactly."""
+    import shutil
+
+    from uuv_planner.evaluation.campaign import recompute_cell
+
+    ref_out, _ = tiny
+    cell = ("ra-saa-fb", 0.2, 0)
+    stored, fresh, differ = recompute_cell(TINY, ref_out, *cell)
+    assert differ == [] and fresh["final_error_m"] == stored["final_error_m"]
+    target = cell_file(tmp_path, TINY, *cell)
+    target.parent.mkdir(parents=True)
+    shutil.copy(cell_file(ref_out, TINY, *cell), target)
+    tampered = json.loads(target.read_text())
+    tampered["energy_ns"][1] = float(np.nextafter(tampered["energy_ns"][1], np.inf))  # one bit of one plant
+    tampered["cell_time_s"] += 100.0  # the machine's: not compared
+    target.write_text(json.dumps(tampered))
+    assert recompute_cell(TINY, tmp_path, *cell)[2] == ["energy_ns"]

@@ -344,6 +344,33 @@ def _run_cell_args(args):
     return run_cell(*args)
 
 
+def _cell_args(config: CampaignConfig, method: str, eps: float, location: int, keep_paths: bool = False) -> tuple:
+    """:func:`run_cell`'s arguments for one cell of ``config``."""
+    return (method, eps, location, config.models, config.seed, config.dt_s, config.physics_dt_s, keep_paths,
+            config.scenarios, config.dwell_s, config.current_m_s, config.waves_m)
+
+
+#: what a cell stores that the machine decides, not the code: left out when cells are compared
+MACHINE_FIELDS = frozenset({"offline_time_s", "online_time_s", "cell_time_s", "worker_peak_rss_mb"})
+
+
+def recompute_cell(config: CampaignConfig, out: str | Path, method: str, eps: float, location: int
+                   ) -> tuple[dict, dict, list[str]]:
+    """Run a stored cell again with this code: ``(stored, fresh, fields that differ)``.
+
+    Every field but the machine's (:data:`MACHINE_FIELDS`) is compared exactly, so an empty list
+    means this code reproduces the cell bit for bit and may carry its run on. A ``ValueError`` if
+    the cell is missing or invalid."""
+    stored, reason = load_cell(cell_file(out, config, method, eps, location), config.cell_key(method, eps, location))
+    if reason is not None:
+        raise ValueError(f"cell {(method, eps, location)}: {reason}")
+    keep_paths = "paths_y" in stored
+    fresh = json.loads(json.dumps({**run_cell(*_cell_args(config, method, eps, location, keep_paths)),
+                                   **config.cell_key(method, eps, location)}))  # as it would be stored
+    differ = sorted(k for k in set(stored) | set(fresh) if k not in MACHINE_FIELDS and stored.get(k) != fresh.get(k))
+    return stored, fresh, differ
+
+
 def _todo(config: CampaignConfig, out: Path) -> list:
     """The cells to (re)compute; an invalid cell file is reported, and replaced once recomputed."""
     todo = []
@@ -371,8 +398,7 @@ def run_campaign(config: CampaignConfig, out: str | Path, workers: int = 2, sche
     todo = _todo(config, out)
     if max_cells is not None:
         todo = todo[:max_cells]
-    args = [(m, e, loc, config.models, config.seed, config.dt_s, config.physics_dt_s, (e, loc) == keep_paths_at,
-             config.scenarios, config.dwell_s, config.current_m_s, config.waves_m) for m, e, loc in todo]
+    args = [_cell_args(config, m, e, loc, (e, loc) == keep_paths_at) for m, e, loc in todo]
     bar = None
     if progress:
         from tqdm import tqdm
