@@ -447,3 +447,23 @@ def test_the_nlps_constraint_jacobian_is_the_derivative_of_its_rows(case):
         scale = max(1.0, float(np.max(np.abs(numeric))))
         assert np.allclose(jacobian[:, j], numeric, rtol=1e-4, atol=1e-5 * scale), (case, j)
     assert np.count_nonzero(jacobian[:, columns[:4]]) >= n  # the first knot moves every sample's rows
+
+
+def test_what_reads_a_solution_compiled_gives_the_interpreters_numbers_bit_for_bit():
+    """The rows per sample and the trajectories of a solution are read by compiled code (a replan's
+    20 ms at N = 10): the same operations in the same order as CasADi's interpreter, so the plans,
+    samples and risks reported, and the campaign's stored cells, do not change."""
+    scenario = generate(BLOCKED)
+    steps = scenario.steps(0.05)
+    problem = get_problem(SaaConfig(n_samples=3), steps)
+    if not problem.compiled:
+        pytest.skip("no compiler here")
+    samples = draw_samples(np.random.default_rng(2), 3, 0.2, scenario.obstacle_array, steps, 0.05)
+    result = problem.solve(scenario.initial_state(), scenario.target_y, steps, samples, scenario.obstacle_array)
+    assert result.plan is not None
+    w, p = problem.warm_point.w, problem.parameters(scenario.initial_state(), scenario.target_y, steps, samples)
+    for compiled, interpreted in ((problem._terms, problem.transcription.terms),
+                                  (problem._report, problem.transcription.report)):
+        assert compiled is not interpreted
+        for a, b in zip(compiled(w, p), interpreted(w, p)):
+            assert np.array_equal(np.asarray(a), np.asarray(b))

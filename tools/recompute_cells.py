@@ -37,7 +37,7 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0, help="the campaign's seed")
     parser.add_argument("--random", type=int, default=0, help="also this many stored cells drawn at random")
     parser.add_argument("--draw-seed", type=int, default=0, help="seed of --random's draw")
-    args = parser.parse_args()
+    args = parser.parse_intermixed_args()
     base = CampaignConfig(models=args.models, seed=args.seed, scenarios=args.scenarios)
     cells = [(m, float(e), int(loc)) for m, e, loc in (spec.split(":") for spec in args.cells)]
     if args.random:

@@ -1,4 +1,4 @@
-"""Compile the planner's CasADi NLPs to C once and reuse them.
+"""Compile the planner's CasADi NLPs (and the functions that read their solutions) to C once and reuse them.
 
 ``nlpsol.generate_dependencies`` writes C for the NLP's functions and their
 derivatives (f, g, grad_f, jac_g); gcc turns it into a shared object that
@@ -31,3 +31,16 @@ def compiled_nlp(solver, name: str) -> str | None:
             os.chdir(here)
         code = Path(tmp, f"{name}.c").read_bytes()
     return build_shared(code, name)
+
+
+def compiled_function(function):
+    """``function`` compiled to C and loaded (built on first use), or ``function`` itself when
+    compiling is off or fails: the same operations in the same order, so the same numbers."""
+    import casadi as ca
+
+    if not compile_enabled():
+        return function
+    gen = ca.CodeGenerator(f"{function.name()}.c")
+    gen.add(function)
+    path = build_shared(gen.dump().encode(), function.name())
+    return function if path is None else ca.external(function.name(), path)

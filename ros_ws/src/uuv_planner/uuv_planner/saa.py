@@ -96,7 +96,7 @@ from uuv_sim.uncertainty import (
 )
 
 from .certify import Certification
-from .codegen import compiled_nlp
+from .codegen import compiled_function, compiled_nlp
 from .cvar import check_alpha, cvar
 
 _RU_AUX_MM_PER_M = 1000.0
@@ -669,6 +669,9 @@ class SaaProblem:
             "ipopt.acceptable_iter": 2,
         })
         self._warm_solver = ca.nlpsol(f"{name}_warm", "ipopt", source, warm)
+        # what reads a solution (its rows per sample, its trajectories): interpreted, 20 ms a solve at N = 10
+        self._terms, self._report = ((compiled_function(t.terms), compiled_function(t.report)) if self.compiled
+                                     else (t.terms, t.report))
         self.build_time_s = time.perf_counter() - t0
         self._warm: WarmStart | None = None
         self.last_stats: dict = {}
@@ -784,7 +787,7 @@ class SaaProblem:
         knots_n = {"knots_n": U0.ravel(order="F")}
         w0 = self.variables.fill(knots_n, 0.0)
         if self.epigraph:  # s starts at the worst sample's risk (the RU row is then met)
-            sups, _, sups_b, *_ = self.transcription.terms(w0, p)
+            sups, _, sups_b, *_ = self._terms(w0, p)
             worst = {"collision": sups, "seabed": sups_b}
             w0 = self.variables.fill({**knots_n, **{f"s_{name}_mm": _RU_AUX_MM_PER_M * float(np.max(np.asarray(
                 worst[name]))) for name in self.transcription.cvar_names}}, 0.0)
@@ -852,9 +855,9 @@ class SaaProblem:
     def _classify(self, w_opt, p, stats, steps, target_y, obstacles, started, warm, t0_s) -> PlanResult:
         cfg = self.config
         N = cfg.n_samples
-        u_steps, x_nom, trajs, exact, objective = (np.asarray(v) for v in self.transcription.report(w_opt, p))
+        u_steps, x_nom, trajs, exact, objective = (np.asarray(v) for v in self._report(w_opt, p))
         sups, sq_errs, sups_b, distances, speeds, depths = (np.asarray(v).ravel()
-                                                            for v in self.transcription.terms(w_opt, p))
+                                                            for v in self._terms(w_opt, p))
         # IPOPT relaxes bounds by ~1e-8 relative; what is published is within them
         u = np.clip(u_steps[:, :steps].T, self.params.u_min, self.params.u_max)
         nominal = np.vstack([np.asarray(p[:N_STATE]).ravel(), x_nom[:, :steps].T])
