@@ -13,7 +13,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from uuv_sim.codegen import build_shared, cache_dir, compile_enabled  # noqa: F401 - re-exported
+from uuv_sim.codegen import build_shared, cache_dir, compile_enabled, function_code  # noqa: F401 - re-exported
 
 _CHDIR_LOCK = threading.Lock()
 
@@ -40,7 +40,5 @@ def compiled_function(function):
 
     if not compile_enabled():
         return function
-    gen = ca.CodeGenerator(f"{function.name()}.c")
-    gen.add(function)
-    path = build_shared(gen.dump().encode(), function.name())
+    path = build_shared(function_code(function), function.name())
     return function if path is None else ca.external(function.name(), path)

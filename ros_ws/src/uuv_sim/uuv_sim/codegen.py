@@ -38,6 +38,15 @@ def cache_dir() -> Path:
     return path
 
 
+def function_code(function) -> bytes:
+    """The C of one CasADi function (and what it calls), as :func:`build_shared` takes it."""
+    import casadi
+
+    gen = casadi.CodeGenerator(f"{function.name()}.c")
+    gen.add(function)
+    return gen.dump().encode()
+
+
 def build_shared(code: bytes, name: str) -> str | None:
     """Path of the shared object compiled from C ``code`` (built on first use), or ``None``."""
     import casadi
@@ -77,17 +86,13 @@ class NativeFunction:
     """
 
     def __init__(self, fn) -> None:
-        import casadi
-
         self.fn = fn
         self._in_shapes = [(fn.size1_in(i), fn.size2_in(i)) for i in range(fn.n_in())]
         self._out_shapes = [(fn.size1_out(i), fn.size2_out(i)) for i in range(fn.n_out())]
         for i, shape in enumerate(self._in_shapes):
             if fn.nnz_in(i) != shape[0] * shape[1]:
                 raise ValueError(f"{fn.name()}: input {i} must be dense")
-        gen = casadi.CodeGenerator(f"{fn.name()}.c")
-        gen.add(fn)
-        path = build_shared(gen.dump().encode(), fn.name())
+        path = build_shared(function_code(fn), fn.name())
         self.native = path is not None
         if not self.native:
             return
