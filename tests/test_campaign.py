@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import stats
 from process_support import alive, children
 
 from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign
@@ -139,7 +140,8 @@ def test_the_online_report_puts_each_locations_realized_rate_beside_its_certifie
                                     ("ra-saa-fb-certified", 0, 1, (10, 9, 0.01, 0.05)),
                                     ("ra-saa-fb-certified", 1, 0, (30, 30, 0.002, 0.002))):
         cell = {"method": method, "eps": 0.2, "location": loc, "models": 10, "collision": [1.0] * hits + [0.0] * (10 - hits),
-                "final_error_m": [0.3] * 10, "energy_ns": [100.0 + loc] * 10, "cell_time_s": 2.0}
+                "final_error_m": [0.3] * 10, "energy_ns": [100.0 + loc + (cert is not None)] * 10,
+                "cell_time_s": 2.0}
         if cert:
             cell["certification"] = {"replans": cert[0], "certified": cert[1], "bound_mean": cert[2],
                                      "bound_max": cert[3], "margin_mean_m": 0.01}
@@ -153,6 +155,13 @@ def test_the_online_report_puts_each_locations_realized_rate_beside_its_certifie
     assert certified["collision_rate"] == pytest.approx(0.05) and certified["replans_certified_share"] == 39 / 40
     assert certified["per_location"]["0"] == {"realized": 0.1, "bound_mean": 0.01, "bound_max": 0.05}
     assert certified["bound_max"] == 0.05 and (tmp_path / "out" / "online.png").stat().st_size > 10_000
+    paired = json.loads((tmp_path / "out" / "online_paired.json").read_text())
+    assert len(paired) == 1 and paired[0]["method"] == "ra-saa-fb-certified"  # offline is the reference
+    row = paired[0]
+    assert (row["collided"], row["offline_collided"], row["plants"]) == (1, 2, 20) and row["collided_at"] == {"0": 1}
+    assert row["collision_rate_upper"] == pytest.approx(stats.beta.ppf(0.95, 2, 19)) and not row["within_limit"]
+    assert row["energy_ns"]["difference"]["mean"] == pytest.approx(1.0)  # certified flies 1 N s more everywhere
+    assert "| 0.2 | ra-saa-fb-certified | 2 | 1 of 20 (2) | 5.00 % |" in (tmp_path / "out" / "online.md").read_text()
 
 
 def test_a_stored_cell_recomputed_by_the_same_code_is_identical_and_a_changed_one_is_named(tiny, tmp_path):

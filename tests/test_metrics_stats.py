@@ -9,7 +9,7 @@ from scipy import stats
 from uuv_planner.evaluation import campaign
 from uuv_planner.evaluation.campaign import CampaignConfig, aggregate, cell_file, run_cell
 from uuv_sim.metrics import clearance_m, energy_n2s, energy_ns, final_error_m, run_metrics, signed_clearance
-from uuv_planner.evaluation.stats import one_sided_ttest, summary_rows
+from uuv_planner.evaluation.stats import one_sided_ttest, paired_difference, summary_rows
 from uuv_sim.model import ModelParams, rest_state
 
 P = ModelParams()
@@ -200,6 +200,29 @@ def test_one_sided_ttest_agrees_with_scipy(rng, shift):
     # degenerate: both constant (e.g. no collisions anywhere)
     assert one_sided_ttest(np.zeros(5), np.zeros(5)) == 1.0
     assert one_sided_ttest(np.zeros(5), np.ones(5)) == 0.0
+
+
+def test_a_paired_difference_is_students_interval_on_the_differences_and_sees_what_the_spread_hides(rng):
+    """The mean of ours - other, mean ± t_(0.975, n-1) s / sqrt(n), and p = 2 P(T > |t|), written out;
+    a 0.5 % shift under a 30 % spread over locations is plain when paired and lost unpaired."""
+    locations = 6000.0 * (1.0 + 0.3 * rng.normal(size=40))
+    other = locations + rng.normal(scale=5.0, size=40)
+    ours = other * 1.005 + rng.normal(scale=5.0, size=40)
+    d = ours - other
+    half = stats.t.ppf(0.975, d.size - 1) * d.std(ddof=1) / math.sqrt(d.size)
+    t = d.mean() / (d.std(ddof=1) / math.sqrt(d.size))
+    got = paired_difference(ours, other)
+    assert got["mean"] == pytest.approx(d.mean(), rel=1e-12) and got["pairs"] == 40
+    assert (got["low"], got["high"]) == pytest.approx((d.mean() - half, d.mean() + half), rel=1e-10)
+    assert got["p"] == pytest.approx(2 * stats.t.sf(abs(t), d.size - 1), rel=1e-9)
+    assert got["low"] > 0 and got["p"] < 1e-6 < 0.05 < one_sided_ttest(other, ours)
+    assert paired_difference([1.0, 2.0, 3.0], [0.5, 1.5, 2.5]) == {"mean": 0.5, "low": 0.5, "high": 0.5, "p": 0.0,
+                                                                  "pairs": 3}
+    assert paired_difference([1.0, 2.0], [1.0, 2.0])["p"] == 1.0
+    assert math.isnan(paired_difference([1.0], [0.0])["p"])
+    for bad in (([1.0, math.nan], [0.0, 0.0]), ([], []), ([1.0, 2.0], [1.0])):
+        with pytest.raises(ValueError):
+            paired_difference(*bad)
 
 
 def test_one_sided_ttest_edges():

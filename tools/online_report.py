@@ -5,7 +5,10 @@ over eps, and each location's realized collision rate against the bounds its rep
     python tools/online_report.py out/eval-online --out docs/online
 
 Reads the cells of ``ra-saa-fb``, ``ra-saa-fb-online`` and ``ra-saa-fb-certified`` (any of them
-may be missing) and writes ``online.png`` and ``online.json``.
+may be missing) and writes ``online.png`` and ``online.json``, and the paired comparison with the
+offline method on the locations both have (``online_paired.json``, ``online.md``): the plants that
+collided, their rate's one-sided 95 % Clopper–Pearson upper bound, and the energy and final error
+against offline with paired t-intervals over locations.
 """
 from __future__ import annotations
 
@@ -20,6 +23,71 @@ import numpy as np
 METHODS = ("ra-saa-fb", "ra-saa-fb-online", "ra-saa-fb-certified")
 LABELS = {"ra-saa-fb": "offline (plan once)", "ra-saa-fb-online": "online (1 Hz)",
           "ra-saa-fb-certified": "online, certified"}
+
+
+OFFLINE = METHODS[0]
+RISK_LIMIT = 0.01  # issue 14: the certified method collides in at most 1 % of plants at every eps
+BETA = 0.05  # the campaign rate's upper bound is one-sided at 1 - BETA
+
+
+def paired_rows(cells: dict, eps_grid: list) -> list[dict]:
+    """Each online method against offline on the locations both have, plant for plant.
+
+    A location's plants are the same for every method (the campaign draws them from the location's
+    seed), so counts are compared on the same plants and the metrics' differences are paired.
+    """
+    from uuv_planner.certify import clopper_pearson_upper
+    from uuv_planner.evaluation.stats import paired_difference
+
+    rows = []
+    for eps in eps_grid:
+        reference = cells.get((OFFLINE, eps), {})
+        for m in METHODS[1:]:
+            shared = sorted(set(cells.get((m, eps), {})) & set(reference))
+            if not shared:
+                continue
+            ours = [cells[(m, eps)][k] for k in shared]
+            ref = [reference[k] for k in shared]
+            plants = sum(c["models"] for c in ours)
+            collided = int(round(sum(np.sum(c["collision"]) for c in ours)))
+            row = {"method": m, "eps": eps, "locations": len(shared), "plants": plants, "collided": collided,
+                   "offline_collided": int(round(sum(np.sum(c["collision"]) for c in ref))),
+                   "collision_rate": collided / plants,
+                   "collision_rate_upper": clopper_pearson_upper(collided, plants, BETA),
+                   "within_limit": collided / plants <= RISK_LIMIT,
+                   "collided_at": {str(k): int(round(np.sum(c["collision"]))) for k, c in zip(shared, ours)
+                                   if np.sum(c["collision"]) > 0}}
+            for metric in ("energy_ns", "final_error_m"):
+                a = np.array([np.mean(c[metric]) for c in ours])
+                b = np.array([np.mean(c[metric]) for c in ref])
+                row[metric] = {"mean": float(a.mean()), "offline_mean": float(b.mean()),
+                               "difference": paired_difference(a, b)}
+            rows.append(row)
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    """The paired comparison as a Markdown table, with how to read it."""
+    lines = [
+        "# Online RA-SAA+FB against offline, on the same plants", "",
+        f"Collided: plants that touched an obstacle, of all the locations' plants; *upper* is the one-sided "
+        f"{100 * (1 - BETA):g} % Clopper–Pearson bound on that rate (plants independent given their location). "
+        f"Energy and final error: mean over locations, and the difference from offline with its paired "
+        f"95 % t-interval over locations.", "",
+        "| ε | method | locations | collided (offline) | rate | upper | ≤ 1 % | energy vs offline | final error vs offline |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        e, f = r["energy_ns"], r["final_error_m"]
+        de, df = e["difference"], f["difference"]
+        energy = (f"{100 * de['mean'] / e['offline_mean']:+.2f} % [{100 * de['low'] / e['offline_mean']:+.2f}, "
+                  f"{100 * de['high'] / e['offline_mean']:+.2f}] ({e['mean']:.0f} N s)")
+        error = f"{1000 * df['mean']:+.1f} mm [{1000 * df['low']:+.1f}, {1000 * df['high']:+.1f}] ({f['mean']:.3f} m)"
+        lines.append(f"| {r['eps']:g} | {r['method']} | {r['locations']} | {r['collided']} of {r['plants']} "
+                     f"({r['offline_collided']}) | {100 * r['collision_rate']:.2f} % | "
+                     f"{100 * r['collision_rate_upper']:.2f} % | {'yes' if r['within_limit'] else '**no**'} | "
+                     f"{energy} | {error} |")
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
@@ -61,6 +129,9 @@ def main(argv=None) -> int:
             table.append(row)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "online.json").write_text(json.dumps(table, indent=2))
+    paired = paired_rows(cells, eps_grid)
+    (args.out / "online_paired.json").write_text(json.dumps(paired, indent=2))
+    (args.out / "online.md").write_text(markdown(paired))
 
     import matplotlib
 
@@ -73,6 +144,7 @@ def main(argv=None) -> int:
         rates = [next((r["collision_rate"] for r in table if r["method"] == m and r["eps"] == e), np.nan)
                  for e in eps_grid]
         ax1.bar(np.arange(len(eps_grid)) + (j - 1) * width, rates, width, label=LABELS[m])
+    ax1.axhline(RISK_LIMIT, color="k", ls=":", lw=0.8, label=f"{100 * RISK_LIMIT:g} % (issue 14's limit)")
     ax1.set_xticks(np.arange(len(eps_grid)), [f"{e:g}" for e in eps_grid])
     ax1.set_xlabel("ε")
     ax1.set_ylabel("collision rate (mean over locations)")
