@@ -140,12 +140,17 @@ def main(argv=None) -> int:
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), dpi=110)
     width = 0.8 / len(METHODS)
+    # the bars compare the methods on the same plants: the locations every method present has done
+    common = {e: set.intersection(*[set(cells[(m, e)]) for m in METHODS if (m, e) in cells]) for e in eps_grid}
+    tallest = RISK_LIMIT
     for j, m in enumerate(METHODS):
-        rates = [next((r["collision_rate"] for r in table if r["method"] == m and r["eps"] == e), np.nan)
-                 for e in eps_grid]
+        rates = [np.mean([np.mean(cells[(m, e)][k]["collision"]) for k in common[e]])
+                 if (m, e) in cells and common[e] else np.nan for e in eps_grid]
         ax1.bar(np.arange(len(eps_grid)) + (j - 1) * width, rates, width, label=LABELS[m])
+        tallest = max([tallest] + [r for r in rates if np.isfinite(r)])
+    ax1.set_ylim(0, 1.45 * tallest)  # room for the legend above the bars
     ax1.axhline(RISK_LIMIT, color="k", ls=":", lw=0.8, label=f"{100 * RISK_LIMIT:g} % (issue 14's limit)")
-    ax1.set_xticks(np.arange(len(eps_grid)), [f"{e:g}" for e in eps_grid])
+    ax1.set_xticks(np.arange(len(eps_grid)), [f"{e:g}\n({len(common[e])} loc.)" for e in eps_grid])
     ax1.set_xlabel("ε")
     ax1.set_ylabel("collision rate (mean over locations)")
     ax1.set_title("RA-SAA+FB: offline, online, online certified")
