@@ -66,10 +66,12 @@ def paired_rows(cells: dict, eps_grid: list) -> list[dict]:
     return rows
 
 
-def markdown(rows: list[dict]) -> str:
-    """The paired comparison as a Markdown table, with how to read it."""
+def markdown(rows: list[dict], campaign: Path) -> str:
+    """The paired comparison as a Markdown table, with how to read it and where it comes from."""
     lines = [
         "# Online RA-SAA+FB against offline, on the same plants", "",
+        f"Drawn from the cells in `{campaign}` by `python tools/online_report.py {campaign} --out <this folder>`; "
+        "a location's plants are the same for every method.", "",
         f"Collided: plants that touched an obstacle, of all the locations' plants; *upper* is the one-sided "
         f"{100 * (1 - BETA):g} % Clopper–Pearson bound on that rate (plants independent given their location). "
         f"Energy and final error: mean over locations, and the difference from offline with its paired "
@@ -87,7 +89,7 @@ def markdown(rows: list[dict]) -> str:
                      f"({r['offline_collided']}) | {100 * r['collision_rate']:.2f} % | "
                      f"{100 * r['collision_rate_upper']:.2f} % | {'yes' if r['within_limit'] else '**no**'} | "
                      f"{energy} | {error} |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + ["", "![offline, online, certified; per location, realized against certified](online.png)"]) + "\n"
 
 
 def main(argv=None) -> int:
@@ -131,7 +133,7 @@ def main(argv=None) -> int:
     (args.out / "online.json").write_text(json.dumps(table, indent=2))
     paired = paired_rows(cells, eps_grid)
     (args.out / "online_paired.json").write_text(json.dumps(paired, indent=2))
-    (args.out / "online.md").write_text(markdown(paired))
+    (args.out / "online.md").write_text(markdown(paired, args.campaign))
 
     import matplotlib
 
