@@ -30,6 +30,11 @@ RISK_LIMIT = 0.01  # issue 14: the certified method collides in at most 1 % of p
 BETA = 0.05  # the campaign rate's upper bound is one-sided at 1 - BETA
 
 
+def collided_plants(cell: dict) -> int:
+    """How many of a cell's plants collided (its ``collision`` holds one 0/1 flag per plant)."""
+    return int(round(float(np.sum(cell["collision"]))))
+
+
 def paired_rows(cells: dict, eps_grid: list) -> list[dict]:
     """Each online method against offline on the locations both have, plant for plant.
 
@@ -49,14 +54,14 @@ def paired_rows(cells: dict, eps_grid: list) -> list[dict]:
             ours = [cells[(m, eps)][k] for k in shared]
             ref = [reference[k] for k in shared]
             plants = sum(c["models"] for c in ours)
-            collided = int(round(sum(np.sum(c["collision"]) for c in ours)))
+            hits = [collided_plants(c) for c in ours]
+            collided = sum(hits)
             row = {"method": m, "eps": eps, "locations": len(shared), "plants": plants, "collided": collided,
-                   "offline_collided": int(round(sum(np.sum(c["collision"]) for c in ref))),
+                   "offline_collided": sum(collided_plants(c) for c in ref),
                    "collision_rate": collided / plants,
                    "collision_rate_upper": clopper_pearson_upper(collided, plants, BETA),
                    "within_limit": collided / plants <= RISK_LIMIT,
-                   "collided_at": {str(k): int(round(np.sum(c["collision"]))) for k, c in zip(shared, ours)
-                                   if np.sum(c["collision"]) > 0}}
+                   "collided_at": {str(k): h for k, h in zip(shared, hits) if h}}
             for metric in ("energy_ns", "final_error_m"):
                 a = np.array([np.mean(c[metric]) for c in ours])
                 b = np.array([np.mean(c[metric]) for c in ref])
