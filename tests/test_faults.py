@@ -54,6 +54,27 @@ def test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds(tm
     assert set(live["modes"]) == {"hold:no-plan"} and np.all(np.isfinite(run.commands))
 
 
+def test_a_planner_whose_first_build_outlasts_the_peer_timeout_is_waited_for_while_it_says_it_prepares(
+        tmp_path, monkeypatch):
+    """A machine with an empty compile cache builds the planner's first problems for minutes, past the
+    simulator's ``peer_timeout_s``; the planner beats its heartbeat meanwhile, so the run waits for it."""
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.evaluation.score import score_run
+    from uuv_planner.planner import Planner
+
+    prepare = Planner.prepare_horizons
+
+    def slow_build(self, *args, **kwargs):
+        time.sleep(3.0)  # six times the simulator's wait below
+        return prepare(self, *args, **kwargs)
+
+    monkeypatch.setattr(Planner, "prepare_horizons", slow_build)
+    live = run_mission(tmp_path / "bag", peer_timeout_s=0.5)
+    scores = score_run(read_run(tmp_path / "bag"))
+    assert scores["replans"] == scores["replans_feasible"] == 10  # without the wait: none (the sim starts alone)
+    assert scores["command_modes"].get("track", 0) > 1800 and live["command_timeouts"] == 0
+
+
 def test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hung_one_given_up():
     """Issue 14 (CI): a cold harbour solve took 21 s under load; the feedback, waiting 5 s for any answer, took
     the planner for dead and the mission flew 6 of its 12 replans. A planner's heartbeat keeps it alive (and,

@@ -155,3 +155,32 @@ def test_the_native_plant_step_equals_casadi_and_the_batched_numpy_code(monkeypa
     assert not interpreted.native
     for a, b in zip(native(*args), interpreted(*args)):
         assert np.array_equal(a, b)
+
+
+@pytest.mark.skipif(os.environ.get("UUV_COMPILE") == "0", reason="compiling is switched off (mutation runs)")
+def test_parallel_builders_of_one_object_compile_it_once_and_all_load_it(tmp_path, monkeypatch):
+    import ctypes
+    import subprocess
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    from uuv_sim import codegen
+
+    monkeypatch.setenv("UUV_CACHE_DIR", str(tmp_path))  # an empty cache, as on a fresh machine
+    compiles = []
+    run = subprocess.run
+
+    def slow_gcc(cmd, **kwargs):
+        compiles.append(cmd)
+        time.sleep(0.3)  # long enough for every builder to arrive while the first compiles
+        return run(cmd, **kwargs)
+
+    monkeypatch.setattr(codegen.subprocess, "run", slow_gcc)
+    code = b"double twice(double x) { return 2.0 * x; }\n"
+    with ThreadPoolExecutor(4) as pool:
+        paths = list(pool.map(lambda _: codegen.build_shared(code, "twice"), range(4)))
+    assert len(compiles) == 1 and len(set(paths)) == 1 and paths[0] is not None
+    twice = ctypes.CDLL(paths[0]).twice
+    twice.restype, twice.argtypes = ctypes.c_double, [ctypes.c_double]
+    assert twice(3.5) == 7.0
+    assert codegen.build_shared(code, "twice") == paths[0] and len(compiles) == 1  # built: only loaded

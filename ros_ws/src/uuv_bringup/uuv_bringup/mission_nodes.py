@@ -33,6 +33,7 @@ from uuv_msgs_py.processes import die_with_parent
 from uuv_msgs_py.runner import executable
 from uuv_planner import methods
 from uuv_planner.certify import CertifyConfig
+from uuv_sim.sim_node import SimNodeConfig
 
 from . import missions
 
@@ -95,6 +96,7 @@ class MissionOptions:
     certify: bool = False  # the planner certifies every plan (uuv_planner.online.OnlineConfig.certify)
     risk_target: float = CertifyConfig.risk_target  # with certify: the P(collision) to certify
     cold_start: str = "trim"  # where the planner's first solve starts (uuv_planner.online.OnlineConfig.cold_start)
+    peer_timeout_s: float = SimNodeConfig.peer_timeout_s  # the simulator's wait for the graph (SimNodeConfig)
 
 
 def mission_of(args: MissionOptions):
@@ -124,7 +126,8 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
                     "physics_rate_hz": float(args.physics_rate), "state_rate_hz": float(args.state_rate),
                     "lockstep": lockstep, "dwell_s": float(args.dwell_s),
                     "min_state_subscribers": 3 if method.publishes_plan else 2,  # with the recorder
-                    "wait_for_recorder_bag": str(args.bag), "command_timeout_s": float(args.command_timeout)},
+                    "wait_for_recorder_bag": str(args.bag), "command_timeout_s": float(args.command_timeout),
+                    "peer_timeout_s": float(args.peer_timeout_s)},
         "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag), "foxglove_port": int(args.foxglove_port),
                          "expect_publishers": published_topics(method.publishes_plan)},
     }

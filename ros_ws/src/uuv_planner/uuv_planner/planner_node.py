@@ -29,7 +29,8 @@ lockstep feedback tells a long solve from a dead planner. A replan
 solves the smallest built horizon that holds its remaining steps; all of
 the first leg's are built before the node subscribes to the state (from
 the compiled cache 0.1-0.2 s each, 5-8 s each to compile the first time;
-the simulator waits ``peer_timeout_s`` for the subscription), so no tick
+the simulator waits ``peer_timeout_s`` for the subscription, and past it
+while the node says on its heartbeat that it is preparing), so no tick
 waits for a build.
 
 With ``certify`` on, every feasible plan is certified before it is
@@ -39,6 +40,7 @@ uncertified plan follows ``uncertified_policy`` (:class:`OnlineConfig`).
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import sys
@@ -182,12 +184,13 @@ class PlannerNode(Node):
 
     def _on_mission(self, mission: Mission) -> None:
         if self.planner is None:
-            try:
-                self.planner = make_online_planner(self.online_cfg, mission)
-            except ValueError as exc:
-                self.get_logger().error(f"cannot plan this mission: {exc}; waiting for another")
-                return
-            self.planner.prepare_horizons()  # before the state subscription: the simulator waits for it
+            with self._preparing():  # before the state subscription: the simulator waits for it
+                try:
+                    self.planner = make_online_planner(self.online_cfg, mission)
+                except ValueError as exc:
+                    self.get_logger().error(f"cannot plan this mission: {exc}; waiting for another")
+                    return
+                self.planner.prepare_horizons()
             self.mission = mission
             # raw: the stamp is read from the bytes; only a tick's state is deserialized
             topics.subscription(self, JointState, topics.STATE, self._on_state, self._intake, raw=True)
@@ -294,6 +297,33 @@ class PlannerNode(Node):
                 return
             self._request = (self._next_tick, t, x, time.monotonic())
         self._launch()
+
+    @contextlib.contextmanager
+    def _preparing(self):
+        """Beat the heartbeat (about the first tick's state) while the first problems build.
+
+        The build runs in the mission callback, which holds the intake group, so the heartbeat
+        timer cannot fire; a thread of its own beats instead. On a machine with an empty compile
+        cache the build takes minutes, longer than the simulator's ``peer_timeout_s``.
+        """
+        done = threading.Event()
+
+        def beat() -> None:
+            while self.context.ok():
+                try:
+                    self._pub_heartbeat.publish(convert.heartbeat_msg(self._next_tick or 0.0, self.get_name()))
+                except Exception:  # noqa: BLE001 - shut down under the build: nobody is left to tell
+                    return
+                if done.wait(topics.HEARTBEAT_PERIOD_S):
+                    return
+
+        thread = threading.Thread(target=beat, name="uuv_planner_preparing", daemon=True)
+        thread.start()
+        try:
+            yield
+        finally:
+            done.set()
+            thread.join()
 
     def _heartbeat(self) -> None:
         """Taken a tick's state and not yet answered it (waiting for its estimate, or solving): say so, so

@@ -3,7 +3,8 @@
 gcc turns generated C into a shared object; the key is the SHA-256 of the
 code (plus compiler, flags and CasADi version), so any change to the model
 or problem yields a new object and a stale one is never loaded. Writes are
-atomic, so parallel workers can share the cache. The planner's NLPs
+atomic, and one process builds each object while the others wait for it
+(a lock file beside it), so parallel workers share the cache. The planner's NLPs
 (``uuv_planner.codegen``) and the simulator's plant step
 (:class:`NativeFunction`) both build through :func:`build_shared`.
 
@@ -13,6 +14,7 @@ Cache folder: ``$UUV_CACHE_DIR`` or ``~/.cache/uuv_usv``. Set
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import hashlib
 import logging
 import os
@@ -58,14 +60,20 @@ def build_shared(code: bytes, name: str) -> str | None:
         target = cache_dir() / f"{name}_{key}.so"
         if target.exists():
             return str(target)
-        with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
-            src = Path(tmp, f"{name}.c")
-            src.write_bytes(code)
-            out = Path(tmp, "out.so")
-            LOG.info("compiling %s (%d kB of C) into %s", name, len(code) // 1024, target)
-            subprocess.run(["gcc", *CFLAGS, str(src), "-o", str(out), "-lm"], check=True,
-                           capture_output=True, timeout=600)
-            os.replace(out, target)  # atomic: concurrent builders never see half a file
+        # one builder per object: a parallel worker (pytest-xdist, the campaign's pool) that needs the
+        # same one waits for it instead of compiling it again
+        with open(target.with_suffix(".lock"), "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if target.exists():
+                return str(target)
+            with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+                src = Path(tmp, f"{name}.c")
+                src.write_bytes(code)
+                out = Path(tmp, "out.so")
+                LOG.info("compiling %s (%d kB of C) into %s", name, len(code) // 1024, target)
+                subprocess.run(["gcc", *CFLAGS, str(src), "-o", str(out), "-lm"], check=True,
+                               capture_output=True, timeout=600)
+                os.replace(out, target)  # atomic: a reader never sees half a file
         return str(target)
     except (OSError, subprocess.SubprocessError) as exc:
         LOG.warning("could not compile %s (%s); using CasADi's interpreter", name, exc)

@@ -60,7 +60,9 @@ class SimNodeConfig:
             (every publisher of the graph matched to it), so the bag holds the run from its
             first message; empty: do not wait. Naming the bag keeps another graph's
             recorder, or a lingering one, from opening the gate.
-        peer_timeout_s: how long to wait for them [wall s].
+        peer_timeout_s: how long to wait for them after the first mission [wall s]. A planner that says it is
+            preparing (its heartbeat, while its first problems build or compile) is waited
+            for past it, until it has been silent for ``PREPARING_SILENCE_S``.
     """
 
     lockstep: bool = True
@@ -72,6 +74,10 @@ class SimNodeConfig:
     min_state_subscribers: int = field(default=1, metadata={"range": (0, 100)})
     wait_for_recorder_bag: str = ""
     peer_timeout_s: float = field(default=120.0, metadata={"range": (0.0, 600.0)})
+
+
+#: how long a planner's preparing heartbeat holds the start gate open past ``peer_timeout_s`` [wall s]
+PREPARING_SILENCE_S = 4 * topics.HEARTBEAT_PERIOD_S
 
 
 class SimNode(Node):
@@ -99,6 +105,7 @@ class SimNode(Node):
         subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, self._group)
         topics.subscription(self, JointState, topics.COMMAND, self._on_command, self._group)
         topics.subscription(self, Header, topics.FEEDBACK_HEARTBEAT, self._on_feedback_heartbeat, self._group)
+        topics.subscription(self, Header, topics.PLANNER_HEARTBEAT, self._on_planner_heartbeat, self._group)
         self._recorder_ready = not self.node_cfg.wait_for_recorder_bag
         topics.subscription(self, DiagnosticArray, topics.RECORDER_STATUS, self._on_recorder_status, self._group)
         self._lock = threading.Lock()
@@ -120,6 +127,8 @@ class SimNode(Node):
         self._ready_since: float | None = None
         self._wall0 = self._last_publish_wall = math.nan
         self._feedback_heard_wall = -math.inf  # the feedback's last heartbeat about the state in flight
+        self._planner_heard_wall = -math.inf  # the planner's last heartbeat [monotonic s]
+        self._mission_wall = math.inf  # when the first mission came [monotonic s]
         self.wall_duration_s = math.nan
 
     # -- lifecycle --------------------------------------------------------------------------
@@ -138,6 +147,13 @@ class SimNode(Node):
     def peers_ready(self) -> bool:
         return not self.missing_peers()
 
+    def waited_out(self, now: float) -> bool:
+        """Whether the start gate gives up on the missing peers: ``peer_timeout_s`` has passed since
+        the first mission and no planner has said lately that it is preparing. A first compile of
+        the planner's problems can take minutes on a machine that never built them."""
+        return (now > self._mission_wall + self.node_cfg.peer_timeout_s
+                and now - self._planner_heard_wall > PREPARING_SILENCE_S)
+
     def _warn_if_timed_out(self) -> None:
         missing = self.missing_peers()
         if missing:
@@ -147,6 +163,7 @@ class SimNode(Node):
     def _on_mission(self, mission: Mission) -> None:
         with self._lock:
             if self.sim is None:
+                self._mission_wall = time.monotonic()  # the peers build from it: their wait starts here
                 self.sim = Simulation(mission, self.cfg)
                 self._command = self.sim.params.gravity_trim()
                 self._pub_world.publish(convert.json_msg(self.sim.world_info()))
@@ -171,7 +188,6 @@ class SimNode(Node):
         wall-paced stepping thread.
         """
         if self.node_cfg.lockstep:
-            self._deadline = time.monotonic() + self.node_cfg.peer_timeout_s
             self._watchdog = topics.wall_timer(self, 0.02, self._lockstep_watchdog, self._group)
             return
         self._thread = threading.Thread(target=self._run_realtime_until_shutdown, name="uuv_sim_stepper", daemon=True)
@@ -200,12 +216,13 @@ class SimNode(Node):
         if not self._started:
             if self.sim is None:
                 return  # nothing to simulate before a mission, however long the peers take
-            if self.peers_ready() or now > self._deadline:
+            if not (self.peers_ready() or self.waited_out(now)):
+                self._ready_since = None  # a planner that spoke up again is waited for
+            else:
                 if self._ready_since is None:
                     self._ready_since = now  # matched publishers still need a moment to match back
-                    if now > self._deadline:
-                        self._warn_if_timed_out()
                 if now - self._ready_since >= 0.2:
+                    self._warn_if_timed_out()
                     self._started = True
                     self._wall0 = now
                     self._lockstep_publish()
@@ -225,6 +242,15 @@ class SimNode(Node):
                                     f"{self.node_cfg.command_timeout_s} s: the feedback is presumed dead; "
                                     "finishing the run on the gravity trim")
             self._lockstep_step(self.sim.params.gravity_trim())
+
+    def _on_planner_heartbeat(self, msg: Header) -> None:
+        """The planner is at work (before the start: preparing its problems)."""
+        try:
+            convert.msg_to_heartbeat(msg)
+        except convert.MessageError as exc:
+            self.get_logger().error(f"ignored planner heartbeat: {exc}")
+            return
+        self._planner_heard_wall = time.monotonic()
 
     def _on_feedback_heartbeat(self, msg: Header) -> None:
         """The feedback holds the state in flight for a planner at work: it is not dead."""
@@ -307,15 +333,13 @@ class SimNode(Node):
 
     def _run_realtime(self) -> None:
         """Zero-order hold of the latest command over each wall-clock tick."""
-        deadline = time.monotonic() + self.node_cfg.peer_timeout_s
-        while ((self.sim is None or (not self.peers_ready() and time.monotonic() < deadline))
+        while ((self.sim is None or (not self.peers_ready() and not self.waited_out(time.monotonic())))
                and not self._stop.is_set()):
             time.sleep(0.02)
         if self.sim is None:
             return
         trim = self.sim.params.gravity_trim()
-        if time.monotonic() >= deadline:
-            self._warn_if_timed_out()
+        self._warn_if_timed_out()
         time.sleep(0.2)  # matched publishers still need a moment to match back (DDS discovery)
         wall0 = time.monotonic()
         while not self._stop.is_set():
