@@ -65,6 +65,9 @@ def main(argv=None) -> int:
     ap.add_argument("--command-timeout", type=float, default=10.0,
                     help="lockstep: the sim presumes a feedback dead that is silent this long: no command and no "
                          "heartbeat [wall s]")
+    ap.add_argument("--peer-timeout", dest="peer_timeout_s", type=float, default=MissionOptions.peer_timeout_s,
+                    help="the sim waits this long after the mission for the graph, and longer while the planner "
+                         "says it is still building its problems [wall s]")
     ap.add_argument("--kill-planner-at", type=float, default=None,
                     help="fault injection: kill the planner at this sim time (in-process) / wall time (--processes)")
     ap.add_argument("--wall-timeout", type=float, default=600.0, help="give up after this long [wall s]")

@@ -54,6 +54,7 @@
     dwell_s: 5.0
     lockstep: true
     min_state_subscribers: 3
+    peer_timeout_s: 120.0
     physics_rate_hz: 1000.0
     plant_seed: 1
     state_rate_hz: 200.0
