@@ -41,7 +41,7 @@ def test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds(tm
     from uuv_msgs_py.bag import read_run
     from uuv_planner.planner import Planner
 
-    def broken(self, x, t_s=0.0, warm=True, integral_n=None):
+    def broken(self, *args, **kwargs):
         raise RuntimeError("solver bug")
 
     monkeypatch.setattr(Planner, "plan", broken)
@@ -49,6 +49,7 @@ def test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds(tm
     run = read_run(tmp_path / "bag")
     statuses = [values["status"] for _t, _msg, values in run.planner]
     assert statuses == ["failed"] * 10  # ticks 0..9 s, each answered, so the lockstep never stalled
+    assert all("solver bug" in values["reason"] for _t, _msg, values in run.planner)
     assert live["command_timeouts"] == 0
     assert not any("presumed dead" in message for _t, message, _v in run.feedback)  # answered, so never dead
     assert set(live["modes"]) == {"hold:no-plan"} and np.all(np.isfinite(run.commands))

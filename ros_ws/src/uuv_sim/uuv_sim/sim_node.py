@@ -157,8 +157,9 @@ class SimNode(Node):
     def _warn_if_timed_out(self) -> None:
         missing = self.missing_peers()
         if missing:
-            self.get_logger().warning(f"starting after {self.node_cfg.peer_timeout_s} s without "
-                                      f"{', '.join(missing)}")
+            waited_s = time.monotonic() - self._mission_wall
+            self.get_logger().warning(f"starting {waited_s:.1f} s after the mission (peer_timeout_s "
+                                      f"{self.node_cfg.peer_timeout_s}) without {', '.join(missing)}")
 
     def _on_mission(self, mission: Mission) -> None:
         with self._lock:
