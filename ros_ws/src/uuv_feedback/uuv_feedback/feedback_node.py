@@ -38,7 +38,7 @@ from std_msgs.msg import Float64MultiArray, Header
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import answer_state, run_node, state_in_stream, subscribe_json
+from uuv_msgs_py.runner import answer_state, run_node, state_in_stream, subscribe_heartbeat, subscribe_json
 
 from uuv_sim.mission import Mission, mission_from_dict
 
@@ -86,7 +86,7 @@ class FeedbackNode(Node):
         # raw: a plan too large to be one is refused by its size, before it costs a deserialization
         topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group, raw=True)
         topics.subscription(self, Float64MultiArray, topics.PLANNER_TICK, self._on_planner_tick, group)
-        topics.subscription(self, Header, topics.PLANNER_HEARTBEAT, self._on_planner_heartbeat, group)
+        subscribe_heartbeat(self, topics.PLANNER_HEARTBEAT, self._on_planner_heartbeat, group)
         topics.wall_timer(self, 0.05, self._watchdog, group)
         self._lock = threading.Lock()
         self._next_tick = self.cfg.expect_first_tick_s if self.cfg.lockstep and self.cfg.expect_first_tick_s >= 0 else None
@@ -210,12 +210,7 @@ class FeedbackNode(Node):
         self.planner_alive = True
         self._release()
 
-    def _on_planner_heartbeat(self, msg: Header) -> None:
-        try:
-            convert.msg_to_heartbeat(msg)
-        except convert.MessageError as exc:
-            self.get_logger().error(f"ignored planner heartbeat: {exc}")
-            return
+    def _on_planner_heartbeat(self, _t_s: float) -> None:
         self._planner_heard_wall = time.monotonic()
         if self._deferred is not None and self.planner_alive:  # the simulator waits on the state held
             self._pub_heartbeat.publish(convert.heartbeat_msg(self._deferred[0], self.get_name()))

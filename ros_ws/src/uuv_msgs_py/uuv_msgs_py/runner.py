@@ -147,6 +147,24 @@ def subscribe_json(node, topic: str, decode: Callable, on_value: Callable, callb
     return topics.subscription(node, String, topic, callback, callback_group)
 
 
+def subscribe_heartbeat(node, topic: str, on_stamp: Callable[[float], None], callback_group=None):
+    """Subscribe to a heartbeat on ``topic`` (:func:`convert.heartbeat_msg`): ``on_stamp(t_s)``, the
+    stamp of the state its sender is at work on. A message that is not one is logged and skipped."""
+    from std_msgs.msg import Header
+
+    from . import topics
+
+    def callback(msg: Header) -> None:
+        try:
+            t_s = convert.msg_to_heartbeat(msg)
+        except convert.MessageError as exc:
+            node.get_logger().error(f"ignored a heartbeat on {topic}: {exc}")
+            return
+        on_stamp(t_s)
+
+    return topics.subscription(node, Header, topic, callback, callback_group)
+
+
 def state_in_stream(node, t_s: float) -> bool:
     """Whether a state stamped ``t_s`` belongs to ``node``'s state stream (:class:`types.StampGuard`,
     one per node): a lone stamp far from the others (a forged 1e6 s) is refused and moves nothing."""

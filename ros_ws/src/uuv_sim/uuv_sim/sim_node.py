@@ -31,12 +31,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import run_node, subscribe_json
+from uuv_msgs_py.runner import run_node, subscribe_heartbeat, subscribe_json
 from uuv_msgs_py.types import ObstacleEstimate
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
-from std_msgs.msg import Header, String
+from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from .mission import Mission, mission_from_dict
@@ -104,8 +104,8 @@ class SimNode(Node):
         self._group = MutuallyExclusiveCallbackGroup()
         subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, self._group)
         topics.subscription(self, JointState, topics.COMMAND, self._on_command, self._group)
-        topics.subscription(self, Header, topics.FEEDBACK_HEARTBEAT, self._on_feedback_heartbeat, self._group)
-        topics.subscription(self, Header, topics.PLANNER_HEARTBEAT, self._on_planner_heartbeat, self._group)
+        subscribe_heartbeat(self, topics.FEEDBACK_HEARTBEAT, self._on_feedback_heartbeat, self._group)
+        subscribe_heartbeat(self, topics.PLANNER_HEARTBEAT, self._on_planner_heartbeat, self._group)
         self._recorder_ready = not self.node_cfg.wait_for_recorder_bag
         topics.subscription(self, DiagnosticArray, topics.RECORDER_STATUS, self._on_recorder_status, self._group)
         self._lock = threading.Lock()
@@ -244,22 +244,12 @@ class SimNode(Node):
                                     "finishing the run on the gravity trim")
             self._lockstep_step(self.sim.params.gravity_trim())
 
-    def _on_planner_heartbeat(self, msg: Header) -> None:
+    def _on_planner_heartbeat(self, _t_s: float) -> None:
         """The planner is at work (before the start: preparing its problems)."""
-        try:
-            convert.msg_to_heartbeat(msg)
-        except convert.MessageError as exc:
-            self.get_logger().error(f"ignored planner heartbeat: {exc}")
-            return
         self._planner_heard_wall = time.monotonic()
 
-    def _on_feedback_heartbeat(self, msg: Header) -> None:
+    def _on_feedback_heartbeat(self, t: float) -> None:
         """The feedback holds the state in flight for a planner at work: it is not dead."""
-        try:
-            t = convert.msg_to_heartbeat(msg)
-        except convert.MessageError as exc:
-            self.get_logger().error(f"ignored feedback heartbeat: {exc}")
-            return
         if self._expected_ns >= 0 and abs(round(t * 1e9) - self._expected_ns) <= 1000:
             self._feedback_heard_wall = time.monotonic()
 
