@@ -2,7 +2,15 @@
 from __future__ import annotations
 
 import re
+import signal
 from pathlib import Path
+
+
+def ctrl_c_default() -> None:
+    """``preexec_fn`` for a child a test will Ctrl-C: a shell's background job (``./run-tests &``)
+    starts with SIGINT ignored, the child inherits that, and Python then never raises
+    ``KeyboardInterrupt``; the test would fail on how it was launched, not on the code."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def alive(pid: int) -> bool:

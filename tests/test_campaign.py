@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy import stats
-from process_support import alive, children
+from process_support import alive, children, ctrl_c_default
 
 from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign
 
@@ -108,7 +108,7 @@ def test_no_campaign_worker_outlives_evaluate(tmp_path, how):
 
     proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "evaluate.py"), "--locations", "6", "--models", "20",
                              "--methods", "mppi", "--workers", "2", "--out", str(tmp_path), "--no-progress"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_default)
     deadline = time.monotonic() + 120
     while len(workers := children(proc.pid)) < 2:
         assert proc.poll() is None and time.monotonic() < deadline, "evaluate.py started no workers"

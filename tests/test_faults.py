@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 from graph_support import ROOT, run_mission
-from process_support import alive, started_nodes
+from process_support import alive, ctrl_c_default, started_nodes
 
 pytestmark = pytest.mark.usefixtures("isolated_domain")  # each test in a ROS domain of its own
 
@@ -264,7 +264,7 @@ def test_no_node_and_no_file_outlives_a_killed_launcher(tmp_path, isolated_domai
     proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "17", "--processes",
                              "--realtime", "--bag", str(tmp_path / "bag"), "--domain-id", str(isolated_domain)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "TMPDIR": str(scratch)})
+                            env={**os.environ, "TMPDIR": str(scratch)}, preexec_fn=ctrl_c_default)
     pids = started_nodes(proc)
     from uuv_msgs_py import topics
     from uuv_msgs_py.bag import read_mcap_messages

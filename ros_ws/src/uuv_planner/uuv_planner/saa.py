@@ -96,7 +96,7 @@ from uuv_sim.uncertainty import (
 )
 
 from .certify import Certification
-from .codegen import compiled_function, compiled_nlp
+from .codegen import NLPSOL_OPTIONS, compiled_nlp
 from .cvar import check_alpha, cvar
 
 _RU_AUX_MM_PER_M = 1000.0
@@ -645,13 +645,14 @@ class SaaProblem:
             "ipopt.sb": "yes",
             "print_time": False,
             "error_on_fail": False,
+            **NLPSOL_OPTIONS,
         }
         name = "saa_closed_loop" if config.closed_loop else "saa_open_loop"
         one_blas_thread()  # before IPOPT's OpenBLAS loads: its idle worker would spin on the other core
         self._solver = ca.nlpsol(name, "ipopt", nlp, opts)
         self.compiled = False
         if config.compile:
-            library = compiled_nlp(self._solver, name)
+            library = compiled_nlp(self._solver, nlp, (t.terms, t.report), name)
             if library is not None:
                 self._solver = ca.nlpsol(name, "ipopt", library, opts)
                 self.compiled = True
@@ -670,8 +671,8 @@ class SaaProblem:
         })
         self._warm_solver = ca.nlpsol(f"{name}_warm", "ipopt", source, warm)
         # what reads a solution (its rows per sample, its trajectories): interpreted, 20 ms a solve at N = 10
-        self._terms, self._report = ((compiled_function(t.terms), compiled_function(t.report)) if self.compiled
-                                     else (t.terms, t.report))
+        self._terms, self._report = ((ca.external("terms", library), ca.external("report", library))
+                                     if self.compiled else (t.terms, t.report))
         self.build_time_s = time.perf_counter() - t0
         self._warm: WarmStart | None = None
         self.last_stats: dict = {}
