@@ -12,8 +12,9 @@ from __future__ import annotations
 
 from uuv_sim.codegen import build_shared, compile_enabled
 
-# The gradient of the Lagrangian w.r.t. x and the 30 000 parameters (``lam_p``) is a reverse sweep
-# nothing here reads, and CasADi would build it, generate it and compile it for every structure
+# CasADi builds the gradient of the Lagrangian w.r.t. x and every parameter (29 475 at N = 10 over
+# 200 steps) for ``lam_p``, and generates it into every structure's C; IPOPT never calls it (0 calls
+# per solve) and nothing here reads ``lam_p``
 NLPSOL_OPTIONS = {"calc_lam_p": False, "no_nlp_grad": True}
 
 
