@@ -52,7 +52,8 @@ Engineering (the speed of this module):
   issue 14). What is left is the formulation's: a sample's five rows (energy,
   risk, the two terminal means, the final depth) are five adjoint directions
   through its whole rollout, and ``mapaccum``'s tower recomputes the rollout
-  at each of its levels;
+  at each of its levels: two levels over 200 steps (``ROLLOUT_TOWER_BASE``),
+  not CasADi's three;
 * one problem per (N, step cap, knots): a shrinking horizon sets per-step
   ``dt`` parameters (0 on the frozen tail) and a knot-to-step matrix, so
   replanning never rebuilds; problems are cached per structure;
@@ -105,6 +106,14 @@ STATUS_FEASIBLE = "feasible"
 STATUS_INFEASIBLE = "infeasible"
 STATUS_FAILED = "failed"
 
+
+# ``mapaccum`` nests a rollout of S steps in unrolled loops of at most this many steps. CasADi's 10
+# makes 200 steps three levels (10 x 10 x 2), and every level slices and copies the stacked inputs and
+# recomputes the level below for a reverse sweep; 20 makes them two (20 x 10). At N = 10 over 200
+# steps, run alternately with 10 on the same solves: ``nlp_jac_g`` 9.1 / 11.4 ms against 10.9 / 12.8,
+# ``nlp_g`` 0.85 / 1.04 against 0.97 / 1.17 ms, cold solves 11-16 % shorter, the same plans bit for
+# bit (issue 14, twelfth stop). 40 was no faster and took twice as long to compile, 100 four times.
+ROLLOUT_TOWER_BASE = 20
 
 # the NLP grows linearly in N (N = 50 builds in ~2 s, solves in ~1.6 s here); beyond this it would take
 # minutes to build and gigabytes to hold, which no replanning period allows
@@ -480,8 +489,9 @@ class SaaTranscription:
             {"is_diff_in": [True, True, True, False, False, False, False, False] + ([False, False] if water else [])},
         )
 
-        nominal_roll = nominal_step.mapaccum("nominal_roll", S)
-        sample_roll = sample_step.mapaccum("sample_roll", S, [0], [0])
+        tower = {"base": ROLLOUT_TOWER_BASE}
+        nominal_roll = nominal_step.mapaccum("nominal_roll", S, 1, tower)
+        sample_roll = sample_step.mapaccum("sample_roll", S, [0], [0], tower)
 
         # --- one sample's contribution: rows that depend on its rollout only
         X0 = ca.MX.sym("x0", n_aug)
