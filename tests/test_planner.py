@@ -13,7 +13,7 @@ from uuv_feedback.law import FeedbackGains
 from uuv_planner.cvar import cvar, smooth_sup, smooth_sup_error_bound
 from uuv_planner.planner import Planner
 from uuv_sim.mission import TerminalConfig
-from uuv_planner.saa import SaaConfig, draw_samples, get_problem, knot_matrix
+from uuv_planner.saa import SaaConfig, draw_samples, get_problem, knot_matrix, parameter_matrix
 from uuv_sim.scenario import Scenario, generate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -141,6 +141,33 @@ def test_replanning_reuses_the_built_problem():
     planner.plan(planner.last.plan.nominal[10], 0.5)  # 190 steps left: still the 200-step problem
     assert planner.problem is problem
     assert get_problem(planner.config, 200) is problem  # same structure, same object
+
+
+def test_the_retrys_problem_is_built_before_the_clock_runs_not_with_every_planner():
+    """A failed cold solve retries from the deterministic N = 1 plan. Its problem is built by
+    ``prepare_horizons`` (the node and the baselines call it before their clock runs), not with
+    every planner: on an empty cache that was a second compile for each, most of which never retry."""
+    import dataclasses
+
+    from uuv_planner import saa
+
+    from uuv_sim.model import ModelParams
+
+    scenario = generate(BLOCKED)
+    steps = scenario.steps(SaaConfig().dt_s)
+    # structures no other test builds, interpreted, one bucket for the whole leg: nothing is compiled here
+    config = SaaConfig(n_knots=7, horizon_bucket_steps=steps, compile=False)
+
+    def retry_key(c):
+        return dataclasses.replace(c, n_samples=1), steps, ModelParams()
+
+    planner = Planner(scenario, config, 0.2, np.random.default_rng(0))
+    assert retry_key(config) not in saa._CACHE
+    assert planner.prepare_horizons() == 1
+    assert retry_key(config) in saa._CACHE
+    alone = Planner(scenario, dataclasses.replace(config, n_knots=6), 0.2, retry_from_preplan=False)
+    alone.prepare_horizons()
+    assert retry_key(alone.config) not in saa._CACHE
 
 
 def test_a_shorter_horizon_solves_the_same_problem_on_a_smaller_build():
@@ -465,5 +492,17 @@ def test_what_reads_a_solution_compiled_gives_the_interpreters_numbers_bit_for_b
     for compiled, interpreted in ((problem._terms, problem.transcription.terms),
                                   (problem._report, problem.transcription.report)):
         assert compiled is not interpreted
-        for a, b in zip(compiled(w, p), interpreted(w, p)):
+        for a, b in zip(compiled(w, parameter_matrix(p)), interpreted(w, p)):  # p as a solve passes it
             assert np.array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_the_parameters_reach_casadi_unchanged_through_the_buffer():
+    """A solve hands CasADi its parameters once, through the buffer protocol: every value arrives
+    as it was (signed zeros, subnormals, extremes), from strided and non-float64 arrays too."""
+    values = np.random.default_rng(0).normal(size=29_475) * 1e3
+    values[:6] = (-0.0, 5e-324, -1.7e308, 1.7e308, 1e-300, 0.0)
+    for p in (values, values[::3], values.reshape(5, -1)[:, 1], values[::-1], values.astype(np.float32)):
+        dm = parameter_matrix(p)
+        assert dm.shape == (p.size, 1)
+        got = np.asarray(dm).ravel()
+        assert np.array_equal(got, np.asarray(p, dtype=float)) and np.array_equal(np.signbit(got), np.signbit(p))

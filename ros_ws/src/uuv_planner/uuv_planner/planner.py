@@ -187,7 +187,7 @@ class Planner:
         self.problem = get_problem(config, scenario.steps(config.dt_s), params)
         self.retry_from_preplan = retry_from_preplan
         self.cold_start = cold_start
-        if retry_from_preplan or cold_start == "preplan":  # built now, so that a retry in the loop costs a solve, not a build
+        if cold_start == "preplan":  # every cold solve starts from it (a retry's is built by prepare_horizons)
             self._preplan_problem(scenario.steps(config.dt_s))
         self._cold_next = False
         self.obstacle_margin_m = 0.0  # on every sampled obstacle's radius; certification moves it
@@ -203,13 +203,21 @@ class Planner:
         self.last, self._warm_point, self.obstacle_margin_m = other.last, other._warm_point, other.obstacle_margin_m
 
     def prepare_horizons(self) -> int:
-        """Build now every shorter horizon's problem a replan of this leg will use, so that no replan
-        waits for a build; returns how many were fetched (cached ones cost a lookup: 0.1-0.2 s each
-        from the compiled cache, 5-8 s each to compile at N = 10)."""
+        """Build now every shorter horizon's problem a replan of this leg will use, and the full
+        horizon's deterministic problem a failed cold solve retries from, so that no replan waits for
+        a build: the node and the baselines call it before their clock runs. Returns how many horizons
+        were fetched (cached ones cost a lookup: 0.1-0.2 s each from the compiled cache, 10-20 s each
+        to compile at N = 10).
+
+        Without it, the first retry builds the retry's problem. It used to be built with every
+        planner: on an empty cache, a second compile for each planner, most of which never retry
+        (issue 14, thirteenth stop)."""
         bucket = self.config.horizon_bucket_steps
         caps = range(bucket, self.config.steps_cap(self.scenario.steps(self.config.dt_s)) + 1, bucket)
-        for cap in caps:  # (a retry's preplan problem, for cold solves only, is built when one needs it)
+        for cap in caps:
             get_problem(self.config, cap, self.params)
+        if self.retry_from_preplan:
+            self._preplan_problem(self.scenario.steps(self.config.dt_s))
         return len(caps)
 
     def retarget(self, scenario: Scenario) -> None:
