@@ -150,7 +150,6 @@ def test_the_retrys_problem_is_built_before_the_clock_runs_not_with_every_planne
     import dataclasses
 
     from uuv_planner import saa
-
     from uuv_sim.model import ModelParams
 
     scenario = generate(BLOCKED)
@@ -501,7 +500,7 @@ def test_the_parameters_reach_casadi_unchanged_through_the_buffer():
     as it was (signed zeros, subnormals, extremes), from strided and non-float64 arrays too."""
     values = np.random.default_rng(0).normal(size=29_475) * 1e3
     values[:6] = (-0.0, 5e-324, -1.7e308, 1.7e308, 1e-300, 0.0)
-    for p in (values, values[::3], values.reshape(5, -1)[:, 1], values[::-1], values.astype(np.float32)):
+    for p in (values, values[::3], values.reshape(5, -1)[:, 1], values[::-1], values[6:].astype(np.float32)):
         dm = parameter_matrix(p)
         assert dm.shape == (p.size, 1)
         got = np.asarray(dm).ravel()

@@ -826,7 +826,7 @@ class SaaProblem:
         self.last_stats = stats  # IPOPT's counts and per-function times of this solve (bench.py reads them)
         w_opt = np.asarray(sol["x"]).ravel()
         self._warm = WarmStart(w_opt, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
-        result = self._classify(w_opt, p, p_dm, stats, steps, target_y, obstacles, started, use_warm, t0_s)
+        result = self._classify(w_opt, p_dm, stats, steps, target_y, obstacles, started, use_warm, t0_s)
         return dataclasses.replace(result, obstacle_margin_m=float(obstacle_margin_m)) if obstacle_margin_m else result
 
     def _precheck(self, x0, target_y, steps, samples, obstacles) -> str:
@@ -864,7 +864,7 @@ class SaaProblem:
             terminal_mean_speed_m_s=nan, final_depth_min_m=nan, solver_status="not solved",
             warm_started=False, target_y=target_y, obstacles=obstacles)
 
-    def _classify(self, w_opt, p, p_dm, stats, steps, target_y, obstacles, started, warm, t0_s) -> PlanResult:
+    def _classify(self, w_opt, p_dm, stats, steps, target_y, obstacles, started, warm, t0_s) -> PlanResult:
         cfg = self.config
         N = cfg.n_samples
         u_steps, x_nom, trajs, exact, objective = (np.asarray(v) for v in self._report(w_opt, p_dm))
@@ -872,7 +872,7 @@ class SaaProblem:
                                                             for v in self._terms(w_opt, p_dm))
         # IPOPT relaxes bounds by ~1e-8 relative; what is published is within them
         u = np.clip(u_steps[:, :steps].T, self.params.u_min, self.params.u_max)
-        nominal = np.vstack([np.asarray(p[:N_STATE]).ravel(), x_nom[:, :steps].T])
+        nominal = np.vstack([np.asarray(p_dm[:N_STATE]).ravel(), x_nom[:, :steps].T])
         samples = np.concatenate(
             [np.broadcast_to(nominal[0], (N, 1, N_STATE)),
              trajs.reshape(N_STATE, N, self.steps_cap).transpose(1, 2, 0)[:, :steps]], axis=1)
