@@ -783,8 +783,9 @@ class SaaProblem:
         if not (math.isfinite(obstacle_margin_m) and obstacle_margin_m >= 0.0):
             return self._no_plan(STATUS_INFEASIBLE, f"obstacle margin must be >= 0 m, got {obstacle_margin_m!r}",
                                  target_y, obstacles, started)
-        p = self.parameters(x0, target_y, steps, samples, t0_s, integral0_n, obstacle_margin_m, expected_environment)
-        p_dm = parameter_matrix(p)  # converted once for the four CasADi calls of a solve
+        # converted once for the four CasADi calls of a solve
+        p = parameter_matrix(self.parameters(x0, target_y, steps, samples, t0_s, integral0_n, obstacle_margin_m,
+                                             expected_environment))
         knots = knot_matrix(K, S, steps)
         trim = self.params.gravity_trim()
         u_guess = np.tile(trim, (steps, 1)) if initial_u is None else np.asarray(initial_u, float)[:steps]
@@ -799,12 +800,12 @@ class SaaProblem:
         knots_n = {"knots_n": U0.ravel(order="F")}
         w0 = self.variables.fill(knots_n, 0.0)
         if self.epigraph:  # s starts at the worst sample's risk (the RU row is then met)
-            sups, _, sups_b, *_ = self._terms(w0, p_dm)
+            sups, _, sups_b, *_ = self._terms(w0, p)
             worst = {"collision": sups, "seabed": sups_b}
             w0 = self.variables.fill({**knots_n, **{f"s_{name}_mm": _RU_AUX_MM_PER_M * float(np.max(np.asarray(
                 worst[name]))) for name in self.transcription.cvar_names}}, 0.0)
         # the objective's bound starts at the guess's objective (its row met, with the bound at 0 it reads it)
-        excess = self._rows_at(w0, p_dm)[1][self.rows["objective_excess"]]
+        excess = self._rows_at(w0, p)[1][self.rows["objective_excess"]]
         w0[self.variables["objective_bound"]] = float(np.asarray(excess).item())
         lbw = self.variables.fill({"knots_n": lbU.ravel(order="F")}, -np.inf)
         ubw = self.variables.fill({"knots_n": ubU.ravel(order="F")}, np.inf)
@@ -813,7 +814,7 @@ class SaaProblem:
         bounds = ({"terminal_mean_distance_m": terminal.delta_m, "terminal_mean_speed_m_s": terminal.delta_v_m_s}
                   if terminal.form == "authors" else {"terminal_mean_sq_error_m2": terminal.delta_m2})
         ubg = self.rows.fill(bounds, 0.0)  # every other row: <= 0
-        args = dict(x0=w0, p=p_dm, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+        args = dict(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
         use_warm = warm and self._warm is not None
         solver = self._warm_solver if use_warm else self._solver
         if use_warm:
@@ -826,7 +827,7 @@ class SaaProblem:
         self.last_stats = stats  # IPOPT's counts and per-function times of this solve (bench.py reads them)
         w_opt = np.asarray(sol["x"]).ravel()
         self._warm = WarmStart(w_opt, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
-        result = self._classify(w_opt, p_dm, stats, steps, target_y, obstacles, started, use_warm, t0_s)
+        result = self._classify(w_opt, p, stats, steps, target_y, obstacles, started, use_warm, t0_s)
         return dataclasses.replace(result, obstacle_margin_m=float(obstacle_margin_m)) if obstacle_margin_m else result
 
     def _precheck(self, x0, target_y, steps, samples, obstacles) -> str:
@@ -864,15 +865,15 @@ class SaaProblem:
             terminal_mean_speed_m_s=nan, final_depth_min_m=nan, solver_status="not solved",
             warm_started=False, target_y=target_y, obstacles=obstacles)
 
-    def _classify(self, w_opt, p_dm, stats, steps, target_y, obstacles, started, warm, t0_s) -> PlanResult:
+    def _classify(self, w_opt, p, stats, steps, target_y, obstacles, started, warm, t0_s) -> PlanResult:
         cfg = self.config
         N = cfg.n_samples
-        u_steps, x_nom, trajs, exact, objective = (np.asarray(v) for v in self._report(w_opt, p_dm))
+        u_steps, x_nom, trajs, exact, objective = (np.asarray(v) for v in self._report(w_opt, p))
         sups, sq_errs, sups_b, distances, speeds, depths = (np.asarray(v).ravel()
-                                                            for v in self._terms(w_opt, p_dm))
+                                                            for v in self._terms(w_opt, p))
         # IPOPT relaxes bounds by ~1e-8 relative; what is published is within them
         u = np.clip(u_steps[:, :steps].T, self.params.u_min, self.params.u_max)
-        nominal = np.vstack([np.asarray(p_dm[:N_STATE]).ravel(), x_nom[:, :steps].T])
+        nominal = np.vstack([np.asarray(p[:N_STATE]).ravel(), x_nom[:, :steps].T])
         samples = np.concatenate(
             [np.broadcast_to(nominal[0], (N, 1, N_STATE)),
              trajs.reshape(N_STATE, N, self.steps_cap).transpose(1, 2, 0)[:, :steps]], axis=1)
