@@ -49,6 +49,7 @@ TARGETS: dict[str, tuple[str, float]] = {
 # Issue 3: scenarios whose obstacle lies on or near the straight start-target
 # line, so that the collision CVaR is active (t_f 10-12 s, 200-240 steps).
 PLAN_SEEDS = (6, 17, 34, 46, 51)
+AUTHORS_SCENARIOS = ROOT / "data" / "authors_scenarios" / "path_100_obs.json"
 
 
 def benchmark(name: str):
@@ -310,8 +311,8 @@ def bench_campaign(args) -> dict:
     locations' costs differ (40-180 s per location in the complete run of
     issue 13), so five of them estimate the mean to about 15 %.
     ``campaign_worker_peak_rss_mb`` is the largest peak RSS of any worker.
-    Without ``../shared/authors_scenarios`` it samples the SPEC §2 generator's
-    locations 0-4 instead.
+    The locations come from ``data/authors_scenarios/path_100_obs.json``; a
+    missing file is an error, never a silent substitute.
 
     ``campaign_online_paper_scale_estimate_s`` (issue 14): the online methods
     ``ra-saa-fb-online`` and ``ra-saa-fb-certified`` (1 Hz replanning per
@@ -323,7 +324,7 @@ def bench_campaign(args) -> dict:
 
     from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign
 
-    authors = ROOT.parent / "shared" / "authors_scenarios" / "path_100_obs.json"  # issue 13: their locations
+    authors = AUTHORS_SCENARIOS
     workers = 2
     with tempfile.TemporaryDirectory() as out:
         cfg = CampaignConfig(locations=len(CAMPAIGN_SAMPLE_LOCATIONS), models=20,
@@ -368,16 +369,37 @@ def bench_campaign(args) -> dict:
 
 
 def _subset(authors: Path, locations, out: str) -> str:
-    """A scenario file of the authors' ``locations`` in ``out`` (empty: the generator, when theirs is absent)."""
+    """A scenario file of the authors' ``locations`` in ``out``."""
     import json
 
     if not authors.exists():
-        return ""
+        raise FileNotFoundError(f"{authors}: the authors' scenario file is missing (it is part of the repository)")
     data = json.loads(authors.read_text())
     data["scenarios"] = [data["scenarios"][k] for k in locations]
     path = Path(out) / "sample_scenarios.json"
     path.write_text(json.dumps(data))
     return str(path)
+
+
+def machine_record() -> dict:
+    """Where and when the figures were measured: commit, UTC date, CPU model, cores, Python."""
+    import datetime
+    import subprocess
+
+    def git(*cmd: str) -> str:
+        out = subprocess.run(["git", *cmd], cwd=ROOT, capture_output=True, text=True)
+        return out.stdout.strip() if out.returncode == 0 else "unknown"
+
+    cpu = "unknown"
+    try:
+        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                   if line.startswith("model name"))
+    except (OSError, StopIteration):
+        cpu = platform.processor() or "unknown"
+    return {"commit": git("rev-parse", "--short=7", "HEAD"), "dirty": bool(git("status", "--porcelain", "-uno")),
+            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "cpu_model": cpu, "cpus": os.cpu_count(), "machine": platform.machine(),
+            "python": platform.python_version()}
 
 
 def check(name: str, value: float) -> str:
@@ -409,7 +431,7 @@ def main(argv=None) -> int:
     print(f"{'figure':<{width}}  {'value':>14}  target")
     for key, value in figures.items():
         print(f"{key:<{width}}  {value:>14.6g}  {check(key, value)}")
-    meta = {"machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version()}
+    meta = machine_record()
     payload = {**figures, "_meta": meta}
     if args.out:
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)

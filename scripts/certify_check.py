@@ -19,7 +19,7 @@ With ``--scenarios FILE`` the scenarios are that file's entries ``--first`` ..
 
 Examples:
     python scripts/certify_check.py --out out/certify_check   # 20 scenarios, ~2 min
-    python scripts/certify_check.py --scenarios ../shared/authors_scenarios/path_100_obs.json \
+    python scripts/certify_check.py --scenarios data/authors_scenarios/path_100_obs.json \
         --fresh 1000 --out out/certify_check_authors                # their locations 0-19, 1 000 plants each
 """
 from __future__ import annotations

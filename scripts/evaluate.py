@@ -44,7 +44,7 @@ def main(argv=None) -> int:
     ap.add_argument("--scheduler", default=None, help="Dask scheduler address (runs the cells there)")
     ap.add_argument("--seed", type=int, default=0, help="campaign seed (plants and noise)")
     ap.add_argument("--scenarios", default="", metavar="FILE",
-                    help="locations from a scenario file (e.g. ../shared/authors_scenarios/path_100_obs.json; "
+                    help="locations from a scenario file (e.g. data/authors_scenarios/path_100_obs.json; "
                          "location k is its k-th entry, 0-based) instead of the SPEC §2 generator")
     ap.add_argument("--out", type=Path, required=True, help="output folder (reused: finished cells are kept)")
     ap.add_argument("--dwell", type=float, default=0.0, metavar="S",

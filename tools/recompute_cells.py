@@ -6,7 +6,7 @@ carry it on only if it reproduces the cells already stored. This says so, cell b
 field but the machine's times and memory must be equal, bit for bit.
 
     python tools/recompute_cells.py results/paper-online \\
-        --scenarios /work/shared/authors_scenarios/path_100_obs.json --models 20 \\
+        --scenarios data/authors_scenarios/path_100_obs.json --models 20 \\
         ra-saa-fb-certified:0.01:42 ra-saa-fb:0.02:9
     python tools/recompute_cells.py results/paper-online --scenarios ... --models 20 --random 4
 

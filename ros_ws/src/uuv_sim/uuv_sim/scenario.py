@@ -122,7 +122,7 @@ def generate(seed: int, n_obstacles: int = 1, ranges: ScenarioRanges = ScenarioR
 
 def load_scenarios(path) -> tuple[Scenario, ...]:
     """The scenarios of a JSON file ``{"scenarios": [{start_y, target_y, t_f_s, obstacles[, index]}, ...]}``
-    (``../shared/authors_scenarios/path_100_obs.json``: the authors' 100), in file order; a
+    (``data/authors_scenarios/path_100_obs.json``: the authors' 100), in file order; a
     ``ValueError`` names the file and the entry that is wrong."""
     import json
     from pathlib import Path
