@@ -7,7 +7,7 @@ Examples:
     python scripts/bench.py --out out/bench.json
 
 Each benchmark is one function registered with @benchmark(name); it returns
-{figure_name: value}. Targets (from the issues) are checked and shown.
+{figure_name: value}. Targets (the project's aims) are checked and shown.
 """
 from __future__ import annotations
 
@@ -27,12 +27,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 BENCHMARKS: dict[str, Callable[[argparse.Namespace], dict]] = {}
-# figure -> (comparison, target); the issue that asked for each is named in its benchmark.
+# figure -> (comparison, target): the project's aims, checked and shown beside each figure
 TARGETS: dict[str, tuple[str, float]] = {
     "rollout_state_steps_per_s": (">=", 5e6),
     "rollout_batch_s": ("<=", 0.040),
-    "plan_cold_median_s": ("<=", 0.12),  # issue 14 (issue 3: 2.0)
-    "plan_warm_median_s": ("<=", 0.05),  # issue 14 (issue 3: 0.5)
+    "plan_cold_median_s": ("<=", 0.12),
+    "plan_warm_median_s": ("<=", 0.05),
     "plan_cold_median_s_n50": ("<=", 0.6),
     "plan_warm_median_s_n50": ("<=", 0.25),
     "plan_iteration_over_eval_ratio": ("<=", 5.0),
@@ -43,10 +43,10 @@ TARGETS: dict[str, tuple[str, float]] = {
     "feedback_latency_p99_ms": ("<=", 2.0),
     "mppi_strong_rate_hz": (">=", 20.0),
     "campaign_paper_scale_estimate_s": ("<=", 3600.0),
-    "campaign_online_paper_scale_estimate_s": ("<=", 3600.0),  # issue 14: both online methods, 600 cells each
+    "campaign_online_paper_scale_estimate_s": ("<=", 3600.0),  # both online methods, 600 cells each
     "campaign_worker_peak_rss_mb": ("<=", 1024.0),
 }
-# Issue 3: scenarios whose obstacle lies on or near the straight start-target
+# Scenarios whose obstacle lies on or near the straight start-target
 # line, so that the collision CVaR is active (t_f 10-12 s, 200-240 steps).
 PLAN_SEEDS = (6, 17, 34, 46, 51)
 AUTHORS_SCENARIOS = ROOT / "data" / "authors_scenarios" / "path_100_obs.json"
@@ -71,7 +71,7 @@ def timed(fn, repeat: int) -> list[float]:
 
 @benchmark("rollout")
 def bench_rollout(args) -> dict:
-    """Issue 2: 1000 sampled models x 200 Euler–Maruyama steps (dt 0.05 s), process noise on.
+    """1000 sampled models x 200 Euler–Maruyama steps (dt 0.05 s), process noise on.
 
     ``rollout_state_steps_per_s``: the integrator alone, each model held open
     loop at its own gravity trim from an upright start (stays finite).
@@ -101,7 +101,7 @@ def bench_rollout(args) -> dict:
     closed = lambda: rollout(  # noqa: E731
         x0, lambda k, x: law.components(u_ff, x_ref, x, NUMPY_OPS), models, dt, steps, increments)
 
-    # issue 15: the same closed loop in a harbour's water (every model its own current and wave)
+    # the same closed loop in a harbour's water (every model its own current and wave)
     from uuv_sim.environment import Environment, sample_environments
 
     wet = models.with_environment(sample_environments(rng, n, Environment(0.2, 0.0, 0.2)))
@@ -120,7 +120,7 @@ def bench_rollout(args) -> dict:
 
 @benchmark("plan")
 def bench_plan(args) -> dict:
-    """Issue 3: RA-SAA+FB solve times on PLAN_SEEDS at eps 0.2, dt 0.05 s, 25 knots.
+    """RA-SAA+FB solve times on PLAN_SEEDS at eps 0.2, dt 0.05 s, 25 knots.
 
     Cold: from the start at rest, no warm start (the problem already built and
     compiled; build times reported separately). Warm: the state advanced 1 s
@@ -171,7 +171,7 @@ def bench_plan(args) -> dict:
         if certify_s:
             figures["certify_median_s"] = statistics.median(certify_s)
             figures["certified_of_5"] = certified
-    # issue 15: the N = 10 problem in a harbour's water (0.2 m/s, 0.2 m waves), its samples' water drawn
+    # the N = 10 problem in a harbour's water (0.2 m/s, 0.2 m waves), its samples' water drawn
     from uuv_sim.environment import Environment
 
     cold, warm, feasible = [], [], 0
@@ -219,7 +219,7 @@ def bench_plan(args) -> dict:
 
 @benchmark("mission")
 def bench_mission(args) -> dict:
-    """Issue 4: full lockstep missions (seed 17, plant seed 3), all nodes in one process.
+    """Full lockstep missions (seed 17, plant seed 3), all nodes in one process.
 
     ``mission_lockstep_rtf``: simulated seconds per wall second of the
     simulator's stepping loop, without the wall time the loop stood waiting
@@ -254,7 +254,7 @@ def bench_mission(args) -> dict:
 
     runs = missions("events", 3)
     single = missions("single", 1)
-    with tempfile.TemporaryDirectory() as tmp:  # real time: how closely the wall clock is kept (issue 9 moved it here)
+    with tempfile.TemporaryDirectory() as tmp:  # real time: how closely the wall clock is kept
         realtime = run_in_process(MissionOptions(bag=Path(tmp) / "bag", seed=5, plant_seed=3, realtime=True))
     live = runs[0]
     solves = np.concatenate([r["planner_solve_times_s"] for r in runs])
@@ -276,7 +276,7 @@ def bench_mission(args) -> dict:
 
 @benchmark("mppi")
 def bench_mppi(args) -> dict:
-    """Issue 5: control rate of MPPI for one plant (strong: 1000 x 200; campaign: 64 x 100 per plant)."""
+    """The control rate of MPPI for one plant (strong: 1000 x 200; campaign: 64 x 100 per plant)."""
     from uuv_planner.baselines.mppi import Mppi, MppiConfig
     from uuv_sim.scenario import generate
 
@@ -298,7 +298,7 @@ CAMPAIGN_SAMPLE_LOCATIONS = (10, 30, 50, 70, 90)  # evenly spaced through the au
 
 @benchmark("campaign")
 def bench_campaign(args) -> dict:
-    """Issues 5 and 13: the paper-scale campaign (100 locations x 20 models x 6 eps x 4 methods) extrapolated.
+    """The paper-scale campaign (100 locations x 20 models x 6 eps x 4 methods) extrapolated.
 
     Measured: 5 of the authors' locations, evenly spaced through their file
     (``CAMPAIGN_SAMPLE_LOCATIONS``), x 20 models x their 6 eps x 4 methods, on 2
@@ -309,12 +309,12 @@ def bench_campaign(args) -> dict:
     cells, and what is paid once (worker start-up, solver builds), counted
     once. Scaling the whole wall time counted the builds 20 times over. The
     locations' costs differ (40-180 s per location in the complete run of
-    issue 13), so five of them estimate the mean to about 15 %.
+    on the authors' locations), so five of them estimate the mean to about 15 %.
     ``campaign_worker_peak_rss_mb`` is the largest peak RSS of any worker.
     The locations come from ``data/authors_scenarios/path_100_obs.json``; a
     missing file is an error, never a silent substitute.
 
-    ``campaign_online_paper_scale_estimate_s`` (issue 14): the online methods
+    ``campaign_online_paper_scale_estimate_s``: the online methods
     ``ra-saa-fb-online`` and ``ra-saa-fb-certified`` (1 Hz replanning per
     plant) on locations 10, 50 and 90 at eps 0.2, 20 plants, their cells'
     compute scaled to 600 cells each on the 2 workers.
@@ -349,7 +349,7 @@ def bench_campaign(args) -> dict:
     }
     for m, t in per_method.items():
         figures[f"campaign_cell_s_{m}"] = t / (cfg.locations * len(cfg.eps))
-    # issue 14: the online methods (replanning at 1 Hz per plant), 3 of the 5 locations at eps 0.2; their
+    # the online methods (replanning at 1 Hz per plant), 3 of the 5 locations at eps 0.2; their
     # cost hardly depends on eps (RA-SAA+FB stays feasible), so it is scaled to the 600 cells of each
     online = ("ra-saa-fb-online", "ra-saa-fb-certified")
     with tempfile.TemporaryDirectory() as out:
@@ -421,6 +421,7 @@ def main(argv=None) -> int:
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         ap.error(f"unknown benchmark(s) {unknown}; choose from {list(BENCHMARKS)}")
+    meta = {**machine_record(), "repeat": args.repeat}  # the code as it was when the run began
     figures: dict[str, float] = {}
     for name in names:
         t0 = time.perf_counter()
@@ -431,7 +432,6 @@ def main(argv=None) -> int:
     print(f"{'figure':<{width}}  {'value':>14}  target")
     for key, value in figures.items():
         print(f"{key:<{width}}  {value:>14.6g}  {check(key, value)}")
-    meta = machine_record()
     payload = {**figures, "_meta": meta}
     if args.out:
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)

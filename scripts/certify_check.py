@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Does the certified bound hold? Plan and certify on held-out scenarios, then fly 5 000 fresh plants.
 
-For each scenario (the SPEC §2 generator's seeds ``--first`` .. ``--first + --count - 1``,
+For each scenario (the generator (docs/design.md §2)'s seeds ``--first`` .. ``--first + --count - 1``,
 which no test uses), RA-SAA+FB plans at ``--eps`` with N = ``--samples``, the
 plan is certified (``uuv_planner.certify``: fresh validation samples, tightened
 by an obstacle margin, ``--budget`` seconds), and then the kept plan is flown
@@ -15,7 +15,7 @@ hybrid tether at 0.01 s, states sensed with noise): ``plant_collision_rate``,
 certificate was computed on.
 
 With ``--scenarios FILE`` the scenarios are that file's entries ``--first`` ..
-(default 0: e.g. the authors' first 20 locations, issue 14's large-sample check).
+(default 0: e.g. the authors' first 20 locations, the large-sample check).
 
 Examples:
     python scripts/certify_check.py --out out/certify_check   # 20 scenarios, ~2 min

@@ -45,12 +45,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="campaign seed (plants and noise)")
     ap.add_argument("--scenarios", default="", metavar="FILE",
                     help="locations from a scenario file (e.g. data/authors_scenarios/path_100_obs.json; "
-                         "location k is its k-th entry, 0-based) instead of the SPEC §2 generator")
+                         "location k is its k-th entry, 0-based) instead of the generator (docs/design.md §2)")
     ap.add_argument("--out", type=Path, required=True, help="output folder (reused: finished cells are kept)")
     ap.add_argument("--dwell", type=float, default=0.0, metavar="S",
                     help="run S seconds past t_f (RA-SAA(+FB) keep station); metrics stay at t_f, plus the "
                          "dwell's error and drift")
-    ap.add_argument("--current", default="0", help="comma-separated surface currents [m/s] (issue 15)")
+    ap.add_argument("--current", default="0", help="comma-separated surface currents [m/s]")
     ap.add_argument("--waves", default="0", help="comma-separated wave amplitudes [m]")
     ap.add_argument("--figure-location", type=int, default=None, help="location of the 2x2 trajectory figure")
     ap.add_argument("--no-progress", action="store_true")

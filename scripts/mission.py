@@ -39,13 +39,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mission", dest="mission_file", type=Path, default=None,
                     help="a mission YAML (instead of --seed, --eps and --method)")
-    ap.add_argument("--seed", type=int, default=None, help="scenario seed (SPEC §2 generator; default 17)")
+    ap.add_argument("--seed", type=int, default=None, help="scenario seed (docs/design.md §2 generator; default 17)")
     ap.add_argument("--eps", type=float, default=None, help="relative model uncertainty of plant and planner (0.2)")
     ap.add_argument("--method", default=None, choices=methods.names(),
                     help="a method of the registry (uuv_planner.methods; default ra-saa-fb); "
                          "the planning ones run as planner + feedback")
     ap.add_argument("--current", dest="current_m_s", type=float, default=0.0,
-                    help="surface current of the seeded mission [m/s] (issue 15; default still water)")
+                    help="surface current of the seeded mission [m/s] (default still water)")
     ap.add_argument("--waves", dest="waves_m", type=float, default=0.0,
                     help="wave amplitude of the seeded mission [m] (default a flat surface)")
     ap.add_argument("--samples", type=int, default=10, help="sampled models per solve")
@@ -86,7 +86,7 @@ def main(argv=None) -> int:
                     metavar=("T", "X", "DEPTH"),
                     help="operator: at sim time T, send the vehicle on to (X, DEPTH) [s, m, m]; repeatable")
     ap.add_argument("--certify", action="store_true",
-                    help="the planner certifies every plan on fresh samples before it is flown (issue 14)")
+                    help="the planner certifies every plan on fresh samples before it is flown")
     ap.add_argument("--risk-target", type=float, default=MissionOptions.risk_target,
                     help="with --certify: the P(collision) to certify")
     ap.add_argument("--cold-start", choices=COLD_STARTS, default=MissionOptions.cold_start,

@@ -44,7 +44,7 @@ def finite_or_none(value: float):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seed", type=int, default=17, help="scenario seed (SPEC §2 generator)")
+    ap.add_argument("--seed", type=int, default=17, help="scenario seed (docs/design.md §2 generator)")
     ap.add_argument("--eps", type=float, default=0.2, help="relative parameter uncertainty in [0, 1)")
     ap.add_argument("--samples", type=int, default=10, help="sampled models N in the SAA problem")
     ap.add_argument("--method", choices=methods.names(planning_only=True), default="ra-saa-fb")

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Score a recorded mission from its bag alone (SPEC §4 metrics and run health).
+"""Score a recorded mission from its bag alone (docs/design.md §4 metrics and run health).
 
 Example:
     python scripts/score_bag.py out/bag17            # table

@@ -26,7 +26,7 @@ from uuv_sim.uncertainty import NoiseConfig, sample_models
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seed", type=int, default=0, help="scenario seed (SPEC §2 generator)")
+    ap.add_argument("--seed", type=int, default=0, help="scenario seed (docs/design.md §2 generator)")
     ap.add_argument("--eps", type=float, default=0.2, help="relative parameter uncertainty in [0, 1)")
     ap.add_argument("--models", type=int, default=20, help="number of sampled models")
     ap.add_argument("--duration", type=float, default=None, help="seconds to simulate (default: the scenario's t_f)")

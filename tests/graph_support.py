@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PLANT_SEED = 3  # the true plant of the mission tests (final errors over plant seeds: see README)
+PLANT_SEED = 3  # the true plant of the mission tests (final errors over plant seeds: docs/graph.md, "Station keeping")
 
 
 def run_mission(bag, **kw) -> dict:

@@ -1,19 +1,20 @@
-"""The README's reliability table: each attack class tried, what must happen, and the tests that try it.
+"""The reliability catalogue: each attack class tried, what must happen, and the tests that try it.
 
-``conftest.py`` records every test's outcome; when a run has executed every
-test named here, it rewrites the table between the README's
-``<!-- reliability:begin -->`` and ``<!-- reliability:end -->`` markers with
-what this run observed (``held`` only if every one of the row's tests
-passed). ``test_quality.py`` checks that the README holds a table for
-exactly these rows.
+``conftest.py`` records every test's outcome. When a run has executed every test
+named here, it writes the run's outcomes per attack class as a JSON record to a
+temporary file (``$UUV_RELIABILITY_RECORD``, or ``uuv_reliability.json`` in the
+system's temporary folder) and names it. No test writes to the repository:
+``tools/make_docs.py --reliability-record FILE`` takes a record into the committed
+``docs/data/reliability.json``, from which it writes the table of
+``docs/reliability.md``.
 """
 from __future__ import annotations
 
+import json
+import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-
-README = Path(__file__).resolve().parents[1] / "README.md"
-BEGIN, END = "<!-- reliability:begin -->", "<!-- reliability:end -->"
 
 
 @dataclass(frozen=True)
@@ -104,18 +105,32 @@ def _matches(nodeid: str, test: str) -> bool:
     return nodeid == test or nodeid.startswith(test + "[")
 
 
-def render(outcomes: dict[str, str]) -> str:
-    """The table for ``outcomes`` (node id -> ``passed`` / ``failed`` / ``skipped``)."""
-    lines = ["| Attack class | Tried | Expected | Observed (last full test run) |", "|---|---|---|---|"]
+def observed(outcomes: dict[str, str]) -> dict[str, dict[str, int]]:
+    """Per attack class, how many of its tests ``passed``, ``failed`` or were ``skipped`` in ``outcomes``."""
+    record = {}
     for attack in ATTACKS:
         results = [o for nodeid, o in outcomes.items() for t in attack.tests if _matches(nodeid, t)]
-        if results and all(r == "passed" for r in results):
-            observed = f"held ({len(results)} test{'s' if len(results) > 1 else ''} passed)"
-        elif any(r == "failed" for r in results):
-            observed = f"**FAILED** ({sum(r == 'failed' for r in results)} of {len(results)} tests)"
-        else:
-            observed = "not run"
-        lines.append(f"| {attack.name} | {attack.tried} | {attack.expected} | {observed} |")
+        record[attack.name] = {k: sum(r == k for r in results) for k in ("passed", "failed", "skipped")}
+    return record
+
+
+def verdict(counts: dict[str, int] | None) -> str:
+    """One cell of the table: ``held (n tests passed)``, ``FAILED (k of n tests)`` or ``not run``."""
+    if not counts or not sum(counts.values()):
+        return "not run"
+    total = sum(counts.values())
+    if counts.get("failed"):
+        return f"**FAILED** ({counts['failed']} of {total} tests)"
+    if counts.get("passed") == total:
+        return f"held ({total} test{'s' if total > 1 else ''} passed)"
+    return f"not run ({counts.get('skipped', 0)} of {total} skipped)"
+
+
+def render(record: dict[str, dict[str, int]]) -> str:
+    """The table for a record of :func:`observed`."""
+    lines = ["| Attack class | Tried | Expected | Observed |", "|---|---|---|---|"]
+    for attack in ATTACKS:
+        lines.append(f"| {attack.name} | {attack.tried} | {attack.expected} | {verdict(record.get(attack.name))} |")
     return "\n".join(lines)
 
 
@@ -124,12 +139,13 @@ def complete(outcomes: dict[str, str]) -> bool:
     return all(any(_matches(nodeid, t) for nodeid in outcomes) for attack in ATTACKS for t in attack.tests)
 
 
-def rewrite_readme(outcomes: dict[str, str], readme: Path = README) -> bool:
-    """Put the table for ``outcomes`` between the markers; returns whether the file changed."""
-    text = readme.read_text()
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    new = f"{head}{BEGIN}\n{render(outcomes)}\n{END}{tail}"
-    if new != text:
-        readme.write_text(new)
-    return new != text
+def record_path() -> Path:
+    """Where a full run writes its record: ``$UUV_RELIABILITY_RECORD``, else the system's temporary folder."""
+    return Path(os.environ.get("UUV_RELIABILITY_RECORD") or Path(tempfile.gettempdir()) / "uuv_reliability.json")
+
+
+def write_record(outcomes: dict[str, str], path: Path | None = None) -> Path:
+    """Write the run's :func:`observed` record as JSON; returns the path."""
+    path = path or record_path()
+    path.write_text(json.dumps(observed(outcomes), indent=1, sort_keys=True) + "\n")
+    return path

@@ -102,7 +102,7 @@ def test_evaluate_script_writes_tables_and_figures(tiny, tmp_path):
 
 @pytest.mark.parametrize("how", ["kill -9", "Ctrl-C"])
 def test_no_campaign_worker_outlives_evaluate(tmp_path, how):
-    """Issue 12: ``evaluate.py --workers 2`` killed with ``kill -9`` left its workers running."""
+    """``evaluate.py --workers 2`` killed with ``kill -9`` must not leave its workers running."""
     import signal
     import time
 

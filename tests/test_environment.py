@@ -1,4 +1,4 @@
-"""Currents and waves (issue 15): the model's new terms against physics computed apart from them.
+"""Currents and waves: the model's new terms against physics computed apart from them.
 
 * with no current and no wave the model is exactly the paper's, in every backend;
 * a constant current carries the system along: the velocity *through the water*

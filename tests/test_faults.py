@@ -77,7 +77,7 @@ def test_a_planner_whose_first_build_outlasts_the_peer_timeout_is_waited_for_whi
 
 
 def test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hung_one_given_up():
-    """Issue 14 (CI): a cold harbour solve took 21 s under load; the feedback, waiting 5 s for any answer, took
+    """A cold harbour solve took 21 s under CI's load; the feedback, waiting 5 s for any answer, took
     the planner for dead and the mission flew 6 of its 12 replans. A planner's heartbeat keeps it alive (and,
     passed on by the feedback, the feedback alive to the simulator) up to ``planner_solve_timeout_s``."""
     import rclpy
@@ -258,7 +258,7 @@ def test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_ba
 @pytest.mark.slow
 @pytest.mark.parametrize("how", ["kill -9", "Ctrl-C"])
 def test_no_node_and_no_file_outlives_a_killed_launcher(tmp_path, isolated_domain, how):
-    """Issue 12: after ``kill -9`` of mission.py its nodes ran on, the bag stayed open, the params YAML stayed."""
+    """After ``kill -9`` of mission.py no node may run on, no bag stay open, no params YAML stay behind."""
     scratch = tmp_path / "tmp"  # the launcher's TMPDIR: what it leaves there, it left behind
     scratch.mkdir()
     proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "17", "--processes",

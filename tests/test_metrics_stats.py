@@ -1,4 +1,4 @@
-"""The SPEC §4 metrics and the campaign's statistics against values computed by hand."""
+"""The docs/design.md §4 metrics and the campaign's statistics against values computed by hand."""
 import json
 import math
 
@@ -304,7 +304,7 @@ def test_a_cell_is_refused_naming_what_does_not_match_this_campaign(tmp_path):
 
 
 def test_a_resumed_campaign_never_reuses_cells_of_other_settings_and_recomputes_corrupt_ones(tmp_path, caplog):
-    """Issue 12: the same --out with another seed or models reused the old cells; a corrupt one gave a traceback."""
+    """The same --out with another seed or models must not reuse the old cells, and a corrupt one is recomputed."""
     base = CampaignConfig(locations=2, models=2, eps=(0.2,), methods=("astar-pid-cbf",))
     first = campaign.run_campaign(base, tmp_path, workers=1, progress=False)
     other_seed = CampaignConfig(locations=2, models=2, eps=(0.2,), methods=("astar-pid-cbf",), seed=7)

@@ -94,7 +94,7 @@ def test_a_goal_is_a_new_leg_from_where_the_vehicle_is():
     m = missions.seeded(17)
     leg = m.with_goal((0.0, 3.0, 0.2), (-1.0, 4.0, -1.0), 5.0)
     assert leg.leg == 1 and leg.start_s == 5.0 and leg.scenario.start_y == (0.0, 3.0, 0.2)
-    assert leg.scenario.t_f_s == 5.0 + 4.0  # SPEC §2 horizon: ceil(1.0 / 0.3) = 4 s, even
+    assert leg.scenario.t_f_s == 5.0 + 4.0  # docs/design.md §2 horizon: ceil(1.0 / 0.3) = 4 s, even
     assert leg.scenario.obstacles == m.scenario.obstacles and leg.gains == m.gains and leg.method == m.method
     (x_o, d_o, a_o), = m.scenario.obstacles
     assert goal_problem((x_o, d_o, x_o), m.scenario.obstacles).startswith("(")

@@ -855,7 +855,7 @@ def test_node_entry_points_keep_discovery_on_this_machine_and_bad_domain_ids_are
 
 
 def _forgeries():
-    """``(topic, message)`` for each forged input of issue 12, each one a reproduced defect or a boundary."""
+    """``(topic, message)`` for each forged input, each one a reproduced defect or a boundary."""
     from diagnostic_msgs.msg import KeyValue
     from std_msgs.msg import Float64MultiArray, String
     from uuv_msgs_py import convert, topics
@@ -891,7 +891,7 @@ def _forgeries():
 
 
 def test_forged_messages_on_every_input_change_nothing_in_a_running_mission(mission, tmp_path):
-    """Issue 12's graph attacks, sent mid-run by a second participant: nothing crashes, stalls or changes."""
+    """Graph attacks, sent mid-run by a second participant: nothing crashes, stalls or changes."""
     import threading
 
     import rclpy
@@ -958,7 +958,7 @@ def test_forged_messages_on_every_input_change_nothing_in_a_running_mission(miss
 
 
 def test_recorder_parameters_are_checked_before_the_bag_exists_and_refused_at_run_time(tmp_path):
-    """Issue 12: flush_period_s 0 spun at 124 % CPU, -1 left a stray bag folder, set_parameters was ignored."""
+    """flush_period_s 0 would spin at 124 % CPU and -1 leave a stray bag folder; set_parameters is refused."""
     import rclpy
     from rclpy.context import Context
     from rclpy.parameter import Parameter

@@ -6,7 +6,7 @@ from a moving pivot, never from the model's own intermediate formulas:
 
 * drag acts on the velocity *through the water*, read off the position;
 * the vessel's acceleration swings the UUV back (the moving-pivot term);
-* each actuator lag has its own time constant (SPEC §1 table);
+* each actuator lag has its own time constant (docs/design.md §1 table);
 * energy balance with the vessel moving and drag on: the change of
   mechanical energy equals the work of the inputs, the drag and the pivot;
 * the same on the hybrid plant (taut and slack), compiled and batched.
@@ -105,7 +105,7 @@ def test_drag_acts_on_the_velocity_through_the_water(rng, which):
         assert np.allclose(delta[:, 5], expected, rtol=1e-6, atol=1e-7)
         assert np.allclose(delta[:, 6], expected, rtol=1e-6, atol=1e-7)
         assert np.allclose(delta[:, 4], 0.0, atol=1e-12)
-    assert np.all(delta[:, 7] == 0.0)  # the vessel does not feel the UUV's drag (SPEC §1 model)
+    assert np.all(delta[:, 7] == 0.0)  # the vessel does not feel the UUV's drag (docs/design.md §1 model)
     # the vessel's motion matters: the same UUV motion with the vessel at rest drags differently
     assert np.max(np.abs(x[:, 7])) > 0.5
 
@@ -157,7 +157,7 @@ def test_coriolis_and_centrifugal_terms_of_polar_coordinates():
 
 
 def test_the_time_constants_are_the_spec_table():
-    assert P.time_constants_s == (0.1, 0.1, 0.5, 1.0)  # theta, r, l, X (SPEC §1)
+    assert P.time_constants_s == (0.1, 0.1, 0.5, 1.0)  # theta, r, l, X (docs/design.md §1)
 
 
 def _step_forces(x0, channel, step_n, seconds, h=1e-3):
@@ -215,7 +215,7 @@ def _power_w(x, params, slack=False):
     )
     if not slack:
         l_dd = state_derivative(x, x[..., 8:], params)[..., 6]
-        tension = params.M_l * l_dd + params.c_l * l_dot - f_l  # SPEC §1 definition
+        tension = params.M_l * l_dd + params.c_l * l_dot - f_l  # docs/design.md §1 definition
         power = power + tension * X_dot * np.sin(theta)
     return power
 

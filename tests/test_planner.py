@@ -382,8 +382,8 @@ def _validated_both_ways(n, gains=FeedbackGains(), **plan_kw):
 
 def test_validation_flies_the_closed_loop_the_saa_solved_from_the_integral_it_was_given():
     """A plan solved from a feedback integral ``F_I`` is validated from that integral: the fresh plants
-    fly the loop the SAA's samples flew. Validating from ``F_I = 0`` (what it did before issue 14's
-    fourth stop) is another closed loop, with other collisions and errors."""
+    fly the loop the SAA's samples flew. Validating from ``F_I = 0`` would fly
+    another closed loop, with other collisions and errors."""
     pid = FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2)
     start = np.array([300.0, -600.0, 1500.0, 0.0])  # what a heavier plant taught the feedback so far [N]
     _planner, _result, validated, direct = _validated_both_ways(60, pid, integral_n=start)
@@ -394,8 +394,8 @@ def test_validation_flies_the_closed_loop_the_saa_solved_from_the_integral_it_wa
 def test_a_replan_from_a_measured_state_is_validated_from_where_the_vehicle_may_truly_be():
     """A replan starts from a sensed state; the vehicle is there only up to the sensing noise. Its fresh
     plants start at the measurement minus their own noise draw: the same models and noise as from the
-    exact start (drawn first), and paths that spread by the start's error. Issue 14's fifth stop: from the
-    measurement alone, a plan certified 0 collisions in 2 000 while 6 of 20 campaign plants collided."""
+    exact start (drawn first), and paths that spread by the start's error. Validated from the measurement
+    alone, a plan certified 0 collisions in 2 000 while 6 of 20 campaign plants collided."""
     planner, _sensed, validated, direct = _validated_both_ways(400, measured=True)
     assert validated == direct(measured_start=True)
     # the start's error: 0.2 per sqrt(s) over the plan's 0.05 s on q, q_dot, about 0.045 rad on the swing

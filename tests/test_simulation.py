@@ -22,7 +22,7 @@ def test_measure_adds_the_noise_to_positions_and_velocities_only():
 
 
 def test_the_spec_sensing_noise_is_on_by_default():
-    assert NoiseConfig().sensing_std == 0.2  # per sqrt(s), the authors' value (SPEC §1)
+    assert NoiseConfig().sensing_std == 0.2  # per sqrt(s), the authors' value (docs/design.md §1)
     assert NoiseConfig().process_std == (0.005, 0.01, 0.01, 0.005)
 
 

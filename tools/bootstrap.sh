@@ -22,7 +22,7 @@ if [ "$(cat "$VENV/.bootstrap-stamp" 2>/dev/null || true)" != "$stamp" ]; then
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation "${editable[@]}"
   echo "$stamp" > "$VENV/.bootstrap-stamp"
 fi
-# Keep DDS traffic on this machine (SPEC §7).
+# Keep DDS traffic on this machine (docs/design.md §7).
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export MPLBACKEND="${MPLBACKEND:-Agg}"
 export PATH="$VENV/bin:$PATH"

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Print a campaign's summary.json as the README's markdown table (mean ± std over locations, * significant).
+"""Print a campaign's summary.json as a markdown table (tools/make_docs.py draws the docs' tables) (mean ± std over locations, * significant).
 
     .venv/bin/python tools/campaign_table.py docs/campaign_authors/summary.json
 """

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Issue 14's cold-start probe: a mission's first solve from the gravity trim (what ``Planner.plan``
-does) against one started from the deterministic N = 1 plan (the preplan that today only retries a
-cold solve that ends infeasible). Prints iterations, wall time and objective of each.
+"""The cold-start probe: a mission's first solve from the gravity trim (what ``Planner.plan``
+does) against one started from the deterministic N = 1 plan (the preplan that by default only retries
+a cold solve that ends infeasible). Prints iterations, wall time and objective of each.
 
     python tools/cold_start_probe.py                 # the harbour mission and the bench's 5 seeds
     python tools/cold_start_probe.py --seeds 3 8     # other seeded missions

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Issue 14's online-phase figures from a campaign folder: offline against online against certified
+"""The online phase's figures from a campaign folder: offline against online against certified
 over eps, and each location's realized collision rate against the bounds its replans certified.
 
     python tools/online_report.py out/eval-online --out docs/online
@@ -26,7 +26,7 @@ LABELS = {"ra-saa-fb": "offline (plan once)", "ra-saa-fb-online": "online (1 Hz)
 
 
 OFFLINE = METHODS[0]
-RISK_LIMIT = 0.01  # issue 14: the certified method collides in at most 1 % of plants at every eps
+RISK_LIMIT = 0.01  # the certified method's aim: at most 1 % of plants collide, at every eps
 BETA = 0.05  # the campaign rate's upper bound is one-sided at 1 - BETA
 
 
@@ -71,16 +71,9 @@ def paired_rows(cells: dict, eps_grid: list) -> list[dict]:
     return rows
 
 
-def markdown(rows: list[dict], campaign: Path) -> str:
-    """The paired comparison as a Markdown table, with how to read it and where it comes from."""
+def markdown_rows(rows: list[dict]) -> str:
+    """The paired comparison as a Markdown table, with how to read it."""
     lines = [
-        "# Online RA-SAA+FB against offline, on the same plants", "",
-        f"Drawn from the cells in `{campaign}` by `python tools/online_report.py {campaign} --out <this folder>`; "
-        "a location's plants are the same for every method.", "",
-        f"Collided: plants that touched an obstacle, of all the locations' plants; *upper* is the one-sided "
-        f"{100 * (1 - BETA):g} % Clopper–Pearson bound on that rate (plants independent given their location). "
-        f"Energy and final error: mean over locations, and the difference from offline with its paired "
-        f"95 % t-interval over locations.", "",
         "| ε | method | locations | collided (offline) | rate | upper | ≤ 1 % | energy vs offline | final error vs offline |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
@@ -94,7 +87,11 @@ def markdown(rows: list[dict], campaign: Path) -> str:
                      f"({r['offline_collided']}) | {100 * r['collision_rate']:.2f} % | "
                      f"{100 * r['collision_rate_upper']:.2f} % | {'yes' if r['within_limit'] else '**no**'} | "
                      f"{energy} | {error} |")
-    return "\n".join(lines + ["", "![offline, online, certified; per location, realized against certified](online.png)"]) + "\n"
+    return "\n".join(lines + [
+        "", f"*Collided*: plants that touched an obstacle, of all the locations' plants; *upper*: the one-sided "
+        f"{100 * (1 - BETA):g} % Clopper–Pearson bound on that rate (plants independent given their location). "
+        "Energy and final error: mean over locations, and the difference from offline with its paired 95 % "
+        "t-interval over locations."])
 
 
 def main(argv=None) -> int:
@@ -138,7 +135,9 @@ def main(argv=None) -> int:
     (args.out / "online.json").write_text(json.dumps(table, indent=2))
     paired = paired_rows(cells, eps_grid)
     (args.out / "online_paired.json").write_text(json.dumps(paired, indent=2))
-    (args.out / "online.md").write_text(markdown(paired, args.campaign))
+    (args.out / "online.md").write_text(
+        f"# Online RA-SAA+FB against offline, on the same plants\n\nFrom the cells in `{args.campaign}`.\n\n"
+        + markdown_rows(paired) + "\n\n![offline, online, certified](online.png)\n")
 
     import matplotlib
 
@@ -156,7 +155,7 @@ def main(argv=None) -> int:
         ax1.bar(np.arange(len(eps_grid)) + (j - 1) * width, rates, width, label=LABELS[m])
         tallest = max([tallest] + [r for r in rates if np.isfinite(r)])
     ax1.set_ylim(0, 1.45 * tallest)  # room for the legend above the bars
-    ax1.axhline(RISK_LIMIT, color="k", ls=":", lw=0.8, label=f"{100 * RISK_LIMIT:g} % (issue 14's limit)")
+    ax1.axhline(RISK_LIMIT, color="k", ls=":", lw=0.8, label=f"{100 * RISK_LIMIT:g} % (the certified method's aim)")
     ax1.set_xticks(np.arange(len(eps_grid)), [f"{e:g}\n({len(common[e])} loc.)" for e in eps_grid])
     ax1.set_xlabel("ε")
     ax1.set_ylabel("collision rate (mean over locations)")

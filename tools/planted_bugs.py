@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Plant known bugs one at a time in a scratch copy of the tree and check the fast suite catches each.
 
-Issue 9's list (and a few more of the same kind). Each bug is a text patch
+Bugs of the kinds that matter (signs, lags, units, statistics, streams). Each bug is a text patch
 of one line of the core; the copy's packages shadow the editable installs
 through ``PYTHONPATH``, so the working tree is never touched. A bug that
 no fast test (``-m "not slow"``) catches is a hole in the suite.

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Run stored campaign cells again with this checkout's code and compare them field by field.
 
-A long run (``results/paper-online``) is carried over several sessions; a change to the code may
+A long run (``results/paper-online``) is carried over several runs; a change to the code may
 carry it on only if it reproduces the cells already stored. This says so, cell by cell: every
 field but the machine's times and memory must be equal, bit for bit.
 

@@ -7,7 +7,7 @@ other node builds from it.
 
 A goal on ``/uuv/goal`` (``geometry_msgs/PointStamped`` in ``world``, z up =
 -depth) starts a new leg from the next measured state: same world, model,
-method and gains, the new target, arrival after the SPEC §2 horizon for that
+method and gains, the new target, arrival after the docs/design.md §2 horizon for that
 distance. The node listens to ``/uuv/state`` only while a goal waits for its
 start (the 200 Hz stream would otherwise cost the loop about a fifth of its
 speed in one process). A goal that is not finite, above the surface, below the seabed or
@@ -44,10 +44,10 @@ class MissionNodeConfig:
 
     Attributes:
         mission_file: a mission YAML; empty: the seeded mission of seed, method and eps.
-        seed: scenario seed of the SPEC §2 generator (without mission_file).
+        seed: scenario seed of the generator (docs/design.md §2) (without mission_file).
         method: a method of the registry (without mission_file).
         eps: relative model uncertainty (without mission_file).
-        current_m_s: surface current of the seeded mission [m/s] (without mission_file; issue 15).
+        current_m_s: surface current of the seeded mission [m/s] (without mission_file).
         waves_m: wave amplitude of the seeded mission [m] (without mission_file).
     """
 

@@ -1,6 +1,6 @@
 """Launching the graph: all nodes in one process, or one OS process each (the launch file).
 
-There is no ``ros2 launch`` here (SPEC §7); this module is what
+There is no ``ros2 launch`` here (docs/design.md §7); this module is what
 ``scripts/mission.py`` and the tests call. Users with a full ROS 2 install
 have ``launch/mission.launch.py``, which starts the same executables
 (:data:`PROCESS_NODES`) with the installed params file (:func:`params_file`,
@@ -72,7 +72,7 @@ class MissionOptions:
     seed: int = 17  # the seeded mission (without mission_file)
     eps: float = 0.2
     method: str = methods.DEFAULT
-    current_m_s: float = 0.0  # the seeded mission's water (issue 15)
+    current_m_s: float = 0.0  # the seeded mission's water
     waves_m: float = 0.0
     mission_file: Path | None = None  # a mission YAML instead of seed, eps and method
     samples: int = 10

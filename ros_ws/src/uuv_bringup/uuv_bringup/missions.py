@@ -1,4 +1,4 @@
-"""Missions as a user gives them: a seed of the SPEC §2 generator, or a YAML file.
+"""Missions as a user gives them: a seed of the generator (docs/design.md §2), or a YAML file.
 
 The file format is :func:`uuv_sim.mission.mission_from_dict`'s (unknown keys
 are refused). Left out, ``gains`` are the registry's gains of the method

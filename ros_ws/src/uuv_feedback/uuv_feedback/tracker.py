@@ -3,21 +3,16 @@
 Modes (reported with every command):
 
 * ``track`` — ``mu = sat(u_ff(t) + F_I + K (x_nom(t) - x))`` on the plan in force
-  (:class:`~uuv_feedback.law.FeedbackLaw`; ``F_I`` is its integral state,
-  kept from one plan to the next: what it has learnt about the plant holds
-  for the next plan too);
-* ``hold:no-plan`` — before any plan: gravity trim plus PD to the first measured
-  position (velocities zero);
+  (:class:`~uuv_feedback.law.FeedbackLaw`; its integral ``F_I`` is kept from
+  one plan to the next: what it has learnt about the plant holds for the next);
+* ``hold:no-plan`` — before any plan: gravity trim plus PD to the first
+  measured position (velocities zero);
 * ``hold:stale-plan`` — past the plan's end plus ``plan_timeout_s``: gravity
-  trim plus PD to the plan's last point (velocities zero), with ``F_I`` as it was;
+  trim plus PD to the plan's last point, with ``F_I`` as it was;
 * ``hold:target`` — from the leg's arrival time ``t_f`` on, once a plan of the
-  leg has been flown (without one the vehicle never set off: it keeps
-  ``hold:no-plan`` rather than head for the target on no path): station keeping
-  at the target (:class:`StationKeeper`): the law to the target at rest (seen
-  from where the vessel is, the goal gliding there from the arrival point),
-  feedforward the expected model's rest trim plus a bounded integral of the
-  joint error, which takes up what the expected model gets wrong (the true
-  plant's mass and buoyancy); it starts from the tracking law's ``F_I``;
+  leg has been flown: station keeping at the target (:class:`StationKeeper`,
+  docs/graph.md "Station keeping"), starting from the tracking law's ``F_I``;
+  without a plan flown the vehicle keeps ``hold:no-plan``;
 * ``hold:bad-state`` — a state that cannot be used (NaN, wrong shape): the
   gravity trim alone.
 
@@ -82,39 +77,24 @@ class TrackerConfig:
 class StationKeeper:
     """Hold the UUV at a point: ``mu = sat(trim + F_I + K_P e - K_D q_dot)``, ``e = q_ref - q``.
 
-    The law is the one :class:`FeedbackLaw`, around the state that puts the
-    UUV at the target ``(x_d, d_d)`` *seen from where the vessel is now*:
+    The one :class:`FeedbackLaw`, around the state that puts the UUV at the
+    target ``(x_d, d_d)`` *seen from where the vessel is now*:
     ``theta_ref = atan2(X - x_d, d_d)``, ``r_ref = l_ref = |(X - x_d, d_d)|``,
-    at rest, while the vessel is taken to its own target ``X_d``. A reference
-    at the target's rest state in joint space (``theta = 0`` under the
-    vessel) would make the UUV ride along with the vessel's last metres. The
-    UUV's goal ``(x_d, d_d)`` itself glides from where the UUV was at the
-    start of the hold to the target with the time constant
-    ``hold_approach_s``: a goal that jumped there would spring the arriving
-    UUV past it. The feedforward is the expected model's rest trim at ``theta_ref``
-    (:meth:`ModelParams.rest_trim`), its radial load all on the winch, which
-    can carry it with margin. The winch follows its command with a 0.5 s lag,
-    the UUV's radial thruster with 0.1 s, so the thruster fills the winch's
-    lag: its feedforward adds ``u_l(previous command) - f_l(measured)``, the
-    force the winch has been asked for and does not yet deliver. The radial
-    loop then acts as if the winch had no lag, and the load moves to the winch
-    as fast as the winch can take it. At arrival the plan has the thruster
-    carry up to its limit (the energy-optimal split of the weight); without the
-    fill, the thruster lets go in 0.1 s while the winch takes 0.5 s to pick the
-    load up, and the UUV sinks 0.15–0.25 m (measured on the default mission,
-    plant seeds 1–5). The gains on the UUV's thrusters are for station
-    keeping: a stiffness ``hold_stiffness_n_per_m`` and damping ratio
-    ``hold_damping_ratio`` in metres *along* the swing and the tether (the
-    swing's gains are per radian, so they scale with the tether length ``r``:
-    ``K_P,theta = k r``). The paper's tracking gains (800 N/rad on the swing)
-    leave a 3 m pendulum with a damping ratio near 0.05: any motion at
-    arrival swings on for the whole dwell. The winch and the vessel keep the
-    mission's gains. The integral ``F_I`` of every joint but the vessel's has
-    ``K_I = K_P / integral_time_s``, the error clip and the bound of the
-    mission's gains (:class:`FeedbackGains`). It starts from what it is given
-    (the tracking law's, at arrival) and is kept from one target to the
-    next: what it has learnt about the plant (its weight in the water) still
-    holds there.
+    at rest, while the vessel goes to its own ``X_d``. The goal glides from
+    where the UUV was at the start of the hold with the time constant
+    ``hold_approach_s``. The feedforward is the expected model's rest trim at
+    ``theta_ref`` (:meth:`ModelParams.rest_trim`), its radial load on the
+    winch, plus, on the radial thruster, ``u_l(previous command) -
+    f_l(measured)``: the force the winch has been asked for and does not yet
+    deliver (its lag is 0.5 s, the thruster's 0.1 s), so the load moves to the
+    winch as fast as the winch can take it. The thrusters' gains are a
+    stiffness ``hold_stiffness_n_per_m`` and damping ratio
+    ``hold_damping_ratio`` along the swing and the tether (per radian they
+    scale with ``r``); the winch and vessel keep the mission's gains. The
+    integral of every joint but the vessel's has ``K_I = K_P /
+    integral_time_s``, starts from what it is given (the tracking law's, at
+    arrival) and is kept from one target to the next. Why each of these:
+    docs/graph.md, "Station keeping".
     """
 
     def __init__(self, gains: FeedbackGains, params: ModelParams, config: TrackerConfig = TrackerConfig()):

@@ -1,4 +1,4 @@
-"""Messages <-> typed core objects, written once (SPEC §5).
+"""Messages <-> typed core objects, written once (docs/design.md §5).
 
 Every ``msg_to_*`` validates and raises :class:`MessageError` with a clear
 reason; nothing malformed gets past it.

@@ -1,4 +1,4 @@
-"""State and input layout: the order used everywhere — arrays, messages, bags (SPEC §1).
+"""State and input layout: the order used everywhere — arrays, messages, bags (docs/design.md §1).
 
 This module is the single definition; ``uuv_sim.model`` re-exports it.
 It imports nothing from ROS.

@@ -72,7 +72,7 @@ def run_node(name: str, factory: Callable, args=None, start: Callable | None = N
 
 
 def keep_discovery_local() -> None:
-    """DDS discovery on this machine only, unless the user set ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (SPEC §7)."""
+    """DDS discovery on this machine only, unless the user set ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (docs/design.md §7)."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 

@@ -1,4 +1,4 @@
-"""Topic names, message types and QoS of the graph (SPEC §5). The one place they are defined.
+"""Topic names, message types and QoS of the graph (docs/design.md §5). The one place they are defined.
 
 Names are relative: a graph's nodes share a namespace (``NAMESPACE`` by
 default, so the topics are ``/uuv/state``, ``/uuv/command``, ...), and two
@@ -24,7 +24,7 @@ PLANNER_STATUS = "planner/status"  # diagnostic_msgs/DiagnosticArray, one per re
 PLANNER_TICK = "planner/tick"
 FEEDBACK_STATUS = "feedback/status"
 # sensor_msgs/JointState, effort = the feedback law's integral F_I [N] with which it answered the state of the
-# same stamp: a replan's samples start from it, as the vehicle does (issue 14)
+# same stamp: a replan's samples start from it, as the vehicle does
 FEEDBACK_INTEGRAL = "feedback/integral"
 SIM_STATUS = "sim/status"  # slack events, hull stops, sim time
 OBSTACLE_ESTIMATE = "obstacles/estimate"  # visualization_msgs/MarkerArray (contract in convert.py)
@@ -34,7 +34,7 @@ MISSION_STATUS = "mission/status"  # diagnostic_msgs/DiagnosticArray: goals acce
 GOAL = "goal"  # geometry_msgs/PointStamped, frame "world" (z up = -depth): go there next
 WORLD = "sim/world"  # std_msgs/String (latched), JSON: the simulator's truth (true model, obstacles) for scoring
 # geometry_msgs/TwistStamped, frame "world": the current at the UUV as its sensor reads it (linear.x, m/s),
-# at the obstacle estimate's stamps, in water only (issue 15)
+# at the obstacle estimate's stamps, in water only
 CURRENT = "sim/current"
 # diagnostic_msgs/DiagnosticArray (latched): "ready" once the recorder has matched every
 # publisher it was told to expect; the simulator's start gate waits for it

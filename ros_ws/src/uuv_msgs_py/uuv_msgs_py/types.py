@@ -2,7 +2,7 @@
 
 ``Plan`` is what ``/uuv/plan`` carries: a nominal trajectory and a
 feedforward input on a uniform grid, from an absolute start time. It follows
-ros2_control's JointTrajectoryController conventions (SPEC §7): strictly
+ros2_control's JointTrajectoryController conventions (docs/design.md §7): strictly
 increasing times, effort = feedforward.
 """
 from __future__ import annotations

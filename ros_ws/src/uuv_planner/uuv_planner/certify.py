@@ -1,4 +1,4 @@
-"""Statistical statements about a plan from fresh closed-loop samples (issue 14's certification).
+"""Statistical statements about a plan from fresh closed-loop samples (docs/certification.md).
 
 A plan's validation rolls it out on ``n`` fresh sampled plants and counts
 the ``k`` that collide. The one-sided Clopper–Pearson bound turns that count
@@ -41,6 +41,10 @@ def clopper_pearson_upper(events: int, n: int, beta: float) -> float:
 
 
 STATUS_CERTIFIED = "certified"
+# The id of certification's own random stream beside a node's planning seed, ``[rng_seed,
+# CERTIFICATION_STREAM]``: certifying draws nothing from the samples' stream, so turning it on changes
+# no plan. The value is part of every recorded run's reproducibility; do not change it.
+CERTIFICATION_STREAM = 14
 STATUS_UNCERTIFIED = "uncertified"
 
 

@@ -166,7 +166,7 @@ class Planner:
         (the problem then has ``water``); ``None``: planning for still water (blind to any current).
         ``cold_start``: where a solve with no plan behind it starts. ``trim``: the gravity trim (the
         campaign's); ``preplan``: the deterministic N = 1 plan, solved first (in a blocked scene it
-        cuts the iterations; in an open one it costs the preplan: README, "Certifying a plan")."""
+        cuts the iterations; in an open one it costs the preplan: docs/planner.md, "Status, warm start and retry")."""
         if cold_start not in COLD_STARTS:
             raise ValueError(f"cold_start must be one of {COLD_STARTS}, got {cold_start!r}")
         if environment is not None:
@@ -209,9 +209,8 @@ class Planner:
         were fetched (cached ones cost a lookup: 0.1-0.2 s each from the compiled cache, 10-20 s each
         to compile at N = 10).
 
-        Without it, the first retry builds the retry's problem. It used to be built with every
-        planner: on an empty cache, a second compile for each planner, most of which never retry
-        (issue 14, thirteenth stop)."""
+        Without it, the first retry builds the retry's problem: a planner that never retries never
+        compiles it, which on an empty cache saves a compile per planner."""
         bucket = self.config.horizon_bucket_steps
         caps = range(bucket, self.config.steps_cap(self.scenario.steps(self.config.dt_s)) + 1, bucket)
         for cap in caps:

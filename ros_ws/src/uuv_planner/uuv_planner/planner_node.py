@@ -1,42 +1,24 @@
 """uuv_planner_node: low-rate RA-SAA(+FB) replanning from the measured state.
 
-What to plan for is the mission on ``/uuv/mission`` (target, arrival time,
-model, uncertainty, gains: :mod:`uuv_sim.mission`); the node builds its
-problem from the first one (compiling it if needed) and only then subscribes
-to the state, which tells the simulator it is ready. A later leg (a new
-goal) is planned toward from the next tick on; nothing is rebuilt. The
-obstacle estimate comes from the simulator's perception on
-``/uuv/obstacles/estimate``. At each tick
-(``t = k * period_s`` while ``t_f - t >= min_remaining_s``) the first state
-stamped at or after the tick is planned from, over the remaining horizon,
-warm-started, on the obstacle estimate in force at that state's stamp
-(picked by stamps: :func:`estimate_in_force`), and, in a mission with
-water, on the current measured up to then (``/uuv/sim/current``: the mean of
-the measurements stamped at or before the state, once the one of the
-estimate's stamp is here, so a tick plans on the same current however the
-topics interleave). The solve runs on a worker
-thread of its own (CasADi releases the GIL), so state intake and everything
-else keep running (rclpy's MultiThreadedExecutor was measured 100x too slow
-for the 200 Hz loop here; see :mod:`uuv_msgs_py.executors`).
+What to plan for is the mission on ``/uuv/mission`` (:mod:`uuv_sim.mission`);
+the node builds every horizon of its first leg from it (compiling if needed)
+and only then subscribes to the state, which tells the simulator it is ready.
+A later leg (a new goal) is planned toward from the next tick; nothing is
+rebuilt. At each tick (``t = k * period_s`` while ``t_f - t >=
+min_remaining_s``) it plans from the first state stamped at or after the tick,
+over the remaining horizon, warm-started, on the obstacle estimate in force
+at that stamp (:func:`estimate_in_force`) and, in water, on the current
+measured up to then: inputs are chosen by stamps, never by arrival order.
+The solve runs on a worker thread (CasADi releases the GIL), so intake goes on.
 
 Every tick is answered on ``/uuv/planner/status`` (tick, next tick, status,
-reason, solve time, iterations, CVaR, terminal error, the stamp of the plan
-published or -1). Only feasible plans are published; a failed, infeasible or
-late solve keeps the last feasible plan in force and says so. From taking a
-tick's state until answering it, the node says it is at work on
-``/uuv/planner/heartbeat`` every ``topics.HEARTBEAT_PERIOD_S`` (wall), so the
-lockstep feedback tells a long solve from a dead planner. A replan
-solves the smallest built horizon that holds its remaining steps; all of
-the first leg's are built before the node subscribes to the state (from
-the compiled cache 0.1-0.2 s each, 5-8 s each to compile the first time;
-the simulator waits ``peer_timeout_s`` for the subscription, and past it
-while the node says on its heartbeat that it is preparing), so no tick
-waits for a build.
-
-With ``certify`` on, every feasible plan is certified before it is
-published (:meth:`uuv_planner.planner.Planner.certify`), and the status
-carries its certification, bound, validation rate, margin and rounds. An
-uncertified plan follows ``uncertified_policy`` (:class:`OnlineConfig`).
+reason, solve time, iterations, CVaR, terminal error, the plan's stamp or -1).
+Only feasible plans are published; a failed, infeasible or late solve keeps
+the last feasible plan in force and says so. While it holds a tick's state
+unanswered the node says so on ``/uuv/planner/heartbeat``, so the lockstep
+feedback tells a long solve from a dead planner. With ``certify`` on, every
+feasible plan is certified before it is published and an uncertified one
+follows ``uncertified_policy`` (:class:`OnlineConfig`; docs/certification.md).
 """
 from __future__ import annotations
 
@@ -68,6 +50,7 @@ from uuv_sim.mission import Mission, mission_from_dict
 from uuv_sim.model import output_map
 from uuv_sim.uncertainty import ObstacleUncertainty
 
+from .certify import CERTIFICATION_STREAM
 from .online import OnlineConfig, make_online_planner, retarget
 
 
@@ -149,7 +132,7 @@ class PlannerNode(Node):
         self.solve_times_s: list[float] = []
         self.results: list[dict] = []
         # certification's fresh samples: a stream of their own, so certifying changes no plan's samples
-        self._certify_rng = np.random.default_rng([self.online_cfg.rng_seed, 14])
+        self._certify_rng = np.random.default_rng([self.online_cfg.rng_seed, CERTIFICATION_STREAM])
         self._certified_until_s = -math.inf  # the end of the last certified plan published [sim s]
         self._worker.start()
 

@@ -3,70 +3,25 @@
 Decision variable: a piecewise-constant feedforward ``u`` on ``n_knots`` knots.
 The nominal trajectory is ``u`` rolled out with the expected model; each of N
 sampled models is rolled out in closed loop with the one feedback law
-``mu = sat(u + K (x_nom - x_i - noise))`` (Euler–Maruyama, the samples' noise
-fixed per solve). Problem::
+``mu = sat(u + K (x_nom - x_i - noise))``. Problem::
 
     min   mean_i  sum_k |mu_ik|²_R dt                       (R = I / m²)
     s.t.  CVaR_alpha( sup_t C_i ) <= 0                      collision
           CVaR_alpha( sup_t d_i - seabed ) <= 0             seabed (optional)
-          terminal (``TerminalConfig``, one of two forms):
-            authors:        mean_i |y_i(t_f) - y_d| <= delta_m,
-                            mean_i |dy_i/dt(t_f)| <= delta_v,  d_i(t_f) >= min_final_depth for every i
-            paper-squared:  mean_i |y_i(t_f) - y_d|² <= delta_M,  d_nom(t_f) >= min_final_depth
+          terminal constraint (``TerminalConfig``: ``authors`` or ``paper-squared``)
           u_min <= u <= u_max
 
-The norms of the authors' form are smoothed as ``sqrt(|v|² + (1 mm)²)``, an
-upper bound of ``|v|`` by at most 1 mm, so the constraint stays conservative.
+CVaR is exact in two forms: the worst sample when ``alpha N <= 1``, one
+Rockafellar–Uryasev auxiliary otherwise; ``sup_t`` is a log-sum-exp, an upper
+bound of the maximum, so both smooth constraints are conservative.
 
-CVaR, two exact forms. With ``alpha N <= 1`` (the paper's N = 10 at alpha =
-0.02) the CVaR over N equally likely samples is their maximum: one row per
-sample, ``sup_t C_i <= 0``, no auxiliaries; the seabed joins each row through
-one more smooth max. With ``alpha N > 1`` it is Rockafellar–Uryasev, one
-auxiliary ``s`` per constraint and one row ``s + sum_i ramp(sup_t C_i - s) /
-(alpha N) <= 0``, the ramp ``max(., 0)`` rounded from above over
-``cvar_smoothing_m`` (:func:`uuv_sim.model.smooth_ramp`). ``sup_t`` is a
-log-sum-exp over the active time steps, an upper bound of the true maximum by
-at most ``ln(S) / sharpness`` (see :func:`uuv_planner.cvar.smooth_sup_error_bound`),
-so both smooth constraints are conservative.
-
-Two parts, after acados' model -> problem -> solver split:
-:class:`SaaTranscription` builds the symbolic problem once per structure and
-names its variables, parameters and constraint rows (:class:`Layout`);
-:class:`SaaProblem` is its solver: it packs parameters, guesses, sets every
-bound by name, keeps the previous primal-dual point (:class:`WarmStart`) and
-classifies the result (:class:`PlanResult`).
-
-Engineering (the speed of this module):
-
-* the graph is built from two small SX step functions (nominal, one sample),
-  each rolled over time with ``mapaccum``; the N samples are N separate calls
-  sharing the nominal trajectory. The constraint rows of sample i then depend
-  on sample i's rollout only, so CasADi's reverse-mode Jacobian costs O(N)
-  sample sweeps (a single SX function over all samples costs O(N²));
-* the step functions and a sample's terms declare which inputs the
-  decision variables reach (``is_diff_in``: the state, the nominal, the
-  feedforward); the rest are data (noise, sampled masses and obstacles,
-  ``dt``). Without it every reverse sweep also computed, and copied up
-  through ``mapaccum``'s tower, the adjoints of the data, which IPOPT never
-  reads: ``nlp_jac_g`` took 20 % longer at N = 10 (13.8 ``g`` against 11.4,
-  issue 14). What is left is the formulation's: a sample's five rows (energy,
-  risk, the two terminal means, the final depth) are five adjoint directions
-  through its whole rollout, and ``mapaccum``'s tower recomputes the rollout
-  at each of its levels: two levels over 200 steps (``ROLLOUT_TOWER_BASE``),
-  not CasADi's three;
-* one problem per (N, step cap, knots): a shrinking horizon sets per-step
-  ``dt`` parameters (0 on the frozen tail) and a knot-to-step matrix, so
-  replanning never rebuilds; problems are cached per structure;
-* the objective in epigraph form, ``min t`` with the row ``mean energy - t
-  <= 0``: IPOPT then evaluates the rollouts once per point for the
-  objective and the rows, and once per iterate for all their derivatives
-  (the energy's gradient is one more reverse direction in the rows'
-  Jacobian). With the objective as IPOPT's ``f`` it evaluated them four
-  times per iteration (``f``, ``g``, ``grad_f``, ``jac_g``): the cold N = 10
-  solves took 25 % longer (bench.py, issue 14);
-* IPOPT with a limited-memory Hessian (exact second derivatives of the
-  rollouts cost ~100 sweeps), tolerances sized for a plan, warm starts with
-  the previous primal-dual point.
+After acados' model -> problem -> solver split, :class:`SaaTranscription`
+builds the symbolic problem once per structure and names its variables,
+parameters and constraint rows (:class:`Layout`); :class:`SaaProblem` is its
+solver: it packs parameters, sets every bound by name, keeps the previous
+primal-dual point (:class:`WarmStart`) and classifies the result
+(:class:`PlanResult`). The formulation, the structure that makes it fast and
+the IPOPT settings are explained in docs/planner.md.
 """
 from __future__ import annotations
 
@@ -107,12 +62,10 @@ STATUS_INFEASIBLE = "infeasible"
 STATUS_FAILED = "failed"
 
 
-# ``mapaccum`` nests a rollout of S steps in unrolled loops of at most this many steps. CasADi's 10
-# makes 200 steps three levels (10 x 10 x 2), and every level slices and copies the stacked inputs and
-# recomputes the level below for a reverse sweep; 20 makes them two (20 x 10). At N = 10 over 200
-# steps, run alternately with 10 on the same solves: ``nlp_jac_g`` 9.1 / 11.4 ms against 10.9 / 12.8,
-# ``nlp_g`` 0.85 / 1.04 against 0.97 / 1.17 ms, cold solves 11-16 % shorter, the same plans bit for
-# bit (issue 14, twelfth stop). 40 was no faster and took twice as long to compile, 100 four times.
+# ``mapaccum`` nests a rollout in unrolled loops of at most this many steps; every level slices and
+# copies the stacked inputs and recomputes the level below for a reverse sweep. 20 makes 200 steps two
+# levels (CasADi's default 10 makes three): cold solves 11-16 % shorter, the same plans bit for bit
+# (docs/planner.md, "Structure for speed"). 40 was no faster and doubled the compile time.
 ROLLOUT_TOWER_BASE = 20
 
 # the NLP grows linearly in N (N = 50 builds in ~2 s, solves in ~1.6 s here); beyond this it would take
@@ -122,7 +75,7 @@ MAX_SAMPLES = 500
 
 @dataclass(frozen=True)
 class SaaConfig:
-    """Settings of the SAA problem (paper Table 2 and SPEC §3 defaults).
+    """Settings of the SAA problem (paper Table 2 and docs/design.md §3 defaults).
 
     Attributes:
         n_samples: sampled models N in the problem.
@@ -153,7 +106,7 @@ class SaaConfig:
             its optimum and is flown for one period. Against the cold solve's
             1e-4 / 1e-3 (after 5): 13 % less online compute on 4 of the
             authors' locations, the same collisions and final errors, energy
-            within 0.3 % (README, issue 14).
+            within 0.3 % (docs/planner.md, IPOPT settings).
         lbfgs_history: pairs kept by IPOPT's limited-memory Hessian. 20 against
             IPOPT's 6: the cold N = 10 solves of bench.py's scenarios took
             0.53 s on average against 0.79 s over 15 draws (the longest 1.5 s
@@ -165,7 +118,7 @@ class SaaConfig:
             [m for CVaR, m² for the terminal bound].
         compile: generate C for the NLP and load it compiled (cached on disk,
             see :mod:`uuv_planner.codegen`); falls back to CasADi's interpreter.
-        water: the problem carries currents and waves (issue 15): each sample
+        water: the problem carries currents and waves: each sample
             its own current and wave as parameters, the nominal the estimated
             current. Off, the problem is the paper's still-water one, term for
             term (and as fast).
@@ -409,7 +362,7 @@ def knot_matrix(n_knots: int, steps_cap: int, steps: int) -> np.ndarray:
 def arrival_velocity(x: Sequence, ops, water: bool) -> list:
     """The velocity the terminal speed bound reads, 3 components [m/s] of a state's components.
 
-    Still water: ``dy/dt``, the UUV's and the vessel's (the paper's). In water (issue 15) the UUV's
+    Still water: ``dy/dt``, the UUV's and the vessel's (the paper's). In water the UUV's
     velocity relative to its vessel, ``(dx/dt - X_dot, dd/dt, 0)`` without the heave: a wave of
     unknown phase surges the vessel by +-0.3 m/s and heaves it by +-0.4 m/s at 0.2 m, more than the
     bound, and no plan can cancel it; arrival means the UUV holds still under its vessel.
@@ -516,8 +469,8 @@ class SaaTranscription:
             return top + ca.log(ca.sum2(W * ca.exp(beta * (values - top)))) / beta
 
         # arrival is judged on the wave-free position, relative to the pivot's mean height: no plan can
-        # cancel the heave of a wave whose phase it does not know (0.2 m at 0.4 m/s; README, "Currents
-        # and waves"); collisions above are judged on the true position, heave included
+        # cancel the heave of a wave whose phase it does not know (0.2 m at 0.4 m/s; docs/environment.md, "The
+        # planner samples the water"); collisions above are judged on the true position, heave included
         x_f = ca.vertsplit(traj[:, S - 1])
         y_f = ca.vertcat(*output(x_f, ops))
         sq_err = ca.sumsqr(y_f - YD)

@@ -1,31 +1,20 @@
-"""Currents and waves (issue 15): the water the UUV–USV system moves through.
+"""Currents and waves: the water the UUV–USV system moves through.
 
 One plant's environment is an :class:`Environment`; ``n`` sampled ones are an
 :class:`EnvironmentBatch` (``(n,)`` arrays, the planner's per-sample
 parameters); :class:`EnvironmentUncertainty` says how they are drawn around
-an estimate. The equations that use them are :mod:`uuv_sim.model`'s (the
-derivation is in its section "Currents and waves"; ``heave_map`` and
-``current_map`` evaluate the heave and the current of these types).
+an estimate. The equations that use them are :mod:`uuv_sim.model`'s
+(derived in docs/environment.md; ``heave_map`` and ``current_map`` evaluate
+the heave and the current of these types).
 
 Current: horizontal, ``v_c(d) = v_0 + s d`` at depth ``d`` below the mean
 surface [m/s]. Waves: one regular wave heaves the vessel's pivot,
 ``z_p(t) = A sin(omega t + phi)`` (up positive) [m], and pushes the vessel
 with the surge force ``F_w(t) = k_w A sin(omega t + phi)`` [N].
 
-Defaults, for a sheltered harbour (README, "Currents and waves"):
-
-* current: 0 to 0.2 m/s at the surface, the order of tidal and river
-  currents inside a sheltered port basin (our choice; outside the breakwater
-  they reach 1 m/s and more); the shear makes it weaker with depth, 0.0025 1/s
-  by default in the samples' spread (0.05 m/s over 20 m).
-* waves: AS 3962 rates a small-craft berth's wave climate "good" with a
-  significant height up to 0.3 m at periods under 2 s and 0.15 m at 2-6 s;
-  a harbour's open water sees wind waves of 0.2-0.4 m height at 2-4 s. The
-  default wave is ``A = 0.1 m`` at ``omega = 2 rad/s`` (3.1 s), the issue's
-  campaign's 0.2 m (0.4 m high) its upper end.
-* ``k_w = 4 000 N/m``: the Froude–Krylov surge force on a box of the USV's
-  displacement (1 075 kg: 3 m long, 1.5 m beam, 0.24 m draft) in a 3 s wave,
-  ``rho g B T 2 sin(k L / 2) ~ 4 300 N`` per metre of amplitude.
+The defaults are a sheltered harbour's (docs/environment.md, "Values for a
+sheltered harbour"): a current of up to 0.2 m/s at the surface, a wave of
+``A = 0.1 m`` at ``omega = 2 rad/s`` (3.1 s), ``k_w = 4 000 N/m``.
 """
 from __future__ import annotations
 
@@ -75,7 +64,7 @@ class Environment:
 
     @staticmethod
     def still() -> "Environment":
-        """Still water and a flat surface: the paper's (and today's default)."""
+        """Still water and a flat surface: the paper's, and the default."""
         return Environment()
 
     @property

@@ -1,4 +1,4 @@
-"""The SPEC §4 metrics of a plant trajectory, one function each.
+"""The docs/design.md §4 metrics of a plant trajectory, one function each.
 
 Plant-level facts (clearance, collision, energy, final error), so they live
 with the plant: the planner's validation, the Monte Carlo and ``score_bag``
@@ -64,7 +64,7 @@ def energy_ns(times_s: np.ndarray, states: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class RunMetrics:
-    """One run scored against its true obstacle (SPEC §4), up to ``t_f``, and over the dwell after it.
+    """One run scored against its true obstacle (docs/design.md §4), up to ``t_f``, and over the dwell after it.
 
     Attributes:
         final_error_m: ``|y(t_f) - y_d|``, ``y = (x, d, X)`` [m].

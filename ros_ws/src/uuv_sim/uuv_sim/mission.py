@@ -10,7 +10,7 @@ of the scenario and one of the gains in a running graph.
 Its dictionary form (:meth:`Mission.to_dict`, :func:`mission_from_dict`) is
 both the wire format (JSON in a ``std_msgs/String``) and the format of the
 mission YAML files a user writes; unknown keys are refused, missing ones
-take the SPEC defaults. Which gains a method flies with is the registry's
+take the defaults of docs/design.md. Which gains a method flies with is the registry's
 business (``uuv_planner.methods``), so this layer takes them as given.
 
 A mission goes on in *legs*: a new goal accepted on a running graph is a
@@ -37,7 +37,7 @@ TERMINAL_FORMS = ("authors", "paper-squared")
 
 @dataclass(frozen=True)
 class TerminalConfig:
-    """What "arrived" means to the planner (SPEC §3), in one of two forms.
+    """What "arrived" means to the planner (docs/design.md §3), in one of two forms.
 
     * ``authors`` (the default; the authors' code, ``planning.m``): the mean
       distance ``mean_i |y_i(t_f) - y_d| <= delta_m``, the mean terminal speed
@@ -204,7 +204,7 @@ class Mission:
     def with_goal(self, start_y, target_y, t_now_s: float, t_f_s: float | None = None) -> Mission:
         """The next leg: from ``start_y`` at ``t_now_s`` to ``target_y``, arriving at ``t_f_s``.
 
-        Without ``t_f_s`` the leg takes the SPEC §2 horizon for its distance.
+        Without ``t_f_s`` the leg takes the docs/design.md §2 horizon for its distance.
         """
         from .scenario import horizon_s
 
@@ -236,7 +236,7 @@ def goal_problem(target_y, obstacles, terminal: TerminalConfig = TerminalConfig(
 
 
 def seeded_mission(seed: int, method: str, gains: FeedbackGains, eps: float = 0.2, **overrides) -> Mission:
-    """The mission of the SPEC §2 generator's scenario ``seed``."""
+    """The mission of the generator (docs/design.md §2)'s scenario ``seed``."""
     return Mission(generate(seed), method, gains, eps, name=f"seed {seed}", **overrides)
 
 
@@ -252,7 +252,7 @@ def mission_from_dict(data, default_gains=None) -> Mission:
 
     ``scenario`` is either ``{seed: N}`` (the generator's scenario N) or
     ``{start_y, target_y, obstacles[, t_f_s]}`` (without ``t_f_s``: the
-    SPEC §2 horizon). ``gains`` may be left out when ``default_gains(method)``
+    docs/design.md §2 horizon). ``gains`` may be left out when ``default_gains(method)``
     is given (the registry's :class:`FeedbackGains` of the method).
     """
     if not isinstance(data, dict):

@@ -1,4 +1,4 @@
-"""Planar UUV–USV model of SPEC §1: one definition of the equations.
+"""Planar UUV–USV model (docs/design.md §1): one definition of the equations.
 
 The equations are written once, component-wise, against a small array
 namespace (:class:`Ops`). A *component* is whatever one state entry is on the
@@ -9,7 +9,7 @@ backend at hand:
 * a CasADi ``SX`` scalar (:func:`casadi_ops`) — the planner's symbolic problem,
   and the simulator's one plant, traced once into a CasADi function.
 
-State order everywhere (SPEC §1)::
+State order everywhere::
 
     0 theta  1 r  2 l  3 X  4 theta_dot  5 r_dot  6 l_dot  7 X_dot
     8 f_theta  9 f_r  10 f_l  11 f_X
@@ -17,43 +17,10 @@ State order everywhere (SPEC §1)::
 with ``theta`` in rad, lengths in m, forces in N. Inputs
 ``u = (u_theta, u_r, u_l, u_X)`` in N. Output ``y = (x, d, X)`` in m.
 
-Currents and waves (issue 15; :mod:`uuv_sim.environment`)
-----------------------------------------------------------
-Coordinates ``(x, d)``, ``d`` down from the mean surface. The pivot (the
-winch on the vessel) is at ``(X, -z_p(t))``, the UUV at
-``p = (X - r sin(theta), r cos(theta) - z_p)``. With ``e_r = (-sin, cos)``
-(pivot to UUV) and ``e_theta = (-cos, -sin)``, the UUV's velocity is
-``p_dot = (X_dot, -z_p_dot) + r_dot e_r + r theta_dot e_theta``.
-
-*Current* ``w = (v_c(d), 0)``, ``v_c(d) = v_0 + s d``: drag acts on the
-velocity through the water, ``p_dot - w``, whose polar components are
-``v_theta = r theta_dot - (X_dot - v_c) cos(theta)`` and
-``v_r = r_dot - (X_dot - v_c) sin(theta)`` (``w . e_theta = -v_c cos``,
-``w . e_r = -v_c sin``); the heave adds ``+z_p_dot sin(theta)`` to
-``v_theta`` and ``-z_p_dot cos(theta)`` to ``v_r`` (``(0, -z_p_dot)``
-projected). The hull's linear drag acts on ``X_dot - v_0``.
-
-*Waves*: seen from the pivot, which accelerates by ``a_p = (X_dd, -z_p_dd)``,
-the UUV feels ``-m a_p`` besides its real forces. Projected,
-``-m a_p . e_theta = m X_dd cos(theta) - m z_p_dd sin(theta)`` and
-``-m a_p . e_r = m X_dd sin(theta) + m z_p_dd cos(theta)``: the paper's
-``m X_dd`` terms (the vessel's surge) and two new ones (its heave). The mass is
-``m``, not ``m_bar``: buoyancy belongs to the water, which does not heave with
-the pivot. The vessel is pushed by ``F_w = k_w z_p`` (one regular wave's
-Froude–Krylov surge force, in phase with the heave), so
-``M X_dd = f_X - c_X (X_dot - v_0) + F_w``.
-
-*Energy*: with ``E = m |p_dot|² / 2 + M_l l_dot² / 2 + M X_dot² / 2 - m_bar g d``,
-``dE/dt`` is the power of the forces ``f`` on the UUV (along ``p_dot``), winch
-and vessel, of the drag (``-eta . p_dot``: on the relative velocity, working
-on the absolute one), of ``F_w X_dot``, and of the pivot: the tether's tension
-``T`` pulls the UUV along ``-e_r`` and the reel out, whose work cancels except
-``-T e_r . (X_dot, -z_p_dot) = T (X_dot sin(theta) + z_p_dot cos(theta))``.
-``tests/test_environment.py`` checks this to integration accuracy.
-
-With zero current and no wave (the number 0 in :class:`ParamView`) none of
-these terms is built: the equations, and so every backend's derivatives, are
-exactly the paper's.
+Currents and waves (:mod:`uuv_sim.environment`) add the terms derived in
+docs/environment.md, "The terms". With zero current and no wave (the number 0
+in :class:`ParamView`) none of them is built: the equations, and so every
+backend's derivatives, are exactly the paper's.
 """
 from __future__ import annotations
 
@@ -96,7 +63,7 @@ def casadi_ops() -> Ops:
 
 @dataclass(frozen=True)
 class ModelParams:
-    """Physical parameters (paper Table 1, SPEC §1).
+    """Physical parameters (paper Table 1, docs/design.md §1).
 
     Attributes:
         m: UUV mass in air, with litter [kg].
@@ -248,7 +215,7 @@ def _common_terms(s: Sequence, p: Any, ops: Ops, t=0.0):
     if not flat:
         X_force = X_force + p.wave_surge * heave
     X_dd = X_force / p.M
-    # UUV velocity through the water, polar frame (SPEC §1 sign convention):
+    # UUV velocity through the water, polar frame (docs/design.md §1 sign convention):
     # ``rel`` is the pivot's horizontal speed relative to the water at the UUV.
     if still:
         rel = X_d
@@ -451,7 +418,7 @@ def _batch_size(x: np.ndarray, u: np.ndarray) -> int | None:
 
 
 def state_derivative(x: Any, u: Any, params: Any = None) -> np.ndarray:
-    """Taut-tether state derivative (SPEC §6 stable interface).
+    """Taut-tether state derivative (docs/design.md §6 stable interface).
 
     Args:
         x: state, shape ``(12,)`` or ``(n, 12)`` (order: :data:`STATE_NAMES`).
@@ -504,7 +471,7 @@ def current_map(environment, depth_m) -> np.ndarray:
 
 
 def rest_state(y0: Sequence[float], params: ModelParams | None = None) -> np.ndarray:
-    """The state at rest with the UUV at ``(x, d)`` and the USV at ``X`` (SPEC §2).
+    """The state at rest with the UUV at ``(x, d)`` and the USV at ``X`` (docs/design.md §2).
 
     ``y0 = (x, d, X)``; tether taut (``l = r``), forces at gravity trim.
     """

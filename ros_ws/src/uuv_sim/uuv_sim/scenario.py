@@ -1,4 +1,4 @@
-"""Seeded mission scenarios (SPEC §2, from the paper authors' code).
+"""Seeded mission scenarios (docs/design.md §2, from the paper authors' code).
 
 The same seed gives the same scenario on every machine: one
 ``numpy.random.default_rng(seed)`` (PCG64) drawn in a fixed order.
@@ -15,7 +15,7 @@ from .model import SCALAR_OPS, ModelParams, penetration, rest_state
 
 @dataclass(frozen=True)
 class ScenarioRanges:
-    """Sampling ranges of the generator (SPEC §2) [m, m/s]."""
+    """Sampling ranges of the generator (docs/design.md §2) [m, m/s]."""
 
     x_m: tuple[float, float] = (-3.0, 3.0)
     depth_m: tuple[float, float] = (1.0, 6.0)
@@ -73,7 +73,7 @@ class Scenario:
 
 
 def horizon_s(start_y, target_y, ranges: ScenarioRanges = ScenarioRanges()) -> float:
-    """``t_f`` of SPEC §2: the slowest axis at its nominal speed, rounded up to even seconds."""
+    """``t_f`` of docs/design.md §2: the slowest axis at its nominal speed, rounded up to even seconds."""
     (x0, d0, X0), (xd, dd, Xd) = start_y, target_y
     t = max(
         math.ceil(abs(dd - d0) / ranges.depth_speed_m_s),
@@ -89,7 +89,7 @@ def clearance_m(point, obstacle) -> float:
 
 
 def generate(seed: int, n_obstacles: int = 1, ranges: ScenarioRanges = ScenarioRanges()) -> Scenario:
-    """The scenario of ``seed`` (SPEC §2): resampled until its constraints hold."""
+    """The scenario of ``seed`` (docs/design.md §2): resampled until its constraints hold."""
     if int(seed) != seed or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed}")
     if n_obstacles < 0:

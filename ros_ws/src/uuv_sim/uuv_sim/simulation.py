@@ -4,7 +4,7 @@ One model is drawn from the uncertainty (seeded) and is the truth: its
 masses, drag and true obstacles. The sensor adds noise to ``(q, q_dot)``. The
 obstacle estimate starts at the scenario's prior and converges to the truth as
 the UUV gets closer: error and stated uncertainty both scale by
-``clearance(t) / clearance(0)`` (SPEC §2, from the authors' code).
+``clearance(t) / clearance(0)`` (docs/design.md §2, from the authors' code).
 """
 from __future__ import annotations
 

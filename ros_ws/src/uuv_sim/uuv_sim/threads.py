@@ -8,7 +8,7 @@ one worker thread per core, and an idle OpenBLAS worker spins in
 kernel for no work at all (``getrusage``: 0.28 s system time in a 0.35 s
 solve; with one thread, none, and the solve as fast). numpy's OpenBLAS does
 the same in the campaign's two workers, each then running three threads on
-two cores. The figures are in the README's speed section.
+two cores. The figures are in docs/design.md §5.
 
 :func:`one_blas_thread` sets ``OPENBLAS_NUM_THREADS=1`` for the libraries
 loaded later (CasADi loads IPOPT's at the first ``nlpsol``) and tells every

@@ -1,4 +1,4 @@
-"""Parameter, obstacle and noise uncertainty (SPEC §1–2, paper Assumption 2).
+"""Parameter, obstacle and noise uncertainty (docs/design.md §1–2, paper Assumption 2).
 
 Sampled models are arrays, not lists of objects, so that a batch feeds the
 vectorised integrators and the planner's mapped CasADi problem directly.
@@ -20,7 +20,7 @@ UNCERTAIN_PARAMS = ("m", "m_bar", "c")
 
 @dataclass(frozen=True)
 class ObstacleUncertainty:
-    """How wrong an obstacle estimate may be (SPEC §2).
+    """How wrong an obstacle estimate may be (docs/design.md §2).
 
     Attributes:
         position_halfwidth_m: the true centre is uniform within ± this of the
@@ -46,7 +46,7 @@ class ObstacleUncertainty:
 
 @dataclass(frozen=True)
 class NoiseConfig:
-    """Process and sensing noise intensities (SPEC §1).
+    """Process and sensing noise intensities (docs/design.md §1).
 
     Attributes:
         process_std: diffusion ``D`` on the velocity states

@@ -1,4 +1,4 @@
-# The default mission (scenario 17, RA-SAA+FB) in a harbour's water (issue 15): a 0.2 m/s surface
+# The default mission (scenario 17, RA-SAA+FB) in a harbour's water: a 0.2 m/s surface
 # current and waves of 0.2 m amplitude (0.4 m high, 3.1 s), each drawn around these for the plant
 # and for every sample of the planner (environment_uncertainty, uuv_sim.environment).
 # Run it:  python scripts/mission.py --mission ros_ws/src/uuv_bringup/uuv_bringup/missions/seed17_current_waves.yaml \

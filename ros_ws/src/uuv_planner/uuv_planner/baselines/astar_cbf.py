@@ -15,7 +15,7 @@
   references (theta, r, l = r, X).
 * **PID** in joint space (the authors' gains kp 800, kd 80, ki 100) plus
   gravity compensation ``(m_bar g sin theta, 0, -m_bar g cos theta, 0)``.
-* **CBF** (SPEC §3): ``h = |e|² + 2(1/g0 + 1/g1) e·ė + 2/(g0 g1)(e·ë + |ė|²) - a²``
+* **CBF** (docs/design.md §3): ``h = |e|² + 2(1/g0 + 1/g1) e·ė + 2/(g0 g1)(e·ë + |ė|²) - a²``
   with e the UUV's offset from the obstacle centre (relative degree 3 through
   the actuator lag), filtered by the QP
   ``min |W (u - u_pid)|² + rho s²  s.t.  L_f h + L_g h u + g2 h + s >= 0, bounds``.
@@ -74,7 +74,7 @@ class AStarCbfConfig:
 
     @staticmethod
     def tuned() -> "AStarCbfConfig":
-        """This project's variant before issue 13: minimum-jerk timing, 0.2 m more inflation, a slack."""
+        """The tuned variant: minimum-jerk timing, 0.2 m more inflation, a slack on the CBF row."""
         return AStarCbfConfig(clearance_m=0.2, timing="min-jerk", cbf_slack=True)
 
     def __post_init__(self) -> None:

@@ -61,18 +61,18 @@ class CampaignConfig:
     """Campaign settings.
 
     Attributes:
-        locations: scenario seeds are 0 .. locations - 1 (the SPEC §2 generator).
+        locations: scenario seeds are 0 .. locations - 1 (the generator (docs/design.md §2)).
         models: sampled plants per location (N_model).
         eps: the uncertainty levels.
         methods: method names (``uuv_planner.methods``).
         seed: the campaign's seed (plants and noise).
         dt_s: control step [s]; physics_dt_s: plant RK4 step [s].
         scenarios: a scenario file (:func:`uuv_sim.scenario.load_scenarios`; location k is its
-            k-th entry, 0-based); empty: the SPEC §2 generator (location k is seed k).
+            k-th entry, 0-based); empty: the generator (docs/design.md §2) (location k is seed k).
         dwell_s: run this long past ``t_f`` (RA-SAA(+FB) keep station, the baselines run on);
             the metrics are still taken at ``t_f``, as in the paper, and the dwell's error and
             drift are added [s].
-        current_m_s, waves_m: the water of every plant (issue 15): the mean surface current [m/s]
+        current_m_s, waves_m: the water of every plant: the mean surface current [m/s]
             and wave amplitude [m] of :func:`environment_of`, around which each plant's own current,
             shear, wave amplitude, frequency and phase are drawn; 0 and 0: still water, the paper's.
     """

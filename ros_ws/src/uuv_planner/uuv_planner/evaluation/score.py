@@ -1,4 +1,4 @@
-"""Score a recorded run from its bag alone (SPEC §4 metrics plus run health)."""
+"""Score a recorded run from its bag alone (docs/design.md §4 metrics plus run health)."""
 from __future__ import annotations
 
 import statistics

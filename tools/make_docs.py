@@ -1,0 +1,345 @@
+#!/usr/bin/env python3
+"""Write every table of figures in README.md and docs/ from the committed data.
+
+    .venv/bin/python tools/make_docs.py            # rewrite the generated blocks in place
+    .venv/bin/python tools/make_docs.py --check    # exit 1 naming every page that is not up to date
+    .venv/bin/python tools/make_docs.py --reliability-record /tmp/uuv_reliability.json
+
+A page holds hand-written prose and generated blocks::
+
+    <!-- generated:NAME -->
+    ...written by GENERATORS[NAME]...
+    <!-- /generated:NAME -->
+
+Each generator reads committed files only (campaign summaries, ``docs/bench/bench.json``,
+``docs/data/*.json``) and names under its table where the figures come from: the command, the
+commit and the machine. A full test run writes a reliability record to a temporary file;
+``--reliability-record`` takes it into ``docs/data/reliability.json`` with the commit and date.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+from typing import Callable
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+sys.path.insert(0, str(ROOT / "tests"))
+
+PAGES = ("README.md", *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md")))
+BLOCK = re.compile(r"(<!-- generated:(?P<name>[a-z0-9_]+) -->\n)(?P<body>.*?)(<!-- /generated:(?P=name) -->)", re.S)
+GENERATORS: dict[str, Callable[[], str]] = {}
+
+
+def generator(name: str):
+    def register(fn):
+        GENERATORS[name] = fn
+        return fn
+
+    return register
+
+
+def load(path: str):
+    return json.loads((ROOT / path).read_text())
+
+
+def provenance(path: str) -> str:
+    """One line: where the file's figures come from (``docs/data/provenance.json``)."""
+    record = load("docs/data/provenance.json")
+    entry = record["files"][path]
+    return (f"*Source: `{path}`, committed at `{entry['commit']}` ({entry['date']}) on {record['machine']}; "
+            f"written by `{entry['command']}`.*")
+
+
+def table(columns, rows) -> str:
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def percent(x: float, digits: int = 1) -> str:
+    return f"{100 * x:.{digits}f} %"
+
+
+# -- campaign tables ---------------------------------------------------------------------------------------------
+def campaign_rows(summary: dict, eps=None):
+    from uuv_planner.methods import label
+
+    methods = summary["config"]["methods"]
+    rows = [r for r in summary["rows"] if eps is None or r["eps"] == eps]
+    return sorted(rows, key=lambda r: (r["eps"], methods.index(r["method"]))), label
+
+
+def mean_std(row: dict, key: str, fmt: str) -> str:
+    star = "*" if row.get(f"{key}_significant") else ""
+    return f"{fmt.format(row[key + '_mean'])} ± {fmt.format(row[key + '_std'])}{star}"
+
+
+def infeasible(row: dict) -> str:
+    rate = row.get("infeasible_rate")
+    return "—" if rate is None else f"{rate:.2f} ({row.get('preplan_retries', 0)} retried)"
+
+
+@generator("campaign_authors")
+def campaign_authors() -> str:
+    path = "docs/campaign_authors/summary.json"
+    rows, label = campaign_rows(load(path))
+    body = table(("method", "ε", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]",
+                  "energy ∫\\|f\\|² dt [N² s]", "infeasible solves"),
+                 [(label(r["method"]), f"{r['eps']:g}", mean_std(r, "final_error_m", "{:.3f}"),
+                   mean_std(r, "collision", "{:.3f}"), mean_std(r, "energy_ns", "{:.4g}"),
+                   mean_std(r, "energy_n2s", "{:.3g}"), infeasible(r)) for r in rows])
+    return (body + "\n\nMean ± std over the 100 locations of the per-location mean over 20 plants; \\* = RA-SAA+FB "
+            "significantly lower (one-sided Student t-test at 5 %, unpaired, as the authors' `ttest2`); the "
+            "infeasible share is over locations, of the one solve per cell.\n\n" + provenance(path))
+
+
+@generator("headline")
+def headline() -> str:
+    """The README's table: the four methods at ε 0.2, and the certified online method at every ε."""
+    four, paired = "docs/campaign_authors/summary.json", "docs/paper_online/online_paired.json"
+    rows, label = campaign_rows(load(four), eps=0.2)
+    body = table(("method (ε 0.2)", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]"),
+                 [(label(r["method"]), f"{r['final_error_m_mean']:.3f}", percent(r["collision_mean"]),
+                   f"{r['energy_ns_mean']:.0f}") for r in rows])
+    certified = [r for r in load(paired) if r["method"] == "ra-saa-fb-certified"]
+    worst = max(certified, key=lambda r: r["collision_rate_upper"])
+    return (body + f"\n\nWith every plan certified online (`ra-saa-fb-certified`), "
+            f"{min(r['collided'] for r in certified)}–{max(r['collided'] for r in certified)} of "
+            f"{certified[0]['plants']} plants collided at each ε of the grid, against "
+            f"{min(r['offline_collided'] for r in certified)}–{max(r['offline_collided'] for r in certified)} offline "
+            f"on the same plants; the largest one-sided 95 % bound is {percent(worst['collision_rate_upper'], 2)} "
+            f"(ε {worst['eps']:g}).\n\n" + provenance(four) + "\n" + provenance(paired))
+
+
+@generator("mppi_authors")
+def mppi_authors() -> str:
+    path = "docs/campaign_authors/summary_mppi_authors_eps0.2.json"
+    rows, label = campaign_rows(load(path))
+    body = table(("method", "ε", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]"),
+                 [(label(r["method"]), f"{r['eps']:g}", mean_std(r, "final_error_m", "{:.2f}"),
+                   percent(r["collision_mean"]), f"{r['energy_ns_mean']:.0f}") for r in rows])
+    return body + "\n\n" + provenance(path)
+
+
+@generator("water_campaign")
+def water_campaign() -> str:
+    path = "docs/water/summary.json"
+    rows, label = campaign_rows(load(path))
+    body = table(("method", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]", "infeasible solves"),
+                 [(label(r["method"]), mean_std(r, "final_error_m", "{:.3f}"), mean_std(r, "collision", "{:.3f}"),
+                   mean_std(r, "energy_ns", "{:.4g}"), infeasible(r)) for r in rows])
+    return (body + "\n\nThe authors' 100 locations × 20 plants at ε 0.2 in a 0.2 m/s current and 0.2 m waves; "
+            "\\* = RA-SAA+FB significantly lower (one-sided t-test at 5 %, over the locations' means).\n\n"
+            + provenance(path))
+
+
+@generator("water_grid")
+def water_grid() -> str:
+    from uuv_planner.methods import label
+
+    path = "docs/water/water.json"
+    grid = load(path)
+    methods = [r["method"] for r in grid[0]["rows"]]
+    rows = []
+    for water in grid:
+        by = {r["method"]: r for r in water["rows"]}
+        rows.append([f"{water['current_m_s']:g} / {water['waves_m']:g}"]
+                    + [f"{by[m]['final_error_m_mean']:.3f} m{'*' if by[m].get('final_error_m_significant') else ''}, "
+                       f"{percent(by[m]['collision_mean'])}" for m in methods])
+    return (table(["current [m/s] / waves [m]", *(label(m) for m in methods)], rows)
+            + "\n\nFinal error and collision rate on the authors' first 20 locations × 20 plants at ε 0.2; \\* = "
+            "significantly above RA-SAA+FB.\n\n" + provenance(path))
+
+
+@generator("offline_runs")
+def offline_runs() -> str:
+    """RA-SAA+FB offline in the two committed runs that hold it, plant for plant the same plants."""
+    four, paired = "docs/campaign_authors/summary.json", "docs/paper_online/online_paired.json"
+    earlier = {r["eps"]: r for r in load(four)["rows"] if r["method"] == "ra-saa-fb"}
+    later = {r["eps"]: r for r in load(paired) if r["method"] == "ra-saa-fb-online"}
+    rows = []
+    for eps in sorted(set(earlier) & set(later)):
+        plants = later[eps]["plants"]
+        a = int(round(earlier[eps]["collision_mean"] * plants))
+        b = later[eps]["offline_collided"]
+        rows.append((f"{eps:g}", f"{a} of {plants}", f"{b} of {plants}",
+                     f"{earlier[eps]['final_error_m_mean']:.3f}", f"{later[eps]['final_error_m']['offline_mean']:.3f}",
+                     "same" if a == b else "**differ**"))
+    return (table(("ε", "collided, four-method run", "collided, online run (current)", "final error [m], four-method",
+                   "final error [m], online run (current)", "the two runs"), rows)
+            + "\n\n" + provenance(four) + "\n" + provenance(paired))
+
+
+# -- online and certification ------------------------------------------------------------------------------------
+@generator("paper_online")
+def paper_online() -> str:
+    from online_report import markdown_rows
+
+    path = "docs/paper_online/online_paired.json"
+    return markdown_rows(load(path)) + "\n\n" + provenance(path)
+
+
+@generator("online_1000")
+def online_1000() -> str:
+    from uuv_planner.methods import label
+
+    path = "docs/online_1000/online.json"
+    rows = [(label(r["method"]), r["plants"], percent(r["collision_rate"]), f"{r['final_error_m']:.3f}",
+             f"{r['energy_ns']:.0f}", percent(r["bound_mean"], 2) if "bound_mean" in r else "—",
+             percent(r["replans_certified_share"]) if "replans_certified_share" in r else "—")
+            for r in load(path)]
+    return table(("method", "plants", "collision rate", "final error [m]", "energy ∫\\|f\\| dt [N s]",
+                  "mean certified bound", "plans certified"), rows) + "\n\n" + provenance(path)
+
+
+@generator("certify_check")
+def certify_check() -> str:
+    lines = []
+    for path, what in (("docs/certify/certify_check.json", "held-out generator scenarios (seeds 1000–1019)"),
+                       ("docs/certify/certify_check_authors.json", "the authors' locations 0–19")):
+        d = load(path)
+        fresh = d["settings"]["fresh"]
+        lines.append((what, d["scenarios"], f"{d['bound_holds']} of {d['planned']}",
+                      f"{d['bound_holds_on_plant']} of {d['planned']}", f"{d['certified']} of {d['planned']}",
+                      f"{d['certify_time_median_s']:.2f} s", fresh))
+    out = table(("scenarios", "count", "bound held (rollouts)", "bound held (simulator's plant)", "certified",
+                 "median certification", "fresh plants per plan"), lines)
+    return out + "\n\n" + "\n".join(provenance(p) for p in ("docs/certify/certify_check.json",
+                                                           "docs/certify/certify_check_authors.json"))
+
+
+# -- hand-run measurements ---------------------------------------------------------------------------------------
+def measurement(name: str) -> str:
+    record = load("docs/data/measurements.json")
+    entry = record["tables"][name]
+    return (f"{entry['title']}:\n\n" + table(entry["columns"], entry["rows"])
+            + f"\n\n*Measured by `{entry['command']}` at commit `{entry['commit']}` on {record['machine']}; "
+              "source: `docs/data/measurements.json`.*")
+
+
+for _name in ("samples_vs_collision", "terminal_forms", "station_keeping", "cold_start", "mutation"):
+    GENERATORS[_name] = (lambda n: lambda: measurement(n))(_name)
+
+
+# -- benchmarks --------------------------------------------------------------------------------------------------
+BENCH_FIGURES = (  # (figure, what it measures); the bench's own TARGETS give the targets
+    ("rollout_state_steps_per_s", "1 000 sampled models × 200 Euler–Maruyama steps, open loop"),
+    ("rollout_closed_loop_state_steps_per_s", "the same with the PD law in the loop"),
+    ("rollout_closed_loop_water_state_steps_per_s", "the same in a current and waves"),
+    ("plan_cold_median_s", "cold solve, N = 10, five scenarios at ε 0.2"),
+    ("plan_warm_median_s", "warm replan 1 s along the plan"),
+    ("plan_cold_median_s_n20", "cold solve, N = 20"),
+    ("plan_warm_median_s_n20", "warm replan, N = 20"),
+    ("plan_cold_median_s_n50", "cold solve, N = 50"),
+    ("plan_warm_median_s_n50", "warm replan, N = 50"),
+    ("plan_iteration_over_eval_ratio", "wall time per IPOPT iteration ÷ one forward evaluation of the rows"),
+    ("certify_median_s", "certifying the warm replan, 2 000 plants a round"),
+    ("certified_of_5", "of the five replans, certified"),
+    ("plan_cold_median_s_water", "cold solve in a 0.2 m/s current and 0.2 m waves"),
+    ("plan_warm_median_s_water", "warm replan in water"),
+    ("plan_first_build_with_compile_s", "building one N = 10 problem with an empty compile cache"),
+    ("plan_cold_median_s_interpreted", "cold solve without code generation"),
+    ("plan_peak_rss_mb", "peak memory of a process that builds and solves N = 50"),
+    ("mission_lockstep_rtf", "lockstep mission, simulated ÷ wall time, planner wait taken out"),
+    ("mission_lockstep_rtf_with_planner", "the same, planner wait left in"),
+    ("mission_realtime_wall_over_sim", "real-time mission, wall ÷ simulated time"),
+    ("feedback_latency_p99_ms", "state in → command out in the feedback node, 99th percentile"),
+    ("planner_replan_median_s", "replan in the planner node"),
+    ("mppi_strong_rate_hz", "MPPI 1 000 samples × 200 steps, one plant"),
+    ("campaign_paper_scale_estimate_s", "the four-method paper-scale campaign (2 400 cells), extrapolated"),
+    ("campaign_online_paper_scale_estimate_s", "the online and certified campaign (1 200 cells), extrapolated"),
+    ("campaign_worker_peak_rss_mb", "peak memory of a campaign worker"),
+)
+
+
+@generator("bench")
+def bench() -> str:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench", ROOT / "scripts" / "bench.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    figures = load("docs/bench/bench.json")
+    meta = figures.pop("_meta")
+    described = dict(BENCH_FIGURES)
+    order = [k for k, _ in BENCH_FIGURES if k in figures] + sorted(k for k in figures if k not in described)
+    rows = []
+    for key in order:
+        target = module.TARGETS.get(key)
+        verdict = module.check(key, figures[key]).split(" (")[0].strip() if target else ""
+        rows.append((f"`{key}`", described.get(key, ""), f"{figures[key]:.4g}",
+                     f"{target[0]} {target[1]:g}" if target else "–", verdict or "–"))
+    return (table(("figure", "what", "value", "target", "met"), rows)
+            + f"\n\n*Measured by `python scripts/bench.py --json --out docs/bench/bench.json` at commit "
+              f"`{meta['commit']}`{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}, on "
+              f"{meta['cpu_model']} ({meta['cpus']} cores), Python {meta['python']}; medians of "
+              f"{meta.get('repeat', 5)} runs where a figure is a time.*")
+
+
+# -- reliability -------------------------------------------------------------------------------------------------
+@generator("reliability")
+def reliability_table() -> str:
+    import reliability
+
+    record = load("docs/data/reliability.json")
+    return (reliability.render(record["observed"])
+            + f"\n\n*Observed in the full test run (`./run-tests`) at commit `{record['commit']}`, {record['date']}, "
+              f"on {record['machine']}; source: `docs/data/reliability.json`.*")
+
+
+def take_reliability_record(path: Path) -> None:
+    import reliability
+
+    observed = json.loads(path.read_text())
+    unknown = set(observed) - {a.name for a in reliability.ATTACKS}
+    if unknown:
+        raise SystemExit(f"{path}: attack classes not in tests/reliability.py: {sorted(unknown)}")
+    commit = subprocess.run(["git", "rev-parse", "--short=7", "HEAD"], cwd=ROOT, capture_output=True,
+                            text=True).stdout.strip()
+    record = {"commit": commit, "date": datetime.datetime.now(datetime.timezone.utc).date().isoformat(),
+              "machine": load("docs/data/provenance.json")["machine"], "observed": observed}
+    (ROOT / "docs/data/reliability.json").write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
+
+
+# -- pages -------------------------------------------------------------------------------------------------------
+def render_page(text: str, page: str) -> str:
+    def fill(match: re.Match) -> str:
+        name = match.group("name")
+        if name not in GENERATORS:
+            raise SystemExit(f"{page}: no generator named {name!r} (known: {', '.join(sorted(GENERATORS))})")
+        return f"{match.group(1)}{GENERATORS[name]().rstrip()}\n{match.group(4)}"
+
+    return BLOCK.sub(fill, text)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--check", action="store_true", help="change nothing; exit 1 naming the pages not up to date")
+    ap.add_argument("--reliability-record", type=Path, help="take a test run's record into docs/data/reliability.json")
+    args = ap.parse_args(argv)
+    if args.reliability_record:
+        take_reliability_record(args.reliability_record)
+    stale = []
+    for page in PAGES:
+        path = ROOT / page
+        text = path.read_text()
+        new = render_page(text, page)
+        if new != text:
+            stale.append(page)
+            if not args.check:
+                path.write_text(new)
+    if args.check and stale:
+        print("not up to date (run tools/make_docs.py): " + ", ".join(stale), file=sys.stderr)
+        return 1
+    print(("rewrote " + ", ".join(stale)) if stale else "every page is up to date")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
