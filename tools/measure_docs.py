@@ -35,7 +35,8 @@ def run_json(*args: str) -> dict:
 
 def commit() -> str:
     head = subprocess.run(["git", "rev-parse", "--short=7", "HEAD"], cwd=ROOT, capture_output=True, text=True)
-    dirty = subprocess.run(["git", "status", "--porcelain", "-uno"], cwd=ROOT, capture_output=True, text=True)
+    dirty = subprocess.run(["git", "status", "--porcelain", "-uno", "--", ".", f":!{RECORD.relative_to(ROOT)}"],
+                           cwd=ROOT, capture_output=True, text=True)  # the record it writes does not count
     return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
 
 
