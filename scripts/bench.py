@@ -45,6 +45,14 @@ TARGETS: dict[str, tuple[str, float]] = {
     "campaign_paper_scale_estimate_s": ("<=", 3600.0),
     "campaign_online_paper_scale_estimate_s": ("<=", 3600.0),  # both online methods, 600 cells each
     "campaign_worker_peak_rss_mb": ("<=", 1024.0),
+    "realtime_on_plan_fraction_loaded": (">=", 0.95),
+    "realtime_final_error_m_loaded": ("<=", 0.35),
+    "realtime_accepted_replans_loaded": (">=", 7.0),
+    "realtime_plan_age_max_s_loaded": ("<=", 2.0),
+    "realtime_on_plan_fraction_water_loaded": (">=", 0.9),
+    "realtime_collisions_water_loaded": ("<=", 0.0),
+    "realtime_on_plan_fraction_loaded2": (">=", 0.9),
+    "realtime_collisions_loaded2": ("<=", 0.0),
 }
 # Scenarios whose obstacle lies on or near the straight start-target
 # line, so that the collision CVaR is active (t_f 10-12 s, 200-240 steps).
@@ -155,7 +163,7 @@ def bench_plan(args) -> dict:
             again = planner.plan(first.plan.nominal[20], 1.0, warm=True, measured=True)
             warm.append(again.solve_time_s)
             warm_it.append(again.iterations)
-            if n == 10 and again.plan is not None:  # certify the replan: 2 000 fresh plants per round, 2 s budget
+            if n == 10 and again.plan is not None:  # certify the replan: 2 000 fresh plants per round, rounds alone (no wall budget)
                 kept = planner.certify(again, np.random.default_rng(seed), CertifyConfig())
                 certify_s.append(kept.certification.time_s)
                 certified += kept.certification.certified
@@ -249,29 +257,81 @@ def bench_mission(args) -> dict:
                                                          executor=executor)))
         return out
 
-    def rtf(live: dict) -> float:
-        return live["t_end_s"] / (live["sim_wall_s"] - live["planner_wait_s"])
+    def rtf(live) -> float:
+        return live.t_end_s / (live.sim_wall_s - live.planner_wait_s)
 
     runs = missions("events", 3)
     single = missions("single", 1)
     with tempfile.TemporaryDirectory() as tmp:  # real time: how closely the wall clock is kept
         realtime = run_in_process(MissionOptions(bag=Path(tmp) / "bag", seed=5, plant_seed=3, realtime=True))
     live = runs[0]
-    solves = np.concatenate([r["planner_solve_times_s"] for r in runs])
-    latencies = np.concatenate([r["feedback_latencies_s"] for r in runs])
+    solves = np.concatenate([r.planner_solve_times_s for r in runs])
+    latencies = np.concatenate([r.feedback_latencies_s for r in runs])
     return {
         "mission_lockstep_rtf": float(np.median([rtf(r) for r in runs])),
         "mission_lockstep_rtf_min": float(np.min([rtf(r) for r in runs])),
         "mission_lockstep_rtf_single_executor": rtf(single[0]),
-        "mission_lockstep_rtf_with_planner": float(np.median([r["t_end_s"] / r["sim_wall_s"] for r in runs])),
-        "mission_planner_wait_s": float(np.median([r["planner_wait_s"] for r in runs])),
-        "mission_sim_s": live["t_end_s"],
+        "mission_lockstep_rtf_with_planner": float(np.median([r.t_end_s / r.sim_wall_s for r in runs])),
+        "mission_planner_wait_s": float(np.median([r.planner_wait_s for r in runs])),
+        "mission_sim_s": live.t_end_s,
         "feedback_latency_p99_ms": float(np.percentile(latencies, 99) * 1e3),
         "feedback_latency_median_ms": float(np.median(latencies) * 1e3),
         "planner_replan_median_s": float(np.median(solves)),
         "planner_replan_max_s": float(np.max(solves)),
-        "mission_realtime_wall_over_sim": realtime["sim_wall_s"] / realtime["t_end_s"],
+        "mission_realtime_wall_over_sim": realtime.sim_wall_s / realtime.t_end_s,
     }
+
+
+REALTIME_RUNS = 3  # each real-time figure is the median of this many runs
+WATER_MISSION = ROOT / "ros_ws" / "src" / "uuv_bringup" / "uuv_bringup" / "missions" / "seed17_current_waves.yaml"
+
+
+@benchmark("realtime")
+def bench_realtime(args) -> dict:
+    """Missions on the wall clock (the two-phase online mode), alone and beside busy processes.
+
+    The default mission (seed 17) and the water mission (``missions/seed17_current_waves.yaml``), each
+    with nothing else running (``_alone``/``_water_alone``) and beside one process that keeps a core
+    busy (``_loaded``/``_water_loaded``); the default mission also beside two (``_loaded2``: both cores).
+    The busy processes are started and ended by the bench, by pid. Per case, medians of
+    ``REALTIME_RUNS`` runs of: ``realtime_on_plan_fraction`` (the legs' time flown on a plan),
+    ``realtime_final_error_m``, ``realtime_accepted_replans`` (answers that published a plan, the offline
+    one included, of 10), ``realtime_late_replans`` and ``realtime_plan_age_max_s``; and
+    ``realtime_collisions`` (runs that collided, of ``REALTIME_RUNS``).
+    """
+    import subprocess
+    import tempfile
+
+    from uuv_bringup.mission_nodes import MissionOptions, free_domain_id, run_in_process
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.evaluation.score import score_run
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ["ROS_DOMAIN_ID"] = str(free_domain_id())
+    cases = (("_alone", None, 0), ("_loaded", None, 1), ("_water_alone", WATER_MISSION, 0),
+             ("_water_loaded", WATER_MISSION, 1), ("_loaded2", None, 2))
+    figures: dict[str, float] = {}
+    for suffix, mission_file, busy in cases:
+        rows = []
+        for _ in range(REALTIME_RUNS):
+            burners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(busy)]
+            try:
+                with tempfile.TemporaryDirectory() as tmp:
+                    run_in_process(MissionOptions(bag=Path(tmp) / "bag", realtime=True, mission_file=mission_file))
+                    run = read_run(Path(tmp) / "bag")
+                    scores = score_run(run)
+            finally:
+                for burner in burners:
+                    burner.kill()
+                    burner.wait()
+            published = sum(1 for _t, _m, v in run.planner if "solve_time_s" in v and float(v.get("plan_t0_s", -1)) >= 0)
+            rows.append({"on_plan_fraction": scores["on_plan_fraction"], "final_error_m": scores["final_error_m"],
+                         "accepted_replans": published, "late_replans": scores["late_replans"],
+                         "plan_age_max_s": scores["plan_age_max_s"], "collision": float(scores["collision"])})
+        for key in ("on_plan_fraction", "final_error_m", "accepted_replans", "late_replans", "plan_age_max_s"):
+            figures[f"realtime_{key}{suffix}"] = float(np.median([r[key] for r in rows]))
+        figures[f"realtime_collisions{suffix}"] = float(sum(r["collision"] for r in rows))
+    return figures
 
 
 @benchmark("mppi")

@@ -4,7 +4,7 @@
 For each scenario (the generator (docs/design.md §2)'s seeds ``--first`` .. ``--first + --count - 1``,
 which no test uses), RA-SAA+FB plans at ``--eps`` with N = ``--samples``, the
 plan is certified (``uuv_planner.certify``: fresh validation samples, tightened
-by an obstacle margin, ``--budget`` seconds), and then the kept plan is flown
+by an obstacle margin, within its rounds), and then the kept plan is flown
 in closed loop on ``--fresh`` further plants drawn independently of the
 planner and of the certification (their own seed). The bound holds on a
 scenario when the realized collision rate is at most the certified bound.
@@ -69,7 +69,8 @@ def main(argv=None) -> int:
     ap.add_argument("--eps", type=float, default=0.2, help="relative model uncertainty")
     ap.add_argument("--samples", type=int, default=10, help="sampled models N of the SAA")
     ap.add_argument("--risk-target", type=float, default=0.02, help="P(collision) to certify")
-    ap.add_argument("--budget", type=float, default=2.0, help="certification wall time per plan [s]")
+    ap.add_argument("--budget", type=float, default=CertifyConfig.budget_s,
+                    help="certification wall time per plan [s] (default: none, the rounds end it: reproducible)")
     ap.add_argument("--fresh", type=int, default=5000, help="independent plants flown per kept plan")
     ap.add_argument("--out", type=Path, required=True, help="output folder (JSON and figure)")
     args = ap.parse_args(argv)

@@ -52,6 +52,9 @@ def main(argv=None) -> int:
                          "dwell's error and drift")
     ap.add_argument("--current", default="0", help="comma-separated surface currents [m/s]")
     ap.add_argument("--waves", default="0", help="comma-separated wave amplitudes [m]")
+    ap.add_argument("--compute-delay", dest="compute_delay_s", type=float, default=0.0, metavar="S",
+                    help="the online methods' simulated compute time per replan [s]: each replan plans from the state "
+                         "predicted S later and is discarded when late (0: plans apply at once)")
     ap.add_argument("--figure-location", type=int, default=None, help="location of the 2x2 trajectory figure")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
@@ -71,7 +74,8 @@ def main(argv=None) -> int:
     try:
         configs = {water: CampaignConfig(args.locations, args.models, eps, methods, args.seed,
                                          scenarios=args.scenarios, dwell_s=args.dwell, current_m_s=water[0],
-                                         waves_m=water[1]) for water in waters}
+                                         waves_m=water[1], compute_delay_s=args.compute_delay_s)
+                   for water in waters}
     except ValueError as exc:
         ap.error(str(exc))
     if args.workers < 1:

@@ -31,8 +31,8 @@ import numpy as np
 
 from uuv_planner import methods
 from uuv_planner.planner import COLD_STARTS
-from uuv_bringup.mission_nodes import (MissionOptions, free_domain_id, mission_of, node_parameters, run_in_process,
-                                       run_processes)
+from uuv_bringup.mission_nodes import (InProcessRun, MissionOptions, ProcessesRun, free_domain_id, mission_of,
+                                       node_parameters, run_in_process, run_processes)
 
 
 def main(argv=None) -> int:
@@ -56,7 +56,10 @@ def main(argv=None) -> int:
     ap.add_argument("--bag", type=Path, required=True, help="output bag folder (must not exist)")
     ap.add_argument("--plot", default=None, help="write the run's figure to this PNG")
     ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a free one)")
-    ap.add_argument("--latency", type=float, default=0.3, help="lockstep: planner compute latency [sim s]")
+    ap.add_argument("--latency", type=float, default=0.3, help="lockstep: the simulated compute delay of a replan [sim s]")
+    ap.add_argument("--delay-compensation", dest="delay_compensation", action=argparse.BooleanOptionalAction,
+                    default=None, help="the two-phase online mode: the first plan before the clock, each replan "
+                                       "from the state predicted at its start (default: on in real time only)")
     ap.add_argument("--period", type=float, default=1.0, help="replanning period [sim s]")
     ap.add_argument("--state-rate", type=float, default=200.0, help="state / feedback rate [Hz]")
     ap.add_argument("--physics-rate", type=float, default=1000.0, help="physics substep rate [Hz]")
@@ -130,7 +133,10 @@ def main(argv=None) -> int:
     from uuv_msgs_py.bag import read_run
     from uuv_planner.evaluation.score import score_run
 
-    died = dict(live.get("died", {}))
+    died = dict(live.died)
+    if live.start_failure:
+        print(f"[mission] {live.start_failure}; the bag {args.bag} is closed", file=sys.stderr)
+        return 1
     if args.kill_planner_at is not None:
         died.pop("planner", None)  # the fault asked for
     dead = ", ".join(f"{k} (exit {v})" for k, v in died.items())
@@ -141,24 +147,25 @@ def main(argv=None) -> int:
         print(f"[mission] the run cannot be scored: {exc}" + (f"; node(s) died during the run: {dead}" if died else ""),
               file=sys.stderr)
         return 1
-    summary = {"mode": mode, "realtime": args.realtime, "wall_s": live["wall_s"], **scored,
-               "mission_answers": [message for _t, _level, message in live.get("mission_answers", [])]}
-    if "launched_from" in live:
-        summary["launched_from"] = live["launched_from"]
-    if "history_t" in live:
+    summary = {"mode": mode, "realtime": args.realtime, "wall_s": live.wall_s, **scored,
+               "mission_answers": [message for _t, _level, message in live.mission_answers],
+               **({"start_failure": live.start_failure} if live.start_failure else {})}
+    if isinstance(live, ProcessesRun):
+        summary["launched_from"] = live.launched_from
+    if isinstance(live, InProcessRun):
         from uuv_sim.environment import Environment
         from uuv_sim.metrics import run_metrics
         from uuv_sim.model import heave_map
 
-        last = live["mission"]
-        water = live["world"].get("environment_true")
-        heave = None if water is None else heave_map(Environment.from_dict(water), live["history_t"])
-        inproc = run_metrics(live["history_t"], live["history_x"], last.scenario.target_y,
-                             np.array(live["world"]["obstacles_true"]).reshape(-1, 3), last.scenario.t_f_s, heave)
+        last = live.mission
+        water = live.world.get("environment_true")
+        heave = None if water is None else heave_map(Environment.from_dict(water), live.history_t)
+        inproc = run_metrics(live.history_t, live.history_x, last.scenario.target_y,
+                             np.array(live.world["obstacles_true"]).reshape(-1, 3), last.scenario.t_f_s, heave)
         summary["in_process_metrics"] = inproc.as_dict()
-        summary["feedback_latency_p99_ms"] = float(np.percentile(live["feedback_latencies_s"], 99) * 1e3)
-        summary["feedback_modes"] = live["modes"]
-        summary["rtf"] = live["t_end_s"] / live["sim_wall_s"] if live["sim_wall_s"] > 0 else float("nan")
+        summary["feedback_latency_p99_ms"] = float(np.percentile(live.feedback_latencies_s, 99) * 1e3)
+        summary["feedback_modes"] = live.modes
+        summary["rtf"] = live.t_end_s / live.sim_wall_s if live.sim_wall_s > 0 else float("nan")
     print_summary(summary)
     if args.plot:
         from uuv_planner.evaluation.figures import mission_figure
@@ -172,7 +179,26 @@ def main(argv=None) -> int:
     if died:
         print(f"[mission] node(s) died during the run: {dead}; the bag is closed and scored above", file=sys.stderr)
         return 1
+    failure = flight_failure(summary, args.realtime, methods.get(mission.method).publishes_plan)
+    if failure:
+        print(f"[mission] {failure}", file=sys.stderr)
+        return 1
     return 0
+
+
+def flight_failure(summary: dict, realtime: bool, planning: bool) -> str:
+    """Why a run failed although every node lived (empty: it did not). On the wall clock a planning
+    method must have flown at least ``MIN_ON_PLAN_FRACTION`` of its legs' time on a plan."""
+    from uuv_planner.evaluation.score import MIN_ON_PLAN_FRACTION
+
+    if summary.get("start_failure"):
+        return summary["start_failure"]
+    fraction = summary.get("on_plan_fraction", float("nan"))
+    if realtime and planning and not fraction >= MIN_ON_PLAN_FRACTION:
+        flown = "no plan" if not fraction > 0 else f"a plan for only {100 * fraction:.0f} % of the legs' time"
+        return (f"the vehicle flew {flown} (at least {100 * MIN_ON_PLAN_FRACTION:.0f} % is required on the wall "
+                f"clock): the planner was too late; see the late and discarded replans above")
+    return ""
 
 
 def print_summary(s: dict) -> None:
@@ -186,6 +212,10 @@ def print_summary(s: dict) -> None:
         ("energy ∫|f| dt / ∫|f|² dt", f"{m['energy_ns']:.4g} N·s / {m['energy_n2s']:.4g} N²s"),
         ("tether slack onsets", f"{s['slack_onsets']}"),
         ("replans (feasible / total)", f"{s['replans_feasible']} / {s['replans']}"),
+        ("on a plan / plan age median, max", f"{100 * s['on_plan_fraction']:.1f} % / {s['plan_age_median_s']:.2f}, "
+                                             f"{s['plan_age_max_s']:.2f} s"),
+        ("replans late / budget-limited / discarded",
+         f"{s['late_replans']} / {s['budget_replans']} / {s['discarded_replans']}"),
         ("planner solve time median / max", f"{s['solve_time_median_s']:.3f} / {s['solve_time_max_s']:.3f} s"),
         ("feedback modes", ", ".join(f"{k} {v}" for k, v in s.get("feedback_modes", s["command_modes"]).items())),
         ("wall time", f"{s['wall_s']:.1f} s"),

@@ -57,7 +57,7 @@ def main(argv=None) -> int:
     ap.add_argument("--certify-samples", type=int, default=CertifyConfig.validation_samples,
                     help="with --certify: fresh samples per validation round")
     ap.add_argument("--budget", type=float, default=CertifyConfig.budget_s,
-                    help="with --certify: wall time for all rounds [s]")
+                    help="with --certify: wall time for all rounds [s] (default: none, the rounds end it)")
     ap.add_argument("--no-compile", action="store_true", help="use CasADi's interpreter (no gcc codegen)")
     ap.add_argument("--json", action="store_true", help="print the plan as one JSON object on the last line")
     ap.add_argument("--plot", default=None, help="write the trajectory figure to this PNG")

@@ -7,7 +7,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PLANT_SEED = 3  # the true plant of the mission tests (final errors over plant seeds: docs/graph.md, "Station keeping")
 
 
-def run_mission(bag, **kw) -> dict:
+def run_mission(bag, **kw):
     """The lockstep graph in this process on scenario 17 and the suite's plant, unless ``kw`` says otherwise."""
     from uuv_bringup.mission_nodes import MissionOptions, run_in_process
 

@@ -22,7 +22,7 @@ def test_a_planner_killed_mid_mission_leaves_safe_hold_and_a_readable_bag(tmp_pa
     live = run_mission(tmp_path / "bag", kill_planner_at=3.0)
     run = read_run(tmp_path / "bag")
     scores = score_run(run)
-    assert live["t_end_s"] >= 10.0  # the mission ran to its end
+    assert live.t_end_s >= 10.0  # the mission ran to its end
     assert scores["replans"] <= 4
     modes = scores["command_modes"]
     # the last plan (solved at 2 s) runs to t_f; from then on the vehicle keeps station at the target
@@ -50,9 +50,9 @@ def test_a_planner_that_raises_still_answers_every_tick_and_the_vehicle_holds(tm
     statuses = [values["status"] for _t, _msg, values in run.planner]
     assert statuses == ["failed"] * 10  # ticks 0..9 s, each answered, so the lockstep never stalled
     assert all("solver bug" in values["reason"] for _t, _msg, values in run.planner)
-    assert live["command_timeouts"] == 0
+    assert live.command_timeouts == 0
     assert not any("presumed dead" in message for _t, message, _v in run.feedback)  # answered, so never dead
-    assert set(live["modes"]) == {"hold:no-plan"} and np.all(np.isfinite(run.commands))
+    assert set(live.modes) == {"hold:no-plan"} and np.all(np.isfinite(run.commands))
 
 
 def test_a_planner_whose_first_build_outlasts_the_peer_timeout_is_waited_for_while_it_says_it_prepares(
@@ -73,7 +73,7 @@ def test_a_planner_whose_first_build_outlasts_the_peer_timeout_is_waited_for_whi
     live = run_mission(tmp_path / "bag", peer_timeout_s=0.5)
     scores = score_run(read_run(tmp_path / "bag"))
     assert scores["replans"] == scores["replans_feasible"] == 10  # without the wait: none (the sim starts alone)
-    assert scores["command_modes"].get("track", 0) > 1800 and live["command_timeouts"] == 0
+    assert scores["command_modes"].get("track", 0) > 1800 and live.command_timeouts == 0
 
 
 def test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hung_one_given_up():

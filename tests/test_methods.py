@@ -11,7 +11,8 @@ from uuv_planner import methods
 from uuv_planner.evaluation.campaign import CampaignConfig
 from uuv_bringup.mission_nodes import MissionOptions, node_parameters
 from uuv_bringup import missions
-from uuv_planner.online import OnlineConfig, make_online_planner
+from uuv_planner.methods import make_online_planner
+from uuv_planner.online import OnlineConfig
 from uuv_planner.planner import closed_loop
 from uuv_planner.saa import draw_samples
 from uuv_sim.scenario import generate

@@ -37,7 +37,7 @@ def test_lockstep_mission_reaches_the_target_without_collision(mission):
     assert not m["collision"] and m["min_clearance_m"] > 0.0
     assert scores["replans"] == 10 and scores["replans_feasible"] == 10  # ticks 0..9 s of a 10 s mission
     assert scores["command_modes"].get("track", 0) > 1800
-    assert live["command_timeouts"] == 0
+    assert live.command_timeouts == 0
 
 
 def test_score_bag_equals_the_in_process_metrics(mission):
@@ -46,9 +46,9 @@ def test_score_bag_equals_the_in_process_metrics(mission):
     from uuv_planner.evaluation.score import score_run
 
     bag, live = mission
-    last = live["mission"]
-    inproc = run_metrics(live["history_t"], live["history_x"], last.scenario.target_y,
-                         np.array(live["world"]["obstacles_true"]), last.scenario.t_f_s).as_dict()
+    last = live.mission
+    inproc = run_metrics(live.history_t, live.history_x, last.scenario.target_y,
+                         np.array(live.world["obstacles_true"]), last.scenario.t_f_s).as_dict()
     # the same states by two paths; a sum over differently laid-out arrays may differ in its last bit
     assert score_run(read_run(bag))["metrics"] == pytest.approx(inproc, rel=1e-12, abs=0.0)
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(bag), "--json"],
@@ -94,11 +94,11 @@ def test_the_bag_holds_every_state_the_simulator_made_and_every_plan_the_planner
 
     bag, live = mission
     run = read_run(bag)
-    assert run.counts[topics.resolve(topics.STATE)] == run.counts[topics.resolve(topics.GROUND_TRUTH)] == len(live["history_t"])
-    assert np.allclose(run.truth_t, live["history_t"], rtol=0, atol=1e-9)  # stamps: integer nanoseconds
-    assert np.array_equal(run.truth, live["history_x"])  # the recorded truth is the integrated one, bit for bit
+    assert run.counts[topics.resolve(topics.STATE)] == run.counts[topics.resolve(topics.GROUND_TRUTH)] == len(live.history_t)
+    assert np.allclose(run.truth_t, live.history_t, rtol=0, atol=1e-9)  # stamps: integer nanoseconds
+    assert np.array_equal(run.truth, live.history_x)  # the recorded truth is the integrated one, bit for bit
     published = sorted(float(v["plan_t0_s"]) for _t, _m, v in run.planner if float(v["plan_t0_s"]) >= 0)
-    feasible = [r for r in live["planner_results"] if r["status"] == "feasible"]
+    feasible = [r for r in live.planner_results if r["status"] == "feasible"]
     assert len(published) == len(feasible) == len(run.plans) == 10
     assert [p.t0_s for p in run.plans] == pytest.approx(published, abs=1e-9)
 
@@ -292,11 +292,11 @@ def test_processes_mode_runs_a_short_mission(tmp_path, isolated_domain):
 @pytest.mark.slow
 def test_realtime_mode_keeps_to_the_wall_clock(tmp_path):
     live = run_mission(tmp_path / "bag", seed=5, realtime=True)
-    simulated = live["t_end_s"]
+    simulated = live.t_end_s
     assert simulated >= 4.9
     # paced by the wall clock, never ahead of it (how closely it keeps up is bench.py's realtime figure)
-    assert live["sim_wall_s"] >= 0.95 * simulated, (live["sim_wall_s"], simulated)
-    assert live["command_timeouts"] == 0
+    assert live.sim_wall_s >= 0.95 * simulated, (live.sim_wall_s, simulated)
+    assert live.command_timeouts == 0
 
 
 def test_player_replays_a_bag_with_clock(mission, monkeypatch):
@@ -365,7 +365,7 @@ def test_every_method_runs_in_the_graph(tmp_path, method):
 
     live = run_mission(tmp_path / "bag", seed=5, method=method)
     scores = score_run(read_run(tmp_path / "bag"))
-    assert live["t_end_s"] >= 4.9 and live["command_timeouts"] == 0
+    assert live.t_end_s >= 4.9 and live.command_timeouts == 0
     assert scores["command_modes"] == {method: len(read_run(tmp_path / "bag").command_t)}
     # seed 5 starts 2.10 m from its target and gives 4 s; measured at t_f: A* 1.50 m, MPPI 0.99 m
     m = scores["metrics"]
@@ -479,14 +479,14 @@ def test_a_goal_sent_mid_mission_is_planned_to_and_reached(tmp_path):
 
     goal = (-1.0, 4.0)
     live = run_mission(tmp_path / "bag", goals=((5.0, goal),))
-    answers = [message for _t, _level, message in live["mission_answers"]]
+    answers = [message for _t, _level, message in live.mission_answers]
     assert "leg 1: goal accepted" in answers, answers
     run = read_run(tmp_path / "bag")
     legs = missions_of(run)
     assert [m.leg for m in legs] == [0, 1] and legs[1].scenario.target_y == (*goal, goal[0])
     # the leg starts from the next state the mission node takes after the goal came (the loop may be waiting
     # on a tick's answer then: the state after 5.0 s can be the one at the 5.3 s hand-over)
-    assert 4.9 <= legs[1].start_s < 6.0 and legs[1].gains == legs[0].gains, (legs[1].start_s, live["goals_sent_s"])
+    assert 4.9 <= legs[1].start_s < 6.0 and legs[1].gains == legs[0].gains, (legs[1].start_s, live.goals_sent_s)
     # every plan after the goal is toward it: it ends within the terminal bound of the new target (the tick
     # right at the goal may have been taken before the leg reached the planner: a goal is not in lockstep)
     later = [p for p in run.plans if p.t0_s > legs[1].start_s + 1.0]
@@ -517,8 +517,8 @@ def test_malformed_goals_are_refused_and_the_vehicle_flies_on_exactly_as_without
     wrong_frame.header.frame_id = "base_link"
     goals = ((1.0, nan), (2.0, (0.0, -1.0)), (3.0, (0.0, 25.0)), (4.0, (0.656, 2.03)), (5.0, wrong_frame))
     live = run_mission(tmp_path / "bag", goals=goals)
-    answers = [message for _t, _level, message in live["mission_answers"]]
-    assert len(live["goals_sent_s"]) == 5
+    answers = [message for _t, _level, message in live.mission_answers]
+    assert len(live.goals_sent_s) == 5
     refusals = [a for a in answers if a.startswith("refused goal")]
     assert len(refusals) == 5, answers
     for needle in ("not finite", "above the surface", "below the seabed", "inside the obstacle", "frame"):
@@ -937,8 +937,8 @@ def test_forged_messages_on_every_input_change_nothing_in_a_running_mission(miss
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
     assert sent.is_set(), "the attack was never sent"
-    assert live["callback_errors"] == {role: 0 for role in live["callback_errors"]}  # every decoder refused cleanly
-    assert live["command_timeouts"] == 0  # no stall: every state answered within the timeout
+    assert live.callback_errors == {role: 0 for role in live.callback_errors}  # every decoder refused cleanly
+    assert live.command_timeouts == 0  # no stall: every state answered within the timeout
     reference, attacked = read_run(mission[0]), read_run(tmp_path / "bag")
     # the plant met none of it: ground truth identical, byte for byte
     assert np.array_equal(attacked.truth, reference.truth) and np.array_equal(attacked.truth_t, reference.truth_t)
@@ -1039,5 +1039,5 @@ def test_a_mission_in_a_current_and_waves_runs_in_lockstep_and_its_bag_holds_the
     scores = score_run(run)
     assert scores["replans"] == 10 and scores["replans_feasible"] >= 8, scores
     assert scores["command_modes"].get("track", 0) > 1800
-    assert not scores["metrics"]["collision"] and live["command_timeouts"] == 0
+    assert not scores["metrics"]["collision"] and live.command_timeouts == 0
     assert scores["metrics"]["final_error_m"] < 0.8, scores["metrics"]

@@ -89,7 +89,8 @@ def test_a_cold_solve_from_the_preplan_cuts_the_iterations_of_a_blocked_scene_to
     """The harbour mission's first solve from the trim took 153 iterations (21 s under CI's load); from the
     deterministic N = 1 plan it takes 32 (after the preplan's 37), to a plan of the same energy."""
     from uuv_bringup import missions
-    from uuv_planner.online import OnlineConfig, make_online_planner
+    from uuv_planner.methods import make_online_planner
+    from uuv_planner.online import OnlineConfig
 
     mission = missions.load(ROOT / "ros_ws/src/uuv_bringup/uuv_bringup/missions/harbour_two_obstacles.yaml")
     x0 = mission.scenario.initial_state(mission.model)

@@ -14,7 +14,8 @@ import time
 from pathlib import Path
 
 from uuv_bringup import missions
-from uuv_planner.online import OnlineConfig, make_online_planner
+from uuv_planner.methods import make_online_planner
+from uuv_planner.online import OnlineConfig
 
 HARBOUR = Path(__file__).resolve().parents[1] / "ros_ws/src/uuv_bringup/uuv_bringup/missions/harbour_two_obstacles.yaml"
 

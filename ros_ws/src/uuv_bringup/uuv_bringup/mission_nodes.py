@@ -24,7 +24,8 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -79,7 +80,9 @@ class MissionOptions:
     plant_seed: int = 1
     planner_seed: int = 1
     realtime: bool = False
-    latency: float = 0.3
+    latency: float = 0.3  # lockstep: the simulated compute delay of a replan [sim s]
+    # the two-phase online mode (uuv_planner.online.OnlineConfig.delay_compensation); None: on in real time only
+    delay_compensation: bool | None = None
     period: float = 1.0
     state_rate: float = 200.0
     physics_rate: float = 1000.0
@@ -99,6 +102,64 @@ class MissionOptions:
     peer_timeout_s: float = SimNodeConfig.peer_timeout_s  # the simulator's wait for the graph (SimNodeConfig)
 
 
+@dataclass
+class MissionRun:
+    """What a launcher saw of a run (the bag holds the rest).
+
+    Attributes:
+        wall_s: the run's wall time [s].
+        died: node role -> exit code of each node that ended before the simulator.
+        goals_sent_s: the sim times at which the operator sent its goals [s].
+        mission_answers: the mission node's answers ``(t_s, level, message)``.
+        start_failure: why the clock never started (empty: it did).
+    """
+
+    wall_s: float
+    died: dict
+    goals_sent_s: list
+    mission_answers: list
+    start_failure: str = ""
+
+
+@dataclass
+class InProcessRun(MissionRun):
+    """A run with every node in this process: also the simulator's history and the nodes' figures.
+
+    Attributes:
+        sim_wall_s: wall time of the simulated part [s]; t_end_s: its simulated end [s].
+        history_t, history_x: the true states ``(T, 12)`` at their times [s].
+        mission: the last leg's :class:`uuv_sim.mission.Mission`; world: the simulator's truth.
+        events: slack onsets, re-tensions, hull-stop substeps; command_timeouts: lockstep's.
+        modes: commands by feedback mode; feedback_latencies_s: state in to command out [s].
+        planner_wait_s: wall time states waited for the planner (lockstep) [s].
+        planner_solve_times_s, planner_results: each replan's wall time [s] and status values.
+        callback_errors: node role -> callbacks that raised (guarded).
+    """
+
+    sim_wall_s: float = math.nan
+    t_end_s: float = math.nan
+    history_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    history_x: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
+    mission: object = None
+    world: dict = field(default_factory=dict)
+    events: list = field(default_factory=list)
+    command_timeouts: int = 0
+    modes: dict = field(default_factory=dict)
+    feedback_latencies_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    planner_wait_s: float = 0.0
+    planner_solve_times_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    planner_results: list = field(default_factory=list)
+    callback_errors: dict = field(default_factory=dict)
+
+
+@dataclass
+class ProcessesRun(MissionRun):
+    """A run with one OS process per node: also their exit codes and where they were launched from."""
+
+    returncodes: dict = field(default_factory=dict)
+    launched_from: str = ""
+
+
 def mission_of(args: MissionOptions):
     """The mission these options describe (a ``ValueError`` says what is wrong with it)."""
     if args.mission_file is not None:
@@ -115,6 +176,7 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
     other method runs in the method node.
     """
     lockstep = not args.realtime
+    compensate = args.realtime if args.delay_compensation is None else bool(args.delay_compensation)
     method = methods.get(mission_of(args).method)
     mission = ({"mission_file": str(args.mission_file)} if args.mission_file is not None
                else {"seed": args.seed, "eps": args.eps, "method": args.method,
@@ -127,19 +189,25 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
                     "lockstep": lockstep, "dwell_s": float(args.dwell_s),
                     "min_state_subscribers": 3 if method.publishes_plan else 2,  # with the recorder
                     "wait_for_recorder_bag": str(args.bag), "command_timeout_s": float(args.command_timeout),
-                    "peer_timeout_s": float(args.peer_timeout_s)},
+                    "peer_timeout_s": float(args.peer_timeout_s),
+                    "wait_for_first_plan": bool(compensate and method.publishes_plan)},
         "uuv_recorder": {"use_sim_time": True, "bag": str(args.bag), "foxglove_port": int(args.foxglove_port),
                          "expect_publishers": published_topics(method.publishes_plan)},
     }
     if method.publishes_plan:
         # feedback and planner run on message stamps; only the recorder times by /clock
-        params["uuv_feedback"] = {"use_sim_time": not lockstep, "lockstep": lockstep,
-                                  "activation_latency_s": float(args.latency) if lockstep else 0.0,
-                                  "expect_first_tick_s": 0.0 if lockstep else -1.0}
+        # lockstep's simulated compute delay: a plan takes over no earlier than its tick plus it; with delay
+        # compensation the planner predicts over it and starts the plan there, and the offline plan answers
+        # a tick that far before the clock (docs/graph.md, "Two phases")
+        latency = float(args.latency) if lockstep else 0.0
+        params["uuv_feedback"] = {"use_sim_time": not lockstep, "lockstep": lockstep, "activation_latency_s": latency,
+                                  "expect_first_tick_s": -latency if compensate else 0.0}
         params["uuv_planner"] = {"use_sim_time": not lockstep, "n_samples": args.samples, "rng_seed": args.planner_seed,
                                  "realtime": args.realtime, "period_s": float(args.period),
                                  "compile": not args.no_compile, "certify": bool(args.certify),
-                                 "risk_target": float(args.risk_target), "cold_start": args.cold_start}
+                                 "risk_target": float(args.risk_target), "cold_start": args.cold_start,
+                                 "delay_compensation": compensate,
+                                 "compute_delay_s": latency if compensate else 0.0}
     else:
         params["uuv_method"] = {"use_sim_time": not lockstep}
     return params
@@ -158,7 +226,7 @@ def published_topics(planning: bool) -> list[str]:
     return sorted({topic for role in roles for topic in role.PUBLISHES if topic in topics.TOPIC_TYPES})
 
 
-def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
+def run_in_process(args: MissionOptions, params: dict | None = None) -> InProcessRun:
     """Run the graph in this process; returns live figures and the sim's history."""
     params = node_parameters(args) if params is None else params
     import rclpy
@@ -256,20 +324,18 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         _close_bag(Path(params["uuv_recorder"]["bag"]))
         fb = nodes["feedback"]
         planner = nodes.get("planner")
-        return {
-            "wall_s": wall, "sim_wall_s": sim.wall_duration_s, "t_end_s": sim.sim.t_s,
-            "history_t": np.array(sim.history_t), "history_x": np.array(sim.history_x),
-            "mission": nodes["mission"].mission, "world": sim.sim.world_info(), "events": sim.sim.events.tolist(),
-            "command_timeouts": sim.command_timeouts, "modes": dict(fb.modes),
-            "feedback_latencies_s": np.array(fb.latencies_s),
-            "planner_wait_s": getattr(fb, "planner_wait_s", 0.0),  # the method node waits for no planner
-            "planner_solve_times_s": np.array(planner.solve_times_s if planner else []),
-            "planner_results": list(planner.results) if planner else [],
-            "goals_sent_s": list(operator.sent) if operator else [],
-            "mission_answers": list(operator.answers) if operator else [],
-            "died": died,
-            "callback_errors": {role: getattr(node, "callback_errors", 0) for role, node in nodes.items()},
-        }
+        return InProcessRun(
+            wall_s=wall, died=died, goals_sent_s=list(operator.sent) if operator else [],
+            mission_answers=list(operator.answers) if operator else [], start_failure=sim.start_failure,
+            sim_wall_s=sim.wall_duration_s, t_end_s=sim.sim.t_s,
+            history_t=np.array(sim.history_t), history_x=np.array(sim.history_x).reshape(-1, 12),
+            mission=nodes["mission"].mission, world=sim.sim.world_info(), events=sim.sim.events.tolist(),
+            command_timeouts=sim.command_timeouts, modes=dict(fb.modes),
+            feedback_latencies_s=np.array(fb.latencies_s),
+            planner_wait_s=getattr(fb, "planner_wait_s", 0.0),  # the method node waits for no planner
+            planner_solve_times_s=np.array(planner.solve_times_s if planner else []),
+            planner_results=list(planner.results) if planner else [],
+            callback_errors={role: getattr(node, "callback_errors", 0) for role, node in nodes.items()})
     finally:
         if recorder_proc is not None and recorder_proc.poll() is None:
             recorder_proc.send_signal(signal.SIGTERM)
@@ -290,7 +356,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> dict:
         rclpy.try_shutdown(context=context)
 
 
-def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
+def run_processes(args: MissionOptions, params: dict | None = None) -> ProcessesRun:
     """One OS process per node (console scripts, a params YAML)."""
     params = node_parameters(args) if params is None else params
     # the params YAML is a file without a name (O_TMPFILE), handed to each node
@@ -350,9 +416,8 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> dict:
         _close_bag(Path(params["uuv_recorder"]["bag"]))  # Ctrl-C included
     if "recorder" in procs and procs["recorder"].returncode != 0:
         died.setdefault("recorder", procs["recorder"].returncode)
-    return {"wall_s": wall, "returncodes": {k: p.returncode for k, p in procs.items()},
-            "launched_from": str(commands["sim"]), "died": dict(died),
-            "goals_sent_s": answers[0], "mission_answers": answers[1]}
+    return ProcessesRun(wall_s=wall, died=dict(died), goals_sent_s=answers[0], mission_answers=answers[1],
+                        returncodes={k: p.returncode for k, p in procs.items()}, launched_from=str(commands["sim"]))
 
 
 def _close_bag(bag: Path) -> None:

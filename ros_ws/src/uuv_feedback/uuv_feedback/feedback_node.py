@@ -51,7 +51,8 @@ class FeedbackNodeConfig:
 
     Attributes:
         lockstep: wait for the planner's answer at each tick (deterministic runs).
-        expect_first_tick_s: lockstep: the first planner tick to wait for; < 0: none [s].
+        expect_first_tick_s: lockstep: the first planner tick to wait for (negative with delay
+            compensation: the offline plan's, answered before the clock) [s].
         planner_answer_timeout_s: lockstep: declare a planner dead that is silent (neither answer nor
             heartbeat) this long while a state waits for it [wall s].
         planner_solve_timeout_s: lockstep: declare it dead when a tick's answer takes this long, heartbeats
@@ -60,7 +61,7 @@ class FeedbackNodeConfig:
     """
 
     lockstep: bool = True
-    expect_first_tick_s: float = field(default=0.0, metadata={"range": (-1.0, 1e6)})
+    expect_first_tick_s: float = field(default=0.0, metadata={"range": (-600.0, 1e6)})
     planner_answer_timeout_s: float = field(default=5.0, metadata={"range": (0.01, 600.0)})
     planner_solve_timeout_s: float = field(default=120.0, metadata={"range": (0.01, 3600.0)})
     state_timeout_s: float = field(default=0.5, metadata={"range": (0.01, 60.0)})
@@ -89,10 +90,11 @@ class FeedbackNode(Node):
         subscribe_heartbeat(self, topics.PLANNER_HEARTBEAT, self._on_planner_heartbeat, group)
         topics.wall_timer(self, 0.05, self._watchdog, group)
         self._lock = threading.Lock()
-        self._next_tick = self.cfg.expect_first_tick_s if self.cfg.lockstep and self.cfg.expect_first_tick_s >= 0 else None
+        self._next_tick = self.cfg.expect_first_tick_s if self.cfg.lockstep else None
         self._answers: dict = {}  # tick -> (plan t0 or None, next tick or None)
         self._integral_tick: float | None = None  # the tick whose state's integral was published last
         self._plans_seen: set[int] = set()
+        self._unoffered: dict[int, object] = {}  # lockstep: plans (by start, in us) waiting for their tick's answer
         self._deferred: tuple[float, JointState, float] | None = None
         self.planner_alive = True
         self._planner_heard_wall = -float("inf")  # the planner's last heartbeat [monotonic s]
@@ -102,6 +104,7 @@ class FeedbackNode(Node):
         self.mode: str | None = None
         self.latencies_s: list[float] = []
         self.rejected_plans = 0
+        self._flown = None  # the plan in force after the last state answered
         self.planner_wait_s = 0.0  # wall time states waited for the planner's answers (lockstep)
         self._early_plans: deque[bytes] = deque(maxlen=8)  # before the mission; a flood keeps only the last
 
@@ -165,6 +168,9 @@ class FeedbackNode(Node):
     def _answer(self, msg: JointState) -> None:
         answer_state(self, msg, self.tracker.command, self._pub_cmd, in_stream=True)
         t = convert.from_stamp(msg.header.stamp)
+        if self.tracker.active is not self._flown:  # a plan took over: when, and which (the report's plan age)
+            self._flown = self.tracker.active
+            self.status.publish(convert.plan_taken_msg(self.get_name(), self._flown.t0_s, t))
         if self._integral_due(t):  # the integral the command was made with: a replan from this state starts from it
             self._pub_integral.publish(convert.integral_to_msg(self.tracker.integral_n, t))
 
@@ -190,13 +196,31 @@ class FeedbackNode(Node):
             self.get_logger().error(f"rejected plan: {exc}; keeping the plan in force")
             self._status("error", f"rejected plan: {exc}")
             return
-        reason = self.tracker.offer(plan, self._last_t)
+        key = round(plan.t0_s * 1e6)
+        self._plans_seen.add(key)
+        if self.cfg.lockstep:  # it takes over by its tick's answer: offered once that is here too
+            self._unoffered[key] = plan
+            self._offer_answered()
+        else:
+            self._offer(plan, None)
+        self._release()
+
+    def _offer(self, plan, tick_s: float | None) -> None:
+        """Hand a plan to the tracker; in lockstep it takes over no earlier than its tick plus the
+        simulated compute delay (``activation_latency_s``), whatever its own start."""
+        not_before = None if tick_s is None else tick_s + self.tracker_cfg.activation_latency_s
+        reason = self.tracker.offer(plan, self._last_t, not_before)
         if reason:
             self.rejected_plans += 1
             self.get_logger().error(f"rejected plan: {reason}; keeping the plan in force")
             self._status("error", f"rejected plan: {reason}")
-        self._plans_seen.add(round(plan.t0_s * 1e6))
-        self._release()
+
+    def _offer_answered(self) -> None:
+        """Offer every plan whose tick's answer names it."""
+        for tick, (plan_t0, _next) in list(self._answers.items()):
+            key = None if plan_t0 is None else round(plan_t0 * 1e6)
+            if key in self._unoffered:
+                self._offer(self._unoffered.pop(key), tick)
 
     def _on_planner_tick(self, msg: Float64MultiArray) -> None:
         try:
@@ -207,6 +231,7 @@ class FeedbackNode(Node):
         if self._next_tick is not None and answer.tick_s > self._next_tick + 1e-9:
             self._next_tick = answer.tick_s  # ticks were missed (planner was down): resume from this one
         self._answers[round(answer.tick_s, 6)] = (answer.plan_t0_s, answer.next_tick_s)
+        self._offer_answered()
         self.planner_alive = True
         self._release()
 

@@ -210,11 +210,15 @@ class PlanTracker:
         """The law's integral state ``F_I`` [N] as it is now (the station keeper's while it holds)."""
         return (self.keeper.integral_n if self._holding else self.integrating.integral_n).copy()
 
-    def offer(self, plan: Plan, now_s: float) -> str:
-        """Queue a validated plan; returns '' or why it was refused."""
+    def offer(self, plan: Plan, now_s: float, not_before_s: float | None = None) -> str:
+        """Queue a validated plan; returns '' or why it was refused. It takes over at its start, but
+        no earlier than ``not_before_s`` (lockstep: its tick plus the simulated compute delay); without
+        one, ``activation_latency_s`` after its start."""
         if plan.t_end_s < now_s:
             return f"plan ends at {plan.t_end_s:.3f} s, in the past (now {now_s:.3f} s)"
-        self.pending.append((plan.t0_s + self.config.activation_latency_s, plan))
+        takes_over = (plan.t0_s + self.config.activation_latency_s if not_before_s is None
+                      else max(plan.t0_s, not_before_s))
+        self.pending.append((takes_over, plan))
         self.pending.sort(key=lambda item: item[0])
         return ""
 

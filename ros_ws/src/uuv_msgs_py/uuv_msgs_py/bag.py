@@ -179,6 +179,8 @@ class Run:
     # the feedback's integral F_I (N, 4) [N] with which it answered the state at each of integral_t
     integral_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     integrals: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    # ``(t_s, plan_t0_s)``: from the state at t_s on, the feedback flew the plan that starts at plan_t0_s
+    plan_takeovers: list = field(default_factory=list)
 
     @property
     def mission(self) -> dict:
@@ -294,9 +296,11 @@ def read_run(path: str | Path) -> Run:
     # the mode of each command: the last change the feedback (or method node) announced at or before it
     changes = sorted((t, values.get("mode", "")) for t, message, values in out["feedback"]
                      if message == convert.MODE_MESSAGE)
+    takeovers = sorted((float(values["t_s"]), float(values["plan_t0_s"])) for _t, message, values in out["feedback"]
+                       if message == convert.PLAN_TAKEN_MESSAGE and "t_s" in values and "plan_t0_s" in values)
     return Run(st, sx, tt, tx, ct, cu, convert.modes_at(ct, changes), out["plans"], out["planner"], out["sim"],
                out["feedback"], missions, worlds[-1] if worlds else {}, counts, raw_states, rejected, source, worlds,
-               it, iv)
+               it, iv, takeovers)
 
 
 def read_custom_metadata(path: str | Path) -> dict[str, str]:

@@ -264,6 +264,14 @@ def mode_msg(name: str, mode: str, t_s: float) -> DiagnosticArray:
                            t_s)
 
 
+PLAN_TAKEN_MESSAGE = "plan taken"
+
+
+def plan_taken_msg(name: str, plan_t0_s: float, t_s: float) -> DiagnosticArray:
+    """Node ``name`` flies the plan that starts at ``plan_t0_s`` from the state at ``t_s`` on."""
+    return diagnostics_msg(name, "ok", PLAN_TAKEN_MESSAGE, {"plan_t0_s": plan_t0_s, "t_s": t_s}, t_s)
+
+
 def modes_at(times, changes) -> list[str]:
     """The mode in force at each of ``times``, from ``changes``: ``(t_s, mode)`` sorted by time ('' before any)."""
     import bisect

@@ -101,7 +101,8 @@ class TickAnswer:
     """The planner's answer to one replan tick: the lockstep handshake (ROS-free).
 
     Attributes:
-        tick_s: the tick answered [s, sim time].
+        tick_s: the tick answered [s, sim time]; negative for the offline plan, which answers a tick
+            as far before the clock starts as a replan's compute delay.
         next_tick_s: the next tick the planner will answer, or ``None`` (no more) [s].
         plan_t0_s: the start of the plan published for this tick, or ``None`` (none) [s].
     """
@@ -111,7 +112,9 @@ class TickAnswer:
     plan_t0_s: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("tick_s", "next_tick_s", "plan_t0_s"):
+        if not (isinstance(self.tick_s, (int, float)) and math.isfinite(self.tick_s)):
+            raise ValueError(f"TickAnswer.tick_s must be a finite time, got {self.tick_s!r}")
+        for name in ("next_tick_s", "plan_t0_s"):
             value = getattr(self, name)
             if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"TickAnswer.{name} must be a finite time >= 0 or None, got {value!r}")

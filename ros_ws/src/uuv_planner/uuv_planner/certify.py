@@ -67,7 +67,9 @@ class CertifyConfig:
             A margin that leaves no feasible plan before then is a ceiling: the
             search bisects between the last feasible margin and it.
         max_margin_m: the largest margin tried [m].
-        budget_s: wall time for all rounds, solves and validations [s].
+        budget_s: wall time for all rounds, solves and validations [s]; the default, 1e9, is none: the
+            rounds alone end a certification, so it is reproducible from its seed on any machine
+            (the planner node on the wall clock gives it what is left of its compute budget).
     """
 
     validation_samples: int = 2000
@@ -76,7 +78,7 @@ class CertifyConfig:
     max_rounds: int = 5
     first_margin_m: float = 0.1
     max_margin_m: float = 1.0
-    budget_s: float = 2.0
+    budget_s: float = 1e9
 
     def __post_init__(self) -> None:
         if isinstance(self.validation_samples, bool) or not isinstance(self.validation_samples, int) \

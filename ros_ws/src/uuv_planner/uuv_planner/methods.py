@@ -3,6 +3,8 @@
 Every script, the launcher, the planner node, the campaign and the figures
 look methods up here; a name that is not here is refused with the list of
 valid ones. A new method is one file under ``baselines/`` and one entry below.
+The planner a mission calls for (:func:`make_online_planner`) is built here too,
+from the mission and the planner node's :class:`~uuv_planner.online.OnlineConfig`.
 
 * ``gains``: the PD gains of the method's feedback, for the methods that plan
   (the planner's closed-loop samples and the feedback node both use exactly
@@ -12,16 +14,23 @@ valid ones. A new method is one file under ``baselines/`` and one entry below.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Callable
 
+import numpy as np
+
 from uuv_feedback.law import FeedbackGains
+from uuv_sim.mission import Mission
 
 from .baselines.astar_cbf import AStarCbfConfig, AStarPidCbf
 from .baselines.base import Controller
 from .baselines.mppi import Mppi, MppiConfig
 from .baselines.ra_saa import RaSaa, RaSaaOnline
 from .certify import CertifyConfig
+from .online import OnlineConfig
+from .planner import Planner
+from .saa import SaaConfig
 
 
 @dataclass(frozen=True)
@@ -79,7 +88,7 @@ register(Method("ra-saa-fb-online", "RA-SAA+FB online (1 Hz)",
                 REGISTRY["ra-saa-fb"].gains, in_campaign=False))
 register(Method("ra-saa-fb-certified", "RA-SAA+FB online, certified",
                 lambda eps: RaSaaOnline(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb-certified",
-                                        certify=CertifyConfig(budget_s=1e9)),
+                                        certify=CertifyConfig()),  # rounds alone: reproducible cells
                 REGISTRY["ra-saa-fb"].gains, in_campaign=False))
 
 
@@ -103,3 +112,32 @@ def label(name: str) -> str:
 def make_controller(name: str, eps: float) -> Controller:
     """A fresh controller for method ``name``."""
     return get(name).make(eps)
+
+
+# -- the planner a mission calls for ------------------------------------------------------------------
+def saa_config(cfg: OnlineConfig, mission: Mission) -> SaaConfig:
+    """The SAA problem of ``mission``: its gains, its terminal settings, its obstacles."""
+    if not get(mission.method).publishes_plan:
+        raise ValueError(f"method {mission.method!r} does not plan; planning methods: "
+                         f"{', '.join(names(planning_only=True))}")
+    return SaaConfig(n_samples=cfg.n_samples, n_knots=cfg.n_knots, gains=mission.gains, compile=cfg.compile,
+                     n_obstacles=len(mission.scenario.obstacles), terminal=mission.terminal)
+
+
+def make_online_planner(cfg: OnlineConfig, mission: Mission) -> Planner:
+    """The mission's planner; in water it samples currents and waves around the mission's estimate
+    (a method that plans for still water, ``models_water = False``, stays blind to them)."""
+    models_water = get(mission.method).models_water
+    return Planner(mission.scenario, saa_config(cfg, mission), mission.eps, np.random.default_rng(cfg.rng_seed),
+                   params=mission.model, noise=mission.noise, obstacle_uncertainty=mission.obstacle_uncertainty,
+                   environment=mission.environment if models_water else None,
+                   environment_uncertainty=mission.environment_uncertainty, cold_start=cfg.cold_start)
+
+
+def retarget(planner: Planner, mission: Mission) -> None:
+    """A later leg of the same mission: its target and arrival time; nothing is rebuilt for it
+    (a longer horizon than any before takes the problem of the next step bucket)."""
+    if dataclasses.replace(mission.scenario, start_y=planner.scenario.start_y, target_y=planner.scenario.target_y,
+                           t_f_s=planner.scenario.t_f_s, seed=planner.scenario.seed) != planner.scenario:
+        raise ValueError("a new leg may change the target and arrival time only, not the obstacle prior")
+    planner.retarget(mission.scenario)

@@ -25,7 +25,7 @@ from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps, mea
 
 from .cvar import cvar
 from .certify import STATUS_CERTIFIED, STATUS_UNCERTIFIED, Certification, CertifyConfig, clopper_pearson_upper
-from .saa import STATUS_INFEASIBLE, PlanResult, SaaConfig, SampleSet, draw_samples, get_problem
+from .saa import STATUS_INFEASIBLE, PlanResult, SaaConfig, SampleSet, SolveBudget, draw_samples, get_problem
 
 
 COLD_STARTS = ("trim", "preplan")  # where a solve with no plan behind it starts (Planner's cold_start)
@@ -88,6 +88,11 @@ def closed_loop(plan: Plan, law: FeedbackLaw, models, x0, process, sensing, inte
     """Roll ``plan`` on ``models`` with the feedback law (numpy, batched); ``integral0_n``: the law's
     integral state ``F_I`` [N] at the start (default zero), as in the SAA's samples. The models'
     waves run on the plan's clock (``plan.t0_s``)."""
+    return closed_loop_with_integral(plan, law, models, x0, process, sensing, integral0_n)[0]
+
+
+def closed_loop_with_integral(plan: Plan, law: FeedbackLaw, models, x0, process, sensing, integral0_n=None):
+    """:func:`closed_loop`, and the law's integral ``F_I`` at the end, ``(4, n)`` [N]."""
     integral = [np.zeros(models.n) + (0.0 if integral0_n is None else float(integral0_n[i])) for i in range(4)]
 
     def policy(k, x):  # plan entries are scalars shared by all samples: numpy broadcasts them
@@ -98,7 +103,7 @@ def closed_loop(plan: Plan, law: FeedbackLaw, models, x0, process, sensing, inte
         integral[:] = law.integral_step(integral, plan.nominal[k], seen, plan.dt_s, NUMPY_OPS)
         return mu
 
-    return rollout(x0, policy, models, plan.dt_s, plan.steps, process, plan.t0_s)
+    return rollout(x0, policy, models, plan.dt_s, plan.steps, process, plan.t0_s), np.array(integral)
 
 
 def validate_plan(
@@ -244,11 +249,13 @@ class Planner:
         self.environment = estimate
 
     def plan(self, x: np.ndarray, t_s: float = 0.0, warm: bool = True, integral_n=None,
-             measured: bool = False) -> PlanResult:
+             measured: bool = False, budget: SolveBudget | None = None) -> PlanResult:
         """Plan from state ``x`` at time ``t_s`` to ``t_f``, warm-started from the last plan;
         ``integral_n``: the feedback law's integral ``F_I`` [N] now (default zero); ``measured``:
         ``x`` is a measurement (sensing noise), not the known start, and validation
-        (:meth:`validate`, :meth:`certify`) draws each fresh plant's start around it."""
+        (:meth:`validate`, :meth:`certify`) draws each fresh plant's start around it; ``budget``:
+        an anytime solve, which returns its best feasible iterate at the budget (status ``budget``;
+        no retry then: the budget is spent)."""
         steps = self.remaining_steps(t_s)
         # the smallest built horizon that holds the remaining steps (cached): an iteration's cost is
         # proportional to the horizon built, so a shrinking horizon gets cheaper. Every horizon's problem
@@ -270,11 +277,11 @@ class Planner:
         result = self.problem.solve(np.asarray(x, float), self.scenario.target_y, steps, samples, self.obstacles,
                                     initial_u=initial_u, warm=previous is not None, t0_s=t_s,
                                     integral0_n=integral_n, obstacle_margin_m=self.obstacle_margin_m,
-                                    expected_environment=self.environment)
+                                    expected_environment=self.environment, budget=budget)
         # a cold solve that fails has no plan behind it: retry. A warm replan that fails leaves the last
         # plan in force (the node and the campaign keep it), and the retry's cold solves take seconds
         if (result.status == STATUS_INFEASIBLE and result.plan is not None and self.retry_from_preplan
-                and not result.warm_started and not from_preplan):  # (a solve from the preplan is its retry)
+                and not result.warm_started and not from_preplan and budget is None):  # (a solve from the preplan is its retry)
             result = self._retry_from_preplan(np.asarray(x, float), t_s, steps, samples, result, integral_n)
         if result.plan is not None:
             self.last = result

@@ -51,7 +51,9 @@ from uuv_sim.model import output_map
 from uuv_sim.uncertainty import ObstacleUncertainty
 
 from .certify import CERTIFICATION_STREAM
-from .online import OnlineConfig, make_online_planner, retarget
+from .methods import make_online_planner, retarget
+from .online import CertifiedInForce, ComputeBudget, OnlineConfig, judge_arrival, predict_state
+from .saa import SolveBudget
 
 
 @dataclass(frozen=True)
@@ -61,7 +63,8 @@ class PlannerNodeConfig:
     Attributes:
         period_s: replanning period [s, sim time].
         min_remaining_s: no replanning when less than this is left to t_f [s].
-        late_after_s: real time: a solve that takes longer is discarded as late [wall s].
+        late_after_s: real time without ``delay_compensation``: a solve that takes longer is
+            discarded as late [wall s].
         estimate_wait_s: how long a tick waits for the obstacle estimate in force at
             its state (and, with an integrating law, for the feedback's integral ``F_I``
             at that state) before it is planned on the newest estimate held (or the prior)
@@ -133,7 +136,9 @@ class PlannerNode(Node):
         self.results: list[dict] = []
         # certification's fresh samples: a stream of their own, so certifying changes no plan's samples
         self._certify_rng = np.random.default_rng([self.online_cfg.rng_seed, CERTIFICATION_STREAM])
-        self._certified_until_s = -math.inf  # the end of the last certified plan published [sim s]
+        self._certified = CertifiedInForce(self.online_cfg.uncertified_policy)
+        self._budget: ComputeBudget | None = None  # built with the planner (its plan step)
+        self._published: list = []  # the plans published this leg, in order (the one in force: the latest started)
         self._worker.start()
 
     def destroy_node(self):
@@ -174,7 +179,16 @@ class PlannerNode(Node):
                     self.get_logger().error(f"cannot plan this mission: {exc}; waiting for another")
                     return
                 self.planner.prepare_horizons()
-            self.mission = mission
+                self._budget = ComputeBudget(self.online_cfg, self.cfg.period_s, self.planner.config.dt_s,
+                                             self.online_cfg.realtime)
+                self.mission = mission
+                if self.online_cfg.delay_compensation:  # the offline phase: the first plan before the clock
+                    try:
+                        self._plan_offline(mission)
+                    except Exception as exc:  # noqa: BLE001 - answered all the same, so nobody waits for it
+                        self.get_logger().error(f"the offline plan failed: {exc!r}")
+                        self._answer(-self.online_cfg.compute_delay_s, "error", f"failed: {exc!r}", None,
+                                     {"status": "failed", "reason": repr(exc), "phase": "offline"}, next_tick=0.0)
             # raw: the stamp is read from the bytes; only a tick's state is deserialized
             topics.subscription(self, JointState, topics.STATE, self._on_state, self._intake, raw=True)
             if self.planner.config.gains.has_integral:  # the samples start from the vehicle's F_I
@@ -187,6 +201,7 @@ class PlannerNode(Node):
             return
         with self._lock:
             self.mission = mission  # the worker retargets before its next solve
+            self._certified.new_leg()
             if self._next_tick is None:  # the old leg's schedule had ended: resume on the tick grid
                 period = self.cfg.period_s
                 self._next_tick = round(math.ceil((self._last_state_s + 1e-9) / period) * period, 9)
@@ -332,18 +347,39 @@ class PlannerNode(Node):
                 self.get_logger().warning(f"tick {tick:.2f} s: no obstacle estimate or feedback integral for "
                                           f"t = {t:.3f} s within {self.cfg.estimate_wait_s} s; planning on the "
                                           f"newest estimate held, from the integral of: {source}")
-            self._job = (tick, x, est, current, (integral, source))
+            self._job = (tick, x, est, current, (integral, source), t)
         self._wake.set()
 
+    def _plan_offline(self, mission: Mission) -> None:
+        """The offline phase: the leg's first plan, from the mission's known start at t = 0, solved (and
+        certified, with no wall budget) before the clock starts, and published as tick 0's answer."""
+        wall0 = time.perf_counter()
+        result = self.planner.plan(mission.scenario.initial_state(), 0.0)
+        solve_wall = time.perf_counter() - wall0
+        if self.online_cfg.certify and result.feasible and result.plan is not None:
+            result = self.planner.certify(result, self._certify_rng,
+                                          dataclasses.replace(self.online_cfg.certify_config(), budget_s=1e9))
+        # it answers a tick as early before the clock as a replan's compute delay, so that a lockstep
+        # feedback takes it over at its start, t = 0 (docs/graph.md, "Two phases")
+        self._finish(-self.online_cfg.compute_delay_s, result, solve_wall, time.perf_counter() - wall0, "none", None,
+                     {"phase": "offline", "budget_s": 0.0, "plan_start_s": 0.0, "late_by_s": 0.0}, next_tick=0.0)
+
+    def _in_force(self, t_s: float):
+        """The plan in force at ``t_s``: the latest published that has started (``None``: none)."""
+        started = [plan for plan in self._published if plan.t0_s <= t_s + 1e-9]
+        return started[-1] if started else None
+
     def _solve(self, tick: float, x, estimate: ObstacleEstimate | None, current_m_s: float | None = None,
-               integral: tuple = (None, "none")) -> None:
-        """Replan from the tick's state ``x`` and the feedback's ``integral``: ``(F_I [N] or None (zero), where
-        it came from)``."""
+               integral: tuple = (None, "none"), state_t: float | None = None) -> None:
+        """Replan from the tick's state ``x`` (stamped ``state_t``) and the feedback's ``integral``: ``(F_I
+        [N] or None (zero), where it came from)``."""
         integral_n, integral_source = integral
+        state_t = tick if state_t is None else state_t
         with self._lock:
             mission = self.mission
         if mission.scenario != self.planner.scenario:
             retarget(self.planner, mission)
+            self._published = []
         if current_m_s is not None:  # the measured current replaces the mission's estimate of it
             self.planner.update_environment(dataclasses.replace(self.planner.environment,
                                                                 current_surface_m_s=current_m_s))
@@ -351,37 +387,73 @@ class PlannerNode(Node):
             self.planner.update_obstacles(estimate.obstacles, ObstacleUncertainty(
                 estimate.position_halfwidth_m, estimate.size_rel))
         wall0 = time.perf_counter()
-        result = self.planner.plan(x, tick, integral_n=integral_n, measured=True)  # x: the sensed /uuv/state
+        timing = None
+        start, x0, integral0, budget = tick, x, integral_n, None
+        if self.online_cfg.delay_compensation:
+            # half the shortest horizon replanned is left to the plan, whatever the budget
+            b = self._budget.next(limit_s=mission.scenario.t_f_s - tick - 0.5 * self.cfg.min_remaining_s)
+            start = round(tick + b, 9)
+            # where the vehicle will be when the plan takes over, flying the plan in force till then
+            x0, integral0 = predict_state(self.planner, self._in_force(state_t), x, integral_n, state_t,
+                                          max(start, state_t))
+            if self.online_cfg.realtime:  # on the wall clock the solve stops at its start, with its best iterate
+                budget = SolveBudget(deadline_s=time.monotonic() + max(start - self._now_s(), 0.0))
+            timing = {"budget_s": b, "plan_start_s": start}
+        result = self.planner.plan(x0, start, integral_n=integral0, measured=True, budget=budget)
         solve_wall = time.perf_counter() - wall0
         if self.online_cfg.certify and result.feasible and result.plan is not None:
-            result = self.planner.certify(result, self._certify_rng, self.online_cfg.certify_config())
+            config = self.online_cfg.certify_config()
+            if budget is not None:  # certification keeps within what is left of the budget
+                config = dataclasses.replace(config, budget_s=max(budget.deadline_s - time.monotonic(), 1e-3))
+            result = self.planner.certify(result, self._certify_rng, config)
         wall = time.perf_counter() - wall0
+        if timing is not None:
+            self._budget.record(wall)
+            ready = self._now_s() if self.online_cfg.realtime else tick + self.online_cfg.compute_delay_s
+            taken, late_by = judge_arrival(start, ready, self.online_cfg.late_tolerance_s)
+            timing.update(late_by_s=late_by, discarded_late=not taken)
+        self._finish(tick, result, solve_wall, wall, integral_source, integral_n, timing)
+
+    def _now_s(self) -> float:
+        """Sim time now, as the newest state says [s] (on the wall clock it runs at the wall's pace)."""
+        return self._last_state_s
+
+    def _finish(self, tick: float, result, solve_wall: float, wall: float, integral_source: str, integral_n,
+                timing: dict | None, next_tick: float | None = None) -> None:
+        """Publish the plan if it is to be flown, and answer the tick."""
         self.solve_times_s.append(wall)
-        late = self.online_cfg.realtime and wall > self.cfg.late_after_s
+        if timing is None:  # without delay compensation: on the wall clock a solve past late_after_s is late
+            late = self.online_cfg.realtime and wall > self.cfg.late_after_s
+        else:
+            late = timing.get("discarded_late", False)
         publish = result.feasible and result.plan is not None and not late
         certification = result.certification
-        held = (publish and certification is not None and not certification.certified
-                and self.online_cfg.uncertified_policy == "keep-certified" and self._certified_until_s > tick)
+        held = publish and not self._certified.admits(result, tick)
         publish = publish and not held
-        if publish and certification is not None and certification.certified:
-            self._certified_until_s = tick + result.plan.steps * result.plan.dt_s
+        if publish:
+            self._certified.flown(result)
+            self._published = self._published[-4:] + [result.plan]
         if publish:
             self._pub_plan.publish(convert.plan_to_msg(result.plan))
-            self._pub_path.publish(convert.path_msg(output_map(result.plan.nominal), tick))
+            self._pub_path.publish(convert.path_msg(output_map(result.plan.nominal), result.plan.t0_s))
             if result.samples is not None:
-                self._pub_samples.publish(convert.plan_samples_markers(output_map(result.samples), tick))
+                self._pub_samples.publish(convert.plan_samples_markers(output_map(result.samples), result.plan.t0_s))
         flagged = certification is not None and not certification.certified
-        level = "ok" if publish and not flagged else ("warn" if result.plan is not None else "error")
+        late_by = (timing or {}).get("late_by_s", 0.0)
+        level = "ok" if publish and not flagged and late_by <= 0.0 else ("warn" if result.plan is not None else "error")
         if held:
             message = "uncertified: keeping the last certified plan in force"
         elif publish:
             message = "uncertified plan published (flagged)" if flagged else "plan published"
+        elif late and timing is not None:
+            message = f"late by {late_by:.3f} s: discarded, keeping the plan in force"
         else:
             message = f"{'late' if late else result.status}: keeping the last feasible plan in force"
         certified = {} if certification is None else {**certification.summary(), "solve_only_time_s": solve_wall}
         solved_from = self.planner.start_integral_n if result.plan is not None else integral_n
         integral_values = {} if solved_from is None else {f"integral0_n_{j}": float(v) for j, v in enumerate(solved_from)}
-        self._answer(tick, level, message, tick if publish else None, {
+        self._answer(tick, level, message, result.plan.t0_s if publish else None, next_tick=next_tick, values={
+            **(timing or {}),
             "status": result.status, "reason": result.reason,
             "method": self.mission.method, "solve_time_s": wall, "iterations": result.iterations,
             "cvar_m": _num(result.cvar_m), "objective": _num(result.objective),
@@ -393,9 +465,11 @@ class PlannerNode(Node):
                else {"current_estimate_m_s": self.planner.environment.current_surface_m_s}),
         })
 
-    def _answer(self, tick: float, level: str, message: str, plan_t0_s: float | None, values: dict) -> None:
-        """Publish the tick's status (naming the next tick and the plan, if any) and take the next tick's state."""
-        next_tick = self._schedule_after(tick)
+    def _answer(self, tick: float, level: str, message: str, plan_t0_s: float | None, values: dict,
+                next_tick: float | None = None) -> None:
+        """Publish the tick's status (naming the next tick and the plan, if any) and take the next tick's state;
+        ``next_tick``: the tick after ``next_tick`` is the one named (the offline answer: the first after 0)."""
+        next_tick = self._schedule_after(tick if next_tick is None else next_tick)
         answer = TickAnswer(tick, next_tick, plan_t0_s)
         values = {**convert.tick_answer_values(answer), **values}
         self.results.append(values)
@@ -404,7 +478,7 @@ class PlannerNode(Node):
         self._pub_tick.publish(convert.tick_msg(
             answer, values.get("solve_time_s", math.nan), values.get("iterations", math.nan),
             _finite_or_nan(values.get("cvar_m")), _finite_or_nan(values.get("terminal_mean_sq_error_m2")),
-            values.get("status") == "feasible", _finite_or_nan(values.get("certified_collision_bound"))))
+            values.get("status") in ("feasible", "budget"), _finite_or_nan(values.get("certified_collision_bound"))))
         with self._lock:
             self._next_tick, self._request, self._job = next_tick, None, None
 

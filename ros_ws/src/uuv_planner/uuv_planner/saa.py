@@ -60,6 +60,7 @@ _RU_AUX_MM_PER_M = 1000.0
 STATUS_FEASIBLE = "feasible"
 STATUS_INFEASIBLE = "infeasible"
 STATUS_FAILED = "failed"
+STATUS_BUDGET = "budget"  # stopped by its budget; the best feasible iterate it had seen, constraints met
 
 
 # ``mapaccum`` nests a rollout in unrolled loops of at most this many steps; every level slices and
@@ -240,7 +241,9 @@ class PlanResult:
     """Outcome of one solve: never raised, always classified.
 
     Attributes:
-        status: ``feasible``, ``infeasible`` (best plan returned) or ``failed``.
+        status: ``feasible``, ``budget`` (the solve reached its :class:`SolveBudget`; the plan
+            is its best feasible iterate and meets the constraints), ``infeasible`` (best plan
+            returned) or ``failed``.
         reason: why, in words (empty when feasible).
         closed_loop: the samples flew the plan under the PD feedback.
         plan: the feedforward and nominal trajectory, or ``None`` when no
@@ -286,7 +289,8 @@ class PlanResult:
 
     @property
     def feasible(self) -> bool:
-        return self.status == STATUS_FEASIBLE
+        """The plan meets every constraint (a budget-limited solve's best iterate included)."""
+        return self.status in (STATUS_FEASIBLE, STATUS_BUDGET)
 
     def summary(self) -> dict:
         return {
@@ -339,6 +343,84 @@ class Layout:
         for name, value in values.items():
             out[self.blocks[name]] = value
         return out
+
+
+@dataclass(frozen=True)
+class SolveBudget:
+    """How long one solve may run before it returns the best feasible iterate it has seen.
+
+    Attributes:
+        deadline_s: a ``time.monotonic()`` instant (wall clock, the node on real time); ``None``: none.
+        max_iterations: IPOPT iterations (deterministic: lockstep and the campaign); ``None``: none.
+    """
+
+    deadline_s: float | None = None
+    max_iterations: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.max_iterations is not None and self.max_iterations < 1:
+            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
+        if self.deadline_s is not None and not math.isfinite(self.deadline_s):
+            raise ValueError(f"deadline_s must be finite, got {self.deadline_s}")
+
+
+def _iterate_keeper(n_x: int, n_g: int):
+    """IPOPT's intermediate callback for an anytime solve: it keeps the best iterate that meets the
+    bounds within a tolerance (least objective), or else the least violating one, and stops IPOPT at
+    the budget (returning 1 asks IPOPT to stop: ``User_Requested_Stop``)."""
+    import casadi as ca
+
+    class IterateKeeper(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.arm(None, None, 0.0)
+            self.construct("saa_iterate_keeper", {})
+
+        def arm(self, budget, bounds, tol: float) -> None:
+            """Before a solve: its budget (``None``: keep nothing, stop never) and its bounds."""
+            self.budget, self.bounds, self.tol = budget, bounds, tol
+            self.iterations, self.best, self.best_key = 0, None, (math.inf, math.inf)
+
+        def get_n_in(self):
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i):
+            return "stop"
+
+        def get_sparsity_in(self, i):
+            name = ca.nlpsol_out(i)
+            if name == "f":
+                return ca.Sparsity.scalar()
+            if name in ("x", "lam_x"):
+                return ca.Sparsity.dense(n_x)
+            if name in ("g", "lam_g"):
+                return ca.Sparsity.dense(n_g)
+            return ca.Sparsity(0, 0)
+
+        def eval(self, arg):
+            budget = self.budget
+            if budget is None:
+                return [0]
+            x, f, g = (np.asarray(arg[k]).ravel() for k in (0, 1, 2))
+            lbx, ubx, lbg, ubg = self.bounds
+            violation = max(0.0, float(np.max(lbg - g, initial=0.0)), float(np.max(g - ubg, initial=0.0)),
+                            float(np.max(lbx - x, initial=0.0)), float(np.max(x - ubx, initial=0.0)))
+            key = (0.0, float(f[0])) if violation <= self.tol else (violation, float(f[0]))
+            if self.iterations > 0 and key < self.best_key:  # iteration 0 is the guess
+                self.best_key = key
+                self.best = (x.copy(), np.asarray(arg[3]).ravel().copy(), np.asarray(arg[4]).ravel().copy())
+            self.iterations += 1
+            out = ((budget.max_iterations is not None and self.iterations > budget.max_iterations)
+                   or (budget.deadline_s is not None and time.monotonic() >= budget.deadline_s))
+            return [1 if out else 0]
+
+    return IterateKeeper()
 
 
 @dataclass(frozen=True)
@@ -612,14 +694,14 @@ class SaaProblem:
         }
         name = "saa_closed_loop" if config.closed_loop else "saa_open_loop"
         one_blas_thread()  # before IPOPT's OpenBLAS loads: its idle worker would spin on the other core
-        self._solver = ca.nlpsol(name, "ipopt", nlp, opts)
-        self.compiled = False
-        if config.compile:
-            library = compiled_nlp(self._solver, nlp, (t.terms, t.report), name)
-            if library is not None:
-                self._solver = ca.nlpsol(name, "ipopt", library, opts)
-                self.compiled = True
+        library = compiled_nlp(ca.nlpsol(name, "ipopt", nlp, opts), nlp, (t.terms, t.report), name) \
+            if config.compile else None
+        self.compiled = library is not None
         source = library if self.compiled else nlp
+        # an anytime solve's keeper of the best iterate: armed per solve, idle otherwise
+        self._keeper = _iterate_keeper(t.variables.size, t.rows.size)
+        opts["iteration_callback"] = self._keeper
+        self._solver = ca.nlpsol(name, "ipopt", source, opts)
         self._rows_at = ca.external("nlp", library) if self.compiled else nlp  # (w, p) -> (f, g)
         warm = dict(opts)
         warm.update({
@@ -708,6 +790,7 @@ class SaaProblem:
         integral0_n=None,
         obstacle_margin_m: float = 0.0,
         expected_environment: Environment | None = None,
+        budget: SolveBudget | None = None,
     ) -> PlanResult:
         """Plan ``steps`` steps from ``x0`` to ``target_y``.
 
@@ -723,6 +806,8 @@ class SaaProblem:
             expected_environment: the current estimate the nominal flies (a problem
                 with ``water``; default still). The samples' own currents and waves are
                 ``samples.models.environment`` (``None``: still water for all).
+            budget: stop at it and return the best feasible iterate seen, status ``budget``
+                (an anytime solve); ``None``: IPOPT's own limits only.
         """
         cfg = self.config
         S, K = self.steps_cap, cfg.n_knots
@@ -772,15 +857,27 @@ class SaaProblem:
         solver = self._warm_solver if use_warm else self._solver
         if use_warm:
             args["lam_x0"], args["lam_g0"] = self._warm.lam_x, self._warm.lam_g
+        self._keeper.arm(budget, (lbw, ubw, lbg, ubg), cfg.feasibility_tol)
         try:
             sol = solver(**args)
         except RuntimeError as exc:  # CasADi raises on NaN in evaluation etc.
             return self._no_plan(STATUS_FAILED, f"solver error: {exc}", target_y, obstacles, started)
+        finally:
+            best, self._keeper.budget = self._keeper.best, None
         stats = solver.stats()
         self.last_stats = stats  # IPOPT's counts and per-function times of this solve (bench.py reads them)
-        w_opt = np.asarray(sol["x"]).ravel()
-        self._warm = WarmStart(w_opt, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+        stopped = budget is not None and stats.get("return_status") == "User_Requested_Stop"
+        if stopped and best is not None:  # the anytime answer: the best iterate, not the last
+            w_opt, lam_x, lam_g = best
+        else:
+            w_opt, lam_x, lam_g = (np.asarray(sol[k]).ravel() for k in ("x", "lam_x", "lam_g"))
+        self._warm = WarmStart(w_opt, lam_x, lam_g)
         result = self._classify(w_opt, p, stats, steps, target_y, obstacles, started, use_warm, t0_s)
+        if stopped:
+            result = dataclasses.replace(
+                result, status=STATUS_BUDGET if result.feasible else result.status,
+                reason=(f"budget reached after {result.iterations} iterations: the best feasible iterate"
+                        if result.feasible else f"budget reached, no feasible iterate ({result.reason})"))
         return dataclasses.replace(result, obstacle_margin_m=float(obstacle_margin_m)) if obstacle_margin_m else result
 
     def _precheck(self, x0, target_y, steps, samples, obstacles) -> str:
@@ -863,7 +960,9 @@ class SaaProblem:
             status, reason = STATUS_FAILED, f"non-finite plan ({solver_status})"
         elif violations:
             status, reason = STATUS_INFEASIBLE, "; ".join(violations) + f" ({solver_status})"
-        elif not stats.get("success", False) and solver_status not in ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded"):
+        elif not stats.get("success", False) and solver_status not in ("Maximum_Iterations_Exceeded",
+                                                                       "Maximum_WallTime_Exceeded",
+                                                                       "User_Requested_Stop"):
             status, reason = STATUS_INFEASIBLE, f"solver stopped: {solver_status}"
         else:
             status, reason = STATUS_FEASIBLE, "" if stats.get("success", False) else f"constraints met, {solver_status}"

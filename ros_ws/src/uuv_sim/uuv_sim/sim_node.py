@@ -37,6 +37,7 @@ from uuv_msgs_py.types import ObstacleEstimate
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
 from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from .mission import Mission, mission_from_dict
@@ -63,6 +64,9 @@ class SimNodeConfig:
         peer_timeout_s: how long to wait for them after the first mission [wall s]. A planner that says it is
             preparing (its heartbeat, while its first problems build or compile) is waited
             for past it, until it has been silent for ``PREPARING_SILENCE_S``.
+        wait_for_first_plan: the two-phase online mode: the clock starts only once the leg's first
+            plan is published (solved before the clock); without it when the wait is over, the run
+            ends at once with one line saying so (``start_failure``).
     """
 
     lockstep: bool = True
@@ -74,6 +78,7 @@ class SimNodeConfig:
     min_state_subscribers: int = field(default=1, metadata={"range": (0, 100)})
     wait_for_recorder_bag: str = ""
     peer_timeout_s: float = field(default=120.0, metadata={"range": (0.0, 600.0)})
+    wait_for_first_plan: bool = False
 
 
 #: how long a planner's preparing heartbeat holds the start gate open past ``peer_timeout_s`` [wall s]
@@ -108,6 +113,10 @@ class SimNode(Node):
         subscribe_heartbeat(self, topics.PLANNER_HEARTBEAT, self._on_planner_heartbeat, self._group)
         self._recorder_ready = not self.node_cfg.wait_for_recorder_bag
         topics.subscription(self, DiagnosticArray, topics.RECORDER_STATUS, self._on_recorder_status, self._group)
+        self._first_plan = not self.node_cfg.wait_for_first_plan
+        if self.node_cfg.wait_for_first_plan:  # raw: the gate needs to know it came, not what it says
+            topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, self._group, raw=True)
+        self.start_failure = ""  # why the run never started (empty: it did, or it has not yet)
         self._lock = threading.Lock()
         self._expected_ns = -1  # lockstep: the stamp of the state awaiting its command
         self._command: np.ndarray | None = None
@@ -142,6 +151,8 @@ class SimNode(Node):
             missing.append(f"a {topics.COMMAND} publisher")
         if not self._recorder_ready:
             missing.append("the recorder's ready")
+        if not self._first_plan:
+            missing.append("the first plan")
         return missing
 
     def peers_ready(self) -> bool:
@@ -153,6 +164,21 @@ class SimNode(Node):
         the planner's problems can take minutes on a machine that never built them."""
         return (now > self._mission_wall + self.node_cfg.peer_timeout_s
                 and now - self._planner_heard_wall > PREPARING_SILENCE_S)
+
+    def _on_plan(self, _raw: bytes) -> None:
+        self._first_plan = True
+
+    def _fail_without_first_plan(self) -> bool:
+        """At the end of the wait: no first plan means no clock. Ends the run, saying why; returns whether."""
+        if self._first_plan:
+            return False
+        waited_s = time.monotonic() - self._mission_wall
+        self.start_failure = (f"no first plan {waited_s:.1f} s after the mission (peer_timeout_s "
+                              f"{self.node_cfg.peer_timeout_s}): the clock was not started")
+        self.get_logger().error(self.start_failure)
+        self.wall_duration_s = 0.0
+        self.done.set()
+        return True
 
     def _warn_if_timed_out(self) -> None:
         missing = self.missing_peers()
@@ -223,6 +249,9 @@ class SimNode(Node):
                 if self._ready_since is None:
                     self._ready_since = now  # matched publishers still need a moment to match back
                 if now - self._ready_since >= 0.2:
+                    if self._fail_without_first_plan():
+                        self._watchdog.cancel()
+                        return
                     self._warn_if_timed_out()
                     self._started = True
                     self._wall0 = now
@@ -330,6 +359,8 @@ class SimNode(Node):
         if self.sim is None:
             return
         trim = self.sim.params.gravity_trim()
+        if self._fail_without_first_plan():
+            return
         self._warn_if_timed_out()
         time.sleep(0.2)  # matched publishers still need a moment to match back (DDS discovery)
         wall0 = time.monotonic()

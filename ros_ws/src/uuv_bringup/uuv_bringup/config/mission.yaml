@@ -18,6 +18,8 @@
     certify: false
     cold_start: trim
     compile: true
+    compute_delay_s: 0.0
+    delay_compensation: false
     n_samples: 10
     period_s: 1.0
     realtime: false
@@ -58,4 +60,5 @@
     physics_rate_hz: 1000.0
     plant_seed: 1
     state_rate_hz: 200.0
+    wait_for_first_plan: false
     wait_for_recorder_bag: out/bag

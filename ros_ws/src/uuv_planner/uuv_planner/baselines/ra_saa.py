@@ -19,6 +19,7 @@ from uuv_sim.scenario import Scenario
 from uuv_sim.uncertainty import ObstacleUncertainty
 
 from ..certify import CertifyConfig
+from ..online import CertifiedInForce, ComputeBudget, OnlineConfig, judge_arrival, predict_state
 from ..planner import Planner
 from ..saa import PlanResult, SaaConfig
 
@@ -93,8 +94,12 @@ class RaSaaOnline(RaSaa):
     planner node runs, and tracks its newest plan with the feedback law.
 
     The first plan (t = 0) is the offline one, shared by all plants (they start alike). A replan
-    that is not feasible leaves the plant on its last plan, as the node does. Plans apply at once:
-    the campaign leaves out the node's compute latency. With ``certify``, the first plan and each
+    that is not feasible leaves the plant on its last plan, as the node does. With
+    ``compute_delay_s`` 0 plans apply at once; with a delay ``d`` (simulated seconds, so a cell stays
+    reproducible) each replan at tick ``t_k`` plans from the state predicted at ``t_k + b``, ``b`` the
+    budget that ``d`` leaves (:class:`~uuv_planner.online.ComputeBudget`), takes over there, and is
+    discarded when ``d`` makes it late (:func:`~uuv_planner.online.judge_arrival`), as the node's
+    delay compensation does. With ``certify``, the first plan and each
     replan are certified (:meth:`Planner.certify`), as the node certifies every plan, and an
     uncertified replan is used only while no certified plan of the plant still covers the tick (the
     node's ``keep-certified`` policy); every certification's bound is kept in :attr:`certifications`,
@@ -106,12 +111,18 @@ class RaSaaOnline(RaSaa):
 
     def __init__(self, gains: FeedbackGains = FeedbackGains(), eps: float = 0.2, config: SaaConfig | None = None,
                  params: ModelParams = ModelParams(), name: str = "ra-saa-fb-online", period_s: float = 1.0,
-                 min_remaining_s: float = 1.0, certify: CertifyConfig | None = None):
+                 min_remaining_s: float = 1.0, certify: CertifyConfig | None = None, compute_delay_s: float = 0.0):
         super().__init__(gains, eps, config, params, name)
         if not (period_s > 0.0 and min_remaining_s > 0.0):
             raise ValueError(f"period_s and min_remaining_s must be > 0, got {period_s}, {min_remaining_s}")
         self.period_s, self.min_remaining_s, self.certify = period_s, min_remaining_s, certify
         self.certifications: list[dict] = []
+        self.set_compute_delay(compute_delay_s)
+
+    def set_compute_delay(self, compute_delay_s: float) -> None:
+        """The simulated compute time of a replan [s] (0: plans apply at once)."""
+        self.timing = OnlineConfig(delay_compensation=compute_delay_s > 0.0, compute_delay_s=float(compute_delay_s))
+        self.compute_delay_s = float(compute_delay_s)
 
     def reset(self, scenario: Scenario, n: int, rng: np.random.Generator) -> None:
         super().reset(scenario, n, rng)
@@ -120,11 +131,13 @@ class RaSaaOnline(RaSaa):
         self.prior = ObstacleUncertainty()
         streams = rng.spawn(2 * n + 1)
         self.certifications = []
-        self._certified_until = np.full(n, -np.inf)
+        self._certified = [CertifiedInForce() for _ in range(n)]
         if self.certify is not None and self.result.feasible:  # the shared first plan is flown too: certify it
             self.result = self.offline_planner.certify(self.result, streams[2 * n], self.certify)
             self.plan = self.result.plan
             self._record(range(n), 0.0, self.result)
+            for gate in self._certified:
+                gate.flown(self.result)
         self.planners = []
         for i in range(n):
             planner = Planner(scenario, self.config, self.eps, streams[i], self.params,
@@ -133,6 +146,9 @@ class RaSaaOnline(RaSaa):
             self.planners.append(planner)
         self._certify_rngs = streams[n:2 * n]
         self.plans = [self.plan] * n
+        self._pending: list[tuple[float, object] | None] = [None] * n  # (start, plan) of a replan not yet in force
+        self._budget = ComputeBudget(self.timing, self.period_s, self.config.dt_s, realtime=False)
+        self.replans_accepted = self.replans_late = 0
         self.offline_planner.prepare_horizons()  # the replans' shorter horizons, built before the clock runs
         self._estimate = np.broadcast_to(scenario.obstacle_array, (n, *scenario.obstacle_array.shape))
         self._fraction = np.ones(n)
@@ -156,6 +172,9 @@ class RaSaaOnline(RaSaa):
         if self.plan is None or t_s + 1e-9 >= self.t_f_s:
             return super().command(k, t_s, x)
         t0 = time.perf_counter()
+        for i, pending in enumerate(self._pending):  # a delayed replan takes over at its start
+            if pending is not None and pending[0] <= t_s + 1e-9:
+                self.plans[i], self._pending[i] = pending[1], None
         samples = [plan.sample(t_s) for plan in self.plans]
         u_ff = np.stack([s[0] for s in samples])
         x_nom = np.stack([s[1] for s in samples])
@@ -165,9 +184,14 @@ class RaSaaOnline(RaSaa):
 
     def _replan(self, x: np.ndarray, tick: float) -> None:
         integral = np.broadcast_to(self.tracking.integral_n, (self.n, 4))
+        delayed = self.timing.delay_compensation
+        start = round(tick + self._budget.next(limit_s=self.t_f_s - tick - 0.5 * self.min_remaining_s), 9) \
+            if delayed else tick
         for i, planner in enumerate(self.planners):
             planner.update_obstacles(self._estimate[i], self.prior.scaled(float(self._fraction[i])))
-            result = planner.plan(x[i], tick, integral_n=integral[i], measured=True)
+            x0, integral0 = (predict_state(planner, self.plans[i], x[i], integral[i], tick, start) if delayed
+                             else (x[i], integral[i]))
+            result = planner.plan(x0, start, integral_n=integral0, measured=True)
             self.replans += 1
             if not result.feasible or result.plan is None:
                 continue
@@ -175,15 +199,22 @@ class RaSaaOnline(RaSaa):
             if self.certify is not None:
                 result = planner.certify(result, self._certify_rngs[i], self.certify)
                 self._record([i], tick, result)
-                if not result.certification.certified and self._certified_until[i] > tick:
-                    continue  # keep-certified: the last certified plan still covers the tick
-            self.plans[i] = result.plan
+            if not self._certified[i].admits(result, tick):
+                continue  # keep-certified: the last certified plan still covers the tick
+            if delayed:
+                taken, late_by = judge_arrival(start, tick + self.compute_delay_s, self.timing.late_tolerance_s)
+                self.replans_late += late_by > 0.0
+                if not taken:
+                    continue  # discarded as late: the plant flies on
+                self._pending[i] = (start, result.plan)
+            else:
+                self.plans[i] = result.plan
+            self._certified[i].flown(result)
+            self.replans_accepted += 1
 
     def _record(self, plants, t_s: float, result) -> None:
-        """Keep a certification's bound for each plant that flies the plan, and how long it covers them."""
+        """Keep a certification's bound for each plant whose plan it certified."""
         c = result.certification
         for i in plants:
             self.certifications.append({"plant": i, "t_s": t_s, "status": c.status,
                                         "bound": c.certified_collision_bound, "margin_m": c.margin_m})
-            if c.certified:
-                self._certified_until[i] = result.plan.t_end_s

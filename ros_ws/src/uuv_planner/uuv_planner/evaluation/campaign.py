@@ -75,6 +75,9 @@ class CampaignConfig:
         current_m_s, waves_m: the water of every plant: the mean surface current [m/s]
             and wave amplitude [m] of :func:`environment_of`, around which each plant's own current,
             shear, wave amplitude, frequency and phase are drawn; 0 and 0: still water, the paper's.
+        compute_delay_s: the online methods' simulated compute time per replan, in simulated
+            seconds so that a cell is reproducible on any machine (``RaSaaOnline``); 0: plans
+            apply at once [s].
     """
 
     locations: int = 2
@@ -88,11 +91,12 @@ class CampaignConfig:
     dwell_s: float = 0.0
     current_m_s: float = 0.0
     waves_m: float = 0.0
+    compute_delay_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.dwell_s, (int, float)) and 0.0 <= self.dwell_s <= 600.0):
             raise ValueError(f"dwell_s must be in [0, 600] s, got {self.dwell_s!r}")
-        for name, top in (("current_m_s", 1.0), ("waves_m", 1.0)):
+        for name, top in (("current_m_s", 1.0), ("waves_m", 1.0), ("compute_delay_s", 60.0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= top:
                 raise ValueError(f"{name} must be in [0, {top:g}], got {value!r}")
@@ -138,8 +142,9 @@ class CampaignConfig:
         source = "" if not self.scenarios else f"{self.scenario_source}-"
         dwell = "" if not self.dwell_s else f"-dwell{self.dwell_s:g}"
         water = "" if self.environment is None else f"-current{self.current_m_s:g}-waves{self.waves_m:g}"
+        delay = "" if not self.compute_delay_s else f"-delay{self.compute_delay_s:g}"
         return (f"{source}models{self.models}-seed{self.seed}-dt{self.dt_s:g}-physdt{self.physics_dt_s:g}{dwell}"
-                f"{water}-v{CELL_FORMAT}")
+                f"{water}{delay}-v{CELL_FORMAT}")
 
     @property
     def environment(self):
@@ -154,6 +159,7 @@ class CampaignConfig:
                                       **({"dwell_s": self.dwell_s} if self.dwell_s else {}),
                                       **({"current_m_s": self.current_m_s, "waves_m": self.waves_m}
                                          if self.environment is not None else {}),
+                                      **({"compute_delay_s": self.compute_delay_s} if self.compute_delay_s else {}),
                 "models": self.models, "seed": self.seed, "dt_s": self.dt_s, "physics_dt_s": self.physics_dt_s,
                 "gains": _gains_key(gains)}))  # as it reads back
 
@@ -202,7 +208,7 @@ def _streams(seed: int, location: int, eps: float):
 
 def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0, dt_s: float = 0.05,
              physics_dt_s: float = 0.01, keep_paths: bool = False, scenarios: str = "", dwell_s: float = 0.0,
-             current_m_s: float = 0.0, waves_m: float = 0.0) -> dict:
+             current_m_s: float = 0.0, waves_m: float = 0.0, compute_delay_s: float = 0.0) -> dict:
     """Run one method on the sampled plants of one (eps, location); returns per-plant metrics.
 
     In a current or waves (:func:`environment_of`) every method flies the same plants in the same
@@ -219,6 +225,10 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     controller = methods_registry.make_controller(method, eps)
     if environment is not None and hasattr(controller, "set_environment"):
         controller.set_environment(environment)
+    if compute_delay_s:
+        if not hasattr(controller, "set_compute_delay"):
+            raise ValueError(f"method {method!r} does not replan online: a compute delay means nothing to it")
+        controller.set_compute_delay(compute_delay_s)
     controller.reset(scenario, models, ctrl_rng)
     steps = scenario.steps(dt_s) + int(round(dwell_s / dt_s))
     states = fly(controller, scenario, plants, NoiseConfig(), process_rng, sensing_rng, steps, dt_s, physics_dt_s,
@@ -250,6 +260,9 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
                                 "certified": sum(c["status"] == "certified" for c in certified),
                                 "bound_mean": float(np.mean(bounds)), "bound_max": float(np.max(bounds)),
                                 "margin_mean_m": float(np.mean([c["margin_m"] for c in certified]))}
+    if compute_delay_s:  # what the delay did to the replans
+        out["replans"] = {"total": int(controller.replans), "feasible": int(controller.replans_feasible),
+                          "accepted": int(controller.replans_accepted), "late": int(controller.replans_late)}
     if keep_paths:
         out["paths_y"] = np.round(output_map(states), 3).tolist()
     return out
@@ -347,7 +360,7 @@ def _run_cell_args(args):
 def _cell_args(config: CampaignConfig, method: str, eps: float, location: int, keep_paths: bool = False) -> tuple:
     """:func:`run_cell`'s arguments for one cell of ``config``."""
     return (method, eps, location, config.models, config.seed, config.dt_s, config.physics_dt_s, keep_paths,
-            config.scenarios, config.dwell_s, config.current_m_s, config.waves_m)
+            config.scenarios, config.dwell_s, config.current_m_s, config.waves_m, config.compute_delay_s)
 
 
 #: what a cell stores that the machine decides, not the code: left out when cells are compared
@@ -450,7 +463,7 @@ def cell_with_paths(config: CampaignConfig, out: str | Path, method: str, eps: f
     if cell is not None and "paths_y" in cell:
         return cell
     return run_cell(method, eps, location, config.models, config.seed, config.dt_s, config.physics_dt_s, True,
-                    config.scenarios, config.dwell_s, config.current_m_s, config.waves_m)
+                    config.scenarios, config.dwell_s, config.current_m_s, config.waves_m, config.compute_delay_s)
 
 
 def load_cells(config: CampaignConfig, out: Path) -> dict:

@@ -50,6 +50,49 @@ def true_environment_of(run) -> Environment | None:
     return None
 
 
+#: a real-time run that flew less than this share of its legs' time on a plan failed (``mission.py`` exits 1)
+MIN_ON_PLAN_FRACTION = 0.5
+TRACK, HOLD_TARGET = "track", "hold:target"
+
+
+def online_report(run, t_f_s: float) -> dict:
+    """How the online phase went, from the bag: the share of the legs' time flown on a plan, the age of
+    the plan in force when used, and the replans that were late, budget-limited or discarded.
+
+    ``on_plan_fraction``: of the commands up to the last leg's ``t_f_s``, the share in mode ``track``,
+    station keeping (``hold:target``, the intended mode between legs and after arrival) left out; NaN
+    with no command. ``plan_age_*_s``: over those ``track`` commands, the command's time less the start
+    of the plan in force (the feedback's "plan taken" records). ``late_replans``: ready after their
+    start (or, without delay compensation, past ``late_after_s``); ``budget_replans``: stopped at their
+    budget with their best feasible iterate; ``discarded_replans``: feasible plans not flown (late, or
+    uncertified while a certified one covered the tick)."""
+    import bisect
+
+    times = np.asarray(run.command_t, dtype=float)
+    modes = list(run.command_modes)
+    leg = [(t, m) for t, m in zip(times, modes) if t <= t_f_s + 1e-9 and m != HOLD_TARGET]
+    on_plan = [t for t, m in leg if m == TRACK]
+    starts = [t for t, _ in run.plan_takeovers]
+    ages = []
+    for t in on_plan:
+        k = bisect.bisect_right(starts, t + 1e-9)
+        if k:
+            ages.append(t - run.plan_takeovers[k - 1][1])
+    replans = [v for _t, _m, v in run.planner if "solve_time_s" in v and v.get("phase") != "offline"]
+
+    def flag(v, key):
+        return str(v.get(key, "")).lower() in ("true", "1", "1.0")
+
+    late = sum(1 for v in replans if float(v.get("late_by_s", 0.0)) > 0.0 or flag(v, "late"))
+    budget = sum(1 for v in replans if v.get("status") == "budget")
+    discarded = sum(1 for v in replans if v.get("status") in ("feasible", "budget") and float(v.get("plan_t0_s", -1)) < 0)
+    return {"on_plan_fraction": len(on_plan) / len(leg) if leg else float("nan"),
+            "plan_age_median_s": float(np.median(ages)) if ages else float("nan"),
+            "plan_age_max_s": float(np.max(ages)) if ages else float("nan"),
+            "late_replans": late, "budget_replans": budget, "discarded_replans": discarded,
+            "accepted_replans": sum(1 for v in replans if float(v.get("plan_t0_s", -1)) >= 0)}
+
+
 def score_run(run) -> dict:
     """Metrics of a :class:`uuv_msgs_py.bag.Run` against its last leg's target and the true obstacle.
 
@@ -74,6 +117,8 @@ def score_run(run) -> dict:
         modes[mode] = modes.get(mode, 0) + 1
     return {
         "metrics": metrics.as_dict(),
+        "final_error_m": metrics.final_error_m, "collision": bool(metrics.collision),
+        **online_report(run, last.scenario.t_f_s),
         "slack_onsets": int(float(last_sim.get("slack_onsets", 0))),
         "hull_stop_s": float(last_sim.get("hull_stop_s", 0.0)),
         "command_timeouts": int(float(last_sim.get("command_timeouts", 0))),
