@@ -38,10 +38,12 @@ def _dwell_distances(run, mission_target) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def delayed_runs(tmp_path_factory):
-    """The default mission with no compute delay, and with simulated delays of 0.7 and 2 periods."""
+    """The default mission with no compute delay to speak of, and with simulated delays of 0.7 and 2 periods."""
     root = tmp_path_factory.mktemp("online")
     runs = {}
-    for name, kw in (("undelayed", dict(latency=0.0, delay_compensation=True)),
+    # "undelayed": one plan step (0.05 s), the least a lockstep feedback can wait for a tick's answer and
+    # still answer the tick's own state, whose feedback integral the replan starts from
+    for name, kw in (("undelayed", dict(latency=0.05, delay_compensation=True)),
                      ("0.7", dict(latency=0.7, delay_compensation=True)),
                      ("2.0", dict(latency=2.0, delay_compensation=True))):
         bag = root / name
@@ -79,7 +81,7 @@ def test_a_compute_delay_of_two_periods_discards_every_replan_and_the_offline_pl
     answers = _answers(run)
     assert answers[0][1] and not any(published for _v, published in answers[1:])
     feasible = [v for v, _p in answers[1:] if v["status"] in ("feasible", "budget")]
-    # 2 s of compute against a budget of at most the period, 1 s (at the last tick, half a second)
+    # 2 s of compute against a budget of at most the period, 1 s (at the last tick, what leaves a step)
     assert feasible and all(float(v["late_by_s"]) >= 1.0 - 1e-9 for v in feasible)
     assert scores["discarded_replans"] == len(feasible) and scores["accepted_replans"] == 0
     messages = [m for _t, m, v in run.planner if v.get("status") == "feasible"]

@@ -390,8 +390,7 @@ class PlannerNode(Node):
         timing = None
         start, x0, integral0, budget = tick, x, integral_n, None
         if self.online_cfg.delay_compensation:
-            # half the shortest horizon replanned is left to the plan, whatever the budget
-            b = self._budget.next(limit_s=mission.scenario.t_f_s - tick - 0.5 * self.cfg.min_remaining_s)
+            b = self._budget.next(limit_s=mission.scenario.t_f_s - tick - self.planner.config.dt_s)  # a step is left
             start = round(tick + b, 9)
             # where the vehicle will be when the plan takes over, flying the plan in force till then
             x0, integral0 = predict_state(self.planner, self._in_force(state_t), x, integral_n, state_t,

@@ -185,8 +185,7 @@ class RaSaaOnline(RaSaa):
     def _replan(self, x: np.ndarray, tick: float) -> None:
         integral = np.broadcast_to(self.tracking.integral_n, (self.n, 4))
         delayed = self.timing.delay_compensation
-        start = round(tick + self._budget.next(limit_s=self.t_f_s - tick - 0.5 * self.min_remaining_s), 9) \
-            if delayed else tick
+        start = round(tick + self._budget.next(limit_s=self.t_f_s - tick - self.config.dt_s), 9) if delayed else tick
         for i, planner in enumerate(self.planners):
             planner.update_obstacles(self._estimate[i], self.prior.scaled(float(self._fraction[i])))
             x0, integral0 = (predict_state(planner, self.plans[i], x[i], integral[i], tick, start) if delayed
