@@ -38,18 +38,22 @@ def _dwell_distances(run, mission_target) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def delayed_runs(tmp_path_factory):
-    """The default mission with no compute delay to speak of, and with simulated delays of 0.7 and 2 periods."""
+    """The default mission with no compute delay to speak of, and with simulated delays of 0.7 and 2 periods.
+
+    "Undelayed" is one plan step (0.05 s): the least a lockstep feedback can wait for a tick's answer and
+    still answer the tick's own state, whose feedback integral the replan starts from."""
+    import os
+
+    import domain_coordinator
+
     root = tmp_path_factory.mktemp("online")
     runs = {}
-    # "undelayed": one plan step (0.05 s), the least a lockstep feedback can wait for a tick's answer and
-    # still answer the tick's own state, whose feedback integral the replan starts from
-    for name, kw in (("undelayed", dict(latency=0.05, delay_compensation=True)),
-                     ("0.7", dict(latency=0.7, delay_compensation=True)),
-                     ("2.0", dict(latency=2.0, delay_compensation=True))):
-        bag = root / name
-        run_mission(bag, **kw)
-        run = read_run(bag)
-        runs[name] = (run, score_run(run))
+    with domain_coordinator.domain_id() as domain:  # a domain of its own: no other test's graph in the bags
+        os.environ["ROS_DOMAIN_ID"] = str(domain)
+        for name, latency in (("undelayed", 0.05), ("0.7", 0.7), ("2.0", 2.0)):
+            run_mission(root / name, latency=latency, delay_compensation=True)
+            run = read_run(root / name)
+            runs[name] = (run, score_run(run))
     return runs
 
 
