@@ -456,7 +456,9 @@ def machine_record() -> dict:
                    if line.startswith("model name"))
     except (OSError, StopIteration):
         cpu = platform.processor() or "unknown"
-    return {"commit": git("rev-parse", "--short=7", "HEAD"), "dirty": bool(git("status", "--porcelain", "-uno")),
+    # dirty: code or data differ from the commit (pages and docs do not change a figure)
+    dirty = bool(git("status", "--porcelain", "-uno", "--", ".", ":!docs", ":!*.md"))
+    return {"commit": git("rev-parse", "--short=7", "HEAD"), "dirty": dirty,
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
             "cpu_model": cpu, "cpus": os.cpu_count(), "machine": platform.machine(),
             "python": platform.python_version()}
