@@ -37,6 +37,9 @@ def main(argv=None) -> int:
     print(f"slack onsets       {scores['slack_onsets']}   hull stop {scores['hull_stop_s']:.2f} s")
     print(f"replans            {scores['replans_feasible']} feasible of {scores['replans']}, "
           f"solve median {scores['solve_time_median_s']:.3f} s, max {scores['solve_time_max_s']:.3f} s")
+    print(f"on a plan          {100 * scores['on_plan_fraction']:.1f} % of the legs' time; plan age median "
+          f"{scores['plan_age_median_s']:.2f} s, max {scores['plan_age_max_s']:.2f} s; replans late "
+          f"{scores['late_replans']}, budget-limited {scores['budget_replans']}, discarded {scores['discarded_replans']}")
     print(f"commands by mode   {scores['command_modes']}")
     if scores["rejected_messages"] or scores["read_from"] != "rosbags":
         print(f"read from          {scores['read_from']}; skipped messages {scores['rejected_messages']}")

@@ -67,6 +67,12 @@ ATTACKS = (
            "the slow solve waited for on its heartbeat, passed on to the simulator (no command timeout); the "
            "hung one given up after `planner_solve_timeout_s`, the vehicle on the plan in force, then holding",
            ("tests/test_faults.py::test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hung_one_given_up",)),  # noqa: E501
+    Attack("A planner too slow for its period", "a simulated compute delay of 2 periods in lockstep; on the "
+           "wall clock, a first plan that can never be feasible",
+           "every late replan discarded with how late it was, the offline plan flown to the target without "
+           "collision; without a first plan the clock never starts and the run exits 1 saying so",
+           ("tests/test_online.py::test_a_compute_delay_of_two_periods_discards_every_replan_and_the_offline_plan_is_flown",  # noqa: E501
+            "tests/test_online.py::test_a_real_time_run_that_flies_no_plan_exits_non_zero_saying_so")),
     Attack("A killed launcher", "`kill -9` and Ctrl-C of `mission.py --processes`",
            "no node alive after 20 s, no temporary file left; on Ctrl-C exit 130 with the bag closed",
            ("tests/test_faults.py::test_no_node_and_no_file_outlives_a_killed_launcher",)),

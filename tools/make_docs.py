@@ -27,6 +27,8 @@ import sys
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 sys.path.insert(0, str(ROOT / "tests"))
@@ -212,6 +214,47 @@ def certify_check() -> str:
                  "median certification", "fresh plants per plan"), lines)
     return out + "\n\n" + "\n".join(provenance(p) for p in ("docs/certify/certify_check.json",
                                                            "docs/certify/certify_check_authors.json"))
+
+
+@generator("realtime")
+def realtime() -> str:
+    """The real-time missions of ``bench.py --only realtime``."""
+    figures = load("docs/bench/realtime.json")
+    meta = figures["_meta"]
+    cases = (("default mission, alone", "_alone"), ("default mission, one busy process", "_loaded"),
+             ("default mission, two busy processes", "_loaded2"), ("water mission, alone", "_water_alone"),
+             ("water mission, one busy process", "_water_loaded"))
+    rows = [(what, percent(figures[f"realtime_on_plan_fraction{k}"]), f"{figures[f'realtime_final_error_m{k}']:.3f}",
+             f"{figures[f'realtime_accepted_replans{k}']:.0f} of 10", f"{figures[f'realtime_late_replans{k}']:.0f}",
+             f"{figures[f'realtime_plan_age_max_s{k}']:.2f}", f"{figures[f'realtime_collisions{k}']:.0f} of 3")
+            for what, k in cases]
+    return (table(("run", "on a plan", "final error [m]", "replans flown", "late", "plan age max [s]",
+                   "runs that collided"), rows)
+            + f"\n\n*Measured by `python scripts/bench.py --only realtime --json --out docs/bench/realtime.json` at "
+              f"commit `{meta['commit']}`{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}, on "
+              f"{meta['cpu_model']} ({meta['cpus']} cores); medians of three runs.*")
+
+
+@generator("compute_delay")
+def compute_delay() -> str:
+    """The online method in the campaign without and with a simulated compute delay, on the same plants."""
+    rows = []
+    for delay in ("0", "0.7"):
+        folder = ROOT / "results" / "online-delay" / f"delay{delay}"
+        summary = load(f"results/online-delay/delay{delay}/summary.json")
+        row = next(r for r in summary["rows"] if r["method"] == "ra-saa-fb-online")
+        cells = [json.loads(p.read_text()) for p in sorted(folder.glob("cells/*/*/eps*/loc*.json"))]
+        plants = sum(c["models"] for c in cells)
+        collided = sum(int(round(float(np.sum(c["collision"])))) for c in cells)
+        replans = [c["replans"] for c in cells if "replans" in c]
+        flown = (f"{sum(r['accepted'] for r in replans)} of {sum(r['feasible'] for r in replans)} feasible "
+                 f"({sum(r['late'] for r in replans)} late)" if replans else "every feasible one, at once")
+        rows.append((f"{float(delay):g} s", f"{row['final_error_m_mean']:.3f} ± {row['final_error_m_std']:.3f}",
+                     f"{collided} of {plants}", f"{row['energy_ns_mean']:.0f}", flown))
+    return (table(("compute delay", "final error [m]", "plants collided", "energy ∫\\|f\\| dt [N s]",
+                   "replans flown"), rows)
+            + "\n\n" + provenance("results/online-delay/delay0/summary.json") + "\n"
+            + provenance("results/online-delay/delay0.7/summary.json"))
 
 
 # -- hand-run measurements ---------------------------------------------------------------------------------------
