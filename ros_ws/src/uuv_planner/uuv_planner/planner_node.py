@@ -162,9 +162,7 @@ class PlannerNode(Node):
             except Exception as exc:  # noqa: BLE001 - a solver bug must not kill the node silently
                 if not self.context.ok():
                     return  # shut down (SIGINT/SIGTERM) under the solve: nobody is left to answer
-                self.get_logger().error(f"planning failed: {exc!r}")
-                # the tick is still answered, so nobody waits for it
-                self._answer(job[0], "error", f"failed: {exc!r}", None, {"status": "failed", "reason": repr(exc)})
+                self._answer_failure(job[0], exc)  # the tick is still answered, so nobody waits for it
 
     def _schedule_after(self, tick: float) -> float | None:
         nxt = round(tick + self.cfg.period_s, 9)
@@ -186,9 +184,7 @@ class PlannerNode(Node):
                     try:
                         self._plan_offline(mission)
                     except Exception as exc:  # noqa: BLE001 - answered all the same, so nobody waits for it
-                        self.get_logger().error(f"the offline plan failed: {exc!r}")
-                        self._answer(-self.online_cfg.compute_delay_s, "error", f"failed: {exc!r}", None,
-                                     {"status": "failed", "reason": repr(exc), "phase": "offline"}, next_tick=0.0)
+                        self._answer_failure(-self.online_cfg.compute_delay_s, exc, next_tick=0.0, phase="offline")
             # raw: the stamp is read from the bytes; only a tick's state is deserialized
             topics.subscription(self, JointState, topics.STATE, self._on_state, self._intake, raw=True)
             if self.planner.config.gains.has_integral:  # the samples start from the vehicle's F_I
@@ -432,7 +428,6 @@ class PlannerNode(Node):
         if publish:
             self._certified.flown(result)
             self._published = self._published[-4:] + [result.plan]
-        if publish:
             self._pub_plan.publish(convert.plan_to_msg(result.plan))
             self._pub_path.publish(convert.path_msg(output_map(result.plan.nominal), result.plan.t0_s))
             if result.samples is not None:
@@ -463,6 +458,12 @@ class PlannerNode(Node):
             **({} if self.planner.environment is None  # the water planned in: the current estimate in force
                else {"current_estimate_m_s": self.planner.environment.current_surface_m_s}),
         })
+
+    def _answer_failure(self, tick: float, exc: Exception, next_tick: float | None = None, phase: str = "") -> None:
+        """A solve that raised: logged, and its tick answered with no plan."""
+        self.get_logger().error(f"{'the offline plan' if phase else 'planning'} failed: {exc!r}")
+        self._answer(tick, "error", f"failed: {exc!r}", None,
+                     {"status": "failed", "reason": repr(exc), **({"phase": phase} if phase else {})}, next_tick)
 
     def _answer(self, tick: float, level: str, message: str, plan_t0_s: float | None, values: dict,
                 next_tick: float | None = None) -> None:

@@ -122,7 +122,6 @@ class RaSaaOnline(RaSaa):
     def set_compute_delay(self, compute_delay_s: float) -> None:
         """The simulated compute time of a replan [s] (0: plans apply at once)."""
         self.timing = OnlineConfig(delay_compensation=compute_delay_s > 0.0, compute_delay_s=float(compute_delay_s))
-        self.compute_delay_s = float(compute_delay_s)
 
     def reset(self, scenario: Scenario, n: int, rng: np.random.Generator) -> None:
         super().reset(scenario, n, rng)
@@ -201,7 +200,7 @@ class RaSaaOnline(RaSaa):
             if not self._certified[i].admits(result, tick):
                 continue  # keep-certified: the last certified plan still covers the tick
             if delayed:
-                taken, late_by = judge_arrival(start, tick + self.compute_delay_s, self.timing.late_tolerance_s)
+                taken, late_by = judge_arrival(start, tick + self.timing.compute_delay_s, self.timing.late_tolerance_s)
                 self.replans_late += late_by > 0.0
                 if not taken:
                     continue  # discarded as late: the plant flies on
