@@ -35,6 +35,15 @@ TARGETS: dict[str, tuple[str, float]] = {
     "plan_warm_median_s": ("<=", 0.05),
     "plan_cold_median_s_n50": ("<=", 0.6),
     "plan_warm_median_s_n50": ("<=", 0.25),
+    # the fast-replans planner against the reference, measured alternately (bench_solvers)
+    "plan_cold_speedup": (">=", 1.6),
+    "plan_warm_speedup": (">=", 3.0),
+    "plan_warm_chain_speedup": (">=", 3.0),
+    "plan_cold_speedup_n50": (">=", 1.5),
+    "plan_warm_speedup_n50": (">=", 2.5),
+    "plan_warm_speedup_water": (">=", 3.0),
+    "plan_warm_median_s_water_fast": ("<=", 0.3),
+    "certify_median_s_fast": ("<=", 0.5),
     "plan_iteration_over_eval_ratio": ("<=", 5.0),
     "certify_median_s": ("<=", 0.25),
     "plan_peak_rss_mb": ("<=", 1500.0),
@@ -222,6 +231,102 @@ def bench_plan(args) -> dict:
         planner = Planner(scenario, SaaConfig(compile=False), 0.2, np.random.default_rng(1))
         interpreted.append(planner.plan(scenario.initial_state(), 0.0, warm=False).solve_time_s)
     figures["plan_cold_median_s_interpreted"] = statistics.median(interpreted)
+    return figures
+
+
+# the Planner options of the fast-replans planner, beside its SaaConfig (fast_replans_config)
+FAST_REPLANS_PLANNER = {"common_random_numbers": True}
+
+
+def fast_replans_config(n: int, **kw):
+    """The problem of ``mission.py --fast-replans`` (``MissionOptions.fast_replans``): IPOPT's cold solves,
+    the SQP's warm ones, the final-depth rows lazy; its ``Planner`` takes ``FAST_REPLANS_PLANNER``."""
+    from uuv_planner.saa import SaaConfig
+
+    return SaaConfig(n_samples=n, warm_solver="sqp", lazy_rows=("final_depth_m",), **kw)
+
+
+@benchmark("solvers")
+def bench_solvers(args) -> dict:
+    """The fast-replans planner against the reference (IPOPT, every row, fresh draws), alternately.
+
+    On PLAN_SEEDS at eps 0.2: the cold solve, the replan at 1 s from the first plan's nominal (as
+    bench_plan), its certification (N = 10), and the median of it and four more replans a second
+    apart (``plan_warm_chain_median_s``). Each (seed, planner) runs ``--repeat`` times,
+    alternating which planner goes first; a figure is the median over the seeds of each seed's
+    minimum; ``..._speedup`` is the reference's figure over the fast planner's. ``_fast`` and
+    ``_reference`` name the two.
+    """
+    from uuv_planner.certify import CertifyConfig
+    from uuv_planner.planner import Planner
+    from uuv_planner.saa import SaaConfig
+    from uuv_sim.environment import Environment
+    from uuv_sim.scenario import generate
+
+    figures = {}
+    cases = [(10, None, ""), (50, None, "_n50"), (10, Environment(0.2, 0.0, 0.2), "_water")]
+    for n, water, suffix in cases:
+        profiles = {"reference": (SaaConfig(n_samples=n), {}), "fast": (fast_replans_config(n), FAST_REPLANS_PLANNER)}
+        times = {name: {seed: {"cold": [], "warm": [], "warm_chain": [], "certify": []} for seed in PLAN_SEEDS}
+                 for name in profiles}
+        info = {name: {"cold_it": [], "warm_it": [], "feasible": 0, "warm_feasible": 0, "certified": 0}
+                for name in profiles}
+        for name, (config, options) in profiles.items():  # built and compiled before the clock
+            Planner(generate(PLAN_SEEDS[0]), config, 0.2, np.random.default_rng(1), environment=water,
+                    **options).prepare_horizons()
+        for rep in range(max(1, args.repeat // 2)):
+            for seed in PLAN_SEEDS:
+                scenario = generate(seed)
+                order = list(profiles) if (rep + seed) % 2 == 0 else list(profiles)[::-1]
+                for name in order:
+                    config, options = profiles[name]
+                    planner = Planner(scenario, config, 0.2, np.random.default_rng(1), environment=water, **options)
+                    first = planner.plan(scenario.initial_state(), 0.0, warm=False)
+                    row = times[name][seed]
+                    row["cold"].append(first.solve_time_s)
+                    if first.plan is None:
+                        continue
+                    again = planner.plan(first.plan.nominal[20], 1.0, warm=True, measured=True)
+                    row["warm"].append(again.solve_time_s)
+                    if rep == 0:
+                        info[name]["cold_it"].append(first.iterations)
+                        info[name]["warm_it"].append(again.iterations)
+                        info[name]["feasible"] += first.feasible
+                        info[name]["warm_feasible"] += again.feasible
+                    latest = again
+                    if n == 10 and water is None and again.plan is not None:
+                        latest = planner.certify(again, np.random.default_rng(seed), CertifyConfig())
+                        row["certify"].append(latest.certification.time_s)
+                        if rep == 0:
+                            info[name]["certified"] += latest.certification.certified
+                    # four more replans a second apart (from the certified plan, with its margin): what a
+                    # leg's later replans cost
+                    chain = [again.solve_time_s]
+                    for k in range(2, 6):
+                        if latest.plan is None:
+                            break
+                        latest = planner.plan(latest.plan.nominal[20], float(k), warm=True, measured=True)
+                        chain.append(latest.solve_time_s)
+                    row["warm_chain"].append(statistics.median(chain))
+        for phase in ("cold", "warm", "warm_chain", "certify"):
+            medians = {}
+            for name in profiles:
+                mins = [min(v[phase]) for v in times[name].values() if v[phase]]
+                if mins:
+                    medians[name] = statistics.median(mins)
+            if len(medians) < 2:
+                continue
+            key = "certify_median_s" if phase == "certify" else f"plan_{phase}_median_s{suffix}"
+            figures[f"{key}_fast"] = medians["fast"]
+            figures[f"{key}_reference"] = medians["reference"]
+            figures[f"{key.replace('_median_s', '_speedup')}"] = medians["reference"] / medians["fast"]
+        for name in profiles:
+            figures[f"plan_cold_iterations_median{suffix}_{name}"] = statistics.median(info[name]["cold_it"])
+            figures[f"plan_warm_iterations_median{suffix}_{name}"] = statistics.median(info[name]["warm_it"])
+            figures[f"plan_feasible_of_5{suffix}_{name}"] = info[name]["feasible"]
+            figures[f"plan_warm_feasible_of_5{suffix}_{name}"] = info[name]["warm_feasible"]
+            if n == 10 and water is None:
+                figures[f"certified_of_5_{name}"] = info[name]["certified"]
     return figures
 
 

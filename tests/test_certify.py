@@ -167,9 +167,9 @@ def test_a_margin_that_leaves_no_plan_is_a_ceiling_and_the_search_looks_below_it
     tried = []
     solve = planner.problem.solve
 
-    def spy(*args, **kw):
-        out = solve(*args, **kw)
-        tried.append((kw["obstacle_margin_m"], out.feasible))
+    def spy(request):
+        out = solve(request)
+        tried.append((request.obstacle_margin_m, out.feasible))
         return out
 
     planner.problem.solve = spy

@@ -13,7 +13,7 @@ from uuv_feedback.law import FeedbackGains
 from uuv_planner.cvar import cvar, smooth_sup, smooth_sup_error_bound
 from uuv_planner.planner import Planner
 from uuv_sim.mission import TerminalConfig
-from uuv_planner.saa import SaaConfig, draw_samples, get_problem, knot_matrix, parameter_matrix
+from uuv_planner.saa import SaaConfig, SolveRequest, draw_samples, get_problem, knot_matrix, parameter_matrix
 from uuv_sim.scenario import Scenario, generate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -177,11 +177,11 @@ def test_a_shorter_horizon_solves_the_same_problem_on_a_smaller_build():
     planner, first = _plan()
     x = first.plan.nominal[100]
     samples = draw_samples(np.random.default_rng(5), 10, 0.2, planner.scenario.obstacle_array, 100, 0.05)
-    full = get_problem(planner.config, 200).solve(x, planner.scenario.target_y, 100, samples,
-                                                  planner.scenario.obstacle_array, t0_s=5.0)
+    full = get_problem(planner.config, 200).solve(SolveRequest(x, planner.scenario.target_y, 100, samples,
+                                                               planner.scenario.obstacle_array, t0_s=5.0))
     small = get_problem(planner.config, 100)
     assert small.steps_cap == 120
-    short = small.solve(x, planner.scenario.target_y, 100, samples, planner.scenario.obstacle_array, t0_s=5.0)
+    short = small.solve(SolveRequest(x, planner.scenario.target_y, 100, samples, planner.scenario.obstacle_array, t0_s=5.0))
     assert short.iterations == full.iterations and short.objective == pytest.approx(full.objective, rel=1e-9)
     assert np.allclose(short.plan.u, full.plan.u, rtol=0, atol=1e-6)
     # the planner switches as its horizon shrinks, and its warm start carries across builds
@@ -214,13 +214,13 @@ def test_bad_samples_or_horizon_are_reported_not_raised():
     sc = generate(BLOCKED)
     problem = get_problem(SaaConfig(), sc.steps(0.05))
     samples = draw_samples(np.random.default_rng(0), 5, 0.2, sc.obstacle_array, 200, 0.05)
-    result = problem.solve(sc.initial_state(), sc.target_y, 200, samples, sc.obstacle_array)
+    result = problem.solve(SolveRequest(sc.initial_state(), sc.target_y, 200, samples, sc.obstacle_array))
     assert result.status == "infeasible" and "samples" in result.reason
     bad = sc.initial_state()
     bad[1] = np.nan
     samples = draw_samples(np.random.default_rng(0), 10, 0.2, sc.obstacle_array, 200, 0.05)
-    assert "finite" in problem.solve(bad, sc.target_y, 200, samples, sc.obstacle_array).reason
-    above = problem.solve(sc.initial_state(), (0.0, -1.0, 0.0), 200, samples, sc.obstacle_array)
+    assert "finite" in problem.solve(SolveRequest(bad, sc.target_y, 200, samples, sc.obstacle_array)).reason
+    above = problem.solve(SolveRequest(sc.initial_state(), (0.0, -1.0, 0.0), 200, samples, sc.obstacle_array))
     assert above.status == "infeasible" and "surface" in above.reason
     with pytest.raises(ValueError):
         SaaConfig(alpha=0.0)
@@ -416,9 +416,9 @@ def test_the_nlps_samples_carry_the_laws_integral_from_the_state_they_are_given(
     config = SaaConfig(n_samples=4, gains=pid, compile=False)
     samples = draw_samples(np.random.default_rng(3), 4, 0.2, scenario.obstacle_array, scenario.steps(0.05), 0.05)
     start = np.array([30.0, -60.0, 150.0, 0.0])  # what a heavier plant taught the feedback so far [N]
-    result = get_problem(config, scenario.steps(0.05)).solve(
+    result = get_problem(config, scenario.steps(0.05)).solve(SolveRequest(
         scenario.initial_state(), scenario.target_y, scenario.steps(0.05), samples, scenario.obstacle_array,
-        integral0_n=start)
+        integral0_n=start))
     assert result.plan is not None
     args = (result.plan, FeedbackLaw(pid), samples.models, result.plan.nominal[0], samples.process, samples.sensing)
     replay = closed_loop(*args, integral0_n=start)
@@ -486,7 +486,7 @@ def test_what_reads_a_solution_compiled_gives_the_interpreters_numbers_bit_for_b
     if not problem.compiled:
         pytest.skip("no compiler here")
     samples = draw_samples(np.random.default_rng(2), 3, 0.2, scenario.obstacle_array, steps, 0.05)
-    result = problem.solve(scenario.initial_state(), scenario.target_y, steps, samples, scenario.obstacle_array)
+    result = problem.solve(SolveRequest(scenario.initial_state(), scenario.target_y, steps, samples, scenario.obstacle_array))
     assert result.plan is not None
     w, p = problem.warm_point.w, problem.parameters(scenario.initial_state(), scenario.target_y, steps, samples)
     for compiled, interpreted in ((problem._terms, problem.transcription.terms),

@@ -325,6 +325,106 @@ def bench() -> str:
               f"{meta.get('repeat', 5)} runs where a figure is a time.*")
 
 
+@generator("solvers")
+def solvers() -> str:
+    """The fast-replans planner against the reference: ``bench.py --only solvers``."""
+    figures = load("docs/bench/solvers.json")
+    meta = figures["_meta"]
+    cases = (("cold, N = 10", "plan_cold_median_s", "plan_cold_iterations_median", ""),
+             ("replan at 1 s, N = 10", "plan_warm_median_s", "plan_warm_iterations_median", ""),
+             ("replans at 1–5 s (median), N = 10", "plan_warm_chain_median_s", None, ""),
+             ("cold, N = 50", "plan_cold_median_s_n50", "plan_cold_iterations_median_n50", "_n50"),
+             ("replan at 1 s, N = 50", "plan_warm_median_s_n50", "plan_warm_iterations_median_n50", "_n50"),
+             ("cold, water", "plan_cold_median_s_water", "plan_cold_iterations_median_water", "_water"),
+             ("replan at 1 s, water", "plan_warm_median_s_water", "plan_warm_iterations_median_water", "_water"),
+             ("certification of the replan, N = 10", "certify_median_s", None, ""))
+    rows = []
+    for what, key, iterations, suffix in cases:
+        if f"{key}_fast" not in figures:
+            continue
+        speedup = figures[key.replace("_median_s", "_speedup")]
+        if iterations:
+            its = f"{figures[f'{iterations}_reference']:.0f} / {figures[f'{iterations}_fast']:.0f}"
+        elif key == "certify_median_s":
+            its = f"{figures['certified_of_5_reference']:.0f} / {figures['certified_of_5_fast']:.0f} of 5 certified"
+        else:
+            its = "–"
+        rows.append((what, f"{figures[f'{key}_reference']:.3f}", f"{figures[f'{key}_fast']:.3f}", f"{speedup:.2f}×",
+                     its))
+    return (table(("solve", "reference [s]", "fast replans [s]", "speed-up", "iterations (reference / fast)"), rows)
+            + f"\n\n*Measured by `python scripts/bench.py --only solvers --json --out docs/bench/solvers.json` at "
+              f"commit `{meta['commit']}`{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}, on "
+              f"{meta['cpu_model']} ({meta['cpus']} cores): for each of the five scenarios the least of "
+              f"{max(1, meta.get('repeat', 5) // 2)} runs, the two planners alternating; the median over the "
+              "scenarios, and the speed-up of those medians.*")
+
+
+@generator("solver_quality")
+def solver_quality() -> str:
+    """Every scenario of ``tools/solver_quality.py``: the SQP on IPOPT's problems, both planners on the same plants."""
+    path = "docs/data/solver_quality.json"
+    data = load(path)
+    rows = []
+    for r in data["rows"]:
+        ratios = [rp["objective_ratio"] for rp in r["replans"]]
+        lost = sum(rp["feasible"] == [True, False] for rp in r["replans"])
+        rows.append((r["scenario"], len(ratios), f"{100 * (max(ratios) - 1):+.2f} %" if ratios else "—",
+                     f"{100 * (min(ratios) - 1):+.2f} %" if ratios else "—", lost,
+                     f"{r['collisions_reference']} / {r['collisions_fast']}", f"{r['worse']} / {r['better']}"))
+    s = data["summary"]
+    meta = data["_meta"]
+    return (table(("scenario", "replans", "SQP objective, worst", "best", "SQP infeasible where IPOPT is not",
+                   "collisions (reference / fast)", "discordant plants (fast worse / better)"), rows)
+            + f"\n\nOver {s['replans_compared']} replans the SQP's objective is at most "
+              f"{100 * (s['objective_ratio_max'] - 1):+.2f} % from IPOPT's on the same problem (median "
+              f"{100 * (s['objective_ratio_median'] - 1):+.3f} %); it is infeasible where IPOPT is feasible "
+              f"{s['sqp_infeasible_where_ipopt_feasible']} times, and feasible where IPOPT is not "
+              f"{s['ipopt_infeasible_where_sqp_feasible']} times. Along their own plans, "
+              f"{s['infeasible_replans_reference']} of the reference's replans and {s['infeasible_replans_fast']} of "
+              f"the fast planner's were infeasible (not flown). On {s['plans_validated']} plans × "
+              f"{s['plants_per_plan']} plants, {s['collisions_reference']} flights of the reference's plans and "
+              f"{s['collisions_fast']} of the fast planner's collided; McNemar's exact one-sided p of \"the fast "
+              f"planner collides more often\" is {s['mcnemar_p_fast_collides_more']:.3g}.\n\n"
+              f"*Measured by `{meta['command']}` at commit `{meta['commit']}`"
+              f"{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}, on {meta['cpu_model']} "
+              f"({meta['cpus']} cores).*")
+
+
+@generator("solver_variants")
+def solver_variants() -> str:
+    """The fast-replans planner with and without fixed knots, on the same plants (two runs of solver_quality.py)."""
+    rows = []
+    for what, path in (("fast replans", "docs/data/solver_quality.json"),
+                       ("fast replans and fixed knots", "docs/data/solver_quality_fixed_knots.json")):
+        data = load(path)
+        s = data["summary"]
+        worst = max(data["rows"], key=lambda r: r["collisions_fast"] - r["collisions_reference"])
+        flights = s["plans_validated"] * s["plants_per_plan"]
+        rows.append((what, f"{s['collisions_reference']} / {s['collisions_fast']} of {flights}",
+                     f"{worst['scenario']}: {worst['collisions_reference']} / {worst['collisions_fast']}",
+                     f"{s['discordant_worse']} / {s['discordant_better']}", f"{s['mcnemar_p_fast_collides_more']:.2g}",
+                     f"`{path}`"))
+    return table(("planner", "collisions (reference / it)", "most against it", "discordant (worse / better)",
+                  "McNemar p (it collides more)", "source"), rows)
+
+
+@generator("water_first_solves")
+def water_first_solves() -> str:
+    """The water campaign's first solves, by how the samples are drawn (``tools/water_first_solves.py``)."""
+    path = "docs/data/water_first_solves.json"
+    data = load(path)
+    what = {"fresh": "as the campaign draws them (N = 10)", "stratified": "wave phases stratified (N = 10)",
+            "n20": "N = 20", "stratified_n20": "wave phases stratified, N = 20"}
+    rows = [(what.get(v, v), f"{s['infeasible']} of {s['solves']}", f"{s['solve_time_median_s']:.2f} s")
+            for v, s in data["summary"].items()]
+    meta = data["_meta"]
+    return (table(("samples", "first solves infeasible", "median solve"), rows)
+            + f"\n\n*Measured by `{meta['command']}` at commit `{meta['commit']}`"
+              f"{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}, on {meta['cpu_model']} "
+              f"({meta['cpus']} cores): each location's first solve as its campaign cell solves it (the "
+              "controller's stream, the mean water), the retry from the deterministic plan included.*")
+
+
 # -- reliability -------------------------------------------------------------------------------------------------
 @generator("reliability")
 def reliability_table() -> str:

@@ -65,6 +65,10 @@ def params_yaml(params: dict) -> str:
                           sort_keys=True)
 
 
+# the planner parameters of MissionOptions.fast_replans (uuv_planner.online.OnlineConfig)
+FAST_REPLANS = {"warm_solver": "sqp", "lazy_final_depth": True, "common_random_numbers": True}
+
+
 @dataclass
 class MissionOptions:
     """What a mission run needs (the CLI of scripts/mission.py maps onto this)."""
@@ -99,6 +103,8 @@ class MissionOptions:
     certify: bool = False  # the planner certifies every plan (uuv_planner.online.OnlineConfig.certify)
     risk_target: float = CertifyConfig.risk_target  # with certify: the P(collision) to certify
     cold_start: str = "trim"  # where the planner's first solve starts (uuv_planner.online.OnlineConfig.cold_start)
+    # replans by the SQP, the final-depth rows lazy, common random numbers (docs/planner.md, "Solvers")
+    fast_replans: bool = False
     peer_timeout_s: float = SimNodeConfig.peer_timeout_s  # the simulator's wait for the graph (SimNodeConfig)
 
 
@@ -207,7 +213,8 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
                                  "compile": not args.no_compile, "certify": bool(args.certify),
                                  "risk_target": float(args.risk_target), "cold_start": args.cold_start,
                                  "delay_compensation": compensate,
-                                 "compute_delay_s": latency if compensate else 0.0}
+                                 "compute_delay_s": latency if compensate else 0.0,
+                                 **(FAST_REPLANS if args.fast_replans else {})}
     else:
         params["uuv_method"] = {"use_sim_time": not lockstep}
     return params

@@ -121,7 +121,9 @@ def saa_config(cfg: OnlineConfig, mission: Mission) -> SaaConfig:
         raise ValueError(f"method {mission.method!r} does not plan; planning methods: "
                          f"{', '.join(names(planning_only=True))}")
     return SaaConfig(n_samples=cfg.n_samples, n_knots=cfg.n_knots, gains=mission.gains, compile=cfg.compile,
-                     n_obstacles=len(mission.scenario.obstacles), terminal=mission.terminal)
+                     n_obstacles=len(mission.scenario.obstacles), terminal=mission.terminal, solver=cfg.solver,
+                     warm_solver=None if cfg.warm_solver == "same" else cfg.warm_solver,
+                     lazy_rows=("final_depth_m",) if cfg.lazy_final_depth else ())
 
 
 def make_online_planner(cfg: OnlineConfig, mission: Mission) -> Planner:
@@ -131,7 +133,8 @@ def make_online_planner(cfg: OnlineConfig, mission: Mission) -> Planner:
     return Planner(mission.scenario, saa_config(cfg, mission), mission.eps, np.random.default_rng(cfg.rng_seed),
                    params=mission.model, noise=mission.noise, obstacle_uncertainty=mission.obstacle_uncertainty,
                    environment=mission.environment if models_water else None,
-                   environment_uncertainty=mission.environment_uncertainty, cold_start=cfg.cold_start)
+                   environment_uncertainty=mission.environment_uncertainty, cold_start=cfg.cold_start,
+                   common_random_numbers=cfg.common_random_numbers, fixed_knots=cfg.fixed_knots)
 
 
 def retarget(planner: Planner, mission: Mission) -> None:

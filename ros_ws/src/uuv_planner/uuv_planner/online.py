@@ -25,7 +25,7 @@ from uuv_sim.uncertainty import ModelBatch
 
 from .certify import CertifyConfig
 from .planner import COLD_STARTS, Planner, closed_loop_with_integral
-from .saa import PlanResult
+from .saa import SOLVERS, PlanResult
 
 UNCERTIFIED_POLICIES = ("keep-certified", "fly-flagged")
 
@@ -68,6 +68,15 @@ class OnlineConfig:
             ``budget_quantile`` of the last ``budget_window`` replans' wall times plus
             ``budget_margin_s``, bounded by the period [1, s, replans].
         late_tolerance_s: how late after its start a plan is still taken [s].
+        solver, warm_solver: the NLP solver of cold solves and of warm ones (replans, certification's
+            re-solves): ``ipopt`` (the reference) or ``sqp``; ``warm_solver`` ``same``: ``solver``'s
+            (``SaaConfig.solver``, ``SaaConfig.warm_solver``; docs/planner.md, "Solvers").
+        lazy_final_depth: leave the final-depth rows out of the NLP and check them on the
+            solution, re-solving with them in when one is broken (``SaaConfig.lazy_rows``).
+        common_random_numbers: a leg's replans keep its first solve's standard draws, mapped
+            through the current estimates (``Planner``'s ``common_random_numbers``).
+        fixed_knots: a leg's replans keep its first solve's knots at their times (``Planner``'s
+            ``fixed_knots``).
     """
 
     n_samples: int = field(default=10, metadata={"range": (1, 500)})
@@ -87,12 +96,20 @@ class OnlineConfig:
     budget_margin_s: float = field(default=0.1, metadata={"range": (0.0, 60.0)})
     budget_window: int = field(default=10, metadata={"range": (1, 1000)})
     late_tolerance_s: float = field(default=0.05, metadata={"range": (0.0, 10.0)})
+    solver: str = field(default="ipopt", metadata={"choices": SOLVERS})
+    warm_solver: str = field(default="same", metadata={"choices": ("same", *SOLVERS)})
+    lazy_final_depth: bool = False
+    common_random_numbers: bool = False
+    fixed_knots: bool = False
 
     def __post_init__(self) -> None:
         if self.uncertified_policy not in UNCERTIFIED_POLICIES:
             raise ValueError(f"uncertified_policy must be one of {UNCERTIFIED_POLICIES}, got {self.uncertified_policy!r}")
         if self.cold_start not in COLD_STARTS:
             raise ValueError(f"cold_start must be one of {COLD_STARTS}, got {self.cold_start!r}")
+        if self.solver not in SOLVERS or self.warm_solver not in ("same", *SOLVERS):
+            raise ValueError(f"solver must be one of {SOLVERS} and warm_solver 'same' or one of them, got "
+                             f"{self.solver!r}, {self.warm_solver!r}")
         if self.certify:
             self.certify_config()  # refuses settings that could never certify
 

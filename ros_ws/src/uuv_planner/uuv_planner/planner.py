@@ -25,29 +25,12 @@ from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty, check_eps, mea
 
 from .cvar import cvar
 from .certify import STATUS_CERTIFIED, STATUS_UNCERTIFIED, Certification, CertifyConfig, clopper_pearson_upper
-from .saa import STATUS_INFEASIBLE, PlanResult, SaaConfig, SampleSet, SolveBudget, draw_samples, get_problem
+from .saa import (
+    STATUS_INFEASIBLE, PlanResult, SaaConfig, SampleDraws, SampleSet, SolveBudget, SolveRequest, draw_samples, get_problem,
+)
 
 
 COLD_STARTS = ("trim", "preplan")  # where a solve with no plan behind it starts (Planner's cold_start)
-
-
-@dataclass(frozen=True)
-class SolvedFrom:
-    """Where a plan was solved from, so that it can be re-solved (certification) and validated as solved.
-
-    Attributes:
-        x: the start state ``(12,)``; t_s: its time [s]; steps: the horizon solved [steps];
-        samples: the SAA's sampled models and noise; integral_n: the feedback law's integral
-        ``F_I`` ``(4,)`` [N] at the start (``None``: zero); measured: ``x`` is a measurement (the
-        validation draws where the vehicle may truly be around it).
-    """
-
-    x: np.ndarray
-    t_s: float
-    steps: int
-    samples: SampleSet
-    integral_n: np.ndarray | None
-    measured: bool
 
 
 @dataclass(frozen=True)
@@ -106,6 +89,25 @@ def closed_loop_with_integral(plan: Plan, law: FeedbackLaw, models, x0, process,
     return rollout(x0, policy, models, plan.dt_s, plan.steps, process, plan.t0_s), np.array(integral)
 
 
+def fly_fresh_plants(plan: Plan, obstacles: np.ndarray, rng: np.random.Generator, n: int, eps: float,
+                     config: SaaConfig, params: ModelParams = ModelParams(), noise: NoiseConfig = NoiseConfig(),
+                     obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
+                     environment: Environment | None = None,
+                     environment_uncertainty: EnvironmentUncertainty = EnvironmentUncertainty(),
+                     integral0_n=None, measured_start: bool = False):
+    """Fly ``plan`` in closed loop on ``n`` fresh plants (:func:`validate_plan`'s arguments): the flights
+    and each plant's ``sup_t C`` against its own obstacles, ``(n,)`` [m] (> 0: it collided)."""
+    fresh = draw_samples(rng, n, eps, obstacles, plan.steps, plan.dt_s, noise, params, obstacle_uncertainty,
+                         environment, environment_uncertainty)
+    x0 = np.asarray(plan.nominal[0], dtype=float)
+    if measured_start:  # drawn after the samples, so an exact start's validation is what it was
+        x0 = np.repeat(x0[None, :], n, axis=0)
+        x0[:, :8] -= noise.sensing_noise(rng, 1, n, plan.dt_s)[0].T
+    result = closed_loop(plan, FeedbackLaw(config.gains, params), fresh.models, x0, fresh.process,
+                         fresh.sensing, integral0_n)
+    return result, signed_clearance(result.outputs[:, 1:], fresh.models.obstacles[:, None]).max(axis=1)
+
+
 def validate_plan(
     plan: Plan,
     target_y,
@@ -132,16 +134,9 @@ def validate_plan(
     campaign's measurement interval; the node's 200 Hz states are less noisy, so it is
     conservative there). The SAA's samples all start from the measurement, as in the paper; the
     validation is what judges the plan against where the vehicle may be."""
-    fresh = draw_samples(rng, n, eps, obstacles, plan.steps, plan.dt_s, noise, params, obstacle_uncertainty,
-                         environment, environment_uncertainty)
-    x0 = np.asarray(plan.nominal[0], dtype=float)
-    if measured_start:  # drawn after the samples, so an exact start's validation is what it was
-        x0 = np.repeat(x0[None, :], n, axis=0)
-        x0[:, :8] -= noise.sensing_noise(rng, 1, n, plan.dt_s)[0].T
-    result = closed_loop(plan, FeedbackLaw(config.gains, params), fresh.models, x0, fresh.process,
-                         fresh.sensing, integral0_n)
+    result, sup_c = fly_fresh_plants(plan, obstacles, rng, n, eps, config, params, noise, obstacle_uncertainty,
+                                     environment, environment_uncertainty, integral0_n, measured_start)
     y = result.outputs
-    sup_c = signed_clearance(y[:, 1:], fresh.models.obstacles[:, None]).max(axis=1)
     c, v = cvar(sup_c, config.alpha)
     err = np.linalg.norm(y[:, -1] - np.asarray(target_y), axis=1)
     speed = np.linalg.norm(result.final_output_velocity, axis=1)
@@ -166,12 +161,23 @@ class Planner:
         environment: Environment | None = None,
         environment_uncertainty: EnvironmentUncertainty = EnvironmentUncertainty(),
         cold_start: str = "trim",
+        common_random_numbers: bool = False,
+        stratified_wave_phase: bool = False,
+        fixed_knots: bool = False,
     ):
         """``environment``: the estimated current and wave, around which each solve draws its samples'
         (the problem then has ``water``); ``None``: planning for still water (blind to any current).
         ``cold_start``: where a solve with no plan behind it starts. ``trim``: the gravity trim (the
         campaign's); ``preplan``: the deterministic N = 1 plan, solved first (in a blocked scene it
-        cuts the iterations; in an open one it costs the preplan: docs/planner.md, "Status, warm start and retry")."""
+        cuts the iterations; in an open one it costs the preplan: docs/planner.md, "Status, warm start and retry").
+        ``common_random_numbers``: a leg's replans keep its first solve's standard draws, mapped
+        through the current estimates, the noise shifted by the steps flown (:class:`SampleDraws`);
+        off, every solve draws fresh samples (docs/planner.md, "Common random numbers").
+        ``fixed_knots``: a leg's replans keep its first solve's knots at their times (the elapsed
+        ones unused) instead of spreading all of them over the remaining horizon, so the previous
+        plan is exactly a plan of the replan's problem (docs/planner.md, "Common random numbers").
+        ``stratified_wave_phase``: in water, the samples' wave phases spread evenly over the cycle
+        (docs/environment.md, "The planner samples the water")."""
         if cold_start not in COLD_STARTS:
             raise ValueError(f"cold_start must be one of {COLD_STARTS}, got {cold_start!r}")
         if environment is not None:
@@ -196,8 +202,13 @@ class Planner:
             self._preplan_problem(scenario.steps(config.dt_s))
         self._cold_next = False
         self.obstacle_margin_m = 0.0  # on every sampled obstacle's radius; certification moves it
-        self._solved: SolvedFrom | None = None  # of the last plan
+        self._solved: SolveRequest | None = None  # what the last plan was solved from
         self._warm_point = None  # this planner's own warm start: planners of one structure share its problem
+        self.common_random_numbers = bool(common_random_numbers)
+        self.stratified_wave_phase = bool(stratified_wave_phase)
+        self.fixed_knots = bool(fixed_knots)
+        self._knot_origin: tuple[float, int] | None = None  # the leg's first solve: its time and horizon
+        self._draws: SampleDraws | None = None  # the leg's kept draws (common random numbers)
 
     def continue_from(self, other: "Planner") -> None:
         """Replan next from ``other``'s last plan, its primal-dual point and its certification margin, as
@@ -206,6 +217,7 @@ class Planner:
         if other.config != self.config or other.params != self.params:
             raise ValueError("continue from a planner of the same problem")
         self.last, self._warm_point, self.obstacle_margin_m = other.last, other._warm_point, other.obstacle_margin_m
+        self._draws, self._knot_origin = other._draws, other._knot_origin
 
     def prepare_horizons(self) -> int:
         """Build now every shorter horizon's problem a replan of this leg will use, and the full
@@ -232,6 +244,8 @@ class Planner:
         """
         self.scenario = scenario
         self._cold_next = True
+        self._draws = None
+        self._knot_origin = None
 
     def remaining_steps(self, t_s: float) -> int:
         return int(math.floor((self.scenario.t_f_s - t_s) / self.config.dt_s + 1e-9))
@@ -263,9 +277,7 @@ class Planner:
         self.problem = get_problem(self.config, max(steps, 1), self.params)
         warm = warm and not self._cold_next
         self._cold_next = False
-        samples = draw_samples(self.rng, self.config.n_samples, self.eps, self.obstacles, max(steps, 1),
-                               self.config.dt_s, self.noise, self.params, self.obstacle_uncertainty,
-                               self.environment, self.environment_uncertainty)
+        samples = self._samples(t_s, max(steps, 1))
         previous = self.last.plan if (warm and self.last is not None) else None
         if previous is not None:
             self.problem.restore(self._warm_point)
@@ -274,20 +286,47 @@ class Planner:
         if from_preplan:
             preplan = self._deterministic_plan(np.asarray(x, float), t_s, steps, integral_n)
             initial_u = None if preplan.plan is None else preplan.plan.u
-        result = self.problem.solve(np.asarray(x, float), self.scenario.target_y, steps, samples, self.obstacles,
-                                    initial_u=initial_u, warm=previous is not None, t0_s=t_s,
-                                    integral0_n=integral_n, obstacle_margin_m=self.obstacle_margin_m,
-                                    expected_environment=self.environment, budget=budget)
+        request = SolveRequest(x, self.scenario.target_y, steps, samples, self.obstacles, initial_u=initial_u,
+                               warm=previous is not None, t0_s=t_s, integral0_n=integral_n,
+                               obstacle_margin_m=self.obstacle_margin_m, expected_environment=self.environment,
+                               budget=budget, measured_start=bool(measured), knot_grid=self._knot_grid(t_s, steps))
+        result = self.problem.solve(request)
         # a cold solve that fails has no plan behind it: retry. A warm replan that fails leaves the last
         # plan in force (the node and the campaign keep it), and the retry's cold solves take seconds
         if (result.status == STATUS_INFEASIBLE and result.plan is not None and self.retry_from_preplan
                 and not result.warm_started and not from_preplan and budget is None):  # (a solve from the preplan is its retry)
-            result = self._retry_from_preplan(np.asarray(x, float), t_s, steps, samples, result, integral_n)
+            result = self._retry_from_preplan(request, result)
         if result.plan is not None:
             self.last = result
-            self._solved = SolvedFrom(np.asarray(x, float), t_s, steps, samples, integral_n, bool(measured))
+            self._solved = dataclasses.replace(request, budget=None)
         self._warm_point = self.problem.warm_point
         return result
+
+    def _knot_grid(self, t_s: float, steps: int) -> tuple[int, int] | None:
+        """With ``fixed_knots``: the leg's knot grid at ``t_s`` (set by the leg's first solve)."""
+        if not self.fixed_knots or steps < 1:
+            return None
+        if self._knot_origin is not None:
+            t0, horizon = self._knot_origin
+            flown = (t_s - t0) / self.config.dt_s
+            if abs(flown - round(flown)) < 1e-6 and 0 <= round(flown) and round(flown) + steps <= horizon:
+                return int(round(flown)), horizon
+        self._knot_origin = (float(t_s), int(steps))
+        return 0, int(steps)
+
+    def _samples(self, t_s: float, steps: int) -> SampleSet:
+        """A solve's samples: fresh, or the leg's kept draws mapped through the current estimates."""
+        cfg = self.config
+        if not self.common_random_numbers:
+            return draw_samples(self.rng, cfg.n_samples, self.eps, self.obstacles, steps, cfg.dt_s, self.noise,
+                                self.params, self.obstacle_uncertainty, self.environment, self.environment_uncertainty,
+                                self.stratified_wave_phase)
+        water = self.environment is not None
+        if self._draws is None or not self._draws.covers(t_s, steps, cfg.n_samples, cfg.n_obstacles, water):
+            self._draws = SampleDraws.draw(self.rng, cfg.n_samples, cfg.n_obstacles, steps, water, t_s, cfg.dt_s,
+                                           self.stratified_wave_phase)
+        return self._draws.realise(t_s, steps, self.eps, self.obstacles, self.noise, self.params,
+                                   self.obstacle_uncertainty, self.environment, self.environment_uncertainty)
 
     def certify(self, result: PlanResult, rng: np.random.Generator,
                 config: CertifyConfig = CertifyConfig()) -> PlanResult:
@@ -314,7 +353,6 @@ class Planner:
         if result.plan is None or result is not self.last:
             raise ValueError("certify the planner's last plan (one with a trajectory)")
         solved = self._solved
-        x, t_s, steps, samples, integral_n = solved.x, solved.t_s, solved.steps, solved.samples, solved.integral_n
         self.problem.restore(self._warm_point)
         beta = config.beta_per_round
         rounds = 0
@@ -330,9 +368,8 @@ class Planner:
             return rounds < config.max_rounds and time.perf_counter() - started + last_round_s <= config.budget_s
 
         def solve(margin):
-            return self.problem.solve(x, self.scenario.target_y, steps, samples, self.obstacles,
-                                      initial_u=result.plan.u, warm=True, t0_s=t_s, integral0_n=integral_n,
-                                      obstacle_margin_m=margin, expected_environment=self.environment)
+            return self.problem.solve(dataclasses.replace(solved, initial_u=result.plan.u, warm=True,
+                                                          obstacle_margin_m=margin))
 
         bound, validation = judge(result)
         tried = [(bound, result, validation)]
@@ -397,30 +434,33 @@ class Planner:
                                      self.config.dt_s, NoiseConfig(process_std=(0.0,) * 4, sensing_std=0.0),
                                      self.params, ObstacleUncertainty(0.0, 0.0), expected,
                                      EnvironmentUncertainty.none())
-        return self._preplan_problem(steps).solve(
-            x, self.scenario.target_y, steps, deterministic, self.obstacles, warm=False, t0_s=t_s,
-            integral0_n=integral_n, expected_environment=self.environment)
+        return self._preplan_problem(steps).solve(SolveRequest(
+            x, self.scenario.target_y, steps, deterministic, self.obstacles, t0_s=t_s, integral0_n=integral_n,
+            expected_environment=self.environment))
 
-    def _retry_from_preplan(self, x, t_s, steps, samples, first, integral_n=None):
-        """The authors' remedy: re-solve cold from the deterministic plan; the better of the two
-        solves is kept (feasible first, then the lower objective)."""
-        preplan = self._deterministic_plan(x, t_s, steps, integral_n)
+    def _retry_from_preplan(self, request: SolveRequest, first: PlanResult) -> PlanResult:
+        """The authors' remedy: re-solve ``request`` cold from the deterministic plan; the better of the
+        two solves is kept (feasible first, then the lower objective)."""
+        preplan = self._deterministic_plan(request.x0, request.t0_s, request.steps, request.integral0_n)
         if preplan.plan is None:
             return dataclasses.replace(first, retry="infeasible")
-        again = self.problem.solve(x, self.scenario.target_y, steps, samples, self.obstacles,
-                                   initial_u=preplan.plan.u, warm=False, t0_s=t_s, integral0_n=integral_n,
-                                   obstacle_margin_m=self.obstacle_margin_m, expected_environment=self.environment)
+        again = self.problem.solve(dataclasses.replace(request, initial_u=preplan.plan.u, warm=False))
         if again.feasible or (again.plan is not None and again.status == first.status
                               and again.objective < first.objective):
             return dataclasses.replace(again, retry=again.status)
         return dataclasses.replace(first, retry=again.status)
 
     @property
+    def solved_request(self) -> SolveRequest | None:
+        """What the last plan was solved from (``None`` before any plan): solving it again gives that plan."""
+        return self._solved
+
+    @property
     def start_integral_n(self) -> np.ndarray | None:
         """The feedback law's integral ``F_I`` [N] that the last plan was solved, and is validated, from
         (``None``: zero, or no plan yet)."""
         solved = self._solved
-        return None if solved is None or solved.integral_n is None else np.array(solved.integral_n, dtype=float)
+        return None if solved is None or solved.integral0_n is None else np.array(solved.integral0_n, dtype=float)
 
     def validate(self, result: PlanResult, rng: np.random.Generator, n: int = 1000) -> Validation:
         """Validate a plan of this planner's last start on ``n`` fresh samples, from that start's
@@ -431,8 +471,20 @@ class Planner:
         solved = self._solved
         return validate_plan(result.plan, self.scenario.target_y, self.obstacles, rng, n, self.eps, self.config,
                              self.params, self.noise, self.obstacle_uncertainty, self.environment,
-                             self.environment_uncertainty, None if solved is None else solved.integral_n,
-                             solved is not None and solved.measured)
+                             self.environment_uncertainty, None if solved is None else solved.integral0_n,
+                             solved is not None and solved.measured_start)
+
+    def collisions(self, result: PlanResult, rng: np.random.Generator, n: int = 1000) -> np.ndarray:
+        """Which of ``n`` fresh plants the plan collides on, ``(n,)`` bool: :meth:`validate`'s plants
+        (from the same ``rng``, the same plants), plant by plant, so two plans can be paired."""
+        if result.plan is None:
+            raise ValueError(f"nothing to fly: {result.status} ({result.reason})")
+        solved = self._solved
+        _, sup_c = fly_fresh_plants(result.plan, self.obstacles, rng, n, self.eps, self.config, self.params,
+                                    self.noise, self.obstacle_uncertainty, self.environment,
+                                    self.environment_uncertainty, None if solved is None else solved.integral0_n,
+                                    solved is not None and solved.measured_start)
+        return sup_c > 0.0
 
     def nominal_outputs(self, result: PlanResult) -> np.ndarray:
         return output_map(result.plan.nominal)

@@ -173,7 +173,14 @@ def sample_environments(rng: np.random.Generator, n: int, estimate: Environment,
     n = int(n)
     if n < 1:
         raise ValueError(f"n must be a positive integer, got {n}")
-    u = rng.uniform(-1.0, 1.0, size=(5, n))
+    return environments_from_uniforms(rng.uniform(-1.0, 1.0, size=(5, n)), estimate, uncertainty)
+
+
+def environments_from_uniforms(u: np.ndarray, estimate: Environment,
+                               uncertainty: EnvironmentUncertainty = EnvironmentUncertainty()) -> EnvironmentBatch:
+    """The environments that uniforms on [-1, 1] ``u`` ``(5, n)`` stand for around ``estimate``: the
+    one map from draws to currents and waves (rows: current, shear, amplitude, frequency, phase)."""
+    n = int(u.shape[1])
     e, q = estimate, uncertainty
     phase = np.full(n, e.wave_phase_rad) if q.phase_known else math.pi * (1.0 + u[4])
     return EnvironmentBatch(

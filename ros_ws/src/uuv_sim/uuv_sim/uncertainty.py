@@ -11,7 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .environment import Environment, EnvironmentBatch, EnvironmentUncertainty, sample_environments
+from .environment import Environment, EnvironmentBatch, EnvironmentUncertainty, environments_from_uniforms
 from .model import ModelParams, ParamView, param_view
 
 # Uncertain model parameters, in the order of the planner's ``xi`` vector.
@@ -72,12 +72,19 @@ class NoiseConfig:
 
     def process_increments(self, rng: np.random.Generator, steps: int, n: int, dt_s: float) -> np.ndarray:
         """Wiener increments ``D dW`` for ``steps`` steps of ``n`` samples, shape ``(steps, 4, n)``."""
-        std = np.asarray(self.process_std).reshape(1, 4, 1) * math.sqrt(dt_s)
-        return std * rng.standard_normal((steps, 4, n))
+        return self.process_from_normals(rng.standard_normal((steps, 4, n)), dt_s)
 
     def sensing_noise(self, rng: np.random.Generator, steps: int, n: int, dt_s: float) -> np.ndarray:
         """Measurement noise on ``(q, q_dot)`` at each step, shape ``(steps, 8, n)``."""
-        return self.sensing_std * math.sqrt(dt_s) * rng.standard_normal((steps, 8, n))
+        return self.sensing_from_normals(rng.standard_normal((steps, 8, n)), dt_s)
+
+    def process_from_normals(self, z: np.ndarray, dt_s: float) -> np.ndarray:
+        """``D dW`` from standard normals ``z`` ``(steps, 4, n)``: the one scaling of the process noise."""
+        return np.asarray(self.process_std).reshape(1, 4, 1) * math.sqrt(dt_s) * z
+
+    def sensing_from_normals(self, z: np.ndarray, dt_s: float) -> np.ndarray:
+        """The sensing noise from standard normals ``z`` ``(steps, 8, n)``."""
+        return self.sensing_std * math.sqrt(dt_s) * z
 
 
 def measure(x: Sequence, noise: Sequence | None) -> list:
@@ -181,14 +188,89 @@ def sample_obstacles(
     uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
 ) -> np.ndarray:
     """``n`` draws of the true obstacles around ``estimate`` ``(K, 3)``: ``(n, K, 3)``."""
+    k = np.asarray(estimate, dtype=float).reshape(-1, 3).shape[0]
+    offsets = rng.uniform(-1.0, 1.0, size=(n, k, 2))
+    return obstacles_from_uniforms(offsets, rng.uniform(-1.0, 1.0, size=(n, k)), estimate, uncertainty)
+
+
+def obstacles_from_uniforms(offsets: np.ndarray, scales: np.ndarray, estimate: np.ndarray,
+                            uncertainty: ObstacleUncertainty = ObstacleUncertainty()) -> np.ndarray:
+    """The true obstacles ``(n, K, 3)`` that uniforms on [-1, 1] (``offsets`` ``(n, K, 2)``, ``scales``
+    ``(n, K)``) stand for around ``estimate`` ``(K, 3)``: the one map from draws to obstacles."""
     estimate = np.asarray(estimate, dtype=float).reshape(-1, 3)
-    k = estimate.shape[0]
-    offset = rng.uniform(-1.0, 1.0, size=(n, k, 2)) * uncertainty.position_halfwidth_m
-    scale = 1.0 + rng.uniform(-1.0, 1.0, size=(n, k)) * uncertainty.size_rel
+    n, k = scales.shape
     out = np.empty((n, k, 3))
-    out[:, :, :2] = estimate[None, :, :2] + offset
-    out[:, :, 2] = estimate[None, :, 2] * scale
+    out[:, :, :2] = estimate[None, :, :2] + offsets * uncertainty.position_halfwidth_m
+    out[:, :, 2] = estimate[None, :, 2] * (1.0 + scales * uncertainty.size_rel)
     return out
+
+
+@dataclass(frozen=True)
+class ModelUniforms:
+    """The uniforms on [-1, 1] behind ``n`` sampled models, apart from any estimate: drawn once, they
+    can be mapped through a later estimate (:func:`models_from_uniforms`; common random numbers).
+
+    Attributes:
+        parameters: ``(3, n)`` for ``m, m_bar, c``.
+        obstacle_offsets: ``(n, K, 2)``; obstacle_scales: ``(n, K)``.
+        environment: ``(5, n)`` (:func:`uuv_sim.environment.environments_from_uniforms`), or ``None``.
+    """
+
+    parameters: np.ndarray
+    obstacle_offsets: np.ndarray
+    obstacle_scales: np.ndarray
+    environment: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        return int(self.parameters.shape[1])
+
+    @staticmethod
+    def draw(rng: np.random.Generator, n: int, n_obstacles: int, water: bool,
+             stratified_phase: bool = False) -> "ModelUniforms":
+        """Draw them in the order :func:`sample_models` consumes ``rng`` (the same stream, the same models).
+
+        ``stratified_phase``: the wave phases spread evenly, one in each of ``n`` equal slices of the
+        cycle in random order (each still uniform over the cycle; drawn after the rest)."""
+        if int(n) != n or n < 1:
+            raise ValueError(f"n must be a positive integer, got {n}")
+        n = int(n)
+        parameters = rng.uniform(-1.0, 1.0, size=(3, n))
+        if n_obstacles:
+            offsets = rng.uniform(-1.0, 1.0, size=(n, n_obstacles, 2))
+            scales = rng.uniform(-1.0, 1.0, size=(n, n_obstacles))
+        else:
+            offsets, scales = np.zeros((n, 0, 2)), np.zeros((n, 0))
+        environment = rng.uniform(-1.0, 1.0, size=(5, n)) if water else None
+        if water and stratified_phase:
+            environment[4] = -1.0 + 2.0 * (rng.permutation(n) + rng.uniform(0.0, 1.0, size=n)) / n
+        return ModelUniforms(parameters, offsets, scales, environment)
+
+
+def models_from_uniforms(
+    draws: ModelUniforms,
+    eps: float,
+    obstacles: np.ndarray | None = None,
+    nominal: ModelParams = ModelParams(),
+    obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
+    environment: Environment | None = None,
+    environment_uncertainty: EnvironmentUncertainty = EnvironmentUncertainty(),
+) -> ModelBatch:
+    """The models ``draws`` stand for around these estimates (:func:`sample_models`'s arguments)."""
+    eps = check_eps(eps)
+    u = draws.parameters
+    m = nominal.m * (1.0 + eps * u[0])
+    m_bar = nominal.m_bar * (1.0 + eps * u[1])
+    c = nominal.c_r * (1.0 + eps * u[2])
+    if obstacles is None:
+        obs = np.zeros((draws.n, 0, 3))
+    else:
+        obs = obstacles_from_uniforms(draws.obstacle_offsets, draws.obstacle_scales, obstacles, obstacle_uncertainty)
+    if environment is not None and draws.environment is None:
+        raise ValueError("these draws have no water: draw them with water=True to map an environment")
+    water = None if environment is None else environments_from_uniforms(draws.environment, environment,
+                                                                         environment_uncertainty)
+    return ModelBatch(nominal, m, m_bar, c, obs, water)
 
 
 def sample_models(
@@ -213,17 +295,8 @@ def sample_models(
             after the other draws, so a still-water draw is what it was
             before environments existed). ``None``: still water for all.
     """
-    eps = check_eps(eps)
-    if int(n) != n or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n}")
-    n = int(n)
-    u = rng.uniform(-1.0, 1.0, size=(3, n))
-    m = nominal.m * (1.0 + eps * u[0])
-    m_bar = nominal.m_bar * (1.0 + eps * u[1])
-    c = nominal.c_r * (1.0 + eps * u[2])
-    if obstacles is None:
-        obs = np.zeros((n, 0, 3))
-    else:
-        obs = sample_obstacles(rng, n, obstacles, obstacle_uncertainty)
-    water = None if environment is None else sample_environments(rng, n, environment, environment_uncertainty)
-    return ModelBatch(nominal, m, m_bar, c, obs, water)
+    check_eps(eps)
+    k = 0 if obstacles is None else np.asarray(obstacles, dtype=float).reshape(-1, 3).shape[0]
+    draws = ModelUniforms.draw(rng, n, k, environment is not None)
+    return models_from_uniforms(draws, eps, obstacles, nominal, obstacle_uncertainty, environment,
+                                environment_uncertainty)
