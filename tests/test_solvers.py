@@ -142,18 +142,18 @@ def test_the_sqps_solution_of_the_saa_problem_meets_its_kkt_conditions():
 def test_a_lazy_row_broken_by_the_solution_is_put_back_and_the_plan_meets_it():
     # from 0.5 m deep to a target 0.2 m shallower and 3 m on: the samples end above the surface limit
     # unless the final-depth rows are in, so the lazy solve must fall back
+    # (interpreted: structures no other test builds, not worth a compile each on an empty cache)
     scenario = Scenario((0.0, 0.5, 0.0), (3.0, 0.3, 3.0), 5.0, ((8.0, 8.0, 0.5),))
     terminal = TerminalConfig(min_final_depth_m=0.3)
-    lazy = Planner(scenario, SaaConfig(terminal=terminal, lazy_rows=("final_depth_m",)), 0.2,
-                   np.random.default_rng(1)).plan(scenario.initial_state(), 0.0, warm=False)
+    lazy_config = SaaConfig(terminal=terminal, lazy_rows=("final_depth_m",), compile=False)
+    lazy = Planner(scenario, lazy_config, 0.2, np.random.default_rng(1)).plan(scenario.initial_state(), 0.0, warm=False)
     assert lazy.lazy_rows_broken == ("final_depth_m",)
     assert lazy.feasible and lazy.final_depth_min_m >= 0.3 - 1e-3
-    lazy_only = get_problem(SaaConfig(terminal=terminal, lazy_rows=("final_depth_m",)), 100)
-    assert "final_depth_m" not in lazy_only.rows.blocks
+    assert "final_depth_m" not in get_problem(lazy_config, 100).rows.blocks
     # in the bench's blocked scene the row is far from active: no fallback, and the same plan as with it in
     eager_planner = Planner(generate(BLOCKED), SaaConfig(), 0.2, np.random.default_rng(1))
     eager = eager_planner.plan(generate(BLOCKED).initial_state(), 0.0, warm=False)
-    kept = Planner(generate(BLOCKED), SaaConfig(lazy_rows=("final_depth_m",)), 0.2,
+    kept = Planner(generate(BLOCKED), SaaConfig(lazy_rows=("final_depth_m",), compile=False), 0.2,
                    np.random.default_rng(1)).plan(generate(BLOCKED).initial_state(), 0.0, warm=False)
     assert kept.lazy_rows_broken == () and kept.feasible
     assert kept.objective == pytest.approx(eager.objective, rel=1e-4)
