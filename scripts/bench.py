@@ -235,7 +235,7 @@ def bench_plan(args) -> dict:
 
 
 # the Planner options of the fast-replans planner, beside its SaaConfig (fast_replans_config)
-FAST_REPLANS_PLANNER = {"common_random_numbers": True}
+FAST_REPLANS_PLANNER: dict = {}  # common random numbers cost final error in missions (docs/planner.md)
 
 
 def fast_replans_config(n: int, **kw):

@@ -96,7 +96,7 @@ def main(argv=None) -> int:
                     help="where the planner's first solve starts: the gravity trim, or the deterministic N = 1 "
                          "plan (fewer iterations in a blocked scene)")
     ap.add_argument("--fast-replans", action="store_true",
-                    help="replans by the SQP, with lazy final-depth rows and common random numbers "
+                    help="replans by the SQP, with lazy final-depth rows "
                          "(docs/planner.md, \"Solvers\")")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON on the last line")
     args = ap.parse_args(argv)

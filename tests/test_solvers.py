@@ -260,3 +260,24 @@ def test_stratified_wave_phases_fill_every_slice_of_the_cycle_once_and_stay_unif
     assert stats.kstest(many.environment[4], stats.uniform(-1.0, 2.0).cdf).pvalue > 0.01
     plain = ModelUniforms.draw(np.random.default_rng(4), 10, 1, True)
     assert np.array_equal(plain.environment[:4], few.environment[:4])  # drawn after the rest
+
+
+def test_fast_replans_reach_the_planners_problem_and_the_default_stays_the_reference():
+    from pathlib import Path
+
+    from uuv_bringup import missions
+    from uuv_bringup.mission_nodes import MissionOptions, node_parameters
+    from uuv_planner.methods import make_online_planner, saa_config
+    from uuv_planner.online import OnlineConfig
+
+    mission = missions.seeded(17, "ra-saa-fb")
+    fields = set(OnlineConfig.__dataclass_fields__)
+    chosen = {k: v for k, v in node_parameters(MissionOptions(bag=Path("b"), fast_replans=True))["uuv_planner"].items()
+              if k in fields}
+    fast = saa_config(OnlineConfig(**chosen), mission)
+    assert fast.warm_solver == "sqp" and fast.solver == "ipopt" and fast.lazy_rows == ("final_depth_m",)
+    default = {k: v for k, v in node_parameters(MissionOptions(bag=Path("b")))["uuv_planner"].items() if k in fields}
+    reference = saa_config(OnlineConfig(**default), mission)
+    assert reference.warm_solver is None and reference.solver == "ipopt" and reference.lazy_rows == ()
+    planner = make_online_planner(OnlineConfig(common_random_numbers=True, fixed_knots=True), mission)
+    assert planner.common_random_numbers and planner.fixed_knots

@@ -392,10 +392,11 @@ def solver_quality() -> str:
 
 @generator("solver_variants")
 def solver_variants() -> str:
-    """The fast-replans planner with and without fixed knots, on the same plants (two runs of solver_quality.py)."""
+    """The fast-replans planner without and with common random numbers, on the same plants (two runs of
+    solver_quality.py)."""
     rows = []
     for what, path in (("fast replans", "docs/data/solver_quality.json"),
-                       ("fast replans and fixed knots", "docs/data/solver_quality_fixed_knots.json")):
+                       ("fast replans and common random numbers", "docs/data/solver_quality_crn.json")):
         data = load(path)
         s = data["summary"]
         worst = max(data["rows"], key=lambda r: r["collisions_fast"] - r["collisions_reference"])

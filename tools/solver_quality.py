@@ -8,7 +8,7 @@ N = 10, a cold solve and ``--replans`` replans one second apart along the refere
   (the same samples, start and warm point): its objective against IPOPT's, and whether each is
   feasible.
 * *The same plants.* The fast-replans planner (IPOPT's cold solves, the SQP's warm ones, lazy
-  final-depth rows, common random numbers) and the reference each replan on the same schedule from
+  final-depth rows) and the reference each replan on the same schedule from
   their own plan in force (an infeasible replan is counted, not flown); where both replans are
   feasible, both plans are validated on the same ``--plants`` fresh plants. The collisions are
   paired plant by plant and McNemar's exact one-sided test asks whether the fast planner's rate is
@@ -19,8 +19,8 @@ Writes one JSON file (``--out``, default docs/data/solver_quality.json) that ``t
 renders in docs/planner.md.
 
     python tools/solver_quality.py --locations 20 --plants 2000
-    python tools/solver_quality.py --locations 20 --plants 2000 --fixed-knots \\
-        --out docs/data/solver_quality_fixed_knots.json
+    python tools/solver_quality.py --locations 20 --plants 2000 --common-random-numbers \\
+        --out docs/data/solver_quality_crn.json
 """
 from __future__ import annotations
 
@@ -52,13 +52,13 @@ def state_at(result, t_s: float) -> np.ndarray:
     return plan.nominal[int(round((t_s - plan.t0_s) / plan.dt_s))]
 
 
-def compare(name: str, scenario, replans: int, plants: int, fixed_knots: bool = False) -> dict:
+def compare(name: str, scenario, replans: int, plants: int, common_random_numbers: bool = False) -> dict:
     from uuv_planner.planner import Planner
     from uuv_planner.saa import SaaConfig, get_problem
 
     reference = Planner(scenario, SaaConfig(), 0.2, np.random.default_rng(1))
     fast = Planner(scenario, fast_replans_config(10), 0.2, np.random.default_rng(1),
-                   **{**FAST_REPLANS_PLANNER, **({"fixed_knots": True} if fixed_knots else {})})
+                   **{**FAST_REPLANS_PLANNER, **({"common_random_numbers": True} if common_random_numbers else {})})
     sqp_config = SaaConfig(warm_solver="sqp")
     row = {"scenario": name, "replans": [], "collisions_reference": 0, "collisions_fast": 0, "worse": 0,
            "better": 0, "plans": 0, "infeasible_replans": [0, 0]}
@@ -105,14 +105,16 @@ def main() -> int:
     ap.add_argument("--locations", type=int, default=20, help="the authors' first this many locations")
     ap.add_argument("--replans", type=int, default=5, help="replans per scenario, one second apart")
     ap.add_argument("--plants", type=int, default=2000, help="fresh plants each plan is validated on")
-    ap.add_argument("--fixed-knots", action="store_true", help="the fast planner with fixed knots as well")
+    ap.add_argument("--common-random-numbers", action="store_true",
+                    help="the fast planner with common random numbers as well")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "data" / "solver_quality.json")
     args = ap.parse_args()
     from uuv_sim.scenario import generate, load_scenarios
 
     cases = [(f"seed {seed}", generate(seed)) for seed in PLAN_SEEDS]
     cases += [(f"authors {i}", sc) for i, sc in enumerate(load_scenarios(AUTHORS_SCENARIOS)[:args.locations])]
-    rows = [compare(name, sc, args.replans, args.plants, args.fixed_knots) for name, sc in tqdm(cases, desc="scenarios")]
+    rows = [compare(name, sc, args.replans, args.plants, args.common_random_numbers)
+            for name, sc in tqdm(cases, desc="scenarios")]
     worse, better = sum(r["worse"] for r in rows), sum(r["better"] for r in rows)
     same_problem = [rp for r in rows for rp in r["replans"]]
     summary = {

@@ -66,7 +66,7 @@ def params_yaml(params: dict) -> str:
 
 
 # the planner parameters of MissionOptions.fast_replans (uuv_planner.online.OnlineConfig)
-FAST_REPLANS = {"warm_solver": "sqp", "lazy_final_depth": True, "common_random_numbers": True}
+FAST_REPLANS = {"warm_solver": "sqp", "lazy_final_depth": True}
 
 
 @dataclass
@@ -103,7 +103,7 @@ class MissionOptions:
     certify: bool = False  # the planner certifies every plan (uuv_planner.online.OnlineConfig.certify)
     risk_target: float = CertifyConfig.risk_target  # with certify: the P(collision) to certify
     cold_start: str = "trim"  # where the planner's first solve starts (uuv_planner.online.OnlineConfig.cold_start)
-    # replans by the SQP, the final-depth rows lazy, common random numbers (docs/planner.md, "Solvers")
+    # replans by the SQP, the final-depth rows lazy (docs/planner.md, "Solvers")
     fast_replans: bool = False
     peer_timeout_s: float = SimNodeConfig.peer_timeout_s  # the simulator's wait for the graph (SimNodeConfig)
 
