@@ -569,6 +569,14 @@ def machine_record() -> dict:
             "python": platform.python_version()}
 
 
+def write_result(path: Path, payload: dict, tool: str) -> None:
+    """Write a measuring tool's JSON (``tools/*.py``) with where it was measured and how it was called
+    (``_meta``: :func:`machine_record` and the command line), for ``tools/make_docs.py`` to cite."""
+    meta = {**machine_record(), "command": " ".join([f"python {tool}", *sys.argv[1:]])}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({**payload, "_meta": meta}, indent=1) + "\n")
+
+
 def check(name: str, value: float) -> str:
     if name not in TARGETS:
         return ""

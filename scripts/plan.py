@@ -113,7 +113,8 @@ def main(argv=None) -> int:
     }
     if args.validate and result.plan is not None:
         validation = planner.validate(result, np.random.default_rng(args.rng_seed + 1000), args.validate)
-        payload["validation"] = {**dataclasses.asdict(validation), "collision_rate": validation.collision_rate,
+        summary = {k: v for k, v in dataclasses.asdict(validation).items() if k != "collided"}  # per plant: not in the JSON
+        payload["validation"] = {**summary, "collision_rate": validation.collision_rate,
                                  "collision_bound_95": validation.collision_bound(0.05)}
         print(f"  validation on {validation.n} fresh samples: collision rate {validation.collision_rate:.3f} "
               f"({validation.collisions}; P(collision) <= {validation.collision_bound(0.05):.3f} at 95 % confidence), "

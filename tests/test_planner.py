@@ -228,7 +228,7 @@ def test_bad_samples_or_horizon_are_reported_not_raised():
 
 def test_plan_script_json_contract(tmp_path):
     out = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "plan.py"), "--seed", str(BLOCKED), "--json",
+        [sys.executable, str(ROOT / "scripts" / "plan.py"), "--seed", str(BLOCKED), "--json", "--validate", "200",
          "--plot", str(tmp_path / "plan.png")],
         check=True, capture_output=True, text=True, timeout=300,
     )
@@ -241,6 +241,8 @@ def test_plan_script_json_contract(tmp_path):
     assert len(payload["u"][0]) == 4 and len(payload["nominal"][0]) == 12
     assert math.isclose(payload["dt_s"], 0.05) and len(payload["obstacle"]) == 3
     assert (tmp_path / "plan.png").stat().st_size > 10_000
+    validation = payload["validation"]  # the summary, every number a number (no per-plant arrays)
+    assert validation["n"] == 200 and 0 <= validation["collisions"] <= 200 and "collided" not in validation
 
 
 def _collision_values(result, scenario, rng_seed, n=10, eps=0.2):

@@ -25,7 +25,6 @@ renders in docs/planner.md.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -36,7 +35,7 @@ from tqdm import tqdm
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
-from bench import AUTHORS_SCENARIOS, FAST_REPLANS_PLANNER, PLAN_SEEDS, fast_replans_config, machine_record  # noqa: E402
+from bench import AUTHORS_SCENARIOS, FAST_REPLANS_PLANNER, PLAN_SEEDS, fast_replans_config, write_result  # noqa: E402
 
 
 def mcnemar_one_sided(worse: int, better: int) -> float:
@@ -90,8 +89,8 @@ def compare(name: str, scenario, replans: int, plants: int, common_random_number
             continue
         ref_flown, fast_flown = ref_result, fast_result
         seed = 1000 * k + 7
-        hit_ref = reference.collisions(ref_result, np.random.default_rng(seed), plants)
-        hit_fast = fast.collisions(fast_result, np.random.default_rng(seed), plants)
+        hit_ref = reference.validate(ref_result, np.random.default_rng(seed), plants).collided
+        hit_fast = fast.validate(fast_result, np.random.default_rng(seed), plants).collided
         row["plans"] += 1
         row["collisions_reference"] += int(hit_ref.sum())
         row["collisions_fast"] += int(hit_fast.sum())
@@ -131,10 +130,7 @@ def main() -> int:
         "discordant_worse": worse, "discordant_better": better,
         "mcnemar_p_fast_collides_more": mcnemar_one_sided(worse, better),
     }
-    payload = {"summary": summary, "rows": rows, "_meta": {**machine_record(), "command": " ".join(
-        ["python tools/solver_quality.py", *sys.argv[1:]])}}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(payload, indent=1) + "\n")
+    write_result(args.out, {"summary": summary, "rows": rows}, "tools/solver_quality.py")
     for key, value in summary.items():
         print(f"{key:40s} {value}")
     return 0

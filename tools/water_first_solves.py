@@ -20,7 +20,6 @@ docs/environment.md.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -30,7 +29,7 @@ from tqdm import tqdm
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
-from bench import AUTHORS_SCENARIOS, machine_record  # noqa: E402
+from bench import AUTHORS_SCENARIOS, write_result  # noqa: E402
 
 VARIANTS = {"fresh": (10, False), "stratified": (10, True), "n20": (20, False), "stratified_n20": (20, True)}
 
@@ -68,10 +67,8 @@ def main() -> int:
                                   "solve_time_s": result.solve_time_s, "iterations": result.iterations})
     summary = {v: {"solves": len(r), "infeasible": sum(x["status"] not in ("feasible", "budget") for x in r),
                    "solve_time_median_s": float(np.median([x["solve_time_s"] for x in r]))} for v, r in rows.items()}
-    payload = {"summary": summary, "rows": rows, "settings": vars(args) | {"out": str(args.out)},
-               "_meta": {**machine_record(), "command": " ".join(["python tools/water_first_solves.py", *sys.argv[1:]])}}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(payload, indent=1) + "\n")
+    write_result(args.out, {"summary": summary, "rows": rows, "settings": vars(args) | {"out": str(args.out)}},
+                 "tools/water_first_solves.py")
     for variant, s in summary.items():
         print(f"{variant:16s} infeasible {s['infeasible']:3d} of {s['solves']}  median solve {s['solve_time_median_s']:.2f} s")
     return 0

@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from uuv_msgs_py.types import Plan
@@ -45,6 +45,8 @@ class Validation:
         terminal_mean_sq_error_m2: mean ``|y(t_f) - y_d|²`` [m²].
         terminal_speed_mean_m_s: mean ``|dy/dt(t_f)|`` [m/s].
         spread_m: RMS distance of the UUV paths from their mean path [m].
+        collided: which of the ``n`` plants collided, ``(n,)`` bool: plant by plant, so two plans
+            validated from the same generator (the same plants) can be paired.
     """
 
     n: int
@@ -56,6 +58,7 @@ class Validation:
     terminal_mean_sq_error_m2: float
     terminal_speed_mean_m_s: float
     spread_m: float
+    collided: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool), repr=False, compare=False)
 
     @property
     def collision_rate(self) -> float:
@@ -89,25 +92,6 @@ def closed_loop_with_integral(plan: Plan, law: FeedbackLaw, models, x0, process,
     return rollout(x0, policy, models, plan.dt_s, plan.steps, process, plan.t0_s), np.array(integral)
 
 
-def fly_fresh_plants(plan: Plan, obstacles: np.ndarray, rng: np.random.Generator, n: int, eps: float,
-                     config: SaaConfig, params: ModelParams = ModelParams(), noise: NoiseConfig = NoiseConfig(),
-                     obstacle_uncertainty: ObstacleUncertainty = ObstacleUncertainty(),
-                     environment: Environment | None = None,
-                     environment_uncertainty: EnvironmentUncertainty = EnvironmentUncertainty(),
-                     integral0_n=None, measured_start: bool = False):
-    """Fly ``plan`` in closed loop on ``n`` fresh plants (:func:`validate_plan`'s arguments): the flights
-    and each plant's ``sup_t C`` against its own obstacles, ``(n,)`` [m] (> 0: it collided)."""
-    fresh = draw_samples(rng, n, eps, obstacles, plan.steps, plan.dt_s, noise, params, obstacle_uncertainty,
-                         environment, environment_uncertainty)
-    x0 = np.asarray(plan.nominal[0], dtype=float)
-    if measured_start:  # drawn after the samples, so an exact start's validation is what it was
-        x0 = np.repeat(x0[None, :], n, axis=0)
-        x0[:, :8] -= noise.sensing_noise(rng, 1, n, plan.dt_s)[0].T
-    result = closed_loop(plan, FeedbackLaw(config.gains, params), fresh.models, x0, fresh.process,
-                         fresh.sensing, integral0_n)
-    return result, signed_clearance(result.outputs[:, 1:], fresh.models.obstacles[:, None]).max(axis=1)
-
-
 def validate_plan(
     plan: Plan,
     target_y,
@@ -134,15 +118,22 @@ def validate_plan(
     campaign's measurement interval; the node's 200 Hz states are less noisy, so it is
     conservative there). The SAA's samples all start from the measurement, as in the paper; the
     validation is what judges the plan against where the vehicle may be."""
-    result, sup_c = fly_fresh_plants(plan, obstacles, rng, n, eps, config, params, noise, obstacle_uncertainty,
-                                     environment, environment_uncertainty, integral0_n, measured_start)
+    fresh = draw_samples(rng, n, eps, obstacles, plan.steps, plan.dt_s, noise, params, obstacle_uncertainty,
+                         environment, environment_uncertainty)
+    x0 = np.asarray(plan.nominal[0], dtype=float)
+    if measured_start:  # drawn after the samples, so an exact start's validation is what it was
+        x0 = np.repeat(x0[None, :], n, axis=0)
+        x0[:, :8] -= noise.sensing_noise(rng, 1, n, plan.dt_s)[0].T
+    result = closed_loop(plan, FeedbackLaw(config.gains, params), fresh.models, x0, fresh.process,
+                         fresh.sensing, integral0_n)
     y = result.outputs
+    sup_c = signed_clearance(y[:, 1:], fresh.models.obstacles[:, None]).max(axis=1)
     c, v = cvar(sup_c, config.alpha)
     err = np.linalg.norm(y[:, -1] - np.asarray(target_y), axis=1)
     speed = np.linalg.norm(result.final_output_velocity, axis=1)
     spread = float(np.sqrt(np.mean(np.sum((y[:, :, :2] - y[:, :, :2].mean(axis=0)) ** 2, axis=2))))
     return Validation(n, config.alpha, c, v, int(np.sum(sup_c > 0.0)), float(err.mean()),
-                      float(np.mean(err ** 2)), float(speed.mean()), spread)
+                      float(np.mean(err ** 2)), float(speed.mean()), spread, sup_c > 0.0)
 
 
 class Planner:
@@ -473,18 +464,6 @@ class Planner:
                              self.params, self.noise, self.obstacle_uncertainty, self.environment,
                              self.environment_uncertainty, None if solved is None else solved.integral0_n,
                              solved is not None and solved.measured_start)
-
-    def collisions(self, result: PlanResult, rng: np.random.Generator, n: int = 1000) -> np.ndarray:
-        """Which of ``n`` fresh plants the plan collides on, ``(n,)`` bool: :meth:`validate`'s plants
-        (from the same ``rng``, the same plants), plant by plant, so two plans can be paired."""
-        if result.plan is None:
-            raise ValueError(f"nothing to fly: {result.status} ({result.reason})")
-        solved = self._solved
-        _, sup_c = fly_fresh_plants(result.plan, self.obstacles, rng, n, self.eps, self.config, self.params,
-                                    self.noise, self.obstacle_uncertainty, self.environment,
-                                    self.environment_uncertainty, None if solved is None else solved.integral0_n,
-                                    solved is not None and solved.measured_start)
-        return sup_c > 0.0
 
     def nominal_outputs(self, result: PlanResult) -> np.ndarray:
         return output_map(result.plan.nominal)

@@ -176,12 +176,8 @@ class SaaProblem:
         """The lazy rows a solution breaks: the final depth's (the only lazy row), as its row reads it."""
         if not self.config.lazy_rows or result.plan is None:
             return ()
-        terminal = self.config.terminal
-        if terminal.form == "authors":  # every sample's final depth
-            depth = result.final_depth_min_m
-        else:  # the nominal's
-            depth = float(result.plan.nominal[-1, 1] * math.cos(result.plan.nominal[-1, 0]))
-        return () if depth >= terminal.min_final_depth_m - self.config.feasibility_tol else ("final_depth_m",)
+        limit = self.config.terminal.min_final_depth_m - self.config.feasibility_tol
+        return () if result.final_depth_row_m >= limit else ("final_depth_m",)
 
     def _solve(self, request: SolveRequest, started: float) -> PlanResult:
         r = request
@@ -320,7 +316,7 @@ class SaaProblem:
             solve_time_s=time.perf_counter() - started, iterations=out.iterations,
             objective=float(objective.item()), cvar_m=cvar_c, var_m=var_c, cvar_exact_m=cvar_x, seabed_cvar_m=cvar_b,
             terminal_mean_sq_error_m2=mean_sq, terminal_mean_distance_m=mean_distance,
-            terminal_mean_speed_m_s=mean_speed, final_depth_min_m=float(np.min(depths)),
+            terminal_mean_speed_m_s=mean_speed, final_depth_min_m=float(np.min(depths)), final_depth_row_m=final_depth,
             solver_status=solver_status, warm_started=warm, target_y=target_y,
             obstacles=obstacles)
 

@@ -1,6 +1,7 @@
 """What a solve of the SAA problem returns: a classified :class:`PlanResult`, never an exception."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +34,8 @@ class PlanResult:
         terminal_mean_distance_m: ``mean_i |y_i(t_f) - y_d|`` [m].
         terminal_mean_speed_m_s: ``mean_i |dy_i/dt(t_f)|`` [m/s].
         final_depth_min_m: the shallowest sample's final depth [m].
+        final_depth_row_m: the final depth the final-depth row bounds: the shallowest sample's
+            (``authors``) or the nominal's (``paper-squared``) [m].
         retry: ``""``, or how a re-solve from the deterministic N = 1 plan ended
             (``feasible`` / ``infeasible``) after this problem's first solve was not feasible.
         obstacle_margin_m: added to every sampled obstacle's radius in the problem [m].
@@ -66,6 +69,7 @@ class PlanResult:
     obstacle_margin_m: float = 0.0
     certification: Certification | None = None
     lazy_rows_broken: tuple[str, ...] = ()
+    final_depth_row_m: float = math.nan
 
     @property
     def feasible(self) -> bool:

@@ -306,8 +306,7 @@ class SqpSolver:
             raise SolverError(str(exc)) from exc
         w = np.zeros(self._n)
         w[kept] = r.w
-        energy, _ = self._sqp.rows(r.w, start.p)
-        w[self._bound] = energy  # the epigraph's bound met with equality, as IPOPT's solution has it
+        w[self._bound] = r.f  # the epigraph's bound met with equality (the SQP's objective is the energy)
         lam_x = np.zeros(self._n)
         lam_x[kept] = r.lam_x
         lam_g = np.zeros(len(start.lbg))

@@ -82,7 +82,7 @@ class SqpResult:
     """How a :meth:`DenseSqp.solve` ended.
 
     Attributes:
-        w, lam_x, lam_g: the point and its multipliers (CasADi's signs: ``lam > 0`` at an
+        w, f: the point and its objective; lam_x, lam_g: its multipliers (CasADi's signs: ``lam > 0`` at an
             upper bound, ``< 0`` at a lower one).
         hessian: the BFGS matrix at the end (the next warm solve's start).
         status: ``converged``, ``max_iterations``, ``budget``, ``line_search_failed`` or
@@ -92,6 +92,7 @@ class SqpResult:
     """
 
     w: np.ndarray
+    f: float
     lam_x: np.ndarray
     lam_g: np.ndarray
     hessian: np.ndarray
@@ -312,7 +313,7 @@ class DenseSqp:
             if o.adaptive_radius:
                 radius = max(2.0 * taken, 1e-8) if alpha < 1.0 else max(radius, 4.0 * taken)
         if status == "budget" and best is not None:
-            _, z, lam_x, lam_g = best
+            f, z, lam_x, lam_g = best
         violation = unscaled_violation(g, z) if status != "budget" else violation
         stats = {
             "iter_count": iterations, "return_status": status, "success": status == "converged",
@@ -320,5 +321,5 @@ class DenseSqp:
             "n_call_nlp_jac_g": self._n_jac, "t_wall_nlp_jac_g": self._t_jac,
             "n_call_qp": self._n_qp, "t_wall_qp": self._t_qp, "t_wall_total": time.perf_counter() - started,
         }
-        return SqpResult(z / D, lam_x * D, lam_g * R, B * np.outer(D, D), status, iterations, stationarity,
+        return SqpResult(z / D, f, lam_x * D, lam_g * R, B * np.outer(D, D), status, iterations, stationarity,
                          violation, stats)
