@@ -44,6 +44,7 @@ TARGETS: dict[str, tuple[str, float]] = {
     "plan_warm_speedup_water": (">=", 3.0),
     "plan_warm_median_s_water_fast": ("<=", 0.3),
     "certify_median_s_fast": ("<=", 0.5),
+    "certify_replan_median_s_fast": ("<=", 0.5),
     "plan_iteration_over_eval_ratio": ("<=", 5.0),
     "certify_median_s": ("<=", 0.25),
     "plan_peak_rss_mb": ("<=", 1500.0),
@@ -238,6 +239,13 @@ def bench_plan(args) -> dict:
 FAST_REPLANS_PLANNER: dict = {}  # common random numbers cost final error in missions (docs/planner.md)
 
 
+def fast_replans_certify(**kw):
+    """The certification of ``mission.py --fast-replans`` (its ``certify_search``: ``step``)."""
+    from uuv_planner.certify import CertifyConfig
+
+    return CertifyConfig(search="step", **kw)
+
+
 def fast_replans_config(n: int, **kw):
     """The problem of ``mission.py --fast-replans`` (``MissionOptions.fast_replans``): IPOPT's cold solves,
     the SQP's warm ones, the final-depth rows lazy; its ``Planner`` takes ``FAST_REPLANS_PLANNER``."""
@@ -267,10 +275,11 @@ def bench_solvers(args) -> dict:
     cases = [(10, None, ""), (50, None, "_n50"), (10, Environment(0.2, 0.0, 0.2), "_water")]
     for n, water, suffix in cases:
         profiles = {"reference": (SaaConfig(n_samples=n), {}), "fast": (fast_replans_config(n), FAST_REPLANS_PLANNER)}
-        times = {name: {seed: {"cold": [], "warm": [], "warm_chain": [], "certify": []} for seed in PLAN_SEEDS}
-                 for name in profiles}
-        info = {name: {"cold_it": [], "warm_it": [], "feasible": 0, "warm_feasible": 0, "certified": 0}
-                for name in profiles}
+        certify_configs = {"reference": CertifyConfig(), "fast": fast_replans_certify()}
+        phases = ("cold", "warm", "warm_chain", "certify", "certify_replan")
+        times = {name: {seed: {phase: [] for phase in phases} for seed in PLAN_SEEDS} for name in profiles}
+        info = {name: {"cold_it": [], "warm_it": [], "feasible": 0, "warm_feasible": 0, "certified": 0,
+                       "replans_certified": 0, "replans_certifying": 0} for name in profiles}
         for name, (config, options) in profiles.items():  # built and compiled before the clock
             Planner(generate(PLAN_SEEDS[0]), config, 0.2, np.random.default_rng(1), environment=water,
                     **options).prepare_horizons()
@@ -294,21 +303,30 @@ def bench_solvers(args) -> dict:
                         info[name]["feasible"] += first.feasible
                         info[name]["warm_feasible"] += again.feasible
                     latest = again
-                    if n == 10 and water is None and again.plan is not None:
-                        latest = planner.certify(again, np.random.default_rng(seed), CertifyConfig())
+                    certifying = n == 10 and water is None
+                    if certifying and again.plan is not None:
+                        latest = planner.certify(again, np.random.default_rng(seed), certify_configs[name])
                         row["certify"].append(latest.certification.time_s)
                         if rep == 0:
                             info[name]["certified"] += latest.certification.certified
-                    # four more replans a second apart (from the certified plan, with its margin): what a
-                    # leg's later replans cost
-                    chain = [again.solve_time_s]
+                    # four more replans a second apart, each from the last (certified) plan with its margin,
+                    # and certified in turn: what a leg's later replans and certifications cost
+                    chain, chain_certify = [again.solve_time_s], []
                     for k in range(2, 6):
                         if latest.plan is None:
                             break
                         latest = planner.plan(latest.plan.nominal[20], float(k), warm=True, measured=True)
                         chain.append(latest.solve_time_s)
+                        if certifying and latest.feasible:
+                            latest = planner.certify(latest, np.random.default_rng([seed, k]), certify_configs[name])
+                            chain_certify.append(latest.certification.time_s)
+                            if rep == 0:
+                                info[name]["replans_certified"] += latest.certification.certified
+                                info[name]["replans_certifying"] += 1
                     row["warm_chain"].append(statistics.median(chain))
-        for phase in ("cold", "warm", "warm_chain", "certify"):
+                    if chain_certify:
+                        row["certify_replan"].append(statistics.median(chain_certify))
+        for phase in phases:
             medians = {}
             for name in profiles:
                 mins = [min(v[phase]) for v in times[name].values() if v[phase]]
@@ -316,7 +334,7 @@ def bench_solvers(args) -> dict:
                     medians[name] = statistics.median(mins)
             if len(medians) < 2:
                 continue
-            key = "certify_median_s" if phase == "certify" else f"plan_{phase}_median_s{suffix}"
+            key = f"{phase}_median_s" if phase.startswith("certify") else f"plan_{phase}_median_s{suffix}"
             figures[f"{key}_fast"] = medians["fast"]
             figures[f"{key}_reference"] = medians["reference"]
             figures[f"{key.replace('_median_s', '_speedup')}"] = medians["reference"] / medians["fast"]
@@ -327,6 +345,8 @@ def bench_solvers(args) -> dict:
             figures[f"plan_warm_feasible_of_5{suffix}_{name}"] = info[name]["warm_feasible"]
             if n == 10 and water is None:
                 figures[f"certified_of_5_{name}"] = info[name]["certified"]
+                figures[f"certified_replans_{name}"] = info[name]["replans_certified"]
+                figures[f"certifying_replans_{name}"] = info[name]["replans_certifying"]
     return figures
 
 

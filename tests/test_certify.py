@@ -124,7 +124,8 @@ def test_a_plan_that_cannot_be_certified_in_its_rounds_is_reported_uncertified_w
 @pytest.mark.parametrize("kw, match", [
     ({"validation_samples": 0}, "validation_samples"), ({"beta": 1.0}, "beta"), ({"risk_target": 0.0}, "risk_target"),
     ({"max_rounds": 0}, "max_rounds"), ({"first_margin_m": 0.0}, "first_margin_m"), ({"budget_s": -1.0}, "budget_s"),
-    ({"validation_samples": 100}, "cannot certify"),
+    ({"validation_samples": 100}, "cannot certify"), ({"search": "golden"}, "search"), ({"step_m": 0.0}, "step_m"),
+    ({"step_m": math.nan}, "step_m"), ({"step_m": 2.0}, "step_m"),
 ])
 def test_a_certification_that_could_never_hold_is_refused(kw, match):
     from uuv_planner.certify import CertifyConfig
@@ -146,6 +147,48 @@ def test_a_margin_carried_from_the_last_replan_comes_down_when_less_also_certifi
     c = kept.certification
     assert c.status == "certified" and c.margin_m < 0.6 and c.rounds >= 2
     assert kept.objective < result.objective  # less margin, less energy
+
+
+def _spy_margins(planner) -> list:
+    """The margins ``planner``'s problem is solved with from here on, in order."""
+    tried, solve = [], planner.problem.solve
+
+    def spy(request):
+        tried.append(request.obstacle_margin_m)
+        return solve(request)
+
+    planner.problem.solve = spy
+    return tried
+
+
+def test_the_step_search_climbs_in_steps_to_the_first_margin_that_certifies():
+    """Scenario 34 from no margin: each round adds ``step_m``; the kept margin certifies and the one a
+    step below it did not (it was tried, in the round before)."""
+    from uuv_planner.certify import CertifyConfig
+
+    planner, result = _planner(34)
+    config = CertifyConfig(budget_s=600.0, search="step", step_m=0.05)
+    tried = _spy_margins(planner)
+    kept = planner.certify(result, np.random.default_rng(6), config)
+    c = kept.certification
+    assert c.status == "certified" and c.certified_collision_bound <= 0.02 and c.margin_m > 0.0
+    assert tried == pytest.approx([0.05 * k for k in range(1, len(tried) + 1)])  # up by steps, never back
+    assert c.margin_m == pytest.approx(tried[-1]) and c.rounds == len(tried) + 1  # the plan's own round first
+
+
+def test_the_step_search_tries_one_step_down_from_a_carried_margin_that_certifies():
+    """A replan whose carried margin certifies needs two rounds: itself and one step below, kept if it
+    certifies too (so a margin comes down a step a replan as the obstacle falls behind)."""
+    from uuv_planner.certify import CertifyConfig
+
+    planner, _ = _planner(34)
+    planner.obstacle_margin_m = 0.6  # more than scenario 34 needs (0.1-0.2 m)
+    result = planner.plan(planner.scenario.initial_state(), 0.0, warm=False)
+    tried = _spy_margins(planner)
+    kept = planner.certify(result, np.random.default_rng(8), CertifyConfig(budget_s=600.0, search="step"))
+    c = kept.certification
+    assert tried == pytest.approx([0.55]) and c.rounds == 2
+    assert c.status == "certified" and c.margin_m == pytest.approx(0.55) and kept.objective < result.objective
 
 
 def test_a_margin_that_leaves_no_plan_is_a_ceiling_and_the_search_looks_below_it():

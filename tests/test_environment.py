@@ -331,3 +331,38 @@ def test_the_heave_and_the_current_of_an_environment_and_of_a_batch():
     for i in range(4):
         assert np.allclose(grid[:, i], _heave(batch.member(i), t), rtol=0, atol=1e-15)
     assert np.all(heave_map(Environment.still(), t) == 0.0) and heave_map(Environment.still(), t).shape == t.shape
+
+
+def test_arrival_in_water_reads_the_uuvs_speed_over_the_ground_or_relative_to_its_vessel():
+    """The vessel surges at 0.3 m/s while the pendulum swings the UUV back as fast (theta_dot r = X_dot at
+    theta = 0): over the ground the UUV holds still, relative to its vessel it moves at 0.3 m/s. Still
+    water reads dy/dt, the vessel's speed included, whichever frame is asked for."""
+    from uuv_planner.saa import arrival_velocity
+    from uuv_sim.model import NUMPY_OPS, output_velocity
+
+    x = np.zeros(12)
+    x[1], x[2], x[4], x[7] = 5.0, 5.0, 0.06, 0.3  # r = 5 m, theta_dot = 0.06 rad/s, X_dot = 0.3 m/s
+    still = np.array(output_velocity(list(x), NUMPY_OPS))
+    assert still[0] == pytest.approx(0.0, abs=1e-12) and still[2] == 0.3
+    ground = np.array(arrival_velocity(list(x), NUMPY_OPS, True, "ground"))
+    vessel = np.array(arrival_velocity(list(x), NUMPY_OPS, True, "vessel"))
+    assert np.linalg.norm(ground) == pytest.approx(0.0, abs=1e-12)
+    assert vessel[0] == pytest.approx(-0.3) and np.linalg.norm(vessel) == pytest.approx(0.3)
+    for frame in ("ground", "vessel"):
+        assert np.array_equal(arrival_velocity(list(x), NUMPY_OPS, False, frame), list(still))
+
+
+def test_the_water_speed_frame_is_a_mission_key_and_an_unknown_frame_is_refused():
+    from uuv_bringup import missions
+    from uuv_planner import methods
+    from uuv_sim.mission import TerminalConfig
+
+    assert TerminalConfig().water_speed == "vessel"  # the default reads what the committed campaigns read
+    with pytest.raises(ValueError, match="water_speed"):
+        TerminalConfig(water_speed="seabed")
+    mission = missions.from_dict({"name": "m", "method": "ra-saa-fb", "eps": 0.2, "scenario": {"seed": 17},
+                                  "terminal": {"water_speed": "ground"}})
+    assert mission.terminal.water_speed == "ground" and mission.terminal.delta_m == 0.2  # key by key
+    candidate = methods.make_controller("ra-saa-fb-ground-sqp", 0.2)
+    assert candidate.config.solver == "sqp" and candidate.config.terminal.water_speed == "ground"
+    assert candidate.config.gains == methods.get("ra-saa-fb").gains

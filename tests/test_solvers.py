@@ -276,8 +276,10 @@ def test_fast_replans_reach_the_planners_problem_and_the_default_stays_the_refer
               if k in fields}
     fast = saa_config(OnlineConfig(**chosen), mission)
     assert fast.warm_solver == "sqp" and fast.solver == "ipopt" and fast.lazy_rows == ("final_depth_m",)
+    assert OnlineConfig(**{**chosen, "certify": True}).certify_config().search == "step"
     default = {k: v for k, v in node_parameters(MissionOptions(bag=Path("b")))["uuv_planner"].items() if k in fields}
     reference = saa_config(OnlineConfig(**default), mission)
     assert reference.warm_solver is None and reference.solver == "ipopt" and reference.lazy_rows == ()
+    assert OnlineConfig(**{**default, "certify": True}).certify_config().search == "bisect"
     planner = make_online_planner(OnlineConfig(common_random_numbers=True, fixed_knots=True), mission)
     assert planner.common_random_numbers and planner.fixed_knots

@@ -58,6 +58,11 @@ def provenance(path: str) -> str:
             f"written by `{entry['command']}`.*")
 
 
+def at_commit(meta: dict) -> str:
+    """Where a measuring tool's figures were taken: "commit `c` (with local changes), date" (``_meta``)."""
+    return f"commit `{meta['commit']}`{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}"
+
+
 def table(columns, rows) -> str:
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
@@ -231,7 +236,7 @@ def realtime() -> str:
     return (table(("run", "on a plan", "final error [m]", "replans flown", "late", "plan age max [s]",
                    "runs that collided"), rows)
             + f"\n\n*Measured by `python scripts/bench.py --only realtime --json --out docs/bench/realtime.json` at "
-              f"commit `{meta['commit']}`{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}, on "
+              f"{at_commit(meta)}, on "
               f"{meta['cpu_model']} ({meta['cpus']} cores); medians of three runs.*")
 
 
@@ -319,8 +324,8 @@ def bench() -> str:
         rows.append((f"`{key}`", described.get(key, ""), f"{figures[key]:.4g}",
                      f"{target[0]} {target[1]:g}" if target else "–", verdict or "–"))
     return (table(("figure", "what", "value", "target", "met"), rows)
-            + f"\n\n*Measured by `python scripts/bench.py --json --out docs/bench/bench.json` at commit "
-              f"`{meta['commit']}`{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}, on "
+            + f"\n\n*Measured by `python scripts/bench.py --json --out docs/bench/bench.json` at "
+              f"{at_commit(meta)}, on "
               f"{meta['cpu_model']} ({meta['cpus']} cores), Python {meta['python']}; medians of "
               f"{meta.get('repeat', 5)} runs where a figure is a time.*")
 
@@ -337,7 +342,8 @@ def solvers() -> str:
              ("replan at 1 s, N = 50", "plan_warm_median_s_n50", "plan_warm_iterations_median_n50", "_n50"),
              ("cold, water", "plan_cold_median_s_water", "plan_cold_iterations_median_water", "_water"),
              ("replan at 1 s, water", "plan_warm_median_s_water", "plan_warm_iterations_median_water", "_water"),
-             ("certification of the replan, N = 10", "certify_median_s", None, ""))
+             ("certification of the replan at 1 s, N = 10", "certify_median_s", None, ""),
+             ("certifications of the replans at 2–5 s (margin carried), N = 10", "certify_replan_median_s", None, ""))
     rows = []
     for what, key, iterations, suffix in cases:
         if f"{key}_fast" not in figures:
@@ -347,16 +353,43 @@ def solvers() -> str:
             its = f"{figures[f'{iterations}_reference']:.0f} / {figures[f'{iterations}_fast']:.0f}"
         elif key == "certify_median_s":
             its = f"{figures['certified_of_5_reference']:.0f} / {figures['certified_of_5_fast']:.0f} of 5 certified"
+        elif key == "certify_replan_median_s":
+            its = (f"{figures['certified_replans_reference']:.0f} of {figures['certifying_replans_reference']:.0f} / "
+                   f"{figures['certified_replans_fast']:.0f} of {figures['certifying_replans_fast']:.0f} certified")
         else:
             its = "–"
         rows.append((what, f"{figures[f'{key}_reference']:.3f}", f"{figures[f'{key}_fast']:.3f}", f"{speedup:.2f}×",
                      its))
     return (table(("solve", "reference [s]", "fast replans [s]", "speed-up", "iterations (reference / fast)"), rows)
             + f"\n\n*Measured by `python scripts/bench.py --only solvers --json --out docs/bench/solvers.json` at "
-              f"commit `{meta['commit']}`{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}, on "
+              f"{at_commit(meta)}, on "
               f"{meta['cpu_model']} ({meta['cpus']} cores): for each of the five scenarios the least of "
               f"{max(1, meta.get('repeat', 5) // 2)} runs, the two planners alternating; the median over the "
               "scenarios, and the speed-up of those medians.*")
+
+
+@generator("thread_map")
+def thread_map() -> str:
+    """The SAA's samples mapped serially and on two threads (``tools/thread_map.py``)."""
+    path = "docs/data/thread_map.json"
+    data = load(path)
+    rows = []
+    for case, r in data["cases"].items():
+        n, load_ = case.split("_")
+        rows.append((f"N = {n[1:]}", "alone" if load_ == "alone" else f"beside {data['busy_processes']} busy processes",
+                     f"{1e3 * r['rows_serial_s']:.1f} / {1e3 * r['rows_thread_s']:.1f} ms", f"{r['rows_speedup']:.2f}×",
+                     f"{1e3 * r['jacobian_serial_s']:.0f} / {1e3 * r['jacobian_thread_s']:.0f} ms",
+                     f"{r['jacobian_speedup']:.2f}×"))
+    meta, v = data["_meta"], data["validation"]
+    return (table(("samples", "machine", "rows, serial / thread", "speed-up", "Jacobian, serial / thread", "speed-up"),
+                  rows)
+            + f"\n\nA certification round on scenario 34's replan ({v['steps']} steps): one validation of "
+              f"{v['plants']} plants {v['validation_s']:.3f} s, of which drawing them {v['draw_s']:.3f} s; the compiled "
+              f"rows {1e9 * v['compiled_rows_per_sample_step_s']:.0f} ns per sample and step, numpy's batch "
+              f"{1e9 * v['numpy_per_plant_step_s']:.0f} ns per plant and step."
+            + f"\n\n*Measured by `{meta['command']}` at {at_commit(meta)}, on {meta['cpu_model']} "
+              f"({meta['cpus']} cores): CasADi's interpreter for the maps, each figure the least of {data['repeat']} "
+              "calls, the two maps alternating.*")
 
 
 @generator("solver_quality")
@@ -385,8 +418,7 @@ def solver_quality() -> str:
               f"{s['plants_per_plan']} plants, {s['collisions_reference']} flights of the reference's plans and "
               f"{s['collisions_fast']} of the fast planner's collided; McNemar's exact one-sided p of \"the fast "
               f"planner collides more often\" is {s['mcnemar_p_fast_collides_more']:.3g}.\n\n"
-              f"*Measured by `{meta['command']}` at commit `{meta['commit']}`"
-              f"{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}, on {meta['cpu_model']} "
+              f"*Measured by `{meta['command']}` at {at_commit(meta)}, on {meta['cpu_model']} "
               f"({meta['cpus']} cores).*")
 
 
@@ -409,21 +441,62 @@ def solver_variants() -> str:
                   "McNemar p (it collides more)", "source"), rows)
 
 
+@generator("water_arrival")
+def water_arrival() -> str:
+    """Two water campaigns of RA-SAA+FB on the same plants, plant by plant (``tools/water_arrival.py``)."""
+    path = "docs/data/water_arrival.json"
+    d = load(path)
+    ref, cand = d["runs"]["reference"], d["runs"]["candidate"]
+    c = d["collisions"]
+
+    def diff(block, fmt):
+        lo, hi = block["difference_ci95"]
+        return f"{block['difference_mean']:+{fmt}} [{lo:+{fmt}}, {hi:+{fmt}}], p = {block['paired_t_p']:.2g}"
+
+    rows = [("first solves infeasible (of the locations)", f"{ref['infeasible_rate']:.0%}", f"{cand['infeasible_rate']:.0%}",
+             "–"),
+            (f"collided plants (of {d['plants']})", str(c["reference"]), str(c["candidate"]),
+             f"{c['candidate_only']} only with it, {c['reference_only']} only without; McNemar p = {c['two_sided_p']:.2g} "
+             f"(it collides more: {c['candidate_more_p']:.2g})"),
+            ("final error, mean [m]", f"{d['final_error_m']['reference_mean']:.3f}",
+             f"{d['final_error_m']['candidate_mean']:.3f}", diff(d["final_error_m"], ".3f")),
+            ("energy, mean [N s]", f"{d['energy_ns']['reference_mean']:.0f}", f"{d['energy_ns']['candidate_mean']:.0f}",
+             diff(d["energy_ns"], ".0f")),
+            ("first solve per cell [s]", f"{ref['offline_time_s_mean']:.2f}", f"{cand['offline_time_s_mean']:.2f}", "–")]
+    meta = d["_meta"]
+    return (table(("", f"`{ref['method']}` (IPOPT, relative to the vessel)", f"`{cand['method']}`",
+                   "paired difference, 95 % interval"), rows)
+            + f"\n\n*Computed by `{meta['command']}` at {at_commit(meta)}, from the two campaigns' "
+              f"per-plant results, kept in `{d['kept']['reference']}` and `{d['kept']['candidate']}`: the authors' "
+              f"{d['locations']} locations × 20 plants at ε 0.2, 0.2 m/s current, 0.2 m waves, the same plants "
+              "(`scripts/evaluate.py --scenarios data/authors_scenarios/path_100_obs.json --locations 100 --models 20 "
+              "--eps 0.2 --current 0.2 --waves 0.2 --workers 2 --methods ra-saa-fb` and `--methods "
+              "ra-saa-fb-ground-sqp`).*")
+
+
 @generator("water_first_solves")
 def water_first_solves() -> str:
-    """The water campaign's first solves, by how the samples are drawn (``tools/water_first_solves.py``)."""
-    path = "docs/data/water_first_solves.json"
-    data = load(path)
-    what = {"fresh": "as the campaign draws them (N = 10)", "stratified": "wave phases stratified (N = 10)",
-            "n20": "N = 20", "stratified_n20": "wave phases stratified, N = 20"}
-    rows = [(what.get(v, v), f"{s['infeasible']} of {s['solves']}", f"{s['solve_time_median_s']:.2f} s")
-            for v, s in data["summary"].items()]
-    meta = data["_meta"]
-    return (table(("samples", "first solves infeasible", "median solve"), rows)
-            + f"\n\n*Measured by `{meta['command']}` at commit `{meta['commit']}`"
-              f"{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}, on {meta['cpu_model']} "
-              f"({meta['cpus']} cores): each location's first solve as its campaign cell solves it (the "
-              "controller's stream, the mean water), the retry from the deterministic plan included.*")
+    """The water campaign's first solves, by how the samples are drawn, what arrival reads and which
+    solver solves them (``tools/water_first_solves.py``, one file per run)."""
+    paths = ("docs/data/water_first_solves.json", "docs/data/water_first_solves_sqp.json")
+    what = {"fresh": ("as the campaign draws them (N = 10)", "over the ground", "IPOPT"),
+            "stratified": ("wave phases stratified (N = 10)", "over the ground", "IPOPT"),
+            "n20": ("N = 20", "over the ground", "IPOPT"),
+            "stratified_n20": ("wave phases stratified, N = 20", "over the ground", "IPOPT"),
+            "vessel": ("as the campaign draws them (N = 10)", "relative to the vessel (the default)", "IPOPT"),
+            "sqp": ("as the campaign draws them (N = 10)", "over the ground", "SQP"),
+            "sqp_vessel": ("as the campaign draws them (N = 10)", "relative to the vessel (the default)", "SQP")}
+    rows, notes = [], []
+    for path in paths:
+        data = load(path)
+        rows += [(*what.get(v, (v, "", "")), f"{s['infeasible']} of {s['solves']}", f"{s['solve_time_median_s']:.2f} s")
+                 for v, s in data["summary"].items()]
+        meta = data["_meta"]
+        notes.append(f"`{meta['command']}` at {at_commit(meta)}")
+    return (table(("samples", "terminal speed", "cold solver", "first solves infeasible", "median solve"), rows)
+            + f"\n\n*Measured by {'; '.join(notes)}, on {meta['cpu_model']} ({meta['cpus']} cores): each "
+              "location's first solve as its campaign cell solves it (the controller's stream, the mean water), "
+              "the retry from the deterministic plan included.*")
 
 
 # -- reliability -------------------------------------------------------------------------------------------------

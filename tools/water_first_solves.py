@@ -8,7 +8,10 @@ locations), solved again exactly as a campaign cell solves them (the controller'
 * ``fresh``: as the campaign draws them (the reference);
 * ``stratified``: the samples' wave phases spread evenly over the cycle;
 * ``n20``: twice the samples (N = 20);
-* ``stratified_n20``: both.
+* ``stratified_n20``: both;
+* ``vessel``: as ``fresh``, with the terminal speed read relative to the vessel
+  (``TerminalConfig.water_speed``), as the water campaign committed at ``f36d924`` read it;
+* ``sqp``, ``sqp_vessel``: ``fresh`` and ``vessel`` solved cold by the SQP (``SaaConfig.solver``).
 
 A first solve is infeasible when its plan (after the retry from the deterministic plan) misses a
 constraint; the campaign then flies that best infeasible plan. Writes one JSON file (``--out``,
@@ -20,6 +23,7 @@ docs/environment.md.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -31,7 +35,11 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 from bench import AUTHORS_SCENARIOS, write_result  # noqa: E402
 
-VARIANTS = {"fresh": (10, False), "stratified": (10, True), "n20": (20, False), "stratified_n20": (20, True)}
+# name -> (N, stratified wave phases, TerminalConfig.water_speed, the cold solver)
+VARIANTS = {"fresh": (10, False, "ground", "ipopt"), "stratified": (10, True, "ground", "ipopt"),
+            "n20": (20, False, "ground", "ipopt"), "stratified_n20": (20, True, "ground", "ipopt"),
+            "vessel": (10, False, "vessel", "ipopt"), "sqp": (10, False, "ground", "sqp"),
+            "sqp_vessel": (10, False, "vessel", "sqp")}
 
 
 def main() -> int:
@@ -49,6 +57,7 @@ def main() -> int:
     from uuv_planner.planner import Planner
     from uuv_planner.saa import SaaConfig
     from uuv_sim.environment import environment_of
+    from uuv_sim.mission import TerminalConfig
     from uuv_sim.scenario import load_scenarios
 
     scenarios = load_scenarios(AUTHORS_SCENARIOS)[:args.locations]
@@ -58,10 +67,11 @@ def main() -> int:
     rows = {v: [] for v in variants}
     for location, scenario in enumerate(tqdm(scenarios, desc="locations")):
         for variant in variants:
-            n, stratified = VARIANTS[variant]
+            n, stratified, water_speed, solver = VARIANTS[variant]
             rng = _streams(args.seed, location, args.eps)[3]  # the controller's stream, as a cell's
-            planner = Planner(scenario, SaaConfig(n_samples=n, gains=gains), args.eps, rng, environment=water,
-                              stratified_wave_phase=stratified)
+            terminal = dataclasses.replace(TerminalConfig(), water_speed=water_speed)
+            config = SaaConfig(n_samples=n, gains=gains, terminal=terminal, solver=solver)
+            planner = Planner(scenario, config, args.eps, rng, environment=water, stratified_wave_phase=stratified)
             result = planner.plan(scenario.initial_state(), 0.0, warm=False)
             rows[variant].append({"location": location, "status": result.status, "retry": result.retry,
                                   "solve_time_s": result.solve_time_s, "iterations": result.iterations})

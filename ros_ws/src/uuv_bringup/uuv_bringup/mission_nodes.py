@@ -66,7 +66,7 @@ def params_yaml(params: dict) -> str:
 
 
 # the planner parameters of MissionOptions.fast_replans (uuv_planner.online.OnlineConfig)
-FAST_REPLANS = {"warm_solver": "sqp", "lazy_final_depth": True}
+FAST_REPLANS = {"warm_solver": "sqp", "lazy_final_depth": True, "certify_search": "step"}
 
 
 @dataclass

@@ -46,6 +46,8 @@ STATUS_CERTIFIED = "certified"
 # no plan. The value is part of every recorded run's reproducibility; do not change it.
 CERTIFICATION_STREAM = 14
 STATUS_UNCERTIFIED = "uncertified"
+# how the margin is searched (CertifyConfig.search)
+SEARCHES = ("bisect", "step")
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,12 @@ class CertifyConfig:
             A margin that leaves no feasible plan before then is a ceiling: the
             search bisects between the last feasible margin and it.
         max_margin_m: the largest margin tried [m].
+        search: ``bisect`` (the margin doubled, then bisected, as above) or ``step``: a search that
+            fits a replan's tick. From the plan's own margin (the one carried from the last
+            certified replan), it climbs by ``step_m`` until a plan certifies; a plan certified at
+            its carried margin ``m > 0`` tries ``m - step_m`` once. It needs 1–2 rounds on a replan
+            whose margin was right, and keeps the least certified margin on a grid of ``step_m``.
+        step_m: ``step``'s margin step [m].
         budget_s: wall time for all rounds, solves and validations [s]; the default, 1e9, is none: the
             rounds alone end a certification, so it is reproducible from its seed on any machine
             (the planner node on the wall clock gives it what is left of its compute budget).
@@ -79,6 +87,8 @@ class CertifyConfig:
     first_margin_m: float = 0.1
     max_margin_m: float = 1.0
     budget_s: float = 1e9
+    search: str = "bisect"
+    step_m: float = 0.05
 
     def __post_init__(self) -> None:
         if isinstance(self.validation_samples, bool) or not isinstance(self.validation_samples, int) \
@@ -96,6 +106,11 @@ class CertifyConfig:
                              f"{self.max_margin_m!r}")
         if not (math.isfinite(self.budget_s) and self.budget_s > 0.0):
             raise ValueError(f"budget_s must be > 0, got {self.budget_s!r}")
+        if self.search not in SEARCHES:
+            raise ValueError(f"search must be one of {SEARCHES}, got {self.search!r}")
+        if not (isinstance(self.step_m, (int, float)) and math.isfinite(self.step_m)
+                and 0.0 < self.step_m <= self.max_margin_m):
+            raise ValueError(f"need 0 < step_m <= max_margin_m, got {self.step_m!r}")
         # the best possible bound, no collision in M samples, must be able to reach the target
         if clopper_pearson_upper(0, self.validation_samples, self.beta_per_round) > self.risk_target:
             raise ValueError(f"{self.validation_samples} samples cannot certify {self.risk_target} at "

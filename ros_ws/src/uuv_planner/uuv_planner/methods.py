@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 
 from uuv_feedback.law import FeedbackGains
-from uuv_sim.mission import Mission
+from uuv_sim.mission import Mission, TerminalConfig
 
 from .baselines.astar_cbf import AStarCbfConfig, AStarPidCbf
 from .baselines.base import Controller
@@ -83,6 +83,10 @@ register(Method("astar-pid-cbf-tuned", "A*+PID+CBF (min-jerk, slack)", lambda ep
 register(Method("ra-saa-fb-blind", "RA-SAA+FB blind to the water",
                 lambda eps: RaSaa(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb-blind", models_water=False),
                 REGISTRY["ra-saa-fb"].gains, publishes_plan=True, in_campaign=False, models_water=False))
+register(Method("ra-saa-fb-ground-sqp", "RA-SAA+FB, arrival over the ground, SQP",
+                lambda eps: RaSaa(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb-ground-sqp", config=SaaConfig(
+                    gains=REGISTRY["ra-saa-fb"].gains, solver="sqp", terminal=TerminalConfig(water_speed="ground"))),
+                REGISTRY["ra-saa-fb"].gains, in_campaign=False))  # the water campaign's candidate (docs/environment.md)
 register(Method("ra-saa-fb-online", "RA-SAA+FB online (1 Hz)",
                 lambda eps: RaSaaOnline(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb-online"),
                 REGISTRY["ra-saa-fb"].gains, in_campaign=False))

@@ -23,7 +23,7 @@ from uuv_msgs_py.types import Plan
 from uuv_feedback.law import FeedbackLaw
 from uuv_sim.uncertainty import ModelBatch
 
-from .certify import CertifyConfig
+from .certify import SEARCHES, CertifyConfig
 from .planner import COLD_STARTS, Planner, closed_loop_with_integral
 from .saa import SOLVERS, PlanResult
 
@@ -48,6 +48,9 @@ class OnlineConfig:
         certify_budget_s: wall time for a certification's rounds; in
             lockstep it is not applied (the rounds alone end it), so a
             replay certifies the same on any machine [wall s].
+        certify_search: how the margin is searched (``CertifyConfig.search``): ``bisect`` (the
+            reference), or ``step``, which fits a replan's tick (1–2 rounds when the carried
+            margin was right).
         uncertified_policy: what an uncertified plan does. ``keep-certified``
             (the default): it is not published while the last certified plan
             still covers the tick; that plan stays in force, and the status says
@@ -88,6 +91,7 @@ class OnlineConfig:
     risk_target: float = field(default=CertifyConfig.risk_target, metadata={"range": (1e-4, 0.5)})
     certify_samples: int = field(default=CertifyConfig.validation_samples, metadata={"range": (100, 100000)})
     certify_budget_s: float = field(default=0.8, metadata={"range": (0.01, 600.0)})
+    certify_search: str = field(default=CertifyConfig.search, metadata={"choices": SEARCHES})
     uncertified_policy: str = field(default="keep-certified", metadata={"choices": UNCERTIFIED_POLICIES})
     cold_start: str = field(default="trim", metadata={"choices": COLD_STARTS})
     delay_compensation: bool = False
@@ -110,13 +114,15 @@ class OnlineConfig:
         if self.solver not in SOLVERS or self.warm_solver not in ("same", *SOLVERS):
             raise ValueError(f"solver must be one of {SOLVERS} and warm_solver 'same' or one of them, got "
                              f"{self.solver!r}, {self.warm_solver!r}")
+        if self.certify_search not in SEARCHES:
+            raise ValueError(f"certify_search must be one of {SEARCHES}, got {self.certify_search!r}")
         if self.certify:
             self.certify_config()  # refuses settings that could never certify
 
     def certify_config(self) -> CertifyConfig:
         """The certification the node runs (its budget only on the wall clock)."""
         return CertifyConfig(validation_samples=self.certify_samples, risk_target=self.risk_target,
-                             budget_s=self.certify_budget_s if self.realtime else 1e9)
+                             budget_s=self.certify_budget_s if self.realtime else 1e9, search=self.certify_search)
 
 
 def predict_state(planner: Planner, plan: Plan | None, x: np.ndarray, integral_n, t_from_s: float,

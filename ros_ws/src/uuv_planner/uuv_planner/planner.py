@@ -328,11 +328,13 @@ class Planner:
         planner's uncertainty (``rng``) and bounds P(collision) at
         ``config.beta_per_round``, so every round's bound holds together with
         probability ``>= 1 - beta`` and the one reported is valid whichever
-        round it comes from. The margin is doubled from ``first_margin_m``
-        until a plan certifies, then bisected toward the smallest margin that
-        does, while rounds and ``budget_s`` last; a margin that leaves no
-        feasible plan before any certified is a ceiling, and the margin is
-        bisected between the largest uncertified one and it. Re-solves reuse
+        round it comes from. With ``search`` ``bisect``, the margin is doubled
+        from ``first_margin_m`` until a plan certifies, then bisected toward
+        the smallest margin that does, while rounds and ``budget_s`` last; a
+        margin that leaves no feasible plan before any certified is a
+        ceiling, and the margin is bisected between the largest uncertified
+        one and it. With ``step``, it moves from the plan's carried margin by
+        ``step_m`` (:class:`CertifyConfig`). Re-solves reuse
         the plan's sampled models and warm-start; nothing is rebuilt.
 
         Returns the plan kept, with its :class:`Certification`: the
@@ -365,6 +367,54 @@ class Planner:
         bound, validation = judge(result)
         tried = [(bound, result, validation)]
         certified = tried[0] if bound <= config.risk_target else None
+        if config.search == "step":
+            carried, step = result.obstacle_margin_m, config.step_m
+            validated = [result.plan.u]
+
+            def new_plan(margin):
+                """``(plan, feasible)`` at ``margin``, solved from the plan's own point; the plan is
+                ``None`` when the solve returns one already validated (the margin's rows inactive)."""
+                self.problem.restore(self._warm_point)
+                candidate = solve(margin)
+                if not candidate.feasible:
+                    return None, False
+                if any(np.allclose(candidate.plan.u, u, rtol=0.0, atol=1e-6) for u in validated):
+                    return None, True
+                validated.append(candidate.plan.u)
+                return candidate, True
+
+            # one step down, kept if it certifies too; only from a bound with room (at most half the target):
+            # nearer the target a step down mostly fails, and costs a round a replan
+            if certified is not None and carried > 0.0 and bound <= 0.5 * config.risk_target and time_left():
+                candidate = new_plan(max(carried - step, 0.0))[0]
+                if candidate is not None:
+                    bound, validation = judge(candidate)
+                    tried.append((bound, candidate, validation))
+                    certified = tried[-1] if bound <= config.risk_target else certified
+            low, ceiling = carried, None  # up by steps; below a margin that leaves no plan, halve the gap
+            while certified is None and time_left():
+                if ceiling is None:
+                    margin = min(low + step, config.max_margin_m)
+                    if margin <= low:
+                        break
+                elif ceiling - low < 0.25 * step:
+                    break
+                else:
+                    margin = 0.5 * (low + ceiling)
+                round_start = time.perf_counter()
+                candidate, feasible = new_plan(margin)
+                if not feasible:
+                    ceiling = margin
+                    continue
+                if candidate is not None:
+                    bound, validation = judge(candidate)
+                    tried.append((bound, candidate, validation))
+                    last_round_s = time.perf_counter() - round_start
+                    if bound <= config.risk_target:
+                        certified = tried[-1]
+                        break
+                low = margin
+            return self._keep(tried, certified, config, rounds, started)
         # bisection bracket: the largest margin that did not certify, the least that did. A plan that
         # certifies with the margin carried from the last replan brackets [0, that margin], so the
         # margin can come down again as the vehicle leaves the obstacle behind.
@@ -401,6 +451,10 @@ class Planner:
                     break
                 else:
                     margin = min(2.0 * margin, config.max_margin_m)
+        return self._keep(tried, certified, config, rounds, started)
+
+    def _keep(self, tried, certified, config: CertifyConfig, rounds: int, started: float) -> PlanResult:
+        """The end of a certification: the certified plan, or the tried one of lowest bound."""
         bound, kept, validation = certified if certified is not None else min(tried, key=lambda t: t[0])
         certification = Certification(
             status=STATUS_CERTIFIED if certified is not None else STATUS_UNCERTIFIED,

@@ -33,6 +33,8 @@ from .uncertainty import NoiseConfig, ObstacleUncertainty
 
 
 TERMINAL_FORMS = ("authors", "paper-squared")
+# the frame of the terminal speed in water (TerminalConfig.water_speed)
+WATER_SPEEDS = ("ground", "vessel")
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,13 @@ class TerminalConfig:
         min_final_depth_m: the UUV ends below this depth [m].
         seabed_depth_m: the sea floor: a CVaR constraint for the planner, and
             no goal may lie below it [m].
+        water_speed: in water, the velocity the speed bound reads (a planner with currents and
+            waves; still water reads ``dy/dt``): ``vessel`` (the default), relative to its vessel,
+            ``(dx/dt - dX/dt, dd/dt)``; ``ground``, the UUV's over the ground, ``(dx/dt, dd/dt)``
+            without the heave: the UUV holding still at its target while the vessel above surges
+            with the wave. A tethered UUV cannot follow a surge of +-0.3 m/s at the wave's period;
+            with ``ground`` and the SQP far fewer first solves in 0.2 m waves end infeasible
+            (docs/environment.md, "Arrival in waves").
     """
 
     form: str = "authors"
@@ -63,10 +72,14 @@ class TerminalConfig:
     delta_m2: float = 0.3
     min_final_depth_m: float = 0.01
     seabed_depth_m: float = 20.0
+    water_speed: str = "vessel"
 
     def __post_init__(self) -> None:
         if self.form not in TERMINAL_FORMS:
             raise ValueError(f"terminal.form must be one of {', '.join(TERMINAL_FORMS)}, got {self.form!r}")
+        if self.water_speed not in WATER_SPEEDS:
+            raise ValueError(f"terminal.water_speed must be one of {', '.join(WATER_SPEEDS)}, "
+                             f"got {self.water_speed!r}")
         for name in ("delta_m", "delta_v_m_s", "delta_m2"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):

@@ -368,6 +368,12 @@ def saturate(v, lo: float, hi: float, softness: float, ops: Ops):
 
 
 def saturate_inputs(v: Sequence, p: ModelParams, ops: Ops) -> list:
+    if ops is NUMPY_OPS and all(isinstance(c, np.ndarray) for c in v) and len({c.shape for c in v}) == 1:
+        # numpy rows (a batch of plants): one call on the stacked components, the same arithmetic
+        # element by element, with a quarter of numpy's per-call overhead
+        shape = (N_INPUT,) + (1,) * v[0].ndim
+        lo, hi = np.reshape(p.u_min_n, shape), np.reshape(p.u_max_n, shape)
+        return list(saturate(np.stack(v), lo, hi, p.sat_softness, ops))
     return [
         saturate(v[i], p.u_min_n[i], p.u_max_n[i], p.sat_softness, ops) for i in range(N_INPUT)
     ]

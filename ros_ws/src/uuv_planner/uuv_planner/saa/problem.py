@@ -277,7 +277,8 @@ class SaaProblem:
         mean_sq = float(np.mean(sq_errs))
         # reported as the definitions read (exact norms); the constraints hold their smooth upper bounds
         mean_distance = float(np.mean(np.sqrt(sq_errs)))
-        arrival = arrival_velocity(split(samples[:, -1]), NUMPY_OPS, self.transcription.water)
+        arrival = arrival_velocity(split(samples[:, -1]), NUMPY_OPS, self.transcription.water,
+                                   self.config.terminal.water_speed)
         mean_speed = float(np.mean(np.linalg.norm(join(arrival), axis=1)))
         terminal = cfg.terminal
         tol = cfg.feasibility_tol

@@ -70,16 +70,20 @@ def knot_matrix(n_knots: int, steps_cap: int, steps: int, grid: tuple[int, int] 
     return P
 
 
-def arrival_velocity(x: Sequence, ops, water: bool) -> list:
+def arrival_velocity(x: Sequence, ops, water: bool, frame: str = "vessel") -> list:
     """The velocity the terminal speed bound reads, 3 components [m/s] of a state's components.
 
-    Still water: ``dy/dt``, the UUV's and the vessel's (the paper's). In water the UUV's
-    velocity relative to its vessel, ``(dx/dt - X_dot, dd/dt, 0)`` without the heave: a wave of
-    unknown phase surges the vessel by +-0.3 m/s and heaves it by +-0.4 m/s at 0.2 m, more than the
-    bound, and no plan can cancel it; arrival means the UUV holds still under its vessel.
+    Still water: ``dy/dt``, the UUV's and the vessel's (the paper's). In water the vessel's own
+    velocity is left out: a wave of unknown phase surges it by +-0.3 m/s and heaves it by +-0.4 m/s
+    at 0.2 m, more than the bound, and no plan can cancel it. ``frame`` (``TerminalConfig.water_speed``):
+    ``vessel``, relative to its vessel, ``(dx/dt - X_dot, dd/dt, 0)``: arrival means the UUV holds
+    still under its vessel; ``ground``, the UUV's ``(dx/dt, dd/dt, 0)`` without the heave: it holds
+    still at its target.
     """
     v = output_velocity(x, ops)
-    return [v[0] - x[7], v[1], 0.0 * v[2]] if water else v
+    if not water:
+        return v
+    return [v[0] - x[7] if frame == "vessel" else v[0], v[1], 0.0 * v[2]]
 
 
 _NORM_SMOOTHING_M = 1e-3  # the authors' terminal norms are sqrt(|v|² + this²) [m, m/s]
@@ -187,12 +191,14 @@ class SaaTranscription:
         sq_err = ca.sumsqr(y_f - YD)
         # the authors' norms, smoothed from above: sqrt(|v|² + eps²) >= |v|, by at most eps
         distance = ca.sqrt(sq_err + _NORM_SMOOTHING_M ** 2)
-        speed = ca.sqrt(ca.sumsqr(ca.vertcat(*arrival_velocity(x_f, ops, water))) + _NORM_SMOOTHING_M ** 2)
+        speed = ca.sqrt(ca.sumsqr(ca.vertcat(*arrival_velocity(x_f, ops, water, terminal.water_speed)))
+                        + _NORM_SMOOTHING_M ** 2)
         outs = [ca.sum2(energy_k), smooth_sup(coll_k), sq_err, ca.mmax(coll_k + (W - 1.0) * 1e6),
                 smooth_sup(depth_k - seabed), distance, speed, y_f[1]]
         sample_terms = ca.Function(  # every sample starts at the parameter x0: only the nominal and U_steps vary
             "sample_terms", [X0, Xnom_prev, Us, XI, DW, NZ, OBS, DT] + water_in + [W, YD], outs,
             {"is_diff_in": [False, True, True] + [False] * (5 + len(water_in) + 2)})
+        self.sample_terms = sample_terms  # one sample's rows, for measurements (tools/thread_map.py)
         sample_trajectory = ca.Function("sample_trajectory", [X0, Xnom_prev, Us, XI, DW, NZ, OBS, DT] + water_in,
                                         [traj])
 
