@@ -72,8 +72,9 @@ class CertifyConfig:
         search: ``bisect`` (the margin doubled, then bisected, as above) or ``step``: a search that
             fits a replan's tick. From the plan's own margin (the one carried from the last
             certified replan), it climbs by ``step_m`` until a plan certifies; a plan certified at
-            its carried margin ``m > 0`` tries ``m - step_m`` once. It needs 1–2 rounds on a replan
-            whose margin was right, and keeps the least certified margin on a grid of ``step_m``.
+            its carried margin ``m > 0`` with a bound of at most half the target tries
+            ``m - step_m`` once. It needs 1–2 rounds on a replan whose margin was right, and keeps
+            the first certified margin in steps of ``step_m`` from the carried one.
         step_m: ``step``'s margin step [m].
         budget_s: wall time for all rounds, solves and validations [s]; the default, 1e9, is none: the
             rounds alone end a certification, so it is reproducible from its seed on any machine
