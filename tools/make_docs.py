@@ -478,14 +478,16 @@ def water_arrival() -> str:
 def water_first_solves() -> str:
     """The water campaign's first solves, by how the samples are drawn, what arrival reads and which
     solver solves them (``tools/water_first_solves.py``, one file per run)."""
-    paths = ("docs/data/water_first_solves.json", "docs/data/water_first_solves_sqp.json")
+    paths = ("docs/data/water_first_solves.json", "docs/data/water_first_solves_sqp.json",
+             "docs/data/water_first_solves_sqp_n20.json")
     what = {"fresh": ("as the campaign draws them (N = 10)", "over the ground", "IPOPT"),
             "stratified": ("wave phases stratified (N = 10)", "over the ground", "IPOPT"),
             "n20": ("N = 20", "over the ground", "IPOPT"),
             "stratified_n20": ("wave phases stratified, N = 20", "over the ground", "IPOPT"),
             "vessel": ("as the campaign draws them (N = 10)", "relative to the vessel (the default)", "IPOPT"),
             "sqp": ("as the campaign draws them (N = 10)", "over the ground", "SQP"),
-            "sqp_vessel": ("as the campaign draws them (N = 10)", "relative to the vessel (the default)", "SQP")}
+            "sqp_vessel": ("as the campaign draws them (N = 10)", "relative to the vessel (the default)", "SQP"),
+            "sqp_n20": ("N = 20", "over the ground", "SQP")}
     rows, notes = [], []
     for path in paths:
         data = load(path)

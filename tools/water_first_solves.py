@@ -11,7 +11,8 @@ locations), solved again exactly as a campaign cell solves them (the controller'
 * ``stratified_n20``: both;
 * ``vessel``: as ``fresh``, with the terminal speed read relative to the vessel
   (``TerminalConfig.water_speed``), as the water campaign committed at ``f36d924`` read it;
-* ``sqp``, ``sqp_vessel``: ``fresh`` and ``vessel`` solved cold by the SQP (``SaaConfig.solver``).
+* ``sqp``, ``sqp_vessel``: ``fresh`` and ``vessel`` solved cold by the SQP (``SaaConfig.solver``);
+  ``sqp_n20``: ``sqp`` with N = 20.
 
 A first solve is infeasible when its plan (after the retry from the deterministic plan) misses a
 constraint; the campaign then flies that best infeasible plan. Writes one JSON file (``--out``,
@@ -39,7 +40,7 @@ from bench import AUTHORS_SCENARIOS, write_result  # noqa: E402
 VARIANTS = {"fresh": (10, False, "ground", "ipopt"), "stratified": (10, True, "ground", "ipopt"),
             "n20": (20, False, "ground", "ipopt"), "stratified_n20": (20, True, "ground", "ipopt"),
             "vessel": (10, False, "vessel", "ipopt"), "sqp": (10, False, "ground", "sqp"),
-            "sqp_vessel": (10, False, "vessel", "sqp")}
+            "sqp_vessel": (10, False, "vessel", "sqp"), "sqp_n20": (20, False, "ground", "sqp")}
 
 
 def main() -> int:
