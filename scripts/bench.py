@@ -239,11 +239,13 @@ def bench_plan(args) -> dict:
 FAST_REPLANS_PLANNER: dict = {}  # common random numbers cost final error in missions (docs/planner.md)
 
 
-def fast_replans_certify(**kw):
-    """The certification of ``mission.py --fast-replans`` (its ``certify_search``: ``step``)."""
-    from uuv_planner.certify import CertifyConfig
+def fast_replans_certify():
+    """The certification of ``mission.py --fast-replans`` in lockstep (``MissionOptions.fast_replans``'s
+    planner parameters, ``certify_search: step`` among them)."""
+    from uuv_bringup.mission_nodes import FAST_REPLANS
+    from uuv_planner.online import OnlineConfig
 
-    return CertifyConfig(search="step", **kw)
+    return OnlineConfig(**FAST_REPLANS).certify_config()
 
 
 def fast_replans_config(n: int, **kw):

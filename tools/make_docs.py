@@ -63,6 +63,11 @@ def at_commit(meta: dict) -> str:
     return f"commit `{meta['commit']}`{' (with local changes)' if meta.get('dirty') else ''}, {meta['date']}"
 
 
+def measured_at(meta: dict) -> str:
+    """:func:`at_commit` and the machine: "commit `c`, date, on CPU (n cores)"."""
+    return f"{at_commit(meta)}, on {meta['cpu_model']} ({meta['cpus']} cores)"
+
+
 def table(columns, rows) -> str:
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
@@ -236,8 +241,7 @@ def realtime() -> str:
     return (table(("run", "on a plan", "final error [m]", "replans flown", "late", "plan age max [s]",
                    "runs that collided"), rows)
             + f"\n\n*Measured by `python scripts/bench.py --only realtime --json --out docs/bench/realtime.json` at "
-              f"{at_commit(meta)}, on "
-              f"{meta['cpu_model']} ({meta['cpus']} cores); medians of three runs.*")
+              f"{measured_at(meta)}; medians of three runs.*")
 
 
 @generator("compute_delay")
@@ -325,8 +329,7 @@ def bench() -> str:
                      f"{target[0]} {target[1]:g}" if target else "–", verdict or "–"))
     return (table(("figure", "what", "value", "target", "met"), rows)
             + f"\n\n*Measured by `python scripts/bench.py --json --out docs/bench/bench.json` at "
-              f"{at_commit(meta)}, on "
-              f"{meta['cpu_model']} ({meta['cpus']} cores), Python {meta['python']}; medians of "
+              f"{measured_at(meta)}, Python {meta['python']}; medians of "
               f"{meta.get('repeat', 5)} runs where a figure is a time.*")
 
 
@@ -362,8 +365,7 @@ def solvers() -> str:
                      its))
     return (table(("solve", "reference [s]", "fast replans [s]", "speed-up", "iterations (reference / fast)"), rows)
             + f"\n\n*Measured by `python scripts/bench.py --only solvers --json --out docs/bench/solvers.json` at "
-              f"{at_commit(meta)}, on "
-              f"{meta['cpu_model']} ({meta['cpus']} cores): for each of the five scenarios the least of "
+              f"{measured_at(meta)}: for each of the five scenarios the least of "
               f"{max(1, meta.get('repeat', 5) // 2)} runs, the two planners alternating; the median over the "
               "scenarios, and the speed-up of those medians.*")
 
@@ -387,8 +389,8 @@ def thread_map() -> str:
               f"{v['plants']} plants {v['validation_s']:.3f} s, of which drawing them {v['draw_s']:.3f} s; the compiled "
               f"rows {1e9 * v['compiled_rows_per_sample_step_s']:.0f} ns per sample and step, numpy's batch "
               f"{1e9 * v['numpy_per_plant_step_s']:.0f} ns per plant and step."
-            + f"\n\n*Measured by `{meta['command']}` at {at_commit(meta)}, on {meta['cpu_model']} "
-              f"({meta['cpus']} cores): CasADi's interpreter for the maps, each figure the least of {data['repeat']} "
+            + f"\n\n*Measured by `{meta['command']}` at {measured_at(meta)}: CasADi's interpreter for the maps, "
+              f"each figure the least of {data['repeat']} "
               "calls, the two maps alternating.*")
 
 
@@ -418,8 +420,7 @@ def solver_quality() -> str:
               f"{s['plants_per_plan']} plants, {s['collisions_reference']} flights of the reference's plans and "
               f"{s['collisions_fast']} of the fast planner's collided; McNemar's exact one-sided p of \"the fast "
               f"planner collides more often\" is {s['mcnemar_p_fast_collides_more']:.3g}.\n\n"
-              f"*Measured by `{meta['command']}` at {at_commit(meta)}, on {meta['cpu_model']} "
-              f"({meta['cpus']} cores).*")
+              f"*Measured by `{meta['command']}` at {measured_at(meta)}.*")
 
 
 @generator("solver_variants")

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import sys
-import time
 from pathlib import Path
 
 import casadi as ca
@@ -32,7 +31,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
-from bench import write_result  # noqa: E402
+from bench import timed as bench_timed, write_result  # noqa: E402
 
 
 def _busy(stop) -> None:
@@ -70,12 +69,8 @@ def sample_arguments(n: int):
 
 
 def timed(function, args, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        started = time.perf_counter()
-        function(*args)
-        best = min(best, time.perf_counter() - started)
-    return best
+    """The least of ``repeat`` calls of ``function(*args)`` [s]."""
+    return min(bench_timed(lambda: function(*args), repeat))
 
 
 def measure(n: int, repeat: int) -> dict:

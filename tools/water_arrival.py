@@ -31,6 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
 from bench import write_result  # noqa: E402
+from solver_quality import mcnemar_one_sided  # noqa: E402
 
 
 def plants(results_csv: Path) -> dict:
@@ -38,6 +39,12 @@ def plants(results_csv: Path) -> dict:
     opener = gzip.open if results_csv.suffix == ".gz" else open
     with opener(results_csv, "rt", newline="") as f:
         return {(int(r["location"]), int(r["model"])): r for r in csv.DictReader(f)}
+
+
+def shown(path: Path) -> str:
+    """``path`` as the docs cite it: from the repository's root when it is inside it."""
+    path = path.resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
 
 def paired(reference: np.ndarray, candidate: np.ndarray) -> dict:
@@ -59,8 +66,7 @@ def compare(reference: dict, candidate: dict) -> dict:
     better = int(np.sum(collided["reference"] & ~collided["candidate"]))
     discordant = worse + better
     mcnemar = {"two_sided_p": float(stats.binomtest(worse, discordant, 0.5).pvalue) if discordant else 1.0,
-               "candidate_more_p": float(stats.binomtest(worse, discordant, 0.5, alternative="greater").pvalue)
-               if discordant else 1.0}
+               "candidate_more_p": mcnemar_one_sided(worse, better)}
     column = {name: {c: np.array([float(run[k][c]) for k in keys]) for c in ("final_error_m", "energy_ns")}
               for name, run in (("reference", reference), ("candidate", candidate))}
     return {"plants": len(keys), "locations": len({k[0] for k in keys}),
@@ -90,7 +96,7 @@ def main() -> int:
         summaries[name] = {"method": summary["rows"][0]["method"], "infeasible_rate": summary["rows"][0]["infeasible_rate"],
                            "offline_time_s_mean": summary["rows"][0]["offline_time_s_mean"], "config": summary["config"]}
     result = {**compare(runs["reference"], runs["candidate"]), "runs": summaries,
-              "kept": {name: str((args.keep / f"{name}.csv.gz").relative_to(ROOT)) for name in runs}}
+              "kept": {name: shown(args.keep / f"{name}.csv.gz") for name in runs}}
     write_result(args.out, result, "tools/water_arrival.py")
     print(json.dumps({k: v for k, v in result.items() if k != "runs"}, indent=1))
     return 0
