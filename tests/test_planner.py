@@ -55,7 +55,9 @@ def test_out_of_sample_collision_rate_falls_with_n_and_is_small_at_50():
     for n in (3, 50):
         per_draw = []
         for rep in range(3):
-            planner, result = _plan(n=n, rng_seed=100 + rep)
+            # N = 50 interpreted: its compiled object alone takes 70 s of gcc on an empty cache, against
+            # 7 s a solve in CasADi's interpreter; the compiled path is every N = 10 test's
+            planner, result = _plan(n=n, rng_seed=100 + rep, compile=n < 50)
             assert result.feasible, result.reason
             per_draw.append(planner.validate(result, np.random.default_rng(7), 1000).collision_rate)
         rates[n] = float(np.mean(per_draw))
@@ -187,7 +189,13 @@ def test_a_shorter_horizon_solves_the_same_problem_on_a_smaller_build():
     # the planner switches as its horizon shrinks, and its warm start carries across builds
     replan = planner.plan(x, 5.0)
     assert planner.problem is small and replan.warm_started and replan.feasible, replan.reason
-    assert planner.prepare_horizons() == 5  # 40, 80, ..., 200 steps: every bucket of this leg
+    # every bucket of this leg, 40, 80, ..., 200 steps, built by a twin that interprets them (what is
+    # built does not depend on compiling, and three compiles would cost 30 s on an empty cache)
+    from uuv_planner.saa.problem import _CACHE as problem_cache
+
+    twin = Planner(planner.scenario, dataclasses.replace(planner.config, compile=False), 0.2)
+    assert twin.prepare_horizons() == 5
+    assert {cap for config, cap, _ in problem_cache if config == twin.config} == {40, 80, 120, 160, 200}
 
 
 def test_a_warm_replan_is_bounded_and_a_failed_one_is_not_retried_cold():

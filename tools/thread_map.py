@@ -10,8 +10,8 @@ takes it). Both are CasADi's interpreter (a ``thread`` map does not survive C co
 the figure is a ratio between two maps, measured alternately, each the least of ``--repeat``
 calls. Each is measured alone and beside ``--busy`` busy processes (two stand for a 2-worker
 campaign on this 2-core machine). Beside them, what a certification round costs: one numpy
-validation of 2 000 plants, its draw, and the compiled rows' cost per sample and step against
-numpy's per plant and step.
+validation of 2 000 plants, its draw, and the compiled rows' cost per sample and step, and one
+plant's compiled closed-loop rollout per step, against numpy's batch per plant and step.
 
 Writes one JSON file (``--out``, default docs/data/thread_map.json) that ``tools/make_docs.py``
 renders in docs/planner.md.
@@ -118,7 +118,40 @@ def validation_costs(repeat: int) -> dict:
     rows = timed(problem._rows_at, (start.w0, start.p), repeat)
     return {"steps": steps, "plants": 2000, "validation_s": validation, "draw_s": draw,
             "numpy_per_plant_step_s": validation / 2000 / steps,
-            "compiled_rows_per_sample_step_s": rows / problem.config.n_samples / problem.steps_cap}
+            "compiled_rows_per_sample_step_s": rows / problem.config.n_samples / problem.steps_cap,
+            "compiled_rollout_per_plant_step_s": compiled_rollout(planner, again.plan, repeat)}
+
+
+def compiled_rollout(planner, plan, repeat: int, plants: int = 100) -> float:
+    """One plant's closed loop compiled: the problem's own ``sample_trajectory`` (one sample's rollout
+    over the built horizon, the steps past the plan frozen with dt = 0) in C, called through ctypes
+    holding the GIL, plant by plant; its cost per plant and flown step [s]. The alternative to
+    numpy's batch for validation."""
+    from uuv_planner.saa import draw_samples
+    from uuv_sim.codegen import NativeFunction
+
+    problem = planner.problem
+    rollout = NativeFunction(problem.transcription.sample_trajectory)
+    S, steps = problem.steps_cap, plan.steps
+    fresh = draw_samples(np.random.default_rng(0), plants, 0.2, planner.obstacles, steps, 0.05, planner.noise)
+
+    def padded(values, rows):  # (steps, rows) or (steps, rows, n) -> (rows, S) / (S, rows, n), zero past the plan
+        out = np.zeros((S, *np.shape(values)[1:]))
+        out[:steps] = np.asarray(values)[:steps]
+        return out.T if out.ndim == 2 else out
+
+    x0 = np.zeros(rollout.fn.size1_in(0))
+    x0[:12] = plan.nominal[0]
+    nominal, inputs = padded(plan.nominal, 12), padded(plan.u, 4)
+    dt = padded(np.full((steps, 1), plan.dt_s), 1)
+    dW, nz = padded(fresh.process, 4), padded(fresh.sensing, 8)
+    xi, obstacles = fresh.models.xi(), fresh.models.obstacles.reshape(plants, -1).T
+
+    def all_plants():
+        for j in range(plants):
+            rollout(x0, nominal, inputs, xi[:, j], dW[:, :, j].T, nz[:, :, j].T, obstacles[:, j], dt)
+
+    return timed(all_plants, (), repeat) / plants / steps
 
 
 def main() -> int:

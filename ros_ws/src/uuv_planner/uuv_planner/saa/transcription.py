@@ -201,6 +201,7 @@ class SaaTranscription:
         self.sample_terms = sample_terms  # one sample's rows, for measurements (tools/thread_map.py)
         sample_trajectory = ca.Function("sample_trajectory", [X0, Xnom_prev, Us, XI, DW, NZ, OBS, DT] + water_in,
                                         [traj])
+        self.sample_trajectory = sample_trajectory  # one sample's closed-loop states (12, S)
 
         # --- the NLP (MX)
         U = ca.MX.sym("U", N_INPUT, K)
