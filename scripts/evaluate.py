@@ -31,6 +31,7 @@ from uuv_planner.evaluation.campaign import (
     CampaignConfig, cell_with_paths, run_campaign, scenario_at, true_obstacles_of_cell,
 )
 from uuv_planner.evaluation.figures import result_figure, trajectory_panel_figure, water_figure
+from uuv_sim.uncertainty import PAPER_ALPHA
 
 
 def main(argv=None) -> int:
@@ -55,6 +56,9 @@ def main(argv=None) -> int:
     ap.add_argument("--compute-delay", dest="compute_delay_s", type=float, default=0.0, metavar="S",
                     help="the online methods' simulated compute time per replan [s]: each replan plans from the state "
                          "predicted S later and is discarded when late (0: plans apply at once)")
+    ap.add_argument("--alpha", type=float, default=PAPER_ALPHA,
+                    help="CVaR level of RA-SAA(+FB)'s collision constraint (default the paper's); a sweep is one "
+                         "command per level, each with its own --out")
     ap.add_argument("--figure-location", type=int, default=None, help="location of the 2x2 trajectory figure")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
@@ -74,7 +78,7 @@ def main(argv=None) -> int:
     try:
         configs = {water: CampaignConfig(args.locations, args.models, eps, methods, args.seed,
                                          scenarios=args.scenarios, dwell_s=args.dwell, current_m_s=water[0],
-                                         waves_m=water[1], compute_delay_s=args.compute_delay_s)
+                                         waves_m=water[1], compute_delay_s=args.compute_delay_s, alpha=args.alpha)
                    for water in waters}
     except ValueError as exc:
         ap.error(str(exc))

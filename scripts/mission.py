@@ -41,6 +41,9 @@ def main(argv=None) -> int:
                     help="a mission YAML (instead of --seed, --eps and --method)")
     ap.add_argument("--seed", type=int, default=None, help="scenario seed (docs/design.md §2 generator; default 17)")
     ap.add_argument("--eps", type=float, default=None, help="relative model uncertainty of plant and planner (0.2)")
+    ap.add_argument("--alpha", type=float, default=None,
+                    help="CVaR level of the planner's collision constraint (0.02, the paper's); a mission file "
+                         "holds its own (its key alpha)")
     ap.add_argument("--method", default=None, choices=methods.names(),
                     help="a method of the registry (uuv_planner.methods; default ra-saa-fb); "
                          "the planning ones run as planner + feedback")
@@ -100,10 +103,10 @@ def main(argv=None) -> int:
                          "(docs/planner.md, \"Solvers\")")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON on the last line")
     args = ap.parse_args(argv)
-    given = [f"--{k}" for k in ("seed", "eps", "method") if getattr(args, k) is not None]
+    given = [f"--{k}" for k in ("seed", "eps", "alpha", "method") if getattr(args, k) is not None]
     if args.mission_file is not None and given:
         ap.error(f"--mission describes the whole mission; drop {', '.join(given)}")
-    for key, default in (("seed", 17), ("eps", 0.2), ("method", "ra-saa-fb")):
+    for key, default in (("seed", 17), ("eps", 0.2), ("alpha", MissionOptions.alpha), ("method", "ra-saa-fb")):
         if getattr(args, key) is None:
             setattr(args, key, default)
     args.goals = tuple((t, (x, d)) for t, x, d in args.goals)
@@ -124,7 +127,7 @@ def main(argv=None) -> int:
     args.bag.parent.mkdir(parents=True, exist_ok=True)
     params = node_parameters(options)
     mode = "processes" if args.processes else "in-process"
-    print(f"[mission] {mission.name or 'mission'}, eps {mission.eps}, {mission.method}, "
+    print(f"[mission] {mission.name or 'mission'}, eps {mission.eps}, alpha {mission.alpha:g}, {mission.method}, "
           f"{'real time' if args.realtime else 'lockstep'}, {mode}, domain {args.domain_id}, bag {args.bag}",
           file=sys.stderr)
     try:

@@ -36,6 +36,7 @@ from uuv_sim.mission import TERMINAL_FORMS, TerminalConfig
 from uuv_sim.model import output_map
 from uuv_sim.plotting import trajectory_figure
 from uuv_sim.scenario import generate
+from uuv_sim.uncertainty import PAPER_ALPHA
 
 
 def finite_or_none(value: float):
@@ -47,6 +48,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=17, help="scenario seed (docs/design.md §2 generator)")
     ap.add_argument("--eps", type=float, default=0.2, help="relative parameter uncertainty in [0, 1)")
     ap.add_argument("--samples", type=int, default=10, help="sampled models N in the SAA problem")
+    ap.add_argument("--alpha", type=float, default=PAPER_ALPHA,
+                    help="CVaR level of the collision constraint: the mean of the worst alpha share of the "
+                         "samples must clear the obstacle (default the paper's)")
     ap.add_argument("--method", choices=methods.names(planning_only=True), default="ra-saa-fb")
     ap.add_argument("--rng-seed", type=int, default=1, help="seed of the sampled models and noise")
     ap.add_argument("--validate", type=int, default=0, metavar="N", help="roll the plan on N fresh samples")
@@ -79,7 +83,7 @@ def main(argv=None) -> int:
     try:
         scenario = generate(args.seed)
         config = SaaConfig(n_samples=args.samples, gains=methods.get(args.method).gains, compile=not args.no_compile,
-                           terminal=TerminalConfig(form=args.terminal))
+                           terminal=TerminalConfig(form=args.terminal), alpha=args.alpha)
         planner = Planner(scenario, config, args.eps, np.random.default_rng(args.rng_seed))
         certify = CertifyConfig(validation_samples=args.certify_samples, risk_target=args.risk_target,
                                 budget_s=args.budget) if args.certify else None
@@ -95,7 +99,8 @@ def main(argv=None) -> int:
               file=sys.stderr)
     print(f"scenario {args.seed}: t_f {scenario.t_f_s:.0f} s, target {np.round(scenario.target_y, 2).tolist()}, "
           f"obstacle {np.round(scenario.obstacle_array[0], 2).tolist()}", file=sys.stderr)
-    print(f"{args.method} N={args.samples} eps={args.eps}: {result.status} {result.reason}".rstrip(), file=sys.stderr)
+    print(f"{args.method} N={args.samples} eps={args.eps} alpha={config.alpha:g}: {result.status} {result.reason}".rstrip(),
+          file=sys.stderr)
     print(f"  solve {result.solve_time_s:.3f} s, {result.iterations} iterations "
           f"(problem build {planner.problem.build_time_s:.2f} s, compiled: {planner.problem.compiled})", file=sys.stderr)
     print(f"  objective {result.objective:.1f}, CVaR {result.cvar_m:.4f} m (exact max {result.cvar_exact_m:.4f} m), "
@@ -105,6 +110,7 @@ def main(argv=None) -> int:
     payload = {
         **{k: (finite_or_none(v) if isinstance(v, float) else v) for k, v in result.summary().items()},
         "dt_s": config.dt_s,
+        "alpha": config.alpha,
         "t_f_s": scenario.t_f_s,
         "target": list(scenario.target_y),
         "obstacle": scenario.obstacle_array[0].tolist() if len(scenario.obstacles) else None,

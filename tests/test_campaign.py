@@ -160,8 +160,16 @@ def test_the_online_report_puts_each_locations_realized_rate_beside_its_certifie
     row = paired[0]
     assert (row["collided"], row["offline_collided"], row["plants"]) == (1, 2, 20) and row["collided_at"] == {"0": 1}
     assert row["collision_rate_upper"] == pytest.approx(stats.beta.ppf(0.95, 2, 19)) and not row["within_limit"]
+    assert row["collision_rate_interval"] == pytest.approx([stats.beta.ppf(0.025, 1, 20), stats.beta.ppf(0.975, 2, 19)])
+    # clustered by location: a resample is both locations' 1 of 20, or one of them twice (2 or 0 of 20),
+    # so its 95 % quantile is 2 of 20
+    assert row["collision_rate_upper_clustered"] == pytest.approx(0.1) and not row["rate_within_limit"]
     assert row["energy_ns"]["difference"]["mean"] == pytest.approx(1.0)  # certified flies 1 N s more everywhere
-    assert "| 0.2 | ra-saa-fb-certified | 2 | 1 of 20 (2) | 5.00 % |" in (tmp_path / "out" / "online.md").read_text()
+    # the family of the table's two tests: energy (p 0, a constant difference) and final error (p 1, none)
+    assert (row["energy_ns"]["p_holm"], row["final_error_m"]["p_holm"]) == (0.0, 1.0)
+    assert row["final_error_m"]["wilcoxon_p"] == 1.0 and 0.0 < row["energy_ns"]["wilcoxon_p"] <= 1.0
+    assert "| 0.2 | ra-saa-fb-certified | 2 | 1 of 20 (2) | 5.00 % [0.13, 24.87] | 21.61 / 10.00 % | **no** |" \
+        in (tmp_path / "out" / "online.md").read_text()
 
 
 def test_a_stored_cell_recomputed_by_the_same_code_is_identical_and_a_changed_one_is_named(tiny, tmp_path):

@@ -9,7 +9,10 @@ from scipy import stats
 from uuv_planner.evaluation import campaign
 from uuv_planner.evaluation.campaign import CampaignConfig, aggregate, cell_file, run_cell
 from uuv_sim.metrics import clearance_m, energy_n2s, energy_ns, final_error_m, run_metrics, signed_clearance
-from uuv_planner.evaluation.stats import one_sided_ttest, paired_difference, summary_rows
+from uuv_planner.evaluation.stats import (
+    clopper_pearson, clustered_rate_interval, holm, mean_interval, one_sided_ttest, paired_difference, summary_rows,
+    welch_t, wilcoxon_signed_rank,
+)
 from uuv_sim.model import ModelParams, rest_state
 
 P = ModelParams()
@@ -236,6 +239,120 @@ def test_one_sided_ttest_edges():
         assert one_sided_ttest(ours, other) == pytest.approx(expected, rel=1e-12)
     assert one_sided_ttest([0.0, 1.0], [1.0, 2.0]) == pytest.approx(
         stats.ttest_ind([0, 1], [1, 2], alternative="less").pvalue)
+
+
+def test_mean_interval_is_students_and_covers_a_normal_mean_in_93_to_97_percent_of_2000_draws():
+    v = np.array([0.31, 0.29, 0.35, 0.30, 0.28, 0.33])
+    ci = mean_interval(v, 0.95)
+    low, high = stats.t.interval(0.95, v.size - 1, loc=v.mean(), scale=stats.sem(v))
+    assert (ci.estimate, ci.low, ci.high, ci.n) == (pytest.approx(v.mean()), pytest.approx(low), pytest.approx(high), 6)
+    assert math.isnan(mean_interval([1.0]).low) and mean_interval([2.0, 2.0]).low == mean_interval([2.0, 2.0]).high == 2.0
+    # coverage: 2000 samples of 20 normal values around a known mean
+    draws = np.random.default_rng(2026).normal(0.3, 0.05, size=(2000, 20))
+    covered = [(c.low <= 0.3 <= c.high) for c in map(mean_interval, draws)]
+    assert 0.93 <= np.mean(covered) <= 0.97
+    with pytest.raises(ValueError, match="confidence"):
+        mean_interval(v, 1.0)
+    with pytest.raises(ValueError, match="finite"):
+        mean_interval([1.0, np.nan])
+
+
+def test_clopper_pearson_is_the_beta_quantiles_and_covers_at_least_its_confidence():
+    for k, n in ((0, 2000), (14, 2000), (2000, 2000), (3, 7)):
+        ci = clopper_pearson(k, n, 0.95)
+        low = 0.0 if k == 0 else stats.beta.ppf(0.025, k, n - k + 1)
+        high = 1.0 if k == n else stats.beta.ppf(0.975, k + 1, n - k)
+        assert ci.low == pytest.approx(low, abs=1e-12) and ci.high == pytest.approx(high, abs=1e-12)
+        assert ci.estimate == k / n and ci.n == n
+    # the one-sided bound certification uses is this interval's upper end at twice the tail
+    from uuv_planner.certify import clopper_pearson_upper
+
+    assert clopper_pearson(14, 2000, 0.90).high == pytest.approx(clopper_pearson_upper(14, 2000, 0.05), rel=1e-9)
+    # exact coverage at a campaign's rate and size: the binomial probability of the k whose interval holds p
+    p, n = 0.01, 2000
+    intervals = [clopper_pearson(j, n) for j in range(80)]  # P(k >= 80) < 1e-20 at this rate
+    holds = np.array([ci.low <= p <= ci.high for ci in intervals])
+    assert stats.binom.pmf(np.arange(80), n, p)[holds].sum() >= 0.95
+    # and on 2000 simulated campaigns
+    hits = np.random.default_rng(7).binomial(n, p, size=2000)
+    assert np.mean(holds[hits]) >= 0.95
+    for bad in ((3, 2), (-1, 5), (1.0, 5), (True, 5)):
+        with pytest.raises(ValueError):
+            clopper_pearson(*bad)
+
+
+def test_the_clustered_bootstrap_on_a_worked_example_and_against_clopper_pearson():
+    # three locations of 10 plants: 0, 0 and 3 collided. A resample draws 3 with replacement; the
+    # pooled rate is (3 x how many times the third was drawn) / 30: 0 with probability (2/3)^3 = 0.296,
+    # 0.1 with 3 (1/3)(2/3)^2 = 0.444, 0.2 with 0.222, 0.3 with 0.037
+    ci = clustered_rate_interval([0, 0, 3], [10, 10, 10], np.random.default_rng(0), 0.90, resamples=200_000)
+    assert ci.estimate == pytest.approx(0.1) and ci.n == 30
+    assert ci.low == 0.0 and ci.high == pytest.approx(0.2)  # the 5 % and 95 % quantiles of that law
+    rates = []
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        rates.append(clustered_rate_interval([0, 0, 3], [10, 10, 10], rng, 0.5, resamples=200_000).high)
+    assert rates == [pytest.approx(0.2)] * 3  # its 75 % quantile too
+    # events spread evenly over locations: about Clopper-Pearson's width; piled at one location: far wider
+    even = clustered_rate_interval(np.r_[np.ones(20), np.zeros(80)], np.full(100, 20),
+                                   np.random.default_rng(2))
+    piled = clustered_rate_interval(np.r_[20.0, np.zeros(99)], np.full(100, 20), np.random.default_rng(2))
+    exact = clopper_pearson(20, 2000)
+    assert even.estimate == piled.estimate == exact.estimate == 0.01
+    assert 0.5 < (even.high - even.low) / (exact.high - exact.low) < 1.5
+    assert piled.high - piled.low > 2.0 * (exact.high - exact.low)
+    for events, trials in (([1, 2], [1]), ([3], [2]), ([0], [0])):
+        with pytest.raises(ValueError):
+            clustered_rate_interval(events, trials, np.random.default_rng(0))
+
+
+def test_holm_on_a_worked_example_and_its_edges():
+    # sorted 0.005, 0.01, 0.03, 0.04 times 4, 3, 2, 1: 0.02, 0.03, 0.06, 0.04, made non-decreasing: 0.06
+    assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])  # capped at 1
+    out = holm([0.01, np.nan, 0.02])  # NaN: no test made, not counted
+    assert out[0] == pytest.approx(0.02) and math.isnan(out[1]) and out[2] == pytest.approx(0.02)
+    assert holm([]).size == 0 and holm([0.04]) == pytest.approx([0.04])
+    # never below the raw p, never above Bonferroni's
+    p = np.random.default_rng(3).uniform(0, 0.2, 30)
+    assert np.all(holm(p) >= p) and np.all(holm(p) <= np.minimum(1.0, 30 * p) + 1e-15)
+    with pytest.raises(ValueError):
+        holm([1.2])
+
+
+def test_wilcoxon_and_welch_are_scipys_with_their_edges(rng):
+    a, b = rng.normal(0.30, 0.05, 40), rng.normal(0.32, 0.08, 40)
+    assert wilcoxon_signed_rank(a, b) == pytest.approx(stats.wilcoxon(a, b).pvalue, rel=1e-12)
+    assert wilcoxon_signed_rank(a, b, "less") == pytest.approx(stats.wilcoxon(a, b, alternative="less").pvalue)
+    assert wilcoxon_signed_rank(a, a) == 1.0
+    assert welch_t(a, b[:25]) == pytest.approx(stats.ttest_ind(a, b[:25], equal_var=False).pvalue, rel=1e-12)
+    assert welch_t(a, b, "less") == pytest.approx(stats.ttest_ind(a, b, equal_var=False, alternative="less").pvalue)
+    assert math.isnan(welch_t([1.0], [1.0, 2.0])) and welch_t([1.0, 1.0], [2.0, 2.0], "less") == 0.0
+    with pytest.raises(ValueError, match="alternative"):
+        welch_t(a, b, "lower")
+    with pytest.raises(ValueError, match="paired"):
+        wilcoxon_signed_rank(a, b[:3])
+
+
+def test_a_campaigns_cvar_level_keys_its_cells_and_reaches_the_methods_that_solve_the_saa(monkeypatch):
+    paper, other = CampaignConfig(), CampaignConfig(alpha=0.05)
+    assert "alpha" not in paper.cell_key("ra-saa-fb", 0.2, 0)  # the paper's: the cells made before it stay valid
+    assert other.cell_key("ra-saa-fb", 0.2, 0)["alpha"] == 0.05 and "-alpha0.05-" in other.run_name
+    assert paper.run_name != other.run_name
+    with pytest.raises(ValueError, match="alpha"):
+        CampaignConfig(alpha=0.0)
+    made = {}
+    make = campaign.methods_registry.make_controller
+
+    def spy(name, eps):
+        made[name] = make(name, eps)
+        return made[name]
+
+    monkeypatch.setattr(campaign.methods_registry, "make_controller", spy)
+    run_cell("ra-saa-fb", 0.2, 0, 1, alpha=0.05)
+    run_cell("mppi", 0.2, 0, 1, alpha=0.05)  # solves no SAA: nothing to set, nothing refused
+    assert made["ra-saa-fb"].offline_planner.config.alpha == 0.05
+    assert made["ra-saa-fb"].offline_planner.problem.config.alpha == 0.05
 
 
 def test_summary_rows_layout_and_the_single_location_case():

@@ -31,6 +31,18 @@ def test_the_dictionary_form_round_trips_through_json_exactly():
         assert again.to_dict() == m.to_dict()
 
 
+def test_the_cvar_level_is_a_mission_key_that_reaches_the_planners_problem():
+    from uuv_planner.online import OnlineConfig
+
+    data = {**_base(), "alpha": 0.05}
+    mission = missions.from_dict(data)
+    assert mission.alpha == 0.05 and mission_from_dict(json.loads(json.dumps(mission.to_dict()))) == mission
+    assert missions.from_dict(_base()).alpha == 0.02  # a mission without the key (every older bag's) keeps the paper's
+    assert missions.seeded(17, alpha=0.1).alpha == 0.1
+    assert methods.saa_config(OnlineConfig(), mission).alpha == 0.05
+    assert methods.make_online_planner(OnlineConfig(compile=False), mission).config.alpha == 0.05
+
+
 def test_the_example_files_load_and_say_what_they_hold():
     files = {p.name: p for p in missions.examples()}
     assert {"harbour_two_obstacles.yaml", "seed17.yaml"} <= set(files)
@@ -58,6 +70,8 @@ def _base():
     (lambda d: d["scenario"].update(start_y=[0.1, 4.8, 0.0]), r"^start \(0.1, 4.8\) is inside the obstacle"),
     (lambda d: d.update(method="mpc"), r"^unknown method 'mpc'; choose from ra-saa-fb"),
     (lambda d: d.update(eps=1.5), r"^eps must be in \[0, 1\)"),
+    (lambda d: d.update(alpha=0.0), r"^alpha \(the CVaR level\) must be in \(0, 1\]"),
+    (lambda d: d.update(alpha="0.05"), r"^alpha \(the CVaR level\) must be a number"),
     (lambda d: d.update(gains={"kp": [1, 2, 3]}), r"^FeedbackGains.kp must be 4 finite gains"),
     (lambda d: d.update(gains={"kp": [1, 2, 3, "x"], "kd": [0, 0, 0, 0]}), r"^FeedbackGains.kp must be 4 finite"),
     (lambda d: d["scenario"].update(obstacles=[[0.0, 1.0]]), r"^scenario.obstacles\[\] must be 3 numbers"),

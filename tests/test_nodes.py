@@ -534,7 +534,10 @@ def test_a_mission_file_with_its_own_start_target_and_two_obstacles_runs_end_to_
     harbour = ROOT / "ros_ws" / "src" / "uuv_bringup" / "uuv_bringup" / "missions" / "harbour_two_obstacles.yaml"
     out = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "mission.py"), "--mission", str(harbour), "--bag", str(tmp_path / "bag"),
-         "--plot", str(tmp_path / "p.png"), "--domain-id", str(isolated_domain), "--json", "--cold-start", "preplan"],
+         "--plot", str(tmp_path / "p.png"), "--domain-id", str(isolated_domain), "--json", "--cold-start", "preplan",
+         # interpreted: its seven two-obstacle structures would take 80 s of gcc on an empty cache, which this
+         # test of a mission file does not need; the compiled planner flies every other mission here
+         "--no-compile"],
         capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     summary = json.loads(out.stdout.strip().splitlines()[-1])

@@ -28,6 +28,11 @@ def test_scripts_refuse_bad_arguments_and_bad_bags_in_one_line(tmp_path):
         "plan --samples 1e5": ([scripts / "plan.py", "--samples", "100000"], "n_samples must be a whole number"),
         "plan --eps 1.5": ([scripts / "plan.py", "--eps", "1.5"], "eps (relative parameter uncertainty)"),
         "plan --validate -5": ([scripts / "plan.py", "--validate", "-5"], "--validate must be"),
+        "plan --alpha 0": ([scripts / "plan.py", "--alpha", "0"], "alpha (the CVaR level) must be in (0, 1]"),
+        "mission --alpha with --mission": ([scripts / "mission.py", "--mission", "m.yaml", "--alpha", "0.05", "--bag",
+                                            str(tmp_path / "b")], "drop --alpha"),
+        "mission --alpha 2": ([scripts / "mission.py", "--alpha", "2", "--bag", str(tmp_path / "b")],
+                              "alpha (the CVaR level) must be in (0, 1]"),
         "plan --plot into nowhere": ([scripts / "plan.py", "--plot", "/nonexistent/x.png"], "--plot: cannot write"),
         "plan --plot not png": ([scripts / "plan.py", "--plot", str(tmp_path / "x.txt")], "--plot must name a .png"),
         "evaluate --locations 0": ([scripts / "evaluate.py", "--locations", "0", "--out", str(tmp_path / "e")],
@@ -44,6 +49,8 @@ def test_scripts_refuse_bad_arguments_and_bad_bags_in_one_line(tmp_path):
                                  "--current and --waves must be comma-separated numbers"),
         "evaluate --waves -0.2": ([scripts / "evaluate.py", "--waves", "-0.2", "--out", str(tmp_path / "e")],
                                   "waves_m must be in [0, 1]"),
+        "evaluate --alpha 1.5": ([scripts / "evaluate.py", "--alpha", "1.5", "--out", str(tmp_path / "e")],
+                                 "alpha (the CVaR level) must be in (0, 1]"),
         "replay --rate 0": ([scripts / "replay.py", str(tmp_path), "--rate", "0"], "--rate must be a positive"),
         "replay --domain-id 300": ([scripts / "replay.py", str(tmp_path), "--domain-id", "300"],
                                    "--domain-id must be in 0..232"),
@@ -57,7 +64,7 @@ def test_scripts_refuse_bad_arguments_and_bad_bags_in_one_line(tmp_path):
         lines = out.stderr.strip().splitlines()
         assert out.returncode == 2, (name, out.returncode, out.stderr[-1500:])
         assert "Traceback" not in out.stderr and cases[name][1] in lines[-1], (name, out.stderr[-1500:])
-    assert not (tmp_path / "e").exists()  # refused before any work
+    assert not (tmp_path / "e").exists() and not (tmp_path / "b").exists()  # refused before any work
 
 
 def test_evaluate_runs_one_campaign_per_water_and_compares_them(tmp_path):

@@ -121,12 +121,18 @@ def headline() -> str:
                    f"{r['energy_ns_mean']:.0f}") for r in rows])
     certified = [r for r in load(paired) if r["method"] == "ra-saa-fb-certified"]
     worst = max(certified, key=lambda r: r["collision_rate_upper"])
+    clustered = max(certified, key=lambda r: r.get("collision_rate_upper_clustered", 0.0))
+    within = ", ".join(f"{r['eps']:g}" for r in certified if r.get("within_limit")) or "none"
+    within_count = sum(bool(r.get("within_limit")) for r in certified)
     return (body + f"\n\nWith every plan certified online (`ra-saa-fb-certified`), "
             f"{min(r['collided'] for r in certified)}–{max(r['collided'] for r in certified)} of "
             f"{certified[0]['plants']} plants collided at each ε of the grid, against "
             f"{min(r['offline_collided'] for r in certified)}–{max(r['offline_collided'] for r in certified)} offline "
             f"on the same plants; the largest one-sided 95 % bound is {percent(worst['collision_rate_upper'], 2)} "
-            f"(ε {worst['eps']:g}).\n\n" + provenance(four) + "\n" + provenance(paired))
+            f"(ε {worst['eps']:g}), {percent(clustered['collision_rate_upper_clustered'], 2)} clustered by location "
+            f"(ε {clustered['eps']:g}). Both bounds are within 1 % at {within_count} of the {len(certified)} ε "
+            f"({within}).\n\n"
+            + provenance(four) + "\n" + provenance(paired))
 
 
 @generator("mppi_authors")

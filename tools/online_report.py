@@ -7,8 +7,10 @@ over eps, and each location's realized collision rate against the bounds its rep
 Reads the cells of ``ra-saa-fb``, ``ra-saa-fb-online`` and ``ra-saa-fb-certified`` (any of them
 may be missing) and writes ``online.png`` and ``online.json``, and the paired comparison with the
 offline method on the locations both have (``online_paired.json``, ``online.md``): the plants that
-collided, their rate's one-sided 95 % Clopper–Pearson upper bound, and the energy and final error
-against offline with paired t-intervals over locations.
+collided, their rate's 95 % Clopper–Pearson interval and its one-sided 95 % upper bounds, exact
+(plants independent) and clustered by location (a bootstrap over locations, seeded), and the energy
+and final error against offline: paired t-intervals over locations, the paired t's p-value beside
+the Wilcoxon signed-rank test's, and both Holm-adjusted over the table's family of tests.
 """
 from __future__ import annotations
 
@@ -27,7 +29,9 @@ LABELS = {"ra-saa-fb": "offline (plan once)", "ra-saa-fb-online": "online (1 Hz)
 
 OFFLINE = METHODS[0]
 RISK_LIMIT = 0.01  # the certified method's aim: at most 1 % of plants collide, at every eps
-BETA = 0.05  # the campaign rate's upper bound is one-sided at 1 - BETA
+BETA = 0.05  # the campaign rate's upper bounds are one-sided at 1 - BETA
+BOOTSTRAP_SEED = 0  # the clustered bound's resamples: the report is reproducible from the cells
+PAIRED_METRICS = ("energy_ns", "final_error_m")
 
 
 def collided_plants(cell: dict) -> int:
@@ -42,7 +46,9 @@ def paired_rows(cells: dict, eps_grid: list) -> list[dict]:
     seed), so counts are compared on the same plants and the metrics' differences are paired.
     """
     from uuv_planner.certify import clopper_pearson_upper
-    from uuv_planner.evaluation.stats import paired_difference
+    from uuv_planner.evaluation.stats import (
+        clopper_pearson, clustered_rate_interval, holm, paired_difference, wilcoxon_signed_rank,
+    )
 
     rows = []
     for eps in eps_grid:
@@ -56,26 +62,52 @@ def paired_rows(cells: dict, eps_grid: list) -> list[dict]:
             plants = sum(c["models"] for c in ours)
             hits = [collided_plants(c) for c in ours]
             collided = sum(hits)
+            exact = clopper_pearson(collided, plants, 1.0 - BETA)
+            clustered = clustered_rate_interval(hits, [c["models"] for c in ours], np.random.default_rng(BOOTSTRAP_SEED),
+                                                1.0 - 2.0 * BETA)
+            upper = clopper_pearson_upper(collided, plants, BETA)
             row = {"method": m, "eps": eps, "locations": len(shared), "plants": plants, "collided": collided,
                    "offline_collided": sum(collided_plants(c) for c in ref),
                    "collision_rate": collided / plants,
-                   "collision_rate_upper": clopper_pearson_upper(collided, plants, BETA),
-                   "within_limit": collided / plants <= RISK_LIMIT,
+                   "collision_rate_interval": [exact.low, exact.high],
+                   "collision_rate_upper": upper,
+                   "collision_rate_upper_clustered": clustered.high,
+                   # the aim is met only as far as both bounds reach: a point rate below it is not enough
+                   "rate_within_limit": collided / plants <= RISK_LIMIT,
+                   "within_limit": max(upper, clustered.high) <= RISK_LIMIT,
                    "collided_at": {str(k): h for k, h in zip(shared, hits) if h}}
-            for metric in ("energy_ns", "final_error_m"):
+            for metric in PAIRED_METRICS:
                 a = np.array([np.mean(c[metric]) for c in ours])
                 b = np.array([np.mean(c[metric]) for c in ref])
                 row[metric] = {"mean": float(a.mean()), "offline_mean": float(b.mean()),
-                               "difference": paired_difference(a, b)}
+                               "difference": paired_difference(a, b), "wilcoxon_p": wilcoxon_signed_rank(a, b)}
             rows.append(row)
+    # one family: every paired comparison of the table, adjusted together
+    tests = [r[metric] for r in rows for metric in PAIRED_METRICS]
+    for key, raw in (("p_holm", [t["difference"]["p"] for t in tests]), ("wilcoxon_p_holm", [t["wilcoxon_p"] for t in tests])):
+        for t, adjusted in zip(tests, holm(raw)):
+            t[key] = float(adjusted)
     return rows
+
+
+def _p(value: float) -> str:
+    return f"{value:.2g}" if value >= 1e-3 else f"{value:.0e}"
+
+
+def within(row: dict) -> str:
+    """The aim, judged on the bounds: ``yes`` when both upper bounds are within it, ``rate only`` when
+    only the point rate is, else ``no``."""
+    if row.get("within_limit"):
+        return "yes"
+    return "rate only" if row.get("rate_within_limit") else "**no**"
 
 
 def markdown_rows(rows: list[dict]) -> str:
     """The paired comparison as a Markdown table, with how to read it."""
     lines = [
-        "| ε | method | locations | collided (offline) | rate | upper | ≤ 1 % | energy vs offline | final error vs offline |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| ε | method | locations | collided (offline) | rate [95 % interval] | upper: exact / clustered | ≤ 1 % "
+        "| energy vs offline | p (Holm) | final error vs offline | p (Holm) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         e, f = r["energy_ns"], r["final_error_m"]
@@ -83,15 +115,21 @@ def markdown_rows(rows: list[dict]) -> str:
         energy = (f"{100 * de['mean'] / e['offline_mean']:+.2f} % [{100 * de['low'] / e['offline_mean']:+.2f}, "
                   f"{100 * de['high'] / e['offline_mean']:+.2f}] ({e['mean']:.0f} N s)")
         error = f"{1000 * df['mean']:+.1f} mm [{1000 * df['low']:+.1f}, {1000 * df['high']:+.1f}] ({f['mean']:.3f} m)"
+        low, high = r["collision_rate_interval"]
         lines.append(f"| {r['eps']:g} | {r['method']} | {r['locations']} | {r['collided']} of {r['plants']} "
-                     f"({r['offline_collided']}) | {100 * r['collision_rate']:.2f} % | "
-                     f"{100 * r['collision_rate_upper']:.2f} % | {'yes' if r['within_limit'] else '**no**'} | "
-                     f"{energy} | {error} |")
+                     f"({r['offline_collided']}) | {100 * r['collision_rate']:.2f} % [{100 * low:.2f}, {100 * high:.2f}] | "
+                     f"{100 * r['collision_rate_upper']:.2f} / {100 * r['collision_rate_upper_clustered']:.2f} % | "
+                     f"{within(r)} | {energy} | {_p(de['p'])} ({_p(e['p_holm'])}) | {error} | "
+                     f"{_p(df['p'])} ({_p(f['p_holm'])}) |")
     return "\n".join(lines + [
-        "", f"*Collided*: plants that touched an obstacle, of all the locations' plants; *upper*: the one-sided "
-        f"{100 * (1 - BETA):g} % Clopper–Pearson bound on that rate (plants independent given their location). "
-        "Energy and final error: mean over locations, and the difference from offline with its paired 95 % "
-        "t-interval over locations."])
+        "", f"*Collided*: plants that touched an obstacle, of all the locations' plants, with the two-sided "
+        f"{100 * (1 - BETA):g} % Clopper–Pearson interval of that rate; *upper*: one-sided {100 * (1 - BETA):g} % "
+        "bounds on it, *exact* (Clopper–Pearson: plants independent) and *clustered* (a bootstrap over locations, "
+        f"10 000 resamples, seed {BOOTSTRAP_SEED}: a location's plants share its obstacle and plan). *≤ 1 %*: "
+        "*yes* only if both bounds are; *rate only* if the rate is and a bound is not. Energy and final error: "
+        "mean over locations, and the difference from offline with its paired 95 % t-interval over locations; "
+        "*p*: the paired t-test's two-sided p-value, in brackets Holm-adjusted over the table's "
+        f"{2 * len(rows)} tests (the Wilcoxon signed-rank test's are in the JSON beside them)."])
 
 
 def main(argv=None) -> int:

@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>uuv_bringup</name>
-  <version>0.15.0</version>
+  <version>0.16.0</version>
   <description>Launcher, installed parameters and launch file of the UUV-USV risk-aware control graph.</description>
   <maintainer email="uuv@example.org">UUV-USV risk-aware control maintainers</maintainer>
   <license>Apache-2.0</license>

@@ -6,7 +6,7 @@ package_name = "uuv_bringup"
 
 setup(
     name=package_name,
-    version="0.15.0",
+    version="0.16.0",
     packages=find_packages(exclude=["test"]),
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),

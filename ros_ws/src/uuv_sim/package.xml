@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>uuv_sim</name>
-  <version>0.15.0</version>
+  <version>0.16.0</version>
   <description>The UUV-USV plant: model (numpy and CasADi from one definition), uncertainty sampling, seeded scenarios, batched SDE and hybrid-tether simulation, simulator node.</description>
   <maintainer email="uuv@example.org">UUV-USV risk-aware control maintainers</maintainer>
   <license>Apache-2.0</license>

@@ -32,6 +32,7 @@ from uuv_msgs_py.runner import run_node
 
 from uuv_sim.mission import Mission, goal_problem
 from uuv_sim.model import output_map
+from uuv_sim.uncertainty import PAPER_ALPHA
 
 from uuv_planner import methods
 
@@ -49,6 +50,7 @@ class MissionNodeConfig:
         eps: relative model uncertainty (without mission_file).
         current_m_s: surface current of the seeded mission [m/s] (without mission_file).
         waves_m: wave amplitude of the seeded mission [m] (without mission_file).
+        alpha: the seeded mission's CVaR level (``Mission.alpha``; without mission_file) [-].
     """
 
     mission_file: str = ""
@@ -57,6 +59,7 @@ class MissionNodeConfig:
     eps: float = field(default=0.2, metadata={"range": (0.0, 0.99)})
     current_m_s: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
     waves_m: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
+    alpha: float = field(default=PAPER_ALPHA, metadata={"range": (1e-4, 1.0)})
 
 
 GOAL_STATE_TIMEOUT_S = 5.0  # a goal waits this long (wall) for the state its leg starts from
@@ -65,7 +68,7 @@ GOAL_STATE_TIMEOUT_S = 5.0  # a goal waits this long (wall) for the state its le
 def load_mission(cfg: MissionNodeConfig) -> Mission:
     if cfg.mission_file:
         return missions.load(cfg.mission_file)
-    return missions.seeded(cfg.seed, cfg.method, cfg.eps, cfg.current_m_s, cfg.waves_m)
+    return missions.seeded(cfg.seed, cfg.method, cfg.eps, cfg.current_m_s, cfg.waves_m, cfg.alpha)
 
 
 class MissionNode(Node):

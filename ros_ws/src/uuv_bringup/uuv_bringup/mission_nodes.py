@@ -35,6 +35,7 @@ from uuv_msgs_py.runner import executable
 from uuv_planner import methods
 from uuv_planner.certify import CertifyConfig
 from uuv_sim.sim_node import SimNodeConfig
+from uuv_sim.uncertainty import PAPER_ALPHA
 
 from . import missions
 
@@ -76,6 +77,7 @@ class MissionOptions:
     bag: Path
     seed: int = 17  # the seeded mission (without mission_file)
     eps: float = 0.2
+    alpha: float = PAPER_ALPHA  # the seeded mission's CVaR level (uuv_sim.mission.Mission.alpha)
     method: str = methods.DEFAULT
     current_m_s: float = 0.0  # the seeded mission's water
     waves_m: float = 0.0
@@ -170,7 +172,7 @@ def mission_of(args: MissionOptions):
     """The mission these options describe (a ``ValueError`` says what is wrong with it)."""
     if args.mission_file is not None:
         return missions.load(args.mission_file)
-    return missions.seeded(args.seed, args.method, args.eps, args.current_m_s, args.waves_m)
+    return missions.seeded(args.seed, args.method, args.eps, args.current_m_s, args.waves_m, args.alpha)
 
 
 def node_parameters(args: MissionOptions) -> dict[str, dict]:
@@ -187,7 +189,8 @@ def node_parameters(args: MissionOptions) -> dict[str, dict]:
     mission = ({"mission_file": str(args.mission_file)} if args.mission_file is not None
                else {"seed": args.seed, "eps": args.eps, "method": args.method,
                      **({"current_m_s": float(args.current_m_s), "waves_m": float(args.waves_m)}
-                        if args.current_m_s or args.waves_m else {})})
+                        if args.current_m_s or args.waves_m else {}),
+                     **({"alpha": float(args.alpha)} if args.alpha != PAPER_ALPHA else {})})
     params = {
         "uuv_mission": {"use_sim_time": False, **mission},
         "uuv_sim": {"plant_seed": args.plant_seed,

@@ -14,6 +14,7 @@ from uuv_planner import methods
 from uuv_sim.environment import environment_of
 
 from uuv_sim.mission import FeedbackGains, Mission, mission_from_dict, seeded_mission
+from uuv_sim.uncertainty import PAPER_ALPHA
 
 
 def registry_gains(method: str) -> FeedbackGains:
@@ -32,12 +33,13 @@ def from_dict(data) -> Mission:
 
 
 def seeded(seed: int, method: str = methods.DEFAULT, eps: float = 0.2, current_m_s: float = 0.0,
-           waves_m: float = 0.0) -> Mission:
+           waves_m: float = 0.0, alpha: float = PAPER_ALPHA) -> Mission:
     """The generator's scenario ``seed``, flown by ``method`` with its registry gains; in a surface
     current ``current_m_s`` [m/s] and waves of amplitude ``waves_m`` [m] (the campaign's water,
-    :func:`uuv_sim.environment.environment_of`), still water by default."""
+    :func:`uuv_sim.environment.environment_of`), still water by default; planned at the CVaR level
+    ``alpha``."""
     return checked(seeded_mission(seed, method, registry_gains(method), eps,
-                                  environment=environment_of(current_m_s, waves_m)))
+                                  environment=environment_of(current_m_s, waves_m), alpha=alpha))
 
 
 def load(path: str | Path) -> Mission:

@@ -10,12 +10,7 @@ import math
 
 import numpy as np
 
-
-def check_alpha(alpha: float) -> float:
-    alpha = float(alpha)
-    if not (math.isfinite(alpha) and 0.0 < alpha <= 1.0):
-        raise ValueError(f"alpha must be in (0, 1], got {alpha}")
-    return alpha
+from uuv_sim.uncertainty import check_alpha
 
 
 def ru_objective(values: np.ndarray, s: float, alpha: float) -> float:

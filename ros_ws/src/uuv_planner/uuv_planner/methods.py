@@ -120,11 +120,12 @@ def make_controller(name: str, eps: float) -> Controller:
 
 # -- the planner a mission calls for ------------------------------------------------------------------
 def saa_config(cfg: OnlineConfig, mission: Mission) -> SaaConfig:
-    """The SAA problem of ``mission``: its gains, its terminal settings, its obstacles."""
+    """The SAA problem of ``mission``: its gains, its CVaR level, its terminal settings, its obstacles."""
     if not get(mission.method).publishes_plan:
         raise ValueError(f"method {mission.method!r} does not plan; planning methods: "
                          f"{', '.join(names(planning_only=True))}")
     return SaaConfig(n_samples=cfg.n_samples, n_knots=cfg.n_knots, gains=mission.gains, compile=cfg.compile,
+                     alpha=mission.alpha,
                      n_obstacles=len(mission.scenario.obstacles), terminal=mission.terminal, solver=cfg.solver,
                      warm_solver=None if cfg.warm_solver == "same" else cfg.warm_solver,
                      lazy_rows=("final_depth_m",) if cfg.lazy_final_depth else ())

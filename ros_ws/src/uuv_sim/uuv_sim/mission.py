@@ -29,7 +29,7 @@ from uuv_msgs_py.layout import N_JOINT
 from .environment import Environment, EnvironmentUncertainty
 from .model import ModelParams
 from .scenario import Scenario, clearance_m, generate
-from .uncertainty import NoiseConfig, ObstacleUncertainty
+from .uncertainty import PAPER_ALPHA, NoiseConfig, ObstacleUncertainty, check_alpha
 
 
 TERMINAL_FORMS = ("authors", "paper-squared")
@@ -164,6 +164,8 @@ class Mission:
         method: a method name of the registry (``uuv_planner.methods``).
         gains: the PD gains of its feedback (zero: open loop).
         eps: relative uncertainty of the model parameters [-].
+        alpha: the CVaR level of the collision constraint a planner solves for this mission: the
+            mean of its worst ``alpha`` share of samples must clear the obstacles (the paper's 0.02) [-].
         model: nominal physical parameters.
         noise: process and sensing noise.
         obstacle_uncertainty: how wrong the obstacle prior may be.
@@ -182,6 +184,7 @@ class Mission:
     method: str
     gains: FeedbackGains = field(default_factory=FeedbackGains)
     eps: float = 0.2
+    alpha: float = PAPER_ALPHA
     model: ModelParams = field(default_factory=ModelParams)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     obstacle_uncertainty: ObstacleUncertainty = field(default_factory=ObstacleUncertainty)
@@ -197,6 +200,7 @@ class Mission:
             raise ValueError(f"method must be a method name, got {self.method!r}")
         if not (isinstance(self.eps, (int, float)) and 0.0 <= self.eps < 1.0):
             raise ValueError(f"eps must be in [0, 1), got {self.eps}")
+        check_alpha(self.alpha)
         if self.environment is not None and not isinstance(self.environment, Environment):
             raise ValueError(f"environment must be an Environment or None, got {self.environment!r}")
         if int(self.leg) != self.leg or self.leg < 0:
@@ -286,7 +290,7 @@ def mission_from_dict(data, default_gains=None) -> Mission:
         data = {**data, "terminal": {"form": data["terminal"]}}
     kwargs = {name: _build(cls, data[name], name, _BASES.get(name)) for name, cls in _NESTED.items()
               if data.get(name) is not None}  # environment: null is still water
-    for key in ("eps", "leg", "start_s", "name"):
+    for key in ("eps", "alpha", "leg", "start_s", "name"):
         if key in data:
             kwargs[key] = data[key]
     return Mission(_scenario(data["scenario"]), method, gains, **kwargs)

@@ -174,6 +174,20 @@ class ModelBatch:
         )
 
 
+# the paper's CVaR level: the collision constraint bounds the mean of the worst 2 % of the samples
+PAPER_ALPHA = 0.02
+
+
+def check_alpha(alpha: float) -> float:
+    """The CVaR level alpha, in ``(0, 1]`` (1: the mean of all samples); else a ``ValueError``."""
+    if isinstance(alpha, bool) or not isinstance(alpha, (int, float, np.floating)):
+        raise ValueError(f"alpha (the CVaR level) must be a number in (0, 1], got {alpha!r}")
+    alpha = float(alpha)
+    if not (math.isfinite(alpha) and 0.0 < alpha <= 1.0):
+        raise ValueError(f"alpha (the CVaR level) must be in (0, 1], got {alpha}")
+    return alpha
+
+
 def check_eps(eps: float) -> float:
     eps = float(eps)
     if not (math.isfinite(eps) and 0.0 <= eps < 1.0):

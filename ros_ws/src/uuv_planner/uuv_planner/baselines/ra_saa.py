@@ -7,6 +7,7 @@ horizon with the expected obstacle, then the plan is applied open loop
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -42,6 +43,10 @@ class RaSaa:
         self.offline_time_s = 0.0
         self.online_time_s = 0.0
         self.result = None
+
+    def set_alpha(self, alpha: float) -> None:
+        """The CVaR level of the collision constraint (from the next :meth:`reset`)."""
+        self.config = dataclasses.replace(self.config, alpha=alpha)
 
     def set_environment(self, estimate: Environment | None) -> None:
         """The mean current and wave the plants fly in (from the next :meth:`reset`)."""

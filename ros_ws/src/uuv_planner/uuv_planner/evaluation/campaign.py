@@ -45,7 +45,7 @@ from uuv_sim.model import NUMPY_OPS, ModelParams, heave_map, join, output, outpu
 from uuv_sim.scenario import Scenario, generate, load_scenarios
 from uuv_sim.simulation import SimConfig, estimate_fraction, perceived_obstacles
 from uuv_sim.threads import one_blas_thread
-from uuv_sim.uncertainty import NoiseConfig, check_eps, measure, sample_models
+from uuv_sim.uncertainty import PAPER_ALPHA, NoiseConfig, check_alpha, check_eps, measure, sample_models
 
 from .. import methods as methods_registry
 from .stats import summary_rows
@@ -78,6 +78,9 @@ class CampaignConfig:
         compute_delay_s: the online methods' simulated compute time per replan, in simulated
             seconds so that a cell is reproducible on any machine (``RaSaaOnline``); 0: plans
             apply at once [s].
+        alpha: the CVaR level of the methods that solve the SAA problem (``set_alpha``: RA-SAA(+FB)
+            offline and online); the paper's 0.02 by default. A sweep is one campaign per level
+            (another level is another run name, so no cell of one is taken for the other's) [-].
     """
 
     locations: int = 2
@@ -92,8 +95,10 @@ class CampaignConfig:
     current_m_s: float = 0.0
     waves_m: float = 0.0
     compute_delay_s: float = 0.0
+    alpha: float = PAPER_ALPHA
 
     def __post_init__(self) -> None:
+        check_alpha(self.alpha)
         if not (isinstance(self.dwell_s, (int, float)) and 0.0 <= self.dwell_s <= 600.0):
             raise ValueError(f"dwell_s must be in [0, 600] s, got {self.dwell_s!r}")
         for name, top in (("current_m_s", 1.0), ("waves_m", 1.0), ("compute_delay_s", 60.0)):
@@ -143,8 +148,9 @@ class CampaignConfig:
         dwell = "" if not self.dwell_s else f"-dwell{self.dwell_s:g}"
         water = "" if self.environment is None else f"-current{self.current_m_s:g}-waves{self.waves_m:g}"
         delay = "" if not self.compute_delay_s else f"-delay{self.compute_delay_s:g}"
+        alpha = "" if self.alpha == PAPER_ALPHA else f"-alpha{self.alpha:g}"
         return (f"{source}models{self.models}-seed{self.seed}-dt{self.dt_s:g}-physdt{self.physics_dt_s:g}{dwell}"
-                f"{water}{delay}-v{CELL_FORMAT}")
+                f"{water}{delay}{alpha}-v{CELL_FORMAT}")
 
     @property
     def environment(self):
@@ -160,6 +166,8 @@ class CampaignConfig:
                                       **({"current_m_s": self.current_m_s, "waves_m": self.waves_m}
                                          if self.environment is not None else {}),
                                       **({"compute_delay_s": self.compute_delay_s} if self.compute_delay_s else {}),
+                                      # the paper's level is left out, so the cells made before it was a setting stay valid
+                                      **({"alpha": self.alpha} if self.alpha != PAPER_ALPHA else {}),
                 "models": self.models, "seed": self.seed, "dt_s": self.dt_s, "physics_dt_s": self.physics_dt_s,
                 "gains": _gains_key(gains)}))  # as it reads back
 
@@ -208,7 +216,8 @@ def _streams(seed: int, location: int, eps: float):
 
 def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0, dt_s: float = 0.05,
              physics_dt_s: float = 0.01, keep_paths: bool = False, scenarios: str = "", dwell_s: float = 0.0,
-             current_m_s: float = 0.0, waves_m: float = 0.0, compute_delay_s: float = 0.0) -> dict:
+             current_m_s: float = 0.0, waves_m: float = 0.0, compute_delay_s: float = 0.0,
+             alpha: float = PAPER_ALPHA) -> dict:
     """Run one method on the sampled plants of one (eps, location); returns per-plant metrics.
 
     In a current or waves (:func:`environment_of`) every method flies the same plants in the same
@@ -225,6 +234,8 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
     controller = methods_registry.make_controller(method, eps)
     if environment is not None and hasattr(controller, "set_environment"):
         controller.set_environment(environment)
+    if alpha != PAPER_ALPHA and hasattr(controller, "set_alpha"):  # a method that solves no SAA has no alpha
+        controller.set_alpha(alpha)
     if compute_delay_s:
         if not hasattr(controller, "set_compute_delay"):
             raise ValueError(f"method {method!r} does not replan online: a compute delay means nothing to it")
@@ -360,7 +371,7 @@ def _run_cell_args(args):
 def _cell_args(config: CampaignConfig, method: str, eps: float, location: int, keep_paths: bool = False) -> tuple:
     """:func:`run_cell`'s arguments for one cell of ``config``."""
     return (method, eps, location, config.models, config.seed, config.dt_s, config.physics_dt_s, keep_paths,
-            config.scenarios, config.dwell_s, config.current_m_s, config.waves_m, config.compute_delay_s)
+            config.scenarios, config.dwell_s, config.current_m_s, config.waves_m, config.compute_delay_s, config.alpha)
 
 
 #: what a cell stores that the machine decides, not the code: left out when cells are compared

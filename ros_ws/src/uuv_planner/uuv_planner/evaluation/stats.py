@@ -1,10 +1,162 @@
-"""Statistics of the comparison (paper §4.2): per-location means, their spread, one-sided t-tests via scipy."""
+"""Statistics of the comparison (paper §4.2, and what a reviewer asks beyond it).
+
+- the paper's test: :func:`one_sided_ttest` (Student, unpaired, as MATLAB's ``ttest2``) in :func:`summary_rows`;
+- paired on shared plants: :func:`paired_difference` (the paired t, with its interval) and
+  :func:`wilcoxon_signed_rank` as a check that assumes no normality; unpaired: :func:`welch_t`;
+- a family of tests: :func:`holm` (Holm–Bonferroni adjusted p-values);
+- intervals: :func:`mean_interval` (Student t on a mean), :func:`clopper_pearson` (exact, on a rate
+  of independent trials), :func:`clustered_rate_interval` (a bootstrap over locations, for a rate
+  whose events cluster by location, as collisions do).
+
+scipy computes every distribution here; Holm and the clustered bootstrap are written out because
+scipy has neither. docs/reproduction.md, "Statistics", says which table uses which.
+"""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
+
+ALTERNATIVES = ("two-sided", "less", "greater")
+
+
+@dataclass(frozen=True)
+class Interval:
+    """An estimate and its confidence interval: ``low <= estimate <= high`` at ``confidence``; ``n``:
+    the values (or trials) behind it."""
+
+    estimate: float
+    low: float
+    high: float
+    confidence: float
+    n: int
+
+
+def _confidence(confidence: float) -> float:
+    if not (isinstance(confidence, (int, float)) and 0.0 < confidence < 1.0):
+        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    return float(confidence)
+
+
+def _alternative(alternative: str) -> str:
+    if alternative not in ALTERNATIVES:
+        raise ValueError(f"alternative must be one of {ALTERNATIVES}, got {alternative!r}")
+    return alternative
+
+
+def _finite_1d(values, name: str = "values") -> np.ndarray:
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 1 or v.size == 0 or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be a non-empty 1-D array of finite numbers, got shape {v.shape}")
+    return v
+
+
+def mean_interval(values, confidence: float = 0.95) -> Interval:
+    """The mean of ``values`` and its two-sided Student-t interval (``n - 1`` degrees of freedom).
+
+    One value: the interval is NaN; constant values: the interval is that value.
+    """
+    v, confidence = _finite_1d(values), _confidence(confidence)
+    mean = float(v.mean())
+    if v.size < 2:
+        return Interval(mean, math.nan, math.nan, confidence, 1)
+    half = float(stats.t.ppf(0.5 + confidence / 2.0, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
+    return Interval(mean, mean - half, mean + half, confidence, int(v.size))
+
+
+def _events(events: int, n: int) -> None:
+    for name, value in (("events", events), ("n", n)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise ValueError(f"{name} must be a whole number, got {value!r}")
+    if not (n >= 1 and 0 <= events <= n):
+        raise ValueError(f"need 0 <= events <= n and n >= 1, got events {events}, n {n}")
+
+
+def clopper_pearson(events: int, n: int, confidence: float = 0.95) -> Interval:
+    """The rate ``events / n`` and its exact two-sided Clopper–Pearson interval (independent trials).
+
+    ``[B(a/2; k, n-k+1), B(1-a/2; k+1, n-k)]`` with ``a = 1 - confidence`` and ``B`` the beta
+    quantile; 0 and 1 at the ends. Its coverage is at least ``confidence`` at every rate.
+    """
+    _events(events, n)
+    confidence = _confidence(confidence)
+    ci = stats.binomtest(int(events), int(n)).proportion_ci(confidence, method="exact")
+    return Interval(events / n, float(ci.low), float(ci.high), confidence, int(n))
+
+
+def clustered_rate_interval(events, trials, rng: np.random.Generator, confidence: float = 0.95,
+                            resamples: int = 10_000) -> Interval:
+    """A rate whose events cluster, ``sum(events) / sum(trials)``, with a bootstrap interval over clusters.
+
+    ``events[j]``, ``trials[j]``: cluster ``j``'s events and trials (a location's collided plants and
+    its plants). Each of ``resamples`` resamples draws as many clusters as there are, with
+    replacement, and takes their pooled rate; the interval is the resamples' two-sided percentile
+    interval at ``confidence``. Plants of one location share its obstacle and its plan, so they
+    are not independent: this interval widens with the clustering that Clopper–Pearson ignores.
+    A one-sided ``1 - b`` upper bound is the ``high`` of ``confidence = 1 - 2 b``.
+    """
+    e = np.asarray(events, dtype=float)
+    t = np.asarray(trials, dtype=float)
+    if e.ndim != 1 or e.shape != t.shape or e.size == 0:
+        raise ValueError(f"events and trials must be equally long 1-D arrays, got {e.shape} and {t.shape}")
+    if not (np.all(np.isfinite(e)) and np.all(t >= 1) and np.all(e >= 0) and np.all(e <= t)):
+        raise ValueError("every cluster needs trials >= 1 and 0 <= events <= trials")
+    confidence = _confidence(confidence)
+    if isinstance(resamples, bool) or not isinstance(resamples, int) or resamples < 1:
+        raise ValueError(f"resamples must be a whole number >= 1, got {resamples!r}")
+    picks = rng.integers(0, e.size, size=(resamples, e.size))
+    rates = e[picks].sum(axis=1) / t[picks].sum(axis=1)
+    low, high = np.quantile(rates, [0.5 - confidence / 2.0, 0.5 + confidence / 2.0])
+    return Interval(float(e.sum() / t.sum()), float(low), float(high), confidence, int(t.sum()))
+
+
+def wilcoxon_signed_rank(ours, other, alternative: str = "two-sided") -> float:
+    """p-value of the Wilcoxon signed-rank test on the paired differences ``ours - other`` (scipy's
+    ``wilcoxon``, zero differences dropped): the paired t's check without its normality. Every
+    difference zero: p = 1."""
+    a, b = _finite_1d(ours, "ours"), _finite_1d(other, "other")
+    if a.shape != b.shape:
+        raise ValueError(f"need paired samples of one length, got {a.size} and {b.size}")
+    if np.all(a == b):
+        return 1.0
+    return float(stats.wilcoxon(a, b, alternative=_alternative(alternative)).pvalue)
+
+
+def welch_t(ours, other, alternative: str = "two-sided") -> float:
+    """p-value of Welch's unequal-variance t-test of ``mean(ours)`` against ``mean(other)`` (scipy's
+    ``ttest_ind(equal_var=False)``): for samples that share no plants."""
+    a, b = _finite_1d(ours, "ours"), _finite_1d(other, "other")
+    if a.size < 2 or b.size < 2:
+        return math.nan
+    if np.ptp(a) == 0 and np.ptp(b) == 0:
+        d = a.mean() - b.mean()
+        return {"two-sided": float(d == 0), "less": float(d >= 0), "greater": float(d <= 0)}[_alternative(alternative)]
+    return float(stats.ttest_ind(a, b, equal_var=False, alternative=_alternative(alternative)).pvalue)
+
+
+def holm(p_values) -> np.ndarray:
+    """Holm–Bonferroni adjusted p-values of one family of tests, in the order given.
+
+    The ``i``-th smallest of the ``m`` p-values is multiplied by ``m - i + 1`` (``i`` from 1), the
+    products made non-decreasing in that order and capped at 1: reject where the adjusted p is
+    below the level, and the chance of any false rejection in the family stays below it. NaN
+    entries (a test that could not be made) stay NaN and do not count in ``m``.
+    """
+    p = np.asarray(p_values, dtype=float)
+    if p.ndim != 1:
+        raise ValueError(f"p-values must be 1-D, got shape {p.shape}")
+    valid = ~np.isnan(p)
+    if np.any((p[valid] < 0) | (p[valid] > 1)):
+        raise ValueError("p-values must lie in [0, 1]")
+    out = np.full(p.shape, np.nan)
+    index = np.flatnonzero(valid)
+    order = index[np.argsort(p[index], kind="stable")]
+    m = order.size
+    adjusted = np.minimum(1.0, np.maximum.accumulate(p[order] * (m - np.arange(m))))
+    out[order] = adjusted
+    return out
 
 from ..methods import DEFAULT
 

@@ -15,8 +15,8 @@ import numpy as np
 from uuv_feedback.law import FeedbackGains
 from uuv_sim.environment import Environment
 from uuv_sim.mission import TerminalConfig
+from uuv_sim.uncertainty import PAPER_ALPHA, check_alpha
 
-from ..cvar import check_alpha
 from .sampling import SampleSet
 from .sqp import SqpOptions
 
@@ -104,7 +104,7 @@ class SaaConfig:
     n_samples: int = 10
     dt_s: float = 0.05
     n_knots: int = 25
-    alpha: float = 0.02
+    alpha: float = PAPER_ALPHA
     terminal: TerminalConfig = field(default_factory=TerminalConfig)
     gains: FeedbackGains = field(default_factory=FeedbackGains)
     sharpness_per_m: float = 40.0
