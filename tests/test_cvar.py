@@ -50,7 +50,7 @@ def test_cvar_of_known_samples():
 
 @pytest.mark.parametrize("alpha", [0.0, -0.1, 1.5, float("nan")])
 def test_bad_alpha_is_refused(alpha):
-    with pytest.raises(ValueError, match=r"^alpha must be in \(0, 1\], got"):
+    with pytest.raises(ValueError, match=r"^alpha \(the CVaR level\) must be in \(0, 1\], got"):
         check_alpha(alpha)
     assert check_alpha(1) == 1.0 and isinstance(check_alpha(1), float)
 

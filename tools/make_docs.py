@@ -403,6 +403,22 @@ def thread_map() -> str:
               "calls, the two maps alternating.*")
 
 
+@generator("stat_coverage")
+def stat_coverage() -> str:
+    """How often the exact and the clustered upper bounds on a collision rate hold (``tools/stat_coverage.py``)."""
+    path = "docs/data/stat_coverage.json"
+    data = load(path)
+    rows = [(percent(r["p"], 1), f"{r['rho']:g}", percent(r["exact"]), percent(r["clustered"]),
+             f"{r['clustered_over_exact_median']:.2f}") for r in data["rows"]]
+    meta = data["_meta"]
+    return (table(("true rate *p*", "intra-location correlation ρ", "exact bound holds", "clustered bound holds",
+                   "clustered / exact bound (median)"), rows)
+            + f"\n\nEach row: {data['campaigns']} simulated campaigns of {data['locations']} locations × "
+              f"{data['plants']} plants; one-sided {100 * (1 - data['beta']):g} % bounds, the bootstrap with "
+              f"{data['resamples']} resamples; a bound *holds* when it is at least *p*."
+            + f"\n\n*Measured by `{meta['command']}` at {measured_at(meta)}.*")
+
+
 @generator("solver_quality")
 def solver_quality() -> str:
     """Every scenario of ``tools/solver_quality.py``: the SQP on IPOPT's problems, both planners on the same plants."""
