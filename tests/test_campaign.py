@@ -9,6 +9,7 @@ import pytest
 from scipy import stats
 from process_support import alive, children, ctrl_c_default
 
+from uuv_planner.evaluation import campaign as campaign_module
 from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,6 +42,7 @@ def _all_but(ref_out, out, missing):
 def test_tiny_campaign_is_complete(tiny):
     out, summary = tiny
     assert summary["complete"]
+    assert summary["code"] == [campaign_module.code_identity()]  # one code made every cell
     assert {(r["method"], r["eps"]) for r in summary["rows"]} == {(m, 0.2) for m in TINY.methods}
     for m, e, loc in TINY.cells():
         cell = json.loads(cell_file(out, TINY, m, e, loc).read_text())
@@ -172,6 +174,24 @@ def test_the_online_report_puts_each_locations_realized_rate_beside_its_certifie
         in (tmp_path / "out" / "online.md").read_text()
 
 
+def test_a_summary_of_cells_from_two_code_versions_says_so(tiny, tmp_path, caplog):
+    """A resumed run reuses any cell whose settings match: the summary lists the code of its cells."""
+    import logging
+
+    ref_out, _ = tiny
+    _all_but(ref_out, tmp_path, missing=())
+    older = cell_file(tmp_path, TINY, "mppi", 0.2, 1)
+    cell = json.loads(older.read_text())
+    del cell["code"]  # a cell from before cells recorded their code
+    older.write_text(json.dumps(cell))
+    with caplog.at_level(logging.WARNING):
+        summary = campaign_module.aggregate(TINY, tmp_path)
+    assert summary["code"] == sorted([campaign_module.code_identity(), "unrecorded"])
+    assert "come from 2 code versions" in caplog.text
+    assert json.loads((tmp_path / "summary.json").read_text())["code"] == summary["code"]
+    assert campaign_module.code_identity().startswith("sha256:") and len(campaign_module.code_identity()) == 19
+
+
 def test_a_stored_cell_recomputed_by_the_same_code_is_identical_and_a_changed_one_is_named(tiny, tmp_path):
     """What carries a long run across code changes: ``recompute_cell`` compares every field but the
     machine's, exactly."""
@@ -189,5 +209,6 @@ def test_a_stored_cell_recomputed_by_the_same_code_is_identical_and_a_changed_on
     tampered = json.loads(target.read_text())
     tampered["energy_ns"][1] = float(np.nextafter(tampered["energy_ns"][1], np.inf))  # one bit of one plant
     tampered["cell_time_s"] += 100.0  # the machine's: not compared
+    tampered["code"] = "sha256:000000000000"  # other code: what is being checked, not a difference
     target.write_text(json.dumps(tampered))
     assert recompute_cell(TINY, tmp_path, *cell)[2] == ["energy_ns"]

@@ -259,6 +259,7 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
         "offline_time_s": float(controller.offline_time_s), "online_time_s": float(controller.online_time_s),
         "cell_time_s": time.perf_counter() - t0,
         "worker_peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "code": code_identity(),
     }
     result = getattr(controller, "result", None)
     if result is not None:  # a method that solves: did its solve (after the preplan retry) end feasible?
@@ -310,6 +311,26 @@ def fly(controller, scenario: Scenario, plants, noise: NoiseConfig, process_rng:
         return u.T
 
     return run_plant(plant, policy, steps, dt_s)[0]
+
+
+@functools.lru_cache(maxsize=1)
+def code_identity() -> str:
+    """The code a cell is computed by: ``sha256:`` and 12 hex digits of the Python sources of the
+    packages a cell runs (uuv_msgs_py, uuv_sim, uuv_feedback, uuv_planner), path by path.
+
+    A cell is reused when its settings match (:meth:`CampaignConfig.cell_key`), whatever code made
+    it, so a resumed campaign can mix code versions; each cell records this, and the summary lists
+    the ones it was aggregated from. It is provenance, not a key: a cell of other code is still
+    loaded (``tools/recompute_cells.py`` says whether this code reproduces it)."""
+    import importlib
+
+    digest = hashlib.sha256()
+    for name in ("uuv_msgs_py", "uuv_sim", "uuv_feedback", "uuv_planner"):
+        root = Path(importlib.import_module(name).__file__).parent
+        for path in sorted(root.rglob("*.py")):
+            digest.update(f"{name}/{path.relative_to(root).as_posix()}".encode())
+            digest.update(path.read_bytes())
+    return f"sha256:{digest.hexdigest()[:12]}"
 
 
 def cell_file(out: str | Path, config: CampaignConfig, method: str, eps: float, location: int) -> Path:
@@ -376,22 +397,25 @@ def _cell_args(config: CampaignConfig, method: str, eps: float, location: int, k
 
 #: what a cell stores that the machine decides, not the code: left out when cells are compared
 MACHINE_FIELDS = frozenset({"offline_time_s", "online_time_s", "cell_time_s", "worker_peak_rss_mb"})
+#: which code computed a cell (:func:`code_identity`): what a recomputation compares against, not a result
+PROVENANCE_FIELDS = frozenset({"code"})
 
 
 def recompute_cell(config: CampaignConfig, out: str | Path, method: str, eps: float, location: int
                    ) -> tuple[dict, dict, list[str]]:
     """Run a stored cell again with this code: ``(stored, fresh, fields that differ)``.
 
-    Every field but the machine's (:data:`MACHINE_FIELDS`) is compared exactly, so an empty list
-    means this code reproduces the cell bit for bit and may carry its run on. A ``ValueError`` if
-    the cell is missing or invalid."""
+    Every field but the machine's (:data:`MACHINE_FIELDS`) and the code's identity
+    (:data:`PROVENANCE_FIELDS`) is compared exactly, so an empty list means this code reproduces
+    the cell bit for bit and may carry its run on. A ``ValueError`` if the cell is missing or invalid."""
     stored, reason = load_cell(cell_file(out, config, method, eps, location), config.cell_key(method, eps, location))
     if reason is not None:
         raise ValueError(f"cell {(method, eps, location)}: {reason}")
     keep_paths = "paths_y" in stored
     fresh = json.loads(json.dumps({**run_cell(*_cell_args(config, method, eps, location, keep_paths)),
                                    **config.cell_key(method, eps, location)}))  # as it would be stored
-    differ = sorted(k for k in set(stored) | set(fresh) if k not in MACHINE_FIELDS and stored.get(k) != fresh.get(k))
+    ignored = MACHINE_FIELDS | PROVENANCE_FIELDS
+    differ = sorted(k for k in set(stored) | set(fresh) if k not in ignored and stored.get(k) != fresh.get(k))
     return stored, fresh, differ
 
 
@@ -511,8 +535,13 @@ def aggregate(config: CampaignConfig, out: str | Path) -> dict:
             if config.dwell_s:
                 row[f"{key}_mean"] = float(np.mean([np.mean(cells[(m, e, loc)][key])
                                                     for loc in range(config.locations)]))
+    # which code computed the cells: more than one means a resumed run mixed code versions
+    codes = sorted({cell.get("code", "unrecorded") for cell in cells.values()})
+    if len(codes) > 1:
+        log.warning("campaign: the cells of %s come from %d code versions (%s); tools/recompute_cells.py says "
+                    "whether this code reproduces them", out, len(codes), ", ".join(codes))
     summary = {"complete": True, "config": {**config.__dict__, "eps": list(config.eps),
-                                            "methods": list(config.methods)}, "rows": rows}
+                                            "methods": list(config.methods)}, "code": codes, "rows": rows}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     import csv
 
