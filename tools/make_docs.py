@@ -394,10 +394,9 @@ def thread_map() -> str:
             + f"\n\nA certification round on scenario 34's replan ({v['steps']} steps): one validation of "
               f"{v['plants']} plants {v['validation_s']:.3f} s, of which drawing them {v['draw_s']:.3f} s; the compiled "
               f"rows {1e9 * v['compiled_rows_per_sample_step_s']:.0f} ns per sample and step, numpy's batch "
-              f"{1e9 * v['numpy_per_plant_step_s']:.0f} ns per plant and step (the whole validation, the draw included)"
-            + (f", and one plant's closed loop compiled (the problem's `sample_trajectory` in C, plant by plant) "
-               f"{1e9 * v['compiled_rollout_per_plant_step_s']:.0f} ns per plant and step"
-               if "compiled_rollout_per_plant_step_s" in v else "") + "."
+              f"{1e9 * v['numpy_per_plant_step_s']:.0f} ns per plant and step (the whole validation, the draw included), "
+              "and one plant's closed loop compiled (the problem's `sample_trajectory` in C, plant by plant) "
+              f"{1e9 * v['compiled_rollout_per_plant_step_s']:.0f} ns per plant and step."
             + f"\n\n*Measured by `{meta['command']}` at {measured_at(meta)}: CasADi's interpreter for the maps, "
               f"each figure the least of {data['repeat']} "
               "calls, the two maps alternating.*")
