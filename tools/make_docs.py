@@ -87,9 +87,28 @@ def campaign_rows(summary: dict, eps=None):
     return sorted(rows, key=lambda r: (r["eps"], methods.index(r["method"]))), label
 
 
-def mean_std(row: dict, key: str, fmt: str) -> str:
+def mean_std(row: dict, key: str, fmt: str, survivors: set | None = None) -> str:
+    """``mean ± std``, ``*`` when the row's test against RA-SAA+FB was significant, and ``†`` when it
+    still is after Holm's adjustment (``survivors``: :func:`holm_survivors`)."""
     star = "*" if row.get(f"{key}_significant") else ""
-    return f"{fmt.format(row[key + '_mean'])} ± {fmt.format(row[key + '_std'])}{star}"
+    dagger = "†" if survivors is not None and (row["method"], row["eps"], key) in survivors else ""
+    return f"{fmt.format(row[key + '_mean'])} ± {fmt.format(row[key + '_std'])}{star}{dagger}"
+
+
+def holm_survivors(rows: list, level: float = 0.05) -> tuple[set, int, int]:
+    """The tests of a table's rows (every ``<metric>_p``) that stay below ``level`` after Holm's adjustment
+    over all of them: ``(survivors as (method, eps, metric), significant before, tests)``."""
+    from uuv_planner.evaluation.stats import holm
+
+    tests = [((r["method"], r["eps"], k[:-2]), r[k]) for r in rows for k in sorted(r) if k.endswith("_p")]
+    adjusted = holm([p for _, p in tests])
+    survivors = {name for (name, _), q in zip(tests, adjusted) if q < level}
+    return survivors, sum(p < level for _, p in tests), int(np.sum(~np.isnan([p for _, p in tests])))
+
+
+def holm_caption(survivors: set, significant: int, tests: int) -> str:
+    return (f"† = still significant after Holm's adjustment over the table's {tests} tests: {len(survivors)} of "
+            f"the {significant} raw flags survive")
 
 
 def infeasible(row: dict) -> str:
@@ -101,14 +120,16 @@ def infeasible(row: dict) -> str:
 def campaign_authors() -> str:
     path = "docs/campaign_authors/summary.json"
     rows, label = campaign_rows(load(path))
+    survivors, significant, tests = holm_survivors(rows)
     body = table(("method", "ε", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]",
                   "energy ∫\\|f\\|² dt [N² s]", "infeasible solves"),
-                 [(label(r["method"]), f"{r['eps']:g}", mean_std(r, "final_error_m", "{:.3f}"),
-                   mean_std(r, "collision", "{:.3f}"), mean_std(r, "energy_ns", "{:.4g}"),
-                   mean_std(r, "energy_n2s", "{:.3g}"), infeasible(r)) for r in rows])
+                 [(label(r["method"]), f"{r['eps']:g}", mean_std(r, "final_error_m", "{:.3f}", survivors),
+                   mean_std(r, "collision", "{:.3f}", survivors), mean_std(r, "energy_ns", "{:.4g}", survivors),
+                   mean_std(r, "energy_n2s", "{:.3g}", survivors), infeasible(r)) for r in rows])
     return (body + "\n\nMean ± std over the 100 locations of the per-location mean over 20 plants; \\* = RA-SAA+FB "
-            "significantly lower (one-sided Student t-test at 5 %, unpaired, as the authors' `ttest2`); the "
-            "infeasible share is over locations, of the one solve per cell.\n\n" + provenance(path))
+            "significantly lower (one-sided Student t-test at 5 %, unpaired, as the authors' `ttest2`); "
+            + holm_caption(survivors, significant, tests) + "; the infeasible share is over locations, of the one "
+            "solve per cell.\n\n" + provenance(path))
 
 
 @generator("headline")
@@ -149,12 +170,14 @@ def mppi_authors() -> str:
 def water_campaign() -> str:
     path = "docs/water/summary.json"
     rows, label = campaign_rows(load(path))
+    survivors, significant, tests = holm_survivors(rows)
     body = table(("method", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]", "infeasible solves"),
-                 [(label(r["method"]), mean_std(r, "final_error_m", "{:.3f}"), mean_std(r, "collision", "{:.3f}"),
-                   mean_std(r, "energy_ns", "{:.4g}"), infeasible(r)) for r in rows])
+                 [(label(r["method"]), mean_std(r, "final_error_m", "{:.3f}", survivors),
+                   mean_std(r, "collision", "{:.3f}", survivors), mean_std(r, "energy_ns", "{:.4g}", survivors),
+                   infeasible(r)) for r in rows])
     return (body + "\n\nThe authors' 100 locations × 20 plants at ε 0.2 in a 0.2 m/s current and 0.2 m waves; "
-            "\\* = RA-SAA+FB significantly lower (one-sided t-test at 5 %, over the locations' means).\n\n"
-            + provenance(path))
+            "\\* = RA-SAA+FB significantly lower (one-sided t-test at 5 %, over the locations' means); "
+            + holm_caption(survivors, significant, tests) + ".\n\n" + provenance(path))
 
 
 @generator("water_grid")
