@@ -192,6 +192,65 @@ def test_a_summary_of_cells_from_two_code_versions_says_so(tiny, tmp_path, caplo
     assert campaign_module.code_identity().startswith("sha256:") and len(campaign_module.code_identity()) == 19
 
 
+def _tool(name: str):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parents[1] / "tools" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_papers_claims_are_read_paired_by_location_with_holm_and_a_verdict_each(tmp_path):
+    """tools/claims.py on made-up per-plant results whose verdicts are known: a claimed difference that
+    holds, one that goes the other way, a denied difference that holds, and the claims file itself."""
+    import csv
+    import gzip
+
+    claims = _tool("claims")
+    rng = np.random.default_rng(0)
+    rows = []
+    for loc in range(30):
+        base = rng.uniform(0.2, 2.0)  # locations differ far more than methods: what pairing removes
+        for eps in (0.01, 0.5):
+            values = {"ra-saa-fb": base, "astar-pid-cbf": base + 0.05 + 0.01 * rng.standard_normal(),
+                      "mppi": base - 0.05 + 0.01 * rng.standard_normal(),
+                      "ra-saa": base + (0.5 if eps == 0.5 else 0.0) + 0.01 * rng.standard_normal()}
+            for method, v in values.items():
+                for model in range(2):
+                    rows.append([method, eps, loc, model, v, 0.0, v, v])
+    path = tmp_path / "results.csv.gz"
+    with gzip.open(path, "wt", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["method", "eps", "location", "model", "final_error_m", "collision", "energy_ns", "energy_n2s"])
+        writer.writerows(rows)
+    means = claims.location_means(path)
+    assert means[("ra-saa", 0.5, "final_error_m")].shape == (30,)
+
+    def claim(kind, **check):
+        return {"id": kind, "sentence": kind, "check": {"kind": kind, "metric": "final_error_m", **check}}
+
+    made = claims.verdicts([claim("lower", method=["ra-saa-fb"], than=["astar-pid-cbf"], eps="all"),
+                            claim("lower", method=["ra-saa-fb"], than=["mppi"], eps=[0.5]),
+                            claim("grows", method=["ra-saa"]), claim("flat", method=["ra-saa"]),
+                            claim("similar", method=["ra-saa"], than=["ra-saa-fb"], eps=[0.01])], means)
+    # fb below A* (by 0.05 m) holds; below MPPI (which is 0.05 m lower) does not; RA-SAA grows by 0.5 m,
+    # so "flat" fails; at 0.01 it differs from fb by zero-mean noise only: similar
+    assert [r["verdict"] for r in made] == ["reproduced", "not reproduced", "reproduced", "not reproduced",
+                                           "reproduced"]
+    assert sum(len(r["tests"]) for r in made) == 6 and all(t["p_holm"] >= t["p"] for r in made for t in r["tests"])
+    assert made[0]["tests"][0]["mean"] == pytest.approx(-0.05, abs=0.01)  # paired: the locations' spread is gone
+    table = claims.markdown(made)
+    assert table.count("\n| ") == 5 and "**reproduced**" in table  # a row per claim
+    # the committed claims: one entry per claim of the paper's results, each checkable
+    committed = claims.load_claims()
+    assert len(committed) == 9 and all(c["check"]["kind"] in claims.KINDS for c in committed)
+    with pytest.raises(ValueError, match=r"claims.yaml: claim 'x' \(lower\) needs `than`"):
+        bad = tmp_path / "claims.yaml"
+        bad.write_text("claims:\n  - {id: x, sentence: s, check: {kind: lower, metric: collision}}\n")
+        claims.load_claims(bad)
+
+
 def test_a_stored_cell_recomputed_by_the_same_code_is_identical_and_a_changed_one_is_named(tiny, tmp_path):
     """What carries a long run across code changes: ``recompute_cell`` compares every field but the
     machine's, exactly."""

@@ -222,6 +222,11 @@ def test_a_paired_difference_is_students_interval_on_the_differences_and_sees_wh
     assert paired_difference([1.0, 2.0, 3.0], [0.5, 1.5, 2.5]) == {"mean": 0.5, "low": 0.5, "high": 0.5, "p": 0.0,
                                                                   "pairs": 3}
     assert paired_difference([1.0, 2.0], [1.0, 2.0])["p"] == 1.0
+    # one-sided: half the two-sided p in the direction of the difference, its complement against it
+    assert paired_difference(ours, other, alternative="greater")["p"] == pytest.approx(stats.t.sf(t, d.size - 1))
+    assert paired_difference(ours, other, alternative="less")["p"] == pytest.approx(stats.t.cdf(t, d.size - 1))
+    assert paired_difference(ours, other, alternative="less")["low"] == got["low"]  # the interval stays two-sided
+    assert paired_difference([1.0, 2.0, 3.0], [0.5, 1.5, 2.5], alternative="less")["p"] == 1.0
     assert math.isnan(paired_difference([1.0], [0.0])["p"])
     for bad in (([1.0, math.nan], [0.0, 0.0]), ([], []), ([1.0, 2.0], [1.0])):
         with pytest.raises(ValueError):

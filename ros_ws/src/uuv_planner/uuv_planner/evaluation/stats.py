@@ -176,15 +176,18 @@ def one_sided_ttest(ours: np.ndarray, other: np.ndarray) -> float:
     return float(stats.ttest_ind(ours, other, equal_var=True, alternative="less").pvalue)
 
 
-def paired_difference(ours: np.ndarray, other: np.ndarray, confidence: float = 0.95) -> dict:
+def paired_difference(ours: np.ndarray, other: np.ndarray, confidence: float = 0.95,
+                      alternative: str = "two-sided") -> dict:
     """``ours - other`` on paired values (the same locations, the same plants): its mean, the
-    two-sided Student-t interval at ``confidence``, and the two-sided p-value of a zero mean
-    (scipy's ``ttest_rel``).
+    two-sided Student-t interval at ``confidence``, and the p-value of a zero mean against
+    ``alternative`` (``less``: ours lower; scipy's ``ttest_rel``).
 
     Pairing removes the locations' spread, which is most of it: two methods flown on the same
     plants differ far less than locations do. Fewer than two pairs: interval and p are NaN; a
-    constant difference: the interval is that value and p is 0 (or 1 if it is 0).
+    constant difference: the interval is that value and p is 0 where it lies in the alternative's
+    direction, else 1.
     """
+    alternative = _alternative(alternative)
     ours, other = np.asarray(ours, dtype=float), np.asarray(other, dtype=float)
     if ours.ndim != 1 or ours.shape != other.shape or ours.size == 0:
         raise ValueError(f"need two equally long 1-D samples, got shapes {ours.shape} and {other.shape}")
@@ -195,10 +198,11 @@ def paired_difference(ours: np.ndarray, other: np.ndarray, confidence: float = 0
     if d.size < 2:
         return {"mean": mean, "low": math.nan, "high": math.nan, "p": math.nan, "pairs": int(d.size)}
     if np.ptp(d) == 0:
-        return {"mean": mean, "low": mean, "high": mean, "p": 1.0 if mean == 0 else 0.0, "pairs": int(d.size)}
-    test = stats.ttest_rel(ours, other)
-    low, high = test.confidence_interval(confidence)
-    return {"mean": mean, "low": float(low), "high": float(high), "p": float(test.pvalue), "pairs": int(d.size)}
+        in_direction = {"two-sided": mean != 0, "less": mean < 0, "greater": mean > 0}[alternative]
+        return {"mean": mean, "low": mean, "high": mean, "p": 0.0 if in_direction else 1.0, "pairs": int(d.size)}
+    low, high = stats.ttest_rel(ours, other).confidence_interval(confidence)
+    p = stats.ttest_rel(ours, other, alternative=alternative).pvalue
+    return {"mean": mean, "low": float(low), "high": float(high), "p": float(p), "pairs": int(d.size)}
 
 
 REFERENCE = DEFAULT  # every method is tested against the paper's
