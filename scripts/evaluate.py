@@ -59,6 +59,9 @@ def main(argv=None) -> int:
     ap.add_argument("--alpha", type=float, default=PAPER_ALPHA,
                     help="CVaR level of RA-SAA(+FB)'s collision constraint (default the paper's); a sweep is one "
                          "command per level, each with its own --out")
+    ap.add_argument("--profile", default=registry.DEFAULT_PROFILE, choices=tuple(registry.PROFILES),
+                    help="the comparison's setup: this project's (default) or the authors' code's (noise, gains, "
+                         "knots, initial guess, sup over time, MPPI; docs/reproduction.md, \"Two profiles\")")
     ap.add_argument("--figure-location", type=int, default=None, help="location of the 2x2 trajectory figure")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
@@ -78,7 +81,8 @@ def main(argv=None) -> int:
     try:
         configs = {water: CampaignConfig(args.locations, args.models, eps, methods, args.seed,
                                          scenarios=args.scenarios, dwell_s=args.dwell, current_m_s=water[0],
-                                         waves_m=water[1], compute_delay_s=args.compute_delay_s, alpha=args.alpha)
+                                         waves_m=water[1], compute_delay_s=args.compute_delay_s, alpha=args.alpha,
+                                         profile=args.profile)
                    for water in waters}
     except ValueError as exc:
         ap.error(str(exc))
@@ -123,7 +127,9 @@ def _campaign(config: CampaignConfig, out: Path, args, loc: int) -> dict:
     truth = true_obstacles_of_cell(args.seed, loc, e, args.models, args.scenarios)
     water = "" if config.environment is None else f", current {config.current_m_s:g} m/s, waves {config.waves_m:g} m"
     trajectory_panel_figure(str(out / "trajectories.png"), scenario, cells, truth,
-                            f"location {loc}, eps {e:g}, {args.models} sampled plants{water}")
+                            f"location {loc}, eps {e:g}, {args.models} sampled plants{water}"
+                            + ("" if config.profile == registry.DEFAULT_PROFILE else f", {config.profile} profile"),
+                            config.profile)
     if water:
         print(f"[water{water}]")
     print(f"{'method':<24} {'eps':>5} | {'final error [m]':>17} | {'collision rate':>15} | {'energy [N s]':>19} "
@@ -135,7 +141,7 @@ def _campaign(config: CampaignConfig, out: Path, args, loc: int) -> dict:
             star = "*" if r.get(f"{metric}_significant") else " "
             cols.append(f"{fmt.format(r[metric + '_mean'])} ± {fmt.format(r[metric + '_std'])}{star}")
         infeasible = "—" if r.get("infeasible_rate") is None else f"{r['infeasible_rate']:.2f}"
-        print(f"{registry.label(r['method']):<24} {r['eps']:>5g} | {cols[0]:>17} | {cols[1]:>15} | {cols[2]:>19} "
+        print(f"{registry.label(r['method'], args.profile):<24} {r['eps']:>5g} | {cols[0]:>17} | {cols[1]:>15} | {cols[2]:>19} "
               f"| {cols[3]:>19} | {infeasible}")
     print(f"wrote {out}/summary.csv, summary.json, results.csv, result.png, trajectories.png", file=sys.stderr)
     return summary

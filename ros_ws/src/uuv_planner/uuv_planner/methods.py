@@ -15,13 +15,14 @@ from the mission and the planner node's :class:`~uuv_planner.online.OnlineConfig
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from uuv_feedback.law import FeedbackGains
 from uuv_sim.mission import Mission, TerminalConfig
+from uuv_sim.uncertainty import NoiseConfig
 
 from .baselines.astar_cbf import AStarCbfConfig, AStarPidCbf
 from .baselines.base import Controller
@@ -34,15 +35,82 @@ from .saa import SaaConfig
 
 
 @dataclass(frozen=True)
+class Profile:
+    """A named setup of the whole comparison: the campaign plants' noise and every method's settings.
+
+    ``project`` (the default) is this project's: independent sensing noise on all eight measured
+    channels plus process noise (the paper's text), RA-SAA+FB's feedback with an integral, the
+    log-sum-exp ``sup_t``, 25 knots over any horizon, a solve from the gravity trim retried from the
+    obstacle-aware deterministic plan when infeasible, and the tuned 64 × 100 MPPI. ``authors`` is the
+    authors' MATLAB code's setup, item by item (docs/reproduction.md, "Two profiles"): where their
+    code and the paper's text differ (process noise), it follows the code.
+
+    Attributes:
+        name: the key (``--profile``, a cell's run name).
+        noise: the plants' process and sensing noise; RA-SAA(+FB)'s samples draw the same.
+        integral_feedback: RA-SAA+FB's feedback keeps its integral (``ki``); off, the paper's PD.
+        time_sup: ``SaaConfig.time_sup`` of the SAA methods.
+        cold_start, retry_from_preplan: where an SAA solve starts and whether an infeasible one
+            is retried (:class:`~uuv_planner.planner.Planner`).
+        knot_period_s: one knot per this many seconds (``None``: ``SaaConfig.n_knots``) [s].
+        mppi: the ``mppi`` method's settings.
+        labels: how this profile's tables name a method whose label differs from the registry's.
+    """
+
+    name: str
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    integral_feedback: bool = True
+    time_sup: str = "smooth"
+    cold_start: str = "trim"
+    retry_from_preplan: bool = True
+    knot_period_s: float | None = None
+    mppi: MppiConfig = field(default_factory=lambda: MppiConfig(samples=64, horizon=100))
+    labels: tuple[tuple[str, str], ...] = ()
+
+    def gains(self, gains: FeedbackGains | None) -> FeedbackGains | None:
+        """A method's feedback gains in this profile (the PD part alone without ``integral_feedback``)."""
+        if gains is None or self.integral_feedback or not gains.has_integral:
+            return gains
+        return FeedbackGains(gains.kp, gains.kd)
+
+    def ra_saa(self, method: "Method", eps: float, cls=None, **kwargs) -> RaSaa:
+        """An RA-SAA(+FB) controller of ``method`` in this profile (``cls``: ``RaSaa`` or a subclass)."""
+        gains = self.gains(method.gains)
+        config = kwargs.pop("config", None) or SaaConfig(gains=gains)
+        config = dataclasses.replace(config, gains=gains, time_sup=self.time_sup)
+        return (cls or RaSaa)(gains, eps, config=config, name=method.name, noise=self.noise,
+                              cold_start=self.cold_start, retry_from_preplan=self.retry_from_preplan,
+                              knot_period_s=self.knot_period_s, **kwargs)
+
+
+PROFILES: dict[str, Profile] = {p.name: p for p in (
+    Profile("project"),
+    Profile("authors", noise=NoiseConfig.authors(), integral_feedback=False, time_sup="exact",
+            cold_start="open-water-preplan", retry_from_preplan=False, knot_period_s=0.4,
+            mppi=MppiConfig.authors(), labels=(("mppi", "MPPI (authors, 20×200)"),)),
+)}
+DEFAULT_PROFILE = "project"
+
+
+def profile(name: str) -> Profile:
+    """The profile called ``name``; a ``ValueError`` naming the valid ones otherwise."""
+    try:
+        return PROFILES[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown profile {name!r}; choose from {', '.join(PROFILES)}") from None
+
+
+@dataclass(frozen=True)
 class Method:
     """One method of the comparison.
 
     Attributes:
         name: the key used on the command line, in parameters and in cell files.
         label: how figures and tables name it.
-        make: ``make(eps) -> Controller``, a fresh controller for the campaign
-            (batched over plants) and the method node.
-        gains: PD gains of its feedback if it plans, else ``None``.
+        make: ``make(eps, profile) -> Controller``, a fresh controller for the campaign
+            (batched over plants) and the method node, in a :class:`Profile`.
+        gains: PD gains of its feedback if it plans, else ``None`` (the ``project`` profile's;
+            :meth:`Profile.gains` gives another profile's).
         publishes_plan: online it is a planner publishing plans (else a controller node).
         in_campaign: part of the default comparison (the paper's four).
         models_water: told of a current or waves, it plans in them (RA-SAA(+FB)); the others
@@ -52,7 +120,7 @@ class Method:
 
     name: str
     label: str
-    make: Callable[[float], Controller]
+    make: Callable[[float, Profile], Controller]
     gains: FeedbackGains | None = None
     publishes_plan: bool = False
     in_campaign: bool = True
@@ -68,32 +136,35 @@ def register(method: Method) -> Method:
     return method
 
 
-register(Method("ra-saa-fb", "RA-SAA+FB", lambda eps: RaSaa(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb"),
-                FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2),
-                publishes_plan=True))
-register(Method("ra-saa", "RA-SAA", lambda eps: RaSaa(REGISTRY["ra-saa"].gains, eps, name="ra-saa"), FeedbackGains.open_loop(),
-                publishes_plan=True))
-register(Method("astar-pid-cbf", "A*+PID+CBF", lambda eps: AStarPidCbf(AStarCbfConfig.authors()),
+_FB_GAINS = FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2)
+
+
+def _planning(name: str, label: str, gains: FeedbackGains, cls=None, **options) -> Method:
+    """A method that solves the SAA problem (RA-SAA(+FB) and its variants); ``options``: the
+    :class:`Method` fields, and ``config``, ``models_water``, ``certify`` of its controller."""
+    fields = {k: options.pop(k) for k in ("publishes_plan", "in_campaign") if k in options}
+    if "models_water" in options:
+        fields["models_water"] = options["models_water"]
+    return register(Method(name, label, lambda eps, prof: prof.ra_saa(REGISTRY[name], eps, cls, **options),
+                           gains, **fields))
+
+
+_planning("ra-saa-fb", "RA-SAA+FB", _FB_GAINS, publishes_plan=True)
+_planning("ra-saa", "RA-SAA", FeedbackGains.open_loop(), publishes_plan=True)
+register(Method("astar-pid-cbf", "A*+PID+CBF", lambda eps, prof: AStarPidCbf(AStarCbfConfig.authors()),
                 models_water=False))
-register(Method("mppi", "MPPI (64×100)", lambda eps: Mppi(MppiConfig(samples=64, horizon=100)), models_water=False))
-register(Method("mppi-authors", "MPPI (authors, 20×200)", lambda eps: Mppi(MppiConfig.authors()), in_campaign=False,
-                models_water=False))
-register(Method("astar-pid-cbf-tuned", "A*+PID+CBF (min-jerk, slack)", lambda eps: AStarPidCbf(AStarCbfConfig.tuned()),
+register(Method("mppi", "MPPI (64×100)", lambda eps, prof: Mppi(prof.mppi), models_water=False))
+register(Method("mppi-authors", "MPPI (authors, 20×200)", lambda eps, prof: Mppi(MppiConfig.authors()),
                 in_campaign=False, models_water=False))
-register(Method("ra-saa-fb-blind", "RA-SAA+FB blind to the water",
-                lambda eps: RaSaa(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb-blind", models_water=False),
-                REGISTRY["ra-saa-fb"].gains, publishes_plan=True, in_campaign=False, models_water=False))
-register(Method("ra-saa-fb-ground-sqp", "RA-SAA+FB, arrival over the ground, SQP",
-                lambda eps: RaSaa(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb-ground-sqp", config=SaaConfig(
-                    gains=REGISTRY["ra-saa-fb"].gains, solver="sqp", terminal=TerminalConfig(water_speed="ground"))),
-                REGISTRY["ra-saa-fb"].gains, in_campaign=False))  # the water campaign's candidate (docs/environment.md)
-register(Method("ra-saa-fb-online", "RA-SAA+FB online (1 Hz)",
-                lambda eps: RaSaaOnline(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb-online"),
-                REGISTRY["ra-saa-fb"].gains, in_campaign=False))
-register(Method("ra-saa-fb-certified", "RA-SAA+FB online, certified",
-                lambda eps: RaSaaOnline(REGISTRY["ra-saa-fb"].gains, eps, name="ra-saa-fb-certified",
-                                        certify=CertifyConfig()),  # rounds alone: reproducible cells
-                REGISTRY["ra-saa-fb"].gains, in_campaign=False))
+register(Method("astar-pid-cbf-tuned", "A*+PID+CBF (min-jerk, slack)",
+                lambda eps, prof: AStarPidCbf(AStarCbfConfig.tuned()), in_campaign=False, models_water=False))
+_planning("ra-saa-fb-blind", "RA-SAA+FB blind to the water", _FB_GAINS, publishes_plan=True, in_campaign=False,
+          models_water=False)
+_planning("ra-saa-fb-ground-sqp", "RA-SAA+FB, arrival over the ground, SQP", _FB_GAINS, in_campaign=False,
+          config=SaaConfig(solver="sqp", terminal=TerminalConfig(water_speed="ground")))  # the water campaign's candidate (docs/environment.md)
+_planning("ra-saa-fb-online", "RA-SAA+FB online (1 Hz)", _FB_GAINS, RaSaaOnline, in_campaign=False)
+_planning("ra-saa-fb-certified", "RA-SAA+FB online, certified", _FB_GAINS, RaSaaOnline, in_campaign=False,
+          certify=CertifyConfig())  # rounds alone: reproducible cells
 
 
 def get(name: str) -> Method:
@@ -109,13 +180,20 @@ def names(campaign_only: bool = False, planning_only: bool = False) -> tuple[str
                  if (m.in_campaign or not campaign_only) and (m.publishes_plan or not planning_only))
 
 
-def label(name: str) -> str:
-    return REGISTRY[name].label if name in REGISTRY else name
+def label(name: str, profile_name: str = DEFAULT_PROFILE) -> str:
+    """How tables and figures name method ``name`` (in the profile called ``profile_name``)."""
+    own = dict(PROFILES[profile_name].labels) if profile_name in PROFILES else {}
+    return own.get(name) or (REGISTRY[name].label if name in REGISTRY else name)
 
 
-def make_controller(name: str, eps: float) -> Controller:
-    """A fresh controller for method ``name``."""
-    return get(name).make(eps)
+def make_controller(name: str, eps: float, profile_name: str = DEFAULT_PROFILE) -> Controller:
+    """A fresh controller for method ``name`` in the profile called ``profile_name``."""
+    return get(name).make(eps, profile(profile_name))
+
+
+def gains(name: str, profile_name: str = DEFAULT_PROFILE) -> FeedbackGains | None:
+    """Method ``name``'s feedback gains in the profile called ``profile_name``."""
+    return profile(profile_name).gains(get(name).gains)
 
 
 # -- the planner a mission calls for ------------------------------------------------------------------

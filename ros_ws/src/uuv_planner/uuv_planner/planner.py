@@ -30,7 +30,8 @@ from .saa import (
 )
 
 
-COLD_STARTS = ("trim", "preplan")  # where a solve with no plan behind it starts (Planner's cold_start)
+COLD_STARTS = ("trim", "preplan", "open-water-preplan")  # where a solve with no plan behind it starts (Planner's cold_start)
+_OUT_OF_REACH = np.array([0.0, -1.0e4, 0.0])  # an obstacle row no path comes near: (x, d, radius) [m]
 
 
 @dataclass(frozen=True)
@@ -70,19 +71,22 @@ class Validation:
         return clopper_pearson_upper(self.collisions, self.n, beta)
 
 
-def closed_loop(plan: Plan, law: FeedbackLaw, models, x0, process, sensing, integral0_n=None):
+def closed_loop(plan: Plan, law: FeedbackLaw, models, x0, process, sensing, integral0_n=None,
+                relative_sensing: bool = False):
     """Roll ``plan`` on ``models`` with the feedback law (numpy, batched); ``integral0_n``: the law's
     integral state ``F_I`` [N] at the start (default zero), as in the SAA's samples. The models'
-    waves run on the plan's clock (``plan.t0_s``)."""
-    return closed_loop_with_integral(plan, law, models, x0, process, sensing, integral0_n)[0]
+    waves run on the plan's clock (``plan.t0_s``). ``relative_sensing``: ``sensing`` scales the
+    tracking error (:attr:`NoiseConfig.sensing_relative`)."""
+    return closed_loop_with_integral(plan, law, models, x0, process, sensing, integral0_n, relative_sensing)[0]
 
 
-def closed_loop_with_integral(plan: Plan, law: FeedbackLaw, models, x0, process, sensing, integral0_n=None):
+def closed_loop_with_integral(plan: Plan, law: FeedbackLaw, models, x0, process, sensing, integral0_n=None,
+                              relative_sensing: bool = False):
     """:func:`closed_loop`, and the law's integral ``F_I`` at the end, ``(4, n)`` [N]."""
     integral = [np.zeros(models.n) + (0.0 if integral0_n is None else float(integral0_n[i])) for i in range(4)]
 
     def policy(k, x):  # plan entries are scalars shared by all samples: numpy broadcasts them
-        seen = measure(list(x), list(sensing[k]))
+        seen = measure(list(x), list(sensing[k]), plan.nominal[k] if relative_sensing else None)
         if not law.has_integral:
             return law.components(plan.u[k], plan.nominal[k], seen, NUMPY_OPS)
         mu = law.components(plan.u[k], plan.nominal[k], seen, NUMPY_OPS, integral)
@@ -121,11 +125,11 @@ def validate_plan(
     fresh = draw_samples(rng, n, eps, obstacles, plan.steps, plan.dt_s, noise, params, obstacle_uncertainty,
                          environment, environment_uncertainty)
     x0 = np.asarray(plan.nominal[0], dtype=float)
-    if measured_start:  # drawn after the samples, so an exact start's validation is what it was
-        x0 = np.repeat(x0[None, :], n, axis=0)
+    if measured_start and not noise.sensing_relative:  # drawn after the samples, so an exact start's
+        x0 = np.repeat(x0[None, :], n, axis=0)           # validation is what it was
         x0[:, :8] -= noise.sensing_noise(rng, 1, n, plan.dt_s)[0].T
     result = closed_loop(plan, FeedbackLaw(config.gains, params), fresh.models, x0, fresh.process,
-                         fresh.sensing, integral0_n)
+                         fresh.sensing, integral0_n, noise.sensing_relative)
     y = result.outputs
     sup_c = signed_clearance(y[:, 1:], fresh.models.obstacles[:, None]).max(axis=1)
     c, v = cvar(sup_c, config.alpha)
@@ -160,7 +164,11 @@ class Planner:
         (the problem then has ``water``); ``None``: planning for still water (blind to any current).
         ``cold_start``: where a solve with no plan behind it starts. ``trim``: the gravity trim (the
         campaign's); ``preplan``: the deterministic N = 1 plan, solved first (in a blocked scene it
-        cuts the iterations; in an open one it costs the preplan: docs/planner.md, "Status, warm start and retry").
+        cuts the iterations; in an open one it costs the preplan: docs/planner.md, "Status, warm start and retry");
+        ``open-water-preplan``: the deterministic N = 1 plan with the obstacles left out, as the
+        authors' ``planningAndSimulateSAA.m`` always starts (``consider_collision`` false).
+        ``noise``: the samples' process and sensing noise (relative sensing noise sets the problem's
+        ``sensing_relative``).
         ``common_random_numbers``: a leg's replans keep its first solve's standard draws, mapped
         through the current estimates, the noise shifted by the steps flown (:class:`SampleDraws`);
         off, every solve draws fresh samples (docs/planner.md, "Common random numbers").
@@ -173,6 +181,8 @@ class Planner:
             raise ValueError(f"cold_start must be one of {COLD_STARTS}, got {cold_start!r}")
         if environment is not None:
             config = dataclasses.replace(config, water=True)
+        if noise.sensing_relative != config.sensing_relative:
+            config = dataclasses.replace(config, sensing_relative=noise.sensing_relative)
         if len(scenario.obstacles) != config.n_obstacles:
             raise ValueError(f"config is for {config.n_obstacles} obstacles, scenario has {len(scenario.obstacles)}")
         self.scenario = scenario
@@ -189,7 +199,7 @@ class Planner:
         self.problem = get_problem(config, scenario.steps(config.dt_s), params)
         self.retry_from_preplan = retry_from_preplan
         self.cold_start = cold_start
-        if cold_start == "preplan":  # every cold solve starts from it (a retry's is built by prepare_horizons)
+        if cold_start != "trim":  # every cold solve starts from it (a retry's is built by prepare_horizons)
             self._preplan_problem(scenario.steps(config.dt_s))
         self._cold_next = False
         self.obstacle_margin_m = 0.0  # on every sampled obstacle's radius; certification moves it
@@ -273,9 +283,10 @@ class Planner:
         if previous is not None:
             self.problem.restore(self._warm_point)
         initial_u = previous.shifted_inputs(t_s, steps) if previous is not None and steps > 0 else None
-        from_preplan = previous is None and self.cold_start == "preplan" and steps > 0
+        from_preplan = previous is None and self.cold_start != "trim" and steps > 0
         if from_preplan:
-            preplan = self._deterministic_plan(np.asarray(x, float), t_s, steps, integral_n)
+            preplan = self._deterministic_plan(np.asarray(x, float), t_s, steps, integral_n,
+                                               open_water=self.cold_start == "open-water-preplan")
             initial_u = None if preplan.plan is None else preplan.plan.u
         request = SolveRequest(x, self.scenario.target_y, steps, samples, self.obstacles, initial_u=initial_u,
                                warm=previous is not None, t0_s=t_s, integral0_n=integral_n,
@@ -471,16 +482,20 @@ class Planner:
         """The deterministic N = 1 problem of this structure (cached like every problem)."""
         return get_problem(dataclasses.replace(self.config, n_samples=1), steps, self.params)
 
-    def _deterministic_plan(self, x, t_s, steps, integral_n=None) -> PlanResult:
-        """The deterministic plan (N = 1, the expected model, no noise), solved cold."""
+    def _deterministic_plan(self, x, t_s, steps, integral_n=None, open_water: bool = False) -> PlanResult:
+        """The deterministic plan (N = 1, the expected model, no noise), solved cold; ``open_water``:
+        with the obstacles left out (moved out of reach: the problem's structure keeps its rows)."""
         # the expected model in the estimated current, on flat water (a wave of unknown phase has zero mean)
         expected = None if self.environment is None else dataclasses.replace(self.environment, wave_amplitude_m=0.0)
-        deterministic = draw_samples(np.random.default_rng(0), 1, 0.0, self.obstacles, max(steps, 1),
+        obstacles = self.obstacles
+        if open_water:
+            obstacles = np.tile(_OUT_OF_REACH, (len(self.obstacles), 1))
+        deterministic = draw_samples(np.random.default_rng(0), 1, 0.0, obstacles, max(steps, 1),
                                      self.config.dt_s, NoiseConfig(process_std=(0.0,) * 4, sensing_std=0.0),
                                      self.params, ObstacleUncertainty(0.0, 0.0), expected,
                                      EnvironmentUncertainty.none())
         return self._preplan_problem(steps).solve(SolveRequest(
-            x, self.scenario.target_y, steps, deterministic, self.obstacles, t0_s=t_s, integral0_n=integral_n,
+            x, self.scenario.target_y, steps, deterministic, obstacles, t0_s=t_s, integral0_n=integral_n,
             expected_environment=self.environment))
 
     def _retry_from_preplan(self, request: SolveRequest, first: PlanResult) -> PlanResult:

@@ -201,6 +201,9 @@ class Mission:
         if not (isinstance(self.eps, (int, float)) and 0.0 <= self.eps < 1.0):
             raise ValueError(f"eps must be in [0, 1), got {self.eps}")
         check_alpha(self.alpha)
+        if self.noise.sensing_relative:  # the sensor cannot know the error the feedback will form
+            raise ValueError("noise.sensing_relative scales the feedback's tracking error: a campaign setting "
+                             "(the authors' profile); a mission's simulator adds its sensing noise to the state")
         if self.environment is not None and not isinstance(self.environment, Environment):
             raise ValueError(f"environment must be an Environment or None, got {self.environment!r}")
         if int(self.leg) != self.leg or self.leg < 0:

@@ -16,6 +16,8 @@ from .model import ModelParams, ParamView, param_view
 
 # Uncertain model parameters, in the order of the planner's ``xi`` vector.
 UNCERTAIN_PARAMS = ("m", "m_bar", "c")
+SENSING_CHANNELS = ("all", "positions")  # which measured (q, q_dot) carry noise (NoiseConfig.sensing_channels)
+_POSITION_CHANNELS = np.array([1.0] * 4 + [0.0] * 4)  # q = (theta, r, l, X) of (q, q_dot)
 
 
 @dataclass(frozen=True)
@@ -55,20 +57,47 @@ class NoiseConfig:
             takes ``r_dot``'s increment; its own entry acts only when slack.
         sensing_std: noise on the feedback's measured ``(q, q_dot)`` per √s of
             the measurement interval [units of the state per √s].
+        sensing_channels: which of the measured ``(q, q_dot)`` carry sensing noise: ``all``
+            eight, or ``positions``, the four joint positions ``q`` (the velocities exact).
+        sensing_shared: one increment per step shared by every noisy channel (the authors'
+            scalar Wiener increment), instead of one per channel.
+        sensing_relative: the noise scales the tracking error instead of adding to the state:
+            the feedback sees the position error ``e (1 + w)``, ``w`` the increment, as in the
+            authors' ``ControllerPID.m`` (:func:`measure` with ``reference``); a controller with
+            no reference to track (MPPI) then sees the state exactly.
     """
 
     process_std: tuple[float, float, float, float] = (0.005, 0.01, 0.01, 0.005)
     sensing_std: float = 0.2
+    sensing_channels: str = "all"
+    sensing_shared: bool = False
+    sensing_relative: bool = False
 
     def __post_init__(self) -> None:
         if len(self.process_std) != 4:
             raise ValueError("process_std needs 4 entries (theta_dot, r_dot, l_dot, X_dot)")
         if not all(math.isfinite(v) and v >= 0.0 for v in (*self.process_std, self.sensing_std)):
             raise ValueError("noise intensities must be finite and >= 0")
+        if self.sensing_channels not in SENSING_CHANNELS:
+            raise ValueError(f"sensing_channels must be one of {SENSING_CHANNELS}, got {self.sensing_channels!r}")
+        for name in ("sensing_shared", "sensing_relative"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"NoiseConfig.{name} must be true or false, got {getattr(self, name)!r}")
+        if self.sensing_relative and self.sensing_channels != "positions":
+            raise ValueError("relative sensing noise scales the position errors: sensing_channels must be 'positions'")
 
     @staticmethod
     def off() -> "NoiseConfig":
         return NoiseConfig((0.0, 0.0, 0.0, 0.0), 0.0)
+
+    @staticmethod
+    def authors() -> "NoiseConfig":
+        """The authors' code's noise (``makeStandardParameters.m``, ``ControllerPID.m``): no process
+        noise (``W_effect`` 0), and one Wiener increment per step that scales the four position
+        errors by ``1 + 0.2 dW``; the velocity errors are exact. The paper's text has process noise
+        too; the ``authors`` profile follows the code."""
+        return NoiseConfig((0.0, 0.0, 0.0, 0.0), 0.2, sensing_channels="positions", sensing_shared=True,
+                           sensing_relative=True)
 
     def process_increments(self, rng: np.random.Generator, steps: int, n: int, dt_s: float) -> np.ndarray:
         """Wiener increments ``D dW`` for ``steps`` steps of ``n`` samples, shape ``(steps, 4, n)``."""
@@ -83,20 +112,31 @@ class NoiseConfig:
         return np.asarray(self.process_std).reshape(1, 4, 1) * math.sqrt(dt_s) * z
 
     def sensing_from_normals(self, z: np.ndarray, dt_s: float) -> np.ndarray:
-        """The sensing noise from standard normals ``z`` ``(steps, 8, n)``."""
-        return self.sensing_std * math.sqrt(dt_s) * z
+        """The sensing noise from standard normals ``z`` ``(steps, 8, n)``: channel 0's draw serves
+        every channel when shared; the velocity channels are zero for ``positions``."""
+        z = np.asarray(z, dtype=float)
+        if self.sensing_shared:
+            z = np.broadcast_to(z[:, :1], z.shape)
+        scale = self.sensing_std * math.sqrt(dt_s)
+        if self.sensing_channels == "positions":
+            return z * (scale * _POSITION_CHANNELS).reshape(1, 8, 1)
+        return scale * z
 
 
-def measure(x: Sequence, noise: Sequence | None) -> list:
+def measure(x: Sequence, noise: Sequence | None, reference: Sequence | None = None) -> list:
     """The state as the feedback sees it: ``(q, q_dot)`` plus sensing noise (8 components).
 
     Component-wise (floats, numpy rows or CasADi symbols): the simulator's
     sensor, the campaign's and the planner's sampled closed loops all measure
-    through this.
+    through this. With ``reference`` (the state the feedback tracks; relative noise,
+    :attr:`NoiseConfig.sensing_relative`) the noise scales the error instead: the
+    feedback's error ``reference - seen`` is ``(reference - x) (1 + noise)``.
     """
     if noise is None:
         return list(x)
-    return [x[j] + noise[j] for j in range(8)] + list(x[8:])
+    if reference is None:
+        return [x[j] + noise[j] for j in range(8)] + list(x[8:])
+    return [x[j] - (reference[j] - x[j]) * noise[j] for j in range(8)] + list(x[8:])
 
 
 @dataclass(frozen=True)

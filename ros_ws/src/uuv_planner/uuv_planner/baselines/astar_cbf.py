@@ -380,6 +380,10 @@ class AStarPidCbf:
         theta_dot = (d * ddx - dx * dd) / (r * r)
         return np.array([theta, r, r, X]), np.array([theta_dot, r_dot, r_dot, Xv])
 
+    def tracked_positions(self, t_s: float) -> np.ndarray:
+        """The joint positions its PID tracks at ``t_s`` (relative sensing noise scales the error to them)."""
+        return self.reference(t_s)[0]
+
     def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
         t0 = time.perf_counter()
         cfg = self.config

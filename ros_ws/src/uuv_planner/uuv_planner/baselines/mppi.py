@@ -38,6 +38,9 @@ from uuv_sim.scenario import Scenario
 from uuv_sim.uncertainty import ModelBatch
 
 
+AUTHORS_GAMMA = 0.1  # the weight of the authors' MPPI input cost (their ``gamma``)
+
+
 @dataclass(frozen=True)
 class MppiConfig:
     """MPPI settings.
@@ -64,7 +67,9 @@ class MppiConfig:
         collision_per: ``step`` (the penalty per step inside an obstacle) or
             ``trajectory`` (once per obstacle a trajectory enters, the authors').
         input_cost: ``energy`` (``sum dt |v|²/m²`` of each sample) or ``authors``
-            (``sum dt (R u) . (u - v)``, ``u`` the mean).
+            (``sum w (R u) . (u - v)``, ``u`` the mean).
+        input_cost_weight: ``w`` of the ``authors`` input cost: ``None``, the step ``dt_s``, or a
+            fixed weight, the authors' ``gamma`` (0.1 in the ``authors`` profile) [-].
     """
 
     samples: int = 256
@@ -82,6 +87,7 @@ class MppiConfig:
     velocity_weight: float = 0.0
     collision_per: str = "step"
     input_cost: str = "energy"
+    input_cost_weight: float | None = None
 
     def __post_init__(self) -> None:
         choices = {"smoother": ("moving-average", "savgol"), "collision_per": ("step", "trajectory"),
@@ -93,6 +99,10 @@ class MppiConfig:
                                               and self.smoothing <= self.horizon and self.savgol_order >= 0):
             raise ValueError(f"MppiConfig: a Savitzky–Golay window must be odd, >= order + 2 and <= the horizon, "
                              f"got window {self.smoothing}, order {self.savgol_order}, horizon {self.horizon}")
+        if self.input_cost_weight is not None and not (math.isfinite(self.input_cost_weight)
+                                                       and self.input_cost_weight >= 0.0):
+            raise ValueError(f"MppiConfig.input_cost_weight must be None or finite and >= 0, "
+                             f"got {self.input_cost_weight!r}")
         if not (math.isfinite(self.velocity_weight) and self.velocity_weight >= 0.0):
             raise ValueError(f"MppiConfig.velocity_weight must be finite and >= 0, got {self.velocity_weight!r}")
         for name in ("samples", "horizon", "smoothing", "noise_hold_steps"):
@@ -109,14 +119,15 @@ class MppiConfig:
             raise ValueError(f"MppiConfig.noise_std_n needs 4 finite stds >= 0 [N], got {self.noise_std_n!r}")
 
     @staticmethod
-    def authors(params: ModelParams = ModelParams()) -> "MppiConfig":
+    def authors(params: ModelParams = ModelParams(), gamma: float | None = AUTHORS_GAMMA) -> "MppiConfig":
         """The paper authors' setting (``controllerMPPI.m``): 20 samples x 200 steps, lambda 1000, white
         noise of std sqrt(R^-1) = m, Q = 100 and P = 10 000 on positions and velocities, a penalty of 1000²
-        per trajectory entering an obstacle, their input cost, sgolay(3, 71)."""
+        per trajectory entering an obstacle, their input cost weighted by ``gamma`` (``None``: by ``dt_s``,
+        as the earlier version of their file), sgolay(3, 71)."""
         return MppiConfig(samples=20, horizon=200, lambda_=1000.0, noise_std_n=(params.m,) * 4, q_weight=100.0,
                           p_weight=10000.0, collision_penalty=1000.0 ** 2, smoothing=71, noise_hold_steps=1,
                           smoother="savgol", savgol_order=3, velocity_weight=1.0, collision_per="trajectory",
-                          input_cost="authors")
+                          input_cost="authors", input_cost_weight=gamma)
 
     @staticmethod
     def strong() -> "MppiConfig":
@@ -163,7 +174,8 @@ class Mppi:
             err2 = err2 + cfg.velocity_weight * np.sum(np.stack(output_velocity(states, NUMPY_OPS)) ** 2, axis=0)
         cost = cfg.q_weight * err2[1:-1].sum(axis=0) * cfg.dt_s + cfg.p_weight * err2[-1]
         if cfg.input_cost == "authors" and mean is not None:
-            cost += np.sum(mean * (mean - us), axis=(0, 1)) / self.params.m ** 2 * cfg.dt_s
+            weight = cfg.dt_s if cfg.input_cost_weight is None else cfg.input_cost_weight
+            cost += np.sum(mean * (mean - us), axis=(0, 1)) / self.params.m ** 2 * weight
         else:
             cost += np.sum(us ** 2, axis=(0, 1)) / self.params.m ** 2 * cfg.dt_s
         inside = penetration(y[0, 1:], y[1, 1:], self._obstacle_rows, NUMPY_OPS) > 0.0

@@ -8,6 +8,7 @@ horizon with the expected obstacle, then the plan is applied open loop
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 
 import numpy as np
@@ -17,7 +18,7 @@ from uuv_feedback.tracker import StationKeeper
 from uuv_sim.environment import Environment
 from uuv_sim.model import ModelParams
 from uuv_sim.scenario import Scenario
-from uuv_sim.uncertainty import ObstacleUncertainty
+from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty
 
 from ..certify import CertifyConfig
 from ..online import CertifiedInForce, ComputeBudget, OnlineConfig, judge_arrival, predict_state
@@ -28,10 +29,21 @@ from ..saa import PlanResult, SaaConfig
 class RaSaa:
     """``gains``: the feedback's gains, in the plan's closed-loop samples and in tracking (zero: RA-SAA).
     ``models_water``: told of a current or waves (:meth:`set_environment`), it plans in sampled water
-    around them; else it plans for still water whatever it is told (the ablation's blind planner)."""
+    around them; else it plans for still water whatever it is told (the ablation's blind planner).
+    ``noise``: the noise its samples draw (the plants' own, as the paper's planner knows it).
+    ``cold_start``, ``retry_from_preplan``: where its solve starts and whether an infeasible one
+    is retried (:class:`~uuv_planner.planner.Planner`). ``knot_period_s``: one knot of the
+    feedforward per this many seconds of the horizon (the authors' ``input_prescale`` 8: 0.4 s),
+    instead of the configuration's ``n_knots`` over any horizon."""
 
     def __init__(self, gains: FeedbackGains = FeedbackGains(), eps: float = 0.2, config: SaaConfig | None = None,
-                 params: ModelParams = ModelParams(), name: str = "ra-saa-fb", models_water: bool = True):
+                 params: ModelParams = ModelParams(), name: str = "ra-saa-fb", models_water: bool = True,
+                 noise: NoiseConfig = NoiseConfig(), cold_start: str = "trim", retry_from_preplan: bool = True,
+                 knot_period_s: float | None = None):
+        if knot_period_s is not None and not (math.isfinite(knot_period_s) and knot_period_s > 0.0):
+            raise ValueError(f"knot_period_s must be a positive number of seconds or None, got {knot_period_s!r}")
+        self.noise, self.cold_start, self.retry_from_preplan = noise, cold_start, retry_from_preplan
+        self.knot_period_s = knot_period_s
         self.models_water = models_water
         self.environment = None
         self.config = SaaConfig(gains=gains) if config is None else config
@@ -56,9 +68,29 @@ class RaSaa:
     def planning_environment(self) -> Environment | None:
         return self.environment if self.models_water else None
 
+    def problem_config(self, scenario: Scenario) -> SaaConfig:
+        """The SAA settings of ``scenario``'s solve (its knots, with ``knot_period_s``)."""
+        if self.knot_period_s is None:
+            return self.config
+        knots = max(1, int(round(scenario.t_f_s / self.knot_period_s)))
+        return dataclasses.replace(self.config, n_knots=knots)
+
+    def make_planner(self, scenario: Scenario, rng: np.random.Generator) -> Planner:
+        """A planner of this method for ``scenario``."""
+        return Planner(scenario, self.problem_config(scenario), self.eps, rng, self.params, noise=self.noise,
+                       retry_from_preplan=self.retry_from_preplan, environment=self.planning_environment,
+                       cold_start=self.cold_start)
+
+    def tracked_positions(self, t_s: float) -> np.ndarray | None:
+        """The joint positions ``(theta, r, l, X)`` its feedback tracks at ``t_s``, ``(4,)`` or ``(n, 4)``
+        (relative sensing noise scales the error to them); ``None`` without a plan or in the dwell."""
+        if self.plan is None or t_s + 1e-9 >= self.t_f_s:
+            return None
+        return np.asarray(self.plan.sample(t_s)[1], float)[:4]
+
     def reset(self, scenario: Scenario, n: int, rng: np.random.Generator) -> None:
         t0 = time.perf_counter()
-        planner = Planner(scenario, self.config, self.eps, rng, self.params, environment=self.planning_environment)
+        planner = self.make_planner(scenario, rng)
         self.offline_planner = planner
         self.track(planner.plan(scenario.initial_state(self.params), 0.0, warm=False), scenario)
         self.offline_time_s = time.perf_counter() - t0
@@ -116,8 +148,10 @@ class RaSaaOnline(RaSaa):
 
     def __init__(self, gains: FeedbackGains = FeedbackGains(), eps: float = 0.2, config: SaaConfig | None = None,
                  params: ModelParams = ModelParams(), name: str = "ra-saa-fb-online", period_s: float = 1.0,
-                 min_remaining_s: float = 1.0, certify: CertifyConfig | None = None, compute_delay_s: float = 0.0):
-        super().__init__(gains, eps, config, params, name)
+                 min_remaining_s: float = 1.0, certify: CertifyConfig | None = None, compute_delay_s: float = 0.0,
+                 **planning):
+        """``planning``: :class:`RaSaa`'s keywords (noise, cold start, retry, knots)."""
+        super().__init__(gains, eps, config, params, name, **planning)
         if not (period_s > 0.0 and min_remaining_s > 0.0):
             raise ValueError(f"period_s and min_remaining_s must be > 0, got {period_s}, {min_remaining_s}")
         self.period_s, self.min_remaining_s, self.certify = period_s, min_remaining_s, certify
@@ -144,8 +178,7 @@ class RaSaaOnline(RaSaa):
                 gate.flown(self.result)
         self.planners = []
         for i in range(n):
-            planner = Planner(scenario, self.config, self.eps, streams[i], self.params,
-                              environment=self.planning_environment)
+            planner = self.make_planner(scenario, streams[i])
             planner.continue_from(self.offline_planner)  # the first replan warm-starts from the offline plan
             self.planners.append(planner)
         self._certify_rngs = streams[n:2 * n]
@@ -159,6 +192,11 @@ class RaSaaOnline(RaSaa):
         self._next_tick = self.period_s
         self.replans = self.replans_feasible = 0
         self.offline_time_s += time.perf_counter() - t0
+
+    def tracked_positions(self, t_s: float) -> np.ndarray | None:
+        if self.plan is None or t_s + 1e-9 >= self.t_f_s:
+            return None
+        return np.stack([np.asarray(plan.sample(t_s)[1], float)[:4] for plan in self.plans])
 
     def observe_obstacles(self, estimate: np.ndarray, fraction: np.ndarray | None = None) -> None:
         self._estimate = np.asarray(estimate, float).reshape(self.n, -1, 3)

@@ -81,6 +81,9 @@ class CampaignConfig:
         alpha: the CVaR level of the methods that solve the SAA problem (``set_alpha``: RA-SAA(+FB)
             offline and online); the paper's 0.02 by default. A sweep is one campaign per level
             (another level is another run name, so no cell of one is taken for the other's) [-].
+        profile: the setup of the comparison (:data:`uuv_planner.methods.PROFILES`): the plants'
+            noise and every method's settings; ``project`` by default, ``authors`` the authors'
+            code's (another profile is another run name).
     """
 
     locations: int = 2
@@ -96,9 +99,11 @@ class CampaignConfig:
     waves_m: float = 0.0
     compute_delay_s: float = 0.0
     alpha: float = PAPER_ALPHA
+    profile: str = methods_registry.DEFAULT_PROFILE
 
     def __post_init__(self) -> None:
         check_alpha(self.alpha)
+        methods_registry.profile(self.profile)  # an unknown name is refused with the valid ones
         if not (isinstance(self.dwell_s, (int, float)) and 0.0 <= self.dwell_s <= 600.0):
             raise ValueError(f"dwell_s must be in [0, 600] s, got {self.dwell_s!r}")
         for name, top in (("current_m_s", 1.0), ("waves_m", 1.0), ("compute_delay_s", 60.0)):
@@ -149,8 +154,9 @@ class CampaignConfig:
         water = "" if self.environment is None else f"-current{self.current_m_s:g}-waves{self.waves_m:g}"
         delay = "" if not self.compute_delay_s else f"-delay{self.compute_delay_s:g}"
         alpha = "" if self.alpha == PAPER_ALPHA else f"-alpha{self.alpha:g}"
+        profile = "" if self.profile == methods_registry.DEFAULT_PROFILE else f"-{self.profile}"
         return (f"{source}models{self.models}-seed{self.seed}-dt{self.dt_s:g}-physdt{self.physics_dt_s:g}{dwell}"
-                f"{water}{delay}{alpha}-v{CELL_FORMAT}")
+                f"{water}{delay}{alpha}{profile}-v{CELL_FORMAT}")
 
     @property
     def environment(self):
@@ -159,7 +165,7 @@ class CampaignConfig:
 
     def cell_key(self, method: str, eps: float, location: int) -> dict:
         """Everything that determines a cell's numbers (stored in the cell, checked on load)."""
-        gains = methods_registry.get(method).gains
+        gains = methods_registry.gains(method, self.profile)
         return json.loads(json.dumps({"format": CELL_FORMAT, "scenarios": self.scenario_source,
                                       "method": method, "eps": float(eps), "location": int(location),
                                       **({"dwell_s": self.dwell_s} if self.dwell_s else {}),
@@ -168,6 +174,8 @@ class CampaignConfig:
                                       **({"compute_delay_s": self.compute_delay_s} if self.compute_delay_s else {}),
                                       # the paper's level is left out, so the cells made before it was a setting stay valid
                                       **({"alpha": self.alpha} if self.alpha != PAPER_ALPHA else {}),
+                                      **({"profile": self.profile}
+                                         if self.profile != methods_registry.DEFAULT_PROFILE else {}),
                 "models": self.models, "seed": self.seed, "dt_s": self.dt_s, "physics_dt_s": self.physics_dt_s,
                 "gains": _gains_key(gains)}))  # as it reads back
 
@@ -217,21 +225,23 @@ def _streams(seed: int, location: int, eps: float):
 def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0, dt_s: float = 0.05,
              physics_dt_s: float = 0.01, keep_paths: bool = False, scenarios: str = "", dwell_s: float = 0.0,
              current_m_s: float = 0.0, waves_m: float = 0.0, compute_delay_s: float = 0.0,
-             alpha: float = PAPER_ALPHA) -> dict:
+             alpha: float = PAPER_ALPHA, profile: str = methods_registry.DEFAULT_PROFILE) -> dict:
     """Run one method on the sampled plants of one (eps, location); returns per-plant metrics.
 
     In a current or waves (:func:`environment_of`) every method flies the same plants in the same
     water; a method that models water (``set_environment``: RA-SAA(+FB)) is told the mean water and
     its uncertainty, not each plant's draw, as it is told ``eps`` and not the masses.
     ``keep_paths``: the cell also holds ``paths_y``, each plant's output path ``y = (x, d, X)`` [m, to the mm],
-    ``(models, steps + 1, 3)``, for the trajectory figure."""
+    ``(models, steps + 1, 3)``, for the trajectory figure. ``profile``: the plants' noise and the
+    method's settings (:data:`uuv_planner.methods.PROFILES`)."""
     t0 = time.perf_counter()
     params = ModelParams()
     scenario = scenario_at(location, scenarios)
     environment = environment_of(current_m_s, waves_m)
     plant_rng, process_rng, sensing_rng, ctrl_rng = _streams(seed, location, eps)
     plants = cell_plants(plant_rng, models, eps, scenario, params, environment)
-    controller = methods_registry.make_controller(method, eps)
+    setup = methods_registry.profile(profile)
+    controller = methods_registry.make_controller(method, eps, profile)
     if environment is not None and hasattr(controller, "set_environment"):
         controller.set_environment(environment)
     if alpha != PAPER_ALPHA and hasattr(controller, "set_alpha"):  # a method that solves no SAA has no alpha
@@ -242,7 +252,7 @@ def run_cell(method: str, eps: float, location: int, models: int, seed: int = 0,
         controller.set_compute_delay(compute_delay_s)
     controller.reset(scenario, models, ctrl_rng)
     steps = scenario.steps(dt_s) + int(round(dwell_s / dt_s))
-    states = fly(controller, scenario, plants, NoiseConfig(), process_rng, sensing_rng, steps, dt_s, physics_dt_s,
+    states = fly(controller, scenario, plants, setup.noise, process_rng, sensing_rng, steps, dt_s, physics_dt_s,
                  params)
     times = dt_s * np.arange(steps + 1)
     heave = None if plants.environment is None else heave_map(plants.environment, times)  # (T, n): the true position
@@ -300,12 +310,22 @@ def fly(controller, scenario: Scenario, plants, noise: NoiseConfig, process_rng:
         return -signed_clearance(np.stack(output(list(x), NUMPY_OPS), axis=-1), true_obstacles)
 
     clearance0 = clearance(x0[:, None].repeat(n, axis=1))
+    tracked = getattr(controller, "tracked_positions", None)
+
+    def reference(t_s: float, x: np.ndarray):  # relative sensing noise: the error to what the feedback tracks
+        if not noise.sensing_relative:
+            return None
+        q_ref = None if tracked is None else tracked(t_s)
+        if q_ref is None:  # nothing tracked (MPPI, the dwell): the error is not scaled, the state seen exactly
+            return list(x[:8])
+        q_ref = np.asarray(q_ref, float).reshape(-1, 4)
+        return [q_ref[:, j] for j in range(4)] + list(x[4:8])
 
     def policy(k: int, x: np.ndarray) -> np.ndarray:  # state-major (12, n) -> (4, n)
         if observe is not None:  # the simulator's perception model, per plant, on the true state
             fraction = estimate_fraction(clearance(x), clearance0, min_fraction)
             observe(perceived_obstacles(prior, true_obstacles, fraction), fraction)
-        measured = join(measure(list(x), list(sensing[k])))  # (n, 12), as the controllers take it
+        measured = join(measure(list(x), list(sensing[k]), reference(k * dt_s, x)))  # (n, 12), as controllers take it
         u = np.array(controller.command(k, k * dt_s, measured), dtype=float)
         u[~np.all(np.isfinite(u), axis=1)] = trim  # a controller that fails for a plant leaves it at trim
         return u.T
@@ -392,7 +412,8 @@ def _run_cell_args(args):
 def _cell_args(config: CampaignConfig, method: str, eps: float, location: int, keep_paths: bool = False) -> tuple:
     """:func:`run_cell`'s arguments for one cell of ``config``."""
     return (method, eps, location, config.models, config.seed, config.dt_s, config.physics_dt_s, keep_paths,
-            config.scenarios, config.dwell_s, config.current_m_s, config.waves_m, config.compute_delay_s, config.alpha)
+            config.scenarios, config.dwell_s, config.current_m_s, config.waves_m, config.compute_delay_s, config.alpha,
+            config.profile)
 
 
 #: what a cell stores that the machine decides, not the code: left out when cells are compared
@@ -497,8 +518,7 @@ def cell_with_paths(config: CampaignConfig, out: str | Path, method: str, eps: f
     cell, _reason = load_cell(cell_file(out, config, method, eps, location), config.cell_key(method, eps, location))
     if cell is not None and "paths_y" in cell:
         return cell
-    return run_cell(method, eps, location, config.models, config.seed, config.dt_s, config.physics_dt_s, True,
-                    config.scenarios, config.dwell_s, config.current_m_s, config.waves_m, config.compute_delay_s)
+    return run_cell(*_cell_args(config, method, eps, location, keep_paths=True))
 
 
 def load_cells(config: CampaignConfig, out: Path) -> dict:

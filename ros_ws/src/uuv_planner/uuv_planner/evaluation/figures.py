@@ -7,7 +7,7 @@ from uuv_sim.model import output_map
 from uuv_sim.plotting import _pyplot, draw_scene, finish_axes, save
 from uuv_sim.scenario import Scenario
 
-from ..methods import label
+from ..methods import DEFAULT_PROFILE, label
 from .score import missions_of, true_obstacles_of
 
 
@@ -82,7 +82,7 @@ PANELS = (("final_error_m", "Final position error [m]"), ("collision", "Collisio
           ("energy_ns", "Energy ∫|f| dt [N s] (authors' figure)"), ("energy_n2s", "Energy ∫|f|² dt [N² s] (paper's text)"))
 
 
-def _significance_bars(ax, groups: list, methods, metric: str) -> None:
+def _significance_bars(ax, groups: list, methods, metric: str, profile: str = DEFAULT_PROFILE) -> None:
     """Bars of ``metric`` per method in each group of summary rows (``groups[g][m]``: method ``m``'s row
     in group ``g``), upper std whiskers only (a rate or an energy is never negative, as in the paper),
     and * over a bar where RA-SAA+FB is significantly better than that method."""
@@ -92,7 +92,7 @@ def _significance_bars(ax, groups: list, methods, metric: str) -> None:
         x = np.arange(len(groups)) + (i - (len(methods) - 1) / 2) * width
         mean = np.array([r[f"{metric}_mean"] for r in rows])
         std = np.array([r[f"{metric}_std"] for r in rows])
-        ax.bar(x, mean, width, yerr=[np.zeros_like(std), std], capsize=2, label=label(m), color=f"C{i}")
+        ax.bar(x, mean, width, yerr=[np.zeros_like(std), std], capsize=2, label=label(m, profile), color=f"C{i}")
         for xi, r, top in zip(x, rows, mean + std):
             if r.get(f"{metric}_significant"):
                 ax.text(xi, top * 1.02 + 1e-9, "*", ha="center", va="bottom", fontsize=12)
@@ -106,11 +106,12 @@ def result_figure(path: str, summary: dict) -> None:
     rows = summary["rows"]
     eps_list = summary["config"]["eps"]
     methods = summary["config"]["methods"]
+    profile = summary["config"].get("profile", DEFAULT_PROFILE)
     fig, axes = plt.subplots(1, len(PANELS) + 1, figsize=(4.3 * (len(PANELS) + 1), 4.2), dpi=110)
     width = 0.8 / len(methods)
     by_eps = [{r["method"]: r for r in rows if r["eps"] == e} for e in eps_list]
     for ax, (metric, title) in zip(axes, PANELS):
-        _significance_bars(ax, by_eps, methods, metric)
+        _significance_bars(ax, by_eps, methods, metric, profile)
         ax.set_xticklabels([f"{e:g}" for e in eps_list])
         ax.set_xlabel("uncertainty ε")
         ax.set_title(title, fontsize=10)
@@ -119,7 +120,7 @@ def result_figure(path: str, summary: dict) -> None:
         rates = [next(r for r in rows if r["method"] == m and r["eps"] == e).get("infeasible_rate") for e in eps_list]
         if all(v is not None for v in rates):
             x = np.arange(len(eps_list)) + (i - (len(methods) - 1) / 2) * width
-            ax.bar(x, rates, width, label=label(m), color=f"C{i}")
+            ax.bar(x, rates, width, label=label(m, profile), color=f"C{i}")
     ax.set_xticks(np.arange(len(eps_list)))
     ax.set_xticklabels([f"{e:g}" for e in eps_list])
     ax.set_xlabel("uncertainty ε")
@@ -157,7 +158,7 @@ def water_figure(path: str, summaries: dict) -> None:
 
 
 def trajectory_panel_figure(path: str, scenario: Scenario, cells: dict, true_obstacles: np.ndarray,
-                            title: str) -> None:
+                            title: str, profile: str = DEFAULT_PROFILE) -> None:
     """The paper's Fig. "trajectory": 2x2 panels of one location, sampled plants of each method."""
     from uuv_sim.plotting import draw_paths
 
@@ -167,7 +168,7 @@ def trajectory_panel_figure(path: str, scenario: Scenario, cells: dict, true_obs
         draw_scene(ax, scenario, true_obstacles=true_obstacles)
         draw_paths(ax, np.asarray(cell["paths_y"]), label="sampled plants")
         collided = np.mean(cell["collision"])
-        finish_axes(ax, f"{label(method)}: mean error {np.mean(cell['final_error_m']):.2f} m, "
+        finish_axes(ax, f"{label(method, profile)}: mean error {np.mean(cell['final_error_m']):.2f} m, "
                         f"collisions {collided:.0%}")
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()

@@ -37,6 +37,8 @@ MAX_SAMPLES = 500
 SOLVERS = ("ipopt", "sqp")
 # rows that may be left out of the NLP and checked on its solution instead (``SaaConfig.lazy_rows``)
 LAZY_ROWS = ("final_depth_m",)
+# how a sample's supremum over time enters its risk (``SaaConfig.time_sup``)
+TIME_SUPS = ("smooth", "exact")
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,12 @@ class SaaConfig:
             is a second CVaR constraint ``d <= seabed``).
         gains: feedback gains; ``FeedbackGains.open_loop()`` gives RA-SAA.
         sharpness_per_m: log-sum-exp sharpness of ``sup_t`` [1/m].
+        time_sup: how a sample's ``sup_t`` over its steps enters the CVaR: ``smooth``, the
+            log-sum-exp above (differentiable, up to ``ln(S) / sharpness`` conservative) or
+            ``exact``, the maximum itself, as the authors' ``fmincon`` problem has it (a kink
+            where the worst step changes; IPOPT takes the active step's gradient).
+        sensing_relative: the samples' sensing noise scales their tracking error
+            (:attr:`uuv_sim.uncertainty.NoiseConfig.sensing_relative`; the planner sets it from its noise).
         cvar_smoothing_m: with ``alpha N > 1``, the width over which the
             Rockafellar–Uryasev ``max(v - s, 0)`` is rounded (from above, so
             the constraint stays conservative) [m].
@@ -108,6 +116,8 @@ class SaaConfig:
     terminal: TerminalConfig = field(default_factory=TerminalConfig)
     gains: FeedbackGains = field(default_factory=FeedbackGains)
     sharpness_per_m: float = 40.0
+    time_sup: str = "smooth"
+    sensing_relative: bool = False
     cvar_smoothing_m: float = 0.01
     n_obstacles: int = 1
     horizon_bucket_steps: int = 40
@@ -140,6 +150,8 @@ class SaaConfig:
             raise ValueError(f"terminal must be a TerminalConfig, got {self.terminal!r}")
         if not self.sharpness_per_m > 0.0:
             raise ValueError("sharpness_per_m must be positive")
+        if self.time_sup not in TIME_SUPS:
+            raise ValueError(f"time_sup must be one of {TIME_SUPS}, got {self.time_sup!r}")
         if not (math.isfinite(self.cvar_smoothing_m) and self.cvar_smoothing_m > 0.0):
             raise ValueError("cvar_smoothing_m must be positive")
         if not 0 <= self.ipopt_print_level <= 12:

@@ -138,7 +138,7 @@ class SaaTranscription:
         xa = ca.SX.sym("x_sample", n_aug)
         xs = ca.vertsplit(xa)[:N_STATE]
         f_i = ca.vertsplit(xa)[N_STATE:] if integral else None
-        seen = measure(xs, ca.vertsplit(nz))
+        seen = measure(xs, ca.vertsplit(nz), ca.vertsplit(x_nom) if config.sensing_relative else None)
         mu = self.law.components(ca.vertsplit(u), ca.vertsplit(x_nom), seen, ops, f_i)
         env = ca.SX.sym("env", 6)
         p_i = param_view(params, m=xi[0], m_bar=xi[1], c=xi[2], environment=ca.vertsplit(env) if water else None)
@@ -179,7 +179,11 @@ class SaaTranscription:
             X0, Xnom_prev, Us, XI, DW, NZ, ca.repmat(OBS, 1, S), DT, *([ca.repmat(ENV, 1, S), T] if water else []))
         traj = traj[:N_STATE, :]  # the plant's states (F_I is the law's)
 
-        def smooth_sup(values):
+        exact_sup = config.time_sup == "exact"
+
+        def smooth_sup(values):  # over the active steps (``W``)
+            if exact_sup:
+                return ca.mmax(values + (W - 1.0) * 1e6)
             top = ca.mmax(values)
             return top + ca.log(ca.sum2(W * ca.exp(beta * (values - top)))) / beta
 
@@ -279,7 +283,8 @@ class SaaTranscription:
             # the seabed joins the collision row of each sample through one
             # more smooth max (no extra rows; bound ln(2S) / sharpness).
             top = ca.fmax(risks[0], risks[1])
-            joint = top + ca.log(ca.exp(beta * (risks[0] - top)) + ca.exp(beta * (risks[1] - top))) / beta
+            joint = top if exact_sup else top + ca.log(ca.exp(beta * (risks[0] - top))
+                                                   + ca.exp(beta * (risks[1] - top))) / beta
             row("sample_risk_m", joint)  # one row per sample
         w = ca.vertcat(*decision)
         p = ca.vertcat(*[ca.vec(syms[name]) for name, _ in layout])
