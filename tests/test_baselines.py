@@ -92,8 +92,8 @@ def test_in_the_campaign_a_baselines_obstacle_estimate_sharpens_as_its_plant_app
     seen = []
     make = methods.make_controller
 
-    def recording(name, eps):
-        controller = make(name, eps)
+    def recording(name, eps, profile=methods.DEFAULT_PROFILE):
+        controller = make(name, eps, profile)
         observe = controller.observe_obstacles
         controller.observe_obstacles = lambda estimate, fraction: (seen.append(np.array(estimate)),
                                                                    observe(estimate, fraction))
@@ -201,8 +201,8 @@ def test_online_ra_saa_fb_replans_each_plant_from_its_own_state_through_the_plan
     made = []
     make = methods.make_controller
 
-    def keep(name, eps):
-        made.append(make(name, eps))
+    def keep(name, eps, profile=methods.DEFAULT_PROFILE):
+        made.append(make(name, eps, profile))
         return made[-1]
 
     with pytest.MonkeyPatch.context() as mp:

@@ -218,11 +218,12 @@ def test_the_papers_claims_are_read_paired_by_location_with_holm_and_a_verdict_e
                       "ra-saa": base + (0.5 if eps == 0.5 else 0.0) + 0.01 * rng.standard_normal()}
             for method, v in values.items():
                 for model in range(2):
-                    rows.append([method, eps, loc, model, v, 0.0, v, v])
+                    rows.append([method, eps, loc, model, v, 0.0, v, v, 1.0])
     path = tmp_path / "results.csv.gz"
     with gzip.open(path, "wt", newline="") as fh:
         writer = csv.writer(fh)
-        writer.writerow(["method", "eps", "location", "model", "final_error_m", "collision", "energy_ns", "energy_n2s"])
+        writer.writerow(["method", "eps", "location", "model", "final_error_m", "collision", "energy_ns", "energy_n2s",
+                         "min_clearance_m"])  # no plan columns: a file written before they existed
         writer.writerows(rows)
     means = claims.location_means(path)
     assert means[("ra-saa", 0.5, "final_error_m")].shape == (30,)
@@ -240,8 +241,9 @@ def test_the_papers_claims_are_read_paired_by_location_with_holm_and_a_verdict_e
                                            "reproduced"]
     assert sum(len(r["tests"]) for r in made) == 6 and all(t["p_holm"] >= t["p"] for r in made for t in r["tests"])
     assert made[0]["tests"][0]["mean"] == pytest.approx(-0.05, abs=0.01)  # paired: the locations' spread is gone
-    table = claims.markdown(made)
+    table = claims.markdown({"project": made, "authors": made})
     assert table.count("\n| ") == 5 and "**reproduced**" in table  # a row per claim
+    assert table.splitlines()[0].count("| authors |") == 1  # a verdict column per setup
     # the committed claims: one entry per claim of the paper's results, each checkable
     committed = claims.load_claims()
     assert len(committed) == 9 and all(c["check"]["kind"] in claims.KINDS for c in committed)
@@ -271,3 +273,51 @@ def test_a_stored_cell_recomputed_by_the_same_code_is_identical_and_a_changed_on
     tampered["code"] = "sha256:000000000000"  # other code: what is being checked, not a difference
     target.write_text(json.dumps(tampered))
     assert recompute_cell(TINY, tmp_path, *cell)[2] == ["energy_ns"]
+
+
+def test_per_plant_results_round_trip_and_recompute_paired_tables(tmp_path):
+    """results.csv as the campaign writes it reads back to the same numbers; the paired comparison is
+    the paired t of the locations' means, Holm over the family; the rate intervals hold the rate."""
+    from scipy import stats as sps
+
+    from uuv_planner.evaluation.results import (
+        collision_intervals, gzip_copy, paired_comparison, read_results, write_results)
+
+    rng = np.random.default_rng(3)
+    cells = {}
+    for e in (0.1, 0.5):
+        for loc in range(8):
+            for m, shift in (("ra-saa-fb", 0.0), ("mppi", 0.2)):
+                err = rng.uniform(0.2, 1.0, 4) + shift
+                cells[(m, e, loc)] = {"models": 4, "final_error_m": list(err),
+                                      "collision": list((rng.uniform(size=4) < 0.3).astype(float)),
+                                      "energy_ns": list(err * 100), "energy_n2s": list(err * 1e5),
+                                      "min_clearance_m": list(-err), **({"plan_status": "feasible" if loc else
+                                                                         "infeasible", "plan_retry": ""}
+                                                                        if m == "ra-saa-fb" else {})}
+    write_results(tmp_path / "results.csv", cells)
+    gzip_copy(tmp_path / "results.csv", tmp_path / "a.csv.gz")
+    gzip_copy(tmp_path / "results.csv", tmp_path / "b.csv.gz")
+    assert (tmp_path / "a.csv.gz").read_bytes() == (tmp_path / "b.csv.gz").read_bytes()  # reproducible bytes
+    results = read_results(tmp_path / "a.csv.gz")
+    assert results.methods == ("ra-saa-fb", "mppi") and results.eps == (0.1, 0.5) and results.locations == 8
+    assert np.array_equal(results.values[("mppi", 0.5, "final_error_m")][3], cells[("mppi", 0.5, 3)]["final_error_m"])
+    assert results.infeasible_rate("ra-saa-fb", 0.1) == 1 / 8 and results.infeasible_rate("mppi", 0.1) is None
+    tests = paired_comparison(results)
+    assert len(tests) == 2 * 4 and all(t["method"] == "mppi" for t in tests)
+    means = results.location_means()
+    first = tests[0]
+    assert first["p"] == pytest.approx(sps.ttest_rel(means[("mppi", 0.1, "final_error_m")],
+                                                     means[("ra-saa-fb", 0.1, "final_error_m")]).pvalue)
+    assert first["low"] < first["mean"] < first["high"] and first["mean"] == pytest.approx(0.2, abs=0.15)
+    assert all(t["p_holm"] >= t["p"] and t["p_wilcoxon_holm"] >= t["p_wilcoxon"] for t in tests)
+    for row in collision_intervals(results, np.random.default_rng(0), resamples=500):
+        assert row["exact"][0] <= row["rate"] <= row["exact"][1] and row["plants"] == 32
+        assert row["clustered"][0] <= row["rate"] <= row["clustered"][1]
+    broken = tmp_path / "broken.csv"
+    broken.write_text((tmp_path / "results.csv").read_text().replace(",0.1,3,2,", ",0.1,3,9,", 1))
+    with pytest.raises(ValueError, match="broken.csv: .* is not 8 locations x 10 plants"):
+        read_results(broken)
+    with pytest.raises(ValueError, match="bad.csv: no column collision, energy_n2s, energy_ns, min_clearance_m"):
+        (tmp_path / "bad.csv").write_text("method,eps,location,model,final_error_m\n")
+        read_results(tmp_path / "bad.csv")

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The paper's claims (docs/data/claims.yaml) read against a four-method campaign's per-plant results.
 
-    python tools/claims.py out/eval-authors-paper/results.csv
+    python tools/claims.py project=out/eval-authors-paper/results.csv authors=out/eval-authors-profile/results.csv
 
 Every check is paired by location. A location's value is its mean over its plants, and at one ε
 every method meets the same plants there. A check across ε (``grows``, ``flat``) pairs a
@@ -14,18 +14,14 @@ table's p-values form one family, Holm-adjusted, and a verdict reads the adjuste
 - ``direction only``: the means lie the way the claim says, but not every test is significant;
 - ``not reproduced``: a mean lies the other way, or a difference the claim denies is significant.
 
-Prints the Markdown table; ``tools/make_docs.py`` renders the committed campaign's in
-docs/reproduction.md.
+Prints the Markdown table, one pair of columns per campaign given; ``tools/make_docs.py`` renders
+the committed campaigns' (both profiles) in docs/reproduction.md.
 """
 from __future__ import annotations
 
-import csv
-import gzip
 import sys
-from collections import defaultdict
 from pathlib import Path
 
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 CLAIMS = ROOT / "docs" / "data" / "claims.yaml"
@@ -49,13 +45,9 @@ def load_claims(path: Path = CLAIMS) -> list[dict]:
 
 def location_means(results_csv: Path) -> dict:
     """``(method, eps, metric) -> (locations,)`` means over each location's plants, locations in order."""
-    opener = gzip.open if Path(results_csv).suffix == ".gz" else open
-    sums = defaultdict(lambda: defaultdict(list))
-    with opener(results_csv, "rt", newline="") as fh:
-        for row in csv.DictReader(fh):
-            for metric in ("final_error_m", "collision", "energy_ns", "energy_n2s"):
-                sums[(row["method"], float(row["eps"]), metric)][int(row["location"])].append(float(row[metric]))
-    return {key: np.array([np.mean(by_location[k]) for k in sorted(by_location)]) for key, by_location in sums.items()}
+    from uuv_planner.evaluation.results import read_results
+
+    return read_results(results_csv).location_means()
 
 
 def _tests(claim: dict, means: dict, eps_grid: list) -> list[dict]:
@@ -111,22 +103,35 @@ def _difference(t: dict, metric: str) -> str:
             f"p {t['p']:.2g} (Holm {t['p_holm']:.2g})")
 
 
-def markdown(rows: list[dict]) -> str:
-    """One line per claim: the sentence, what was tested, the deciding test's figures, the verdict."""
-    lines = ["| claim (§4.3) | tested, paired by location | deciding test: difference [95 %], p | verdict |",
-             "|---|---|---|---|"]
-    for r in rows:
-        claim, tests = r["claim"], r["tests"]
-        check = claim["check"]
-        # the test that decides: for a claim of a difference, the least significant; else the most
-        worst = max(tests, key=lambda t: t["p_holm"]) if check["kind"] in ("lower", "grows") else \
-            min(tests, key=lambda t: t["p_holm"])
-        tested = f"{check['metric']}: {len(tests)} test{'s' if len(tests) > 1 else ''} ({check['kind']})"
-        lines.append(f"| *{claim['sentence']}* | {tested} | {worst['what']}: {_difference(worst, check['metric'])} "
-                     f"| **{r['verdict']}** |")
-    family = sum(len(r["tests"]) for r in rows)
+def _deciding(r: dict) -> dict:
+    """The test that decides a claim: the least significant for a claim of a difference, else the most."""
+    tests = r["tests"]
+    if r["claim"]["check"]["kind"] in ("lower", "grows"):
+        return max(tests, key=lambda t: t["p_holm"])
+    return min(tests, key=lambda t: t["p_holm"])
+
+
+def markdown(by_setup: dict[str, list[dict]]) -> str:
+    """One line per claim: the sentence, what was tested, and under each setup (a profile's
+    campaign: ``name -> verdicts``) the deciding test's figures and the verdict."""
+    names = list(by_setup)
+    first = by_setup[names[0]]
+    columns = ["claim (§4.3)", "tested, paired by location"]
+    for name in names:
+        columns += [f"{name}: deciding test, difference [95 %], p", name]
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for i, r in enumerate(first):
+        check = r["claim"]["check"]
+        tested = f"{check['metric']}: {len(r['tests'])} test{'s' if len(r['tests']) > 1 else ''} ({check['kind']})"
+        cells = [f"*{r['claim']['sentence']}*", tested]
+        for name in names:
+            row = by_setup[name][i]
+            worst = _deciding(row)
+            cells += [f"{worst['what']}: {_difference(worst, check['metric'])}", f"**{row['verdict']}**"]
+        lines.append("| " + " | ".join(cells) + " |")
+    family = sum(len(r["tests"]) for r in first)
     return "\n".join(lines + [
-        "", f"Each test is a paired t-test over the locations' means; the {family} tests form one family, "
+        "", f"Each test is a paired t-test over the locations' means; a setup's {family} tests form one family, "
         f"Holm-adjusted, read at {100 * LEVEL:g} %. The deciding test is the least significant one for a claim "
         "that a difference exists, the most significant for a claim that none does. The checks are in "
         "`docs/data/claims.yaml`, the rules in `tools/claims.py`."])
@@ -134,10 +139,16 @@ def markdown(rows: list[dict]) -> str:
 
 def main(argv=None) -> int:
     args = sys.argv[1:] if argv is None else argv
-    if len(args) != 1:
-        print("usage: python tools/claims.py RESULTS_CSV (a campaign's results.csv or .csv.gz)", file=sys.stderr)
+    if not args:
+        print("usage: python tools/claims.py [NAME=]RESULTS_CSV ... (campaigns' results.csv or .csv.gz; NAME "
+              "heads its columns)", file=sys.stderr)
         return 2
-    print(markdown(verdicts(load_claims(), location_means(Path(args[0])))))
+    claims = load_claims()
+    setups = {}
+    for k, arg in enumerate(args):
+        name, _, path = arg.rpartition("=")
+        setups[name or f"run {k + 1}"] = verdicts(claims, location_means(Path(path)))
+    print(markdown(setups))
     return 0
 
 

@@ -116,30 +116,137 @@ def infeasible(row: dict) -> str:
     return "—" if rate is None else f"{rate:.2f} ({row.get('preplan_retries', 0)} retried)"
 
 
-@generator("campaign_authors")
-def campaign_authors() -> str:
-    path = "docs/campaign_authors/summary.json"
-    rows, label = campaign_rows(load(path))
+# -- the paper-scale campaign of each profile, recomputed from its per-plant results --------------------------
+PROFILE_CAMPAIGNS = {"project": "docs/campaign_authors", "authors": "docs/campaign_authors_profile"}
+
+
+def profile_results(profile: str):
+    """``(Results, summary rows, label)`` of a profile's committed campaign, every figure recomputed from
+    its ``results.csv.gz`` (the summary's own rows are not read)."""
+    from uuv_planner.evaluation.results import METRICS, read_results
+    from uuv_planner.evaluation.stats import summary_rows
+    from uuv_planner.methods import label
+
+    results = read_results(ROOT / PROFILE_CAMPAIGNS[profile] / "results.csv.gz")
+    rows = summary_rows(results.location_means(), results.methods, results.eps, METRICS)
+    for row in rows:
+        row["infeasible_rate"] = results.infeasible_rate(row["method"], row["eps"])
+        row["preplan_retries"] = results.retries(row["method"], row["eps"])
+    return results, rows, (lambda m: label(m, profile))
+
+
+def profile_table(profile: str) -> str:
+    """A profile's four-method table in the paper's form: mean ± std over locations, the unpaired
+    one-sided t flags (*) and those that survive Holm (†)."""
+    results, rows, label = profile_results(profile)
     survivors, significant, tests = holm_survivors(rows)
     body = table(("method", "ε", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]",
                   "energy ∫\\|f\\|² dt [N² s]", "infeasible solves"),
                  [(label(r["method"]), f"{r['eps']:g}", mean_std(r, "final_error_m", "{:.3f}", survivors),
                    mean_std(r, "collision", "{:.3f}", survivors), mean_std(r, "energy_ns", "{:.4g}", survivors),
                    mean_std(r, "energy_n2s", "{:.3g}", survivors), infeasible(r)) for r in rows])
-    return (body + "\n\nMean ± std over the 100 locations of the per-location mean over 20 plants; \\* = RA-SAA+FB "
-            "significantly lower (one-sided Student t-test at 5 %, unpaired, as the authors' `ttest2`); "
+    path = f"{PROFILE_CAMPAIGNS[profile]}/results.csv.gz"
+    return (body + f"\n\nMean ± std over the {results.locations} locations of the per-location mean over "
+            f"{results.values[next(iter(results.values))].shape[1]} plants; \\* = RA-SAA+FB significantly lower "
+            "(one-sided Student t-test at 5 %, unpaired, as the authors' `ttest2`); "
             + holm_caption(survivors, significant, tests) + "; the infeasible share is over locations, of the one "
-            "solve per cell.\n\n" + provenance(path))
+            "solve per cell. Recomputed from the per-plant results.\n\n" + provenance(path))
+
+
+@generator("campaign_authors")
+def campaign_authors() -> str:
+    return profile_table("project")
+
+
+@generator("campaign_authors_profile")
+def campaign_authors_profile() -> str:
+    return profile_table("authors")
+
+
+_DIFFERENCE_UNITS = {"final_error_m": (1000.0, "mm"), "collision": (100.0, "pp"), "energy_ns": (1.0, "N s"),
+                     "energy_n2s": (1e-6, "10⁶ N² s")}
+
+
+def _difference(t: dict, metric: str) -> str:
+    """``+12 [+5, +19] mm, p 3e-4 → 0.01``: a paired test's mean, interval, raw and Holm p."""
+    scale, unit = _DIFFERENCE_UNITS[metric]
+    mark = ("†" if t["p_holm"] < 0.05 else "") + ("w" if t["p_wilcoxon_holm"] < 0.05 else "")
+    return (f"{scale * t['mean']:+.3g} [{scale * t['low']:+.3g}, {scale * t['high']:+.3g}] {unit}, "
+            f"p {t['p']:.2g} → {t['p_holm']:.2g}{mark}")
+
+
+@generator("campaign_paired")
+def campaign_paired() -> str:
+    """Each method against RA-SAA+FB on the same plants, paired by location, under each profile."""
+    from uuv_planner.evaluation.results import METRICS, paired_comparison
+
+    blocks = []
+    for profile, folder in PROFILE_CAMPAIGNS.items():
+        results, _rows, label = profile_results(profile)
+        tests = paired_comparison(results)
+        by = {(t["method"], t["eps"], t["metric"]): t for t in tests}
+        lines = []
+        for e in results.eps:
+            for m in results.methods:
+                if m == "ra-saa-fb":
+                    continue
+                lines.append((label(m), f"{e:g}", *(_difference(by[(m, e, metric)], metric) for metric in METRICS)))
+        survivors = sum(t["p_holm"] < 0.05 for t in tests)
+        agree = sum((t["p_holm"] < 0.05) == (t["p_wilcoxon_holm"] < 0.05) for t in tests)
+        blocks.append(f"**{profile} profile.**\n\n" + table(
+            ("method − RA-SAA+FB", "ε", "final error", "collision rate", "energy ∫\\|f\\| dt",
+             "energy ∫\\|f\\|² dt"),
+            lines) + f"\n\nMean difference over the {results.locations} locations' means, its 95 % t interval, the "
+            f"paired t's p → Holm-adjusted over the table's {len(tests)} tests; † = significant after Holm "
+            f"({survivors} of {len(tests)}); w = the Wilcoxon signed-rank test, Holm-adjusted, is significant too; "
+            f"the two agree on {agree} of {len(tests)}.\n\n" + provenance(f"{folder}/results.csv.gz"))
+    return "\n\n".join(blocks)
+
+
+@generator("campaign_rates")
+def campaign_rates() -> str:
+    """Every collision rate of both profiles with its exact and its location-clustered 95 % interval."""
+    from uuv_planner.evaluation.results import collision_intervals
+
+    blocks = []
+    for profile, folder in PROFILE_CAMPAIGNS.items():
+        results, _rows, label = profile_results(profile)
+        rows = collision_intervals(results, np.random.default_rng(0))
+        methods = list(results.methods)
+        by = {(r["method"], r["eps"]): r for r in rows}
+        def rate(r):
+            return (f"{100 * r['rate']:.2f} [{100 * r['exact'][0]:.2f}, {100 * r['exact'][1]:.2f}] / "
+                    f"[{100 * r['clustered'][0]:.2f}, {100 * r['clustered'][1]:.2f}]")
+
+        lines = [(f"{e:g}", *(rate(by[(m, e)]) for m in methods)) for e in results.eps]
+        blocks.append(f"**{profile} profile.**\n\n" + table(("ε", *(label(m) for m in methods)), lines)
+                      + f"\n\nCollided plants of {rows[0]['plants']} at each ε, in %: the rate [two-sided 95 % "
+                      "Clopper–Pearson interval] / [95 % bootstrap interval over locations, 10 000 resamples, "
+                      "seed 0].\n\n"
+                      + provenance(f"{folder}/results.csv.gz"))
+    return "\n\n".join(blocks)
+
+
+@generator("claims")
+def claims_table() -> str:
+    """Every claim of the paper's §4.3 with its verdict under each profile (tools/claims.py)."""
+    import claims
+
+    listed = claims.load_claims()
+    setups = {profile: claims.verdicts(listed, profile_results(profile)[0].location_means())
+              for profile in PROFILE_CAMPAIGNS}
+    return (claims.markdown(setups) + "\n\n"
+            + "\n".join(provenance(f"{folder}/results.csv.gz") for folder in PROFILE_CAMPAIGNS.values()))
 
 
 @generator("headline")
 def headline() -> str:
     """The README's table: the four methods at ε 0.2, and the certified online method at every ε."""
-    four, paired = "docs/campaign_authors/summary.json", "docs/paper_online/online_paired.json"
-    rows, label = campaign_rows(load(four), eps=0.2)
+    four, paired = f"{PROFILE_CAMPAIGNS['project']}/results.csv.gz", "docs/paper_online/online_paired.json"
+    _results, rows, label = profile_results("project")
     body = table(("method (ε 0.2)", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]"),
                  [(label(r["method"]), f"{r['final_error_m_mean']:.3f}", percent(r["collision_mean"]),
-                   f"{r['energy_ns_mean']:.0f}") for r in rows])
+                   f"{r['energy_ns_mean']:.0f}") for r in rows if r["eps"] == 0.2])
     certified = [r for r in load(paired) if r["method"] == "ra-saa-fb-certified"]
     worst = max(certified, key=lambda r: r["collision_rate_upper"])
     clustered = max(certified, key=lambda r: r.get("collision_rate_upper_clustered", 0.0))
@@ -200,21 +307,22 @@ def water_grid() -> str:
 
 @generator("offline_runs")
 def offline_runs() -> str:
-    """RA-SAA+FB offline in the two committed runs that hold it, plant for plant the same plants."""
-    four, paired = "docs/campaign_authors/summary.json", "docs/paper_online/online_paired.json"
-    earlier = {r["eps"]: r for r in load(four)["rows"] if r["method"] == "ra-saa-fb"}
-    later = {r["eps"]: r for r in load(paired) if r["method"] == "ra-saa-fb-online"}
+    """RA-SAA+FB offline in the two committed runs that hold it, compared plant for plant."""
+    from uuv_planner.evaluation.results import METRICS, read_results
+
+    four, online = f"{PROFILE_CAMPAIGNS['project']}/results.csv.gz", "results/paper-online/results.csv"
+    a, b = read_results(ROOT / four), read_results(ROOT / online)
     rows = []
-    for eps in sorted(set(earlier) & set(later)):
-        plants = later[eps]["plants"]
-        a = int(round(earlier[eps]["collision_mean"] * plants))
-        b = later[eps]["offline_collided"]
-        rows.append((f"{eps:g}", f"{a} of {plants}", f"{b} of {plants}",
-                     f"{earlier[eps]['final_error_m_mean']:.3f}", f"{later[eps]['final_error_m']['offline_mean']:.3f}",
-                     "same" if a == b else "**differ**"))
-    return (table(("ε", "collided, four-method run", "collided, online run (current)", "final error [m], four-method",
-                   "final error [m], online run (current)", "the two runs"), rows)
-            + "\n\n" + provenance(four) + "\n" + provenance(paired))
+    for eps in sorted(set(a.eps) & set(b.eps)):
+        va, vb = ({m: r.values[("ra-saa-fb", eps, m)] for m in METRICS} for r in (a, b))
+        plants = va["collision"].size
+        same = int(np.sum(np.all([va[m] == vb[m] for m in METRICS], axis=0)))
+        rows.append((f"{eps:g}", f"{int(va['collision'].sum())} of {plants}", f"{int(vb['collision'].sum())} of {plants}",
+                     f"{va['final_error_m'].mean():.3f}", f"{vb['final_error_m'].mean():.3f}",
+                     f"{same} of {plants}"))
+    return (table(("ε", "collided, four-method run", "collided, online run", "final error [m], four-method",
+                   "final error [m], online run", "plants identical in every metric"), rows)
+            + "\n\n" + provenance(four) + "\n" + provenance("docs/paper_online/online_paired.json"))
 
 
 # -- online and certification ------------------------------------------------------------------------------------

@@ -57,8 +57,9 @@ class OnlineConfig:
             so. With no certified plan in force, or with ``fly-flagged``, it is
             published, and its status is ``warn`` with its bound.
         cold_start: where a solve with no plan behind it starts: ``trim`` (the default, the
-            campaign's) or ``preplan`` (the deterministic N = 1 plan, solved first: fewer iterations
-            in a blocked scene such as the harbour mission's, more in an open one).
+            campaign's), ``preplan`` (the deterministic N = 1 plan, solved first: fewer iterations
+            in a blocked scene such as the harbour mission's, more in an open one) or
+            ``open-water-preplan`` (that plan with the obstacles left out: the authors' start).
         delay_compensation: the two-phase online mode (the default on the wall clock): a leg's
             first plan is solved before its clock starts, and each replan at tick ``t_k`` is
             planned from the state predicted at ``t_k + b`` (:func:`predict_state`) and starts

@@ -48,10 +48,9 @@ from uuv_sim.threads import one_blas_thread
 from uuv_sim.uncertainty import PAPER_ALPHA, NoiseConfig, check_alpha, check_eps, measure, sample_models
 
 from .. import methods as methods_registry
+from .results import METRICS, PER_PLANT, write_results
 from .stats import summary_rows
 
-METRICS = ("final_error_m", "collision", "energy_ns", "energy_n2s")  # energy both ways: the authors' and the paper's
-PER_PLANT = (*METRICS, "min_clearance_m")
 CELL_FORMAT = 3  # bump when run_cell's numbers change for the same key
 log = logging.getLogger(__name__)
 
@@ -570,10 +569,5 @@ def aggregate(config: CampaignConfig, out: str | Path) -> dict:
         writer = csv.DictWriter(fh, fieldnames=keys)
         writer.writeheader()
         writer.writerows(rows)
-    with open(out / "results.csv", "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(["method", "eps", "location", "model", *METRICS, "min_clearance_m"])
-        for (m, e, loc), cell in sorted(cells.items(), key=lambda kv: (kv[0][1], kv[0][2], kv[0][0])):
-            for j in range(cell["models"]):
-                writer.writerow([m, e, loc, j, *(cell[metric][j] for metric in METRICS), cell["min_clearance_m"][j]])
+    write_results(out / "results.csv", cells)
     return summary
