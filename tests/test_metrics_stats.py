@@ -155,7 +155,7 @@ class RecordingController:
 def test_every_method_meets_the_same_plants_and_noise(monkeypatch):
     logs = {}
 
-    def factory(method, eps):
+    def factory(method, eps, profile="project"):
         logs[method] = []
         return RecordingController(logs[method])
 
@@ -349,8 +349,8 @@ def test_a_campaigns_cvar_level_keys_its_cells_and_reaches_the_methods_that_solv
     made = {}
     make = campaign.methods_registry.make_controller
 
-    def spy(name, eps):
-        made[name] = make(name, eps)
+    def spy(name, eps, profile="project"):
+        made[name] = make(name, eps, profile)
         return made[name]
 
     monkeypatch.setattr(campaign.methods_registry, "make_controller", spy)

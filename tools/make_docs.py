@@ -244,9 +244,19 @@ def headline() -> str:
     """The README's table: the four methods at ε 0.2, and the certified online method at every ε."""
     four, paired = f"{PROFILE_CAMPAIGNS['project']}/results.csv.gz", "docs/paper_online/online_paired.json"
     _results, rows, label = profile_results("project")
-    body = table(("method (ε 0.2)", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]"),
-                 [(label(r["method"]), f"{r['final_error_m_mean']:.3f}", percent(r["collision_mean"]),
-                   f"{r['energy_ns_mean']:.0f}") for r in rows if r["eps"] == 0.2])
+    _results, theirs, their_label = profile_results("authors")
+    theirs = {r["method"]: r for r in theirs if r["eps"] == 0.2}
+
+    def name(m):
+        own, other = label(m), their_label(m)
+        return own if own == other else f"{own}; authors: {other.split('(')[-1].rstrip(')')}"
+
+    body = table(("method (ε 0.2)", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]",
+                  "authors' setup: final error [m]", "collision rate", "energy [N s]"),
+                 [(name(r["method"]), f"{r['final_error_m_mean']:.3f}", percent(r["collision_mean"]),
+                   f"{r['energy_ns_mean']:.0f}", f"{theirs[r['method']]['final_error_m_mean']:.3f}",
+                   percent(theirs[r["method"]]["collision_mean"]), f"{theirs[r['method']]['energy_ns_mean']:.0f}")
+                  for r in rows if r["eps"] == 0.2])
     certified = [r for r in load(paired) if r["method"] == "ra-saa-fb-certified"]
     worst = max(certified, key=lambda r: r["collision_rate_upper"])
     clustered = max(certified, key=lambda r: r.get("collision_rate_upper_clustered", 0.0))
@@ -260,7 +270,8 @@ def headline() -> str:
             f"(ε {worst['eps']:g}), {percent(clustered['collision_rate_upper_clustered'], 2)} clustered by location "
             f"(ε {clustered['eps']:g}). Both bounds are within 1 % at {within_count} of the {len(certified)} ε "
             f"({within}).\n\n"
-            + provenance(four) + "\n" + provenance(paired))
+            + provenance(four) + "\n" + provenance(f"{PROFILE_CAMPAIGNS['authors']}/results.csv.gz") + "\n"
+            + provenance(paired))
 
 
 @generator("mppi_authors")
