@@ -249,7 +249,7 @@ def headline() -> str:
 
     def name(m):
         own, other = label(m), their_label(m)
-        return own if own == other else f"{own}; authors: {other.split('(')[-1].rstrip(')')}"
+        return own if own == other else f"{own.rstrip(')')} / {other.split('(')[-1]}"  # MPPI (64×100 / authors, 20×200)
 
     body = table(("method (ε 0.2)", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]",
                   "authors' setup: final error [m]", "collision rate", "energy [N s]"),
