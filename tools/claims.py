@@ -96,10 +96,14 @@ def verdicts(claims: list[dict], means: dict) -> list[dict]:
     return rows
 
 
+#: how a difference of each metric is shown: ``(scale, unit)``, the metric's value times scale in unit
+DIFFERENCE_UNITS = {"final_error_m": (1000.0, "mm"), "collision": (100.0, "pp"), "energy_ns": (1.0, "N s"),
+                    "energy_n2s": (1e-6, "10⁶ N² s")}
+
+
 def _difference(t: dict, metric: str) -> str:
-    scale, unit = {"final_error_m": (1000.0, " mm"), "collision": (100.0, " pp"), "energy_ns": (1.0, " N s"),
-                   "energy_n2s": (1e-6, "e6 N² s")}[metric]
-    return (f"{scale * t['mean']:+.3g}{unit} [{scale * t['low']:+.3g}, {scale * t['high']:+.3g}], "
+    scale, unit = DIFFERENCE_UNITS[metric]
+    return (f"{scale * t['mean']:+.3g} [{scale * t['low']:+.3g}, {scale * t['high']:+.3g}] {unit}, "
             f"p {t['p']:.2g} (Holm {t['p_holm']:.2g})")
 
 

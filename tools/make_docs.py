@@ -147,7 +147,7 @@ def profile_table(profile: str) -> str:
                    mean_std(r, "energy_n2s", "{:.3g}", survivors), infeasible(r)) for r in rows])
     path = f"{PROFILE_CAMPAIGNS[profile]}/results.csv.gz"
     return (body + f"\n\nMean ± std over the {results.locations} locations of the per-location mean over "
-            f"{results.values[next(iter(results.values))].shape[1]} plants; \\* = RA-SAA+FB significantly lower "
+            f"{results.plants} plants; \\* = RA-SAA+FB significantly lower "
             "(one-sided Student t-test at 5 %, unpaired, as the authors' `ttest2`); "
             + holm_caption(survivors, significant, tests) + "; the infeasible share is over locations, of the one "
             "solve per cell. Recomputed from the per-plant results.\n\n" + provenance(path))
@@ -163,13 +163,11 @@ def campaign_authors_profile() -> str:
     return profile_table("authors")
 
 
-_DIFFERENCE_UNITS = {"final_error_m": (1000.0, "mm"), "collision": (100.0, "pp"), "energy_ns": (1.0, "N s"),
-                     "energy_n2s": (1e-6, "10⁶ N² s")}
-
-
 def _difference(t: dict, metric: str) -> str:
     """``+12 [+5, +19] mm, p 3e-4 → 0.01``: a paired test's mean, interval, raw and Holm p."""
-    scale, unit = _DIFFERENCE_UNITS[metric]
+    from claims import DIFFERENCE_UNITS
+
+    scale, unit = DIFFERENCE_UNITS[metric]
     mark = ("†" if t["p_holm"] < 0.05 else "") + ("w" if t["p_wilcoxon_holm"] < 0.05 else "")
     return (f"{scale * t['mean']:+.3g} [{scale * t['low']:+.3g}, {scale * t['high']:+.3g}] {unit}, "
             f"p {t['p']:.2g} → {t['p_holm']:.2g}{mark}")

@@ -46,9 +46,7 @@ def paired_rows(cells: dict, eps_grid: list) -> list[dict]:
     seed), so counts are compared on the same plants and the metrics' differences are paired.
     """
     from uuv_planner.certify import clopper_pearson_upper
-    from uuv_planner.evaluation.stats import (
-        clopper_pearson, clustered_rate_interval, holm, paired_difference, wilcoxon_signed_rank,
-    )
+    from uuv_planner.evaluation.stats import clopper_pearson, clustered_rate_interval, paired_family
 
     rows = []
     for eps in eps_grid:
@@ -79,14 +77,13 @@ def paired_rows(cells: dict, eps_grid: list) -> list[dict]:
             for metric in PAIRED_METRICS:
                 a = np.array([np.mean(c[metric]) for c in ours])
                 b = np.array([np.mean(c[metric]) for c in ref])
-                row[metric] = {"mean": float(a.mean()), "offline_mean": float(b.mean()),
-                               "difference": paired_difference(a, b), "wilcoxon_p": wilcoxon_signed_rank(a, b)}
+                row[metric] = {"mean": float(a.mean()), "offline_mean": float(b.mean()), "pair": (a, b)}
             rows.append(row)
     # one family: every paired comparison of the table, adjusted together
-    tests = [r[metric] for r in rows for metric in PAIRED_METRICS]
-    for key, raw in (("p_holm", [t["difference"]["p"] for t in tests]), ("wilcoxon_p_holm", [t["wilcoxon_p"] for t in tests])):
-        for t, adjusted in zip(tests, holm(raw)):
-            t[key] = float(adjusted)
+    entries = [r[metric] for r in rows for metric in PAIRED_METRICS]
+    for entry, test in zip(entries, paired_family([entry.pop("pair") for entry in entries])):
+        p_holm, wilcoxon_p, wilcoxon_p_holm = (test.pop(k) for k in ("p_holm", "p_wilcoxon", "p_wilcoxon_holm"))
+        entry.update(difference=test, wilcoxon_p=wilcoxon_p, p_holm=p_holm, wilcoxon_p_holm=wilcoxon_p_holm)
     return rows
 
 

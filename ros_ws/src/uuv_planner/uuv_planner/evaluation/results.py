@@ -67,6 +67,11 @@ class Results:
     def locations(self) -> int:
         return next(iter(self.values.values())).shape[0]
 
+    @property
+    def plants(self) -> int:
+        """Plants per location."""
+        return next(iter(self.values.values())).shape[1]
+
     def location_means(self) -> dict:
         """``(method, eps, metric) -> (locations,)``: each location's mean over its plants (the paper's unit)."""
         return {key: v.mean(axis=1) for key, v in self.values.items()}
@@ -129,26 +134,15 @@ def paired_comparison(results: Results, reference: str | None = None, metrics=ME
 
     One dict per test: ``method, eps, metric, mean, low, high, p, p_holm, p_wilcoxon, p_wilcoxon_holm``.
     """
-    from .stats import REFERENCE, holm, paired_difference, wilcoxon_signed_rank
+    from .stats import REFERENCE, paired_family
 
     reference = REFERENCE if reference is None else reference
     if reference not in results.methods:
         raise ValueError(f"the results hold no {reference!r} to compare against (methods: {results.methods})")
     means = results.location_means()
-    tests = []
-    for e in results.eps:
-        for m in results.methods:
-            if m == reference:
-                continue
-            for metric in metrics:
-                ours, ref = means[(m, e, metric)], means[(reference, e, metric)]
-                test = {"method": m, "eps": e, "metric": metric, **paired_difference(ours, ref)}
-                test["p_wilcoxon"] = wilcoxon_signed_rank(ours, ref)
-                tests.append(test)
-    for key in ("p", "p_wilcoxon"):
-        for test, adjusted in zip(tests, holm([t[key] for t in tests])):
-            test[f"{key}_holm"] = float(adjusted)
-    return tests
+    keys = [(m, e, metric) for e in results.eps for m in results.methods if m != reference for metric in metrics]
+    tests = paired_family([(means[key], means[(reference, key[1], key[2])]) for key in keys])
+    return [{"method": m, "eps": e, "metric": metric, **test} for (m, e, metric), test in zip(keys, tests)]
 
 
 def collision_intervals(results: Results, rng: np.random.Generator, confidence: float = 0.95,

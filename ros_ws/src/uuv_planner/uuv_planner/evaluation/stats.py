@@ -205,6 +205,21 @@ def paired_difference(ours: np.ndarray, other: np.ndarray, confidence: float = 0
     return {"mean": mean, "low": float(low), "high": float(high), "p": float(p), "pairs": int(d.size)}
 
 
+def paired_family(pairs, confidence: float = 0.95) -> list[dict]:
+    """One family of paired comparisons, ``pairs`` a sequence of ``(ours, other)``: each pair's
+    :func:`paired_difference` (two-sided), its Wilcoxon signed-rank p (``p_wilcoxon``), and both
+    p-values Holm-adjusted over the whole family (``p_holm``, ``p_wilcoxon_holm``)."""
+    tests = []
+    for ours, other in pairs:
+        test = paired_difference(ours, other, confidence)
+        test["p_wilcoxon"] = wilcoxon_signed_rank(ours, other)
+        tests.append(test)
+    for key in ("p", "p_wilcoxon"):
+        for test, adjusted in zip(tests, holm([t[key] for t in tests])):
+            test[f"{key}_holm"] = float(adjusted)
+    return tests
+
+
 REFERENCE = DEFAULT  # every method is tested against the paper's
 
 
