@@ -25,6 +25,7 @@ import argparse
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -58,7 +59,7 @@ def main(argv=None) -> int:
     ap.add_argument("--processes", action="store_true", help="one OS process per node (console scripts)")
     ap.add_argument("--bag", type=Path, required=True, help="output bag folder (must not exist)")
     ap.add_argument("--plot", default=None, help="write the run's figure to this PNG")
-    ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a free one)")
+    ap.add_argument("--domain-id", type=int, default=None, help="ROS domain (default: $ROS_DOMAIN_ID if set, else a free one)")
     ap.add_argument("--latency", type=float, default=0.3, help="lockstep: the simulated compute delay of a replan [sim s]")
     ap.add_argument("--delay-compensation", dest="delay_compensation", action=argparse.BooleanOptionalAction,
                     default=None, help="the two-phase online mode: the first plan before the clock, each replan "
@@ -117,9 +118,17 @@ def main(argv=None) -> int:
         ap.error(str(exc))
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain_from = "--domain-id"
+    if args.domain_id is None and os.environ.get("ROS_DOMAIN_ID", "").strip():
+        domain_from = "ROS_DOMAIN_ID"
+        try:
+            args.domain_id = int(os.environ["ROS_DOMAIN_ID"])
+        except ValueError:
+            ap.error(f"ROS_DOMAIN_ID must be a whole number, got {os.environ['ROS_DOMAIN_ID']!r}")
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
-        ap.error(f"--domain-id must be in 0..232 (the DDS port range allows no more), got {args.domain_id}")
+        ap.error(f"{domain_from} must be in 0..232 (the DDS port range allows no more), got {args.domain_id}")
     if args.domain_id is None:
+        domain_from = "free: ROS_DOMAIN_ID is not set"
         args.domain_id = free_domain_id()
     os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     if args.bag.exists():
@@ -128,7 +137,7 @@ def main(argv=None) -> int:
     params = node_parameters(options)
     mode = "processes" if args.processes else "in-process"
     print(f"[mission] {mission.name or 'mission'}, eps {mission.eps}, alpha {mission.alpha:g}, {mission.method}, "
-          f"{'real time' if args.realtime else 'lockstep'}, {mode}, domain {args.domain_id}, bag {args.bag}",
+          f"{'real time' if args.realtime else 'lockstep'}, {mode}, domain {args.domain_id} ({domain_from}), bag {args.bag}",
           file=sys.stderr)
     try:
         live = run_processes(options, params) if args.processes else run_in_process(options, params)
@@ -140,6 +149,9 @@ def main(argv=None) -> int:
     from uuv_planner.evaluation.score import score_run
 
     died = dict(live.died)
+    if live.recorder_died_at is not None:  # the run ended at the death; what was flushed is scored below
+        print(f"[mission] the recorder died (exit {died.get('recorder')}); the launcher stopped the graph "
+              f"{time.monotonic() - live.recorder_died_at:.2f} s later", file=sys.stderr)
     if live.start_failure:
         print(f"[mission] {live.start_failure}; the bag {args.bag} is closed", file=sys.stderr)
         return 1

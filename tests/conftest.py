@@ -6,6 +6,9 @@ import pytest
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("MPLBACKEND", "Agg")
+# the launcher honours ROS_DOMAIN_ID: a value from the shell would put parallel tests in one domain;
+# tests that need a domain take one of their own (isolated_domain)
+os.environ.pop("ROS_DOMAIN_ID", None)
 
 
 @pytest.fixture

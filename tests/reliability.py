@@ -35,7 +35,7 @@ ATTACKS = (
            "a typed object or a `MessageError`, never another exception",
            ("tests/test_fuzz.py::test_any_joint_state_is_a_state_a_command_and_an_integral_or_a_message_error",
             "tests/test_fuzz.py::test_any_marker_array_is_an_obstacle_estimate_or_a_message_error",
-            "tests/test_fuzz.py::test_any_float_array_is_a_tick_answer_or_a_message_error",
+            "tests/test_fuzz.py::test_any_planner_tick_is_a_tick_answer_or_a_message_error",
             "tests/test_fuzz.py::test_any_point_is_a_goal_or_a_message_error",
             "tests/test_fuzz_mission.py::test_any_joint_trajectory_is_a_plan_or_a_message_error",
             "tests/test_fuzz_mission.py::test_any_string_is_a_mission_or_a_clear_refusal")),

@@ -247,12 +247,23 @@ def test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_ba
     assert run.source == "rosbags" and not run.rejected and summary["metrics"]["final_error_m"] >= 0.0
     if role == "sim":  # the clock's owner: the run ends where it was killed
         assert 0.0 < run.truth_t[-1] < 15.0
-    elif role == "recorder":  # the run went on unrecorded; the bag holds what was flushed before the kill
+    elif role == "recorder":  # the run ends at the death; the bag holds what was flushed before the kill
         assert list(bag.glob("*.mcap.partial")) and 0.0 < run.truth_t[-1] < 15.0
+        assert "ending the run (nothing records it)" in err and "timeout" not in err, err[-2000:]
     else:  # the run goes on to its end: on the plan in force, then the hold, without a planner
         assert run.truth_t[-1] == pytest.approx(15.0)
         if role == "planner":  # flew the plan in force to t_f, then kept station
             assert summary["command_modes"].get("hold:target", 0) > 0, summary["command_modes"]
+
+
+def test_a_recorder_that_cannot_start_ends_the_launcher_on_its_death_not_on_a_timeout(tmp_path, isolated_domain):
+    """An out-of-range live-view port kills the recorder at start-up; the launcher sees the death and stops."""
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--foxglove", "99999",
+                          "--bag", str(tmp_path / "bag")], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 1, out.stderr[-2000:]
+    assert "foxglove_port out of range" in out.stderr and "recorder exited with 2: ending the run" in out.stderr
+    assert "timeout" not in out.stderr.lower() and "the recorder died (exit 2)" in out.stderr  # the delay is printed
+    assert not (tmp_path / "bag").exists() or not any((tmp_path / "bag").iterdir())
 
 
 @pytest.mark.slow

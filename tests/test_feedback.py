@@ -217,16 +217,17 @@ def test_the_typed_tick_answer_round_trips_and_anything_else_is_refused():
     for answer in (TickAnswer(2.0, 3.0, 2.0), TickAnswer(9.0, None, None), TickAnswer(0.0, 1.0, None)):
         back, figures = convert.msg_to_tick(convert.tick_msg(answer, 0.12, 14, -0.01, 0.3, True))
         assert back == answer and figures["solve_time_s"] == 0.12 and figures["feasible"] == 1.0
-    msg = convert.tick_msg(TickAnswer(1.0, 2.0, 1.0))
-    assert msg.layout.dim[0].label == "|".join(convert.TICK_FIELDS) and math.isnan(msg.data[3])
-    for spoil in (lambda m: m.data.pop(), lambda m: setattr(m.layout.dim[0], "label", "tick_s"),
-                  lambda m: m.data.__setitem__(0, float("nan")), lambda m: m.data.__setitem__(1, -2.0),
-                  lambda m: m.layout.dim.clear()):
+    msg = convert.tick_msg(TickAnswer(1.0, 2.0, 1.0), iterations=float("nan"))
+    assert math.isnan(msg.solve_time_s) and msg.iterations == 0 and msg.header.stamp.sec == 1
+    assert tuple(msg.get_fields_and_field_types())[1:] == convert.TICK_FIELDS  # the figures, in the message's order
+    for spoil in (lambda m: setattr(m, "tick_s", float("nan")), lambda m: setattr(m, "tick_s", float("inf")),
+                  lambda m: setattr(m, "next_tick_s", -2.0)):
         bad = convert.tick_msg(TickAnswer(1.0, 2.0, 1.0))
-        bad.data = list(bad.data)
         spoil(bad)
         with pytest.raises(convert.MessageError, match="planner tick"):
             convert.msg_to_tick(bad)
+    with pytest.raises(convert.MessageError, match="expected a uuv_interfaces/PlannerTick"):
+        convert.msg_to_tick(convert.heartbeat_msg(1.0, "planner"))
 
 
 def test_one_far_stamp_moves_no_clock_but_a_confirmed_jump_does():

@@ -52,16 +52,13 @@ def test_any_marker_array_is_an_obstacle_estimate_or_a_message_error(markers, se
 
 @pytest.mark.slow
 @FUZZ
-@given(st.lists(st.tuples(st.text(max_size=120), st.integers(0, 20), st.integers(0, 20)), max_size=3), float_lists)
-def test_any_float_array_is_a_tick_answer_or_a_message_error(dims, data):
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+@given(st.lists(any_float, min_size=7, max_size=7), st.integers(0, 2**32 - 1), st.booleans())
+def test_any_planner_tick_is_a_tick_answer_or_a_message_error(floats, iterations, feasible):
+    from uuv_interfaces.msg import PlannerTick
 
-    for values in variants(data):
-        msg = Float64MultiArray(data=values)
-        msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride) for label, size, stride in dims]
-        if dims and len(values) == len(convert.TICK_FIELDS):  # the right shape, so the values get tried
-            msg.layout.dim[0].label = convert.TICK_LABEL
-        decodes_or_refuses(convert.msg_to_tick, msg)
+    names = [k for k in convert.TICK_FIELDS if k not in ("iterations", "feasible")]
+    msg = PlannerTick(iterations=iterations, feasible=feasible, **dict(zip(names, floats)))
+    decodes_or_refuses(convert.msg_to_tick, msg)
 
 
 @pytest.mark.slow

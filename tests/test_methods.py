@@ -18,7 +18,8 @@ from uuv_planner.saa import draw_samples
 from uuv_sim.scenario import generate
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = ["uuv_msgs_py", "uuv_sim", "uuv_feedback", "uuv_planner", "uuv_bringup"]
+LAYERS = ["uuv_interfaces", "uuv_msgs_py", "uuv_sim", "uuv_feedback", "uuv_planner", "uuv_bringup"]
+PYTHON_LAYERS = LAYERS[1:]  # uuv_interfaces is ament_cmake: .msg files, no Python of its own
 
 
 def test_unknown_methods_are_refused_with_the_valid_names():
@@ -133,7 +134,7 @@ DEPENDENCY_KEYS = {
 # the ROS 2 Jazzy packages our package.xml files name (released in the distribution, so rosdep resolves them)
 ROS_PACKAGES = {"rclpy", "std_msgs", "sensor_msgs", "geometry_msgs", "diagnostic_msgs", "visualization_msgs",
                 "nav_msgs", "rosgraph_msgs", "trajectory_msgs", "builtin_interfaces", "rcl_interfaces",
-                "ament_index_python", "domain_coordinator", "launch", "launch_ros", "ament_python"}
+                "ament_index_python", "domain_coordinator", "launch", "launch_ros", "ament_python", "tf2_msgs"}
 
 
 def _declared(package: str):
@@ -150,7 +151,7 @@ def test_every_import_of_a_package_is_declared_in_its_manifests():
     import sys
 
     missing = []
-    for package in LAYERS:
+    for package in PYTHON_LAYERS:
         src = ROOT / "ros_ws" / "src" / package
         if not src.exists():
             continue
@@ -161,7 +162,9 @@ def test_every_import_of_a_package_is_declared_in_its_manifests():
                 if top in sys.stdlib_module_names or top == package:
                     continue
                 where = f"{path.relative_to(ROOT)}:{line} imports {name}"
-                if top in LAYERS:
+                if top == "uuv_interfaces":  # built by colcon (or tools/ros_wheels.py), not pip
+                    want_xml, want_py = top, None
+                elif top in LAYERS:
                     want_xml, want_py = top, top
                 elif top in DEPENDENCY_KEYS:
                     want_xml, want_py = DEPENDENCY_KEYS[top]
@@ -178,7 +181,7 @@ def test_every_rosdep_key_in_a_package_xml_is_one_that_resolves():
     resolvable = {key for key, _pip in DEPENDENCY_KEYS.values() if key} | ROS_PACKAGES | set(LAYERS) | {
         "python3-pytest"}
     unknown = {}
-    for package in LAYERS:
+    for package in PYTHON_LAYERS:
         keys, _requires = _declared(package)
         xml = (ROOT / "ros_ws" / "src" / package / "package.xml").read_text()
         import re
@@ -210,6 +213,15 @@ def test_the_launch_file_the_installed_params_and_the_python_launcher_agree():
     from uuv_msgs_py import topics
 
     assert "/" + constants["NAMESPACE"] == topics.NAMESPACE  # the launch file puts the graph where the launcher does
+    assert tuple(constants["GLOBAL_TOPICS"]) == topics.GLOBAL_TOPICS  # and remaps what the launcher remaps
+    from uuv_bringup.mission_node import MissionNodeConfig
+
+    arguments = {name: default for name, default, _text in constants["ARGUMENTS"]}
+    assert set(arguments) == {"seed", "method", "mission_file", "bag", "namespace"}
+    cfg = MissionNodeConfig()
+    assert (int(arguments["seed"]), arguments["method"], arguments["mission_file"]) == (cfg.seed, cfg.method,
+                                                                                        cfg.mission_file)
+    assert arguments["namespace"] == constants["NAMESPACE"] and arguments["bag"] == ""  # a new bag per launch
 
 
 def test_the_evaluation_sits_on_top_of_the_planner():

@@ -22,7 +22,10 @@ def mission(tmp_path_factory):
     bag = tmp_path_factory.mktemp("mission") / "bag"
     with domain_coordinator.domain_id() as domain:
         os.environ["ROS_DOMAIN_ID"] = str(domain)
-        live = run_mission(bag)
+        try:
+            live = run_mission(bag)
+        finally:
+            del os.environ["ROS_DOMAIN_ID"]  # a domain no longer held is no one's
     return bag, live
 
 
@@ -72,8 +75,92 @@ def test_bag_round_trips_through_rosbags_and_the_mcap_reader(mission):
     assert counts[topics.resolve(topics.COMMAND)] >= counts[topics.resolve(topics.STATE)] - 1
     meta = (bag / "metadata.yaml").read_text()
     assert "offered_qos_profiles" in meta and "mcap" in meta
+    import datetime
+
+    import yaml
+
+    info = yaml.safe_load(meta)["rosbag2_bagfile_information"]
+    assert info["ros_distro"] == "jazzy"
+    started = datetime.datetime.fromisoformat(info["custom_data"]["uuv/recorder_started_utc"])
+    assert started.tzinfo is not None and started.year >= 2024  # wall time, where the stamps are sim time
+    assert info["starting_time"]["nanoseconds_since_epoch"] < 10**11  # sim time: the first message, near 0 s
     # the states in the bag are the ones the simulator integrated
     assert np.all(np.diff(run.truth_t) > 0) and np.all(np.isfinite(run.truth))
+
+
+# sha256 of the reference mission's /uuv/state messages, CDR bytes in order: what the simulator
+# measured is unchanged by any change to the graph's other messages (a change to the plant, the
+# noise or the plan on purpose updates it, and says so in the CHANGELOG)
+REFERENCE_STATE_SHA256 = "252534e8a952045d0290b7b5f5791128d5a76df86d29e617f985f83daff7ea92"
+
+
+def test_the_reference_missions_state_bytes_are_the_committed_ones(mission):
+    import hashlib
+
+    from rosbags.highlevel import AnyReader
+
+    bag, _ = mission
+    digest = hashlib.sha256()
+    with AnyReader([bag]) as reader:
+        for _c, _t, raw in reader.messages(connections=[c for c in reader.connections if c.topic == "/uuv/state"]):
+            digest.update(raw)
+    assert digest.hexdigest() == REFERENCE_STATE_SHA256
+
+
+def test_every_schema_in_the_bag_is_complete_so_a_reader_needs_no_package(mission):
+    """Foxglove and rosbags decode a bag from its own schemas: each names every type it nests."""
+    from mcap.reader import make_reader
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    from uuv_msgs_py.bag import read_run
+
+    bag, _ = mission
+    stores = {}
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        reader = make_reader(f)
+        schemas = reader.get_summary().schemas.values()
+        names = {schema.name for schema in schemas}
+        assert {"uuv_interfaces/msg/PlannerTick", "tf2_msgs/msg/TFMessage", "nav_msgs/msg/Odometry"} <= names
+        for schema in schemas:
+            assert schema.encoding == "ros2msg"
+            store = get_typestore(Stores.EMPTY)  # knows nothing: the schema alone must define every type
+            parts = schema.data.decode().split("=" * 80 + "\n")
+            types = get_types_from_msg(parts[0], schema.name)
+            for part in parts[1:]:
+                head, _, body = part.partition("\n")
+                assert head.startswith("MSG: "), head
+                types.update(get_types_from_msg(body, head[5:].strip()))
+            store.register(types)
+            stores[schema.id] = store
+        decoded = 0
+        for schema, channel, message in reader.iter_messages():  # every message, by its own schema alone
+            stores[schema.id].deserialize_cdr(message.data, schema.name)
+            decoded += 1
+    assert decoded == sum(read_run(bag).counts.values())
+
+
+def test_the_recorders_flush_uses_rosbags_internals_that_the_pinned_version_has(tmp_path):
+    """rosbags has no public flush; the recorder's (uuv_msgs_py.bag.Recorder.flush) relies on these."""
+    from importlib.metadata import version
+
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from uuv_msgs_py.bag import read_mcap_messages, typestore
+
+    pinned = [line.split("==")[1].split()[0] for line in (ROOT / "requirements.txt").read_text().splitlines()
+              if line.startswith("rosbags==")]
+    assert pinned == [version("rosbags")]
+    store = typestore()
+    writer = Writer(tmp_path / "bag", version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    connection = writer.add_connection("/x", "std_msgs/msg/String", typestore=store)
+    String = store.types["std_msgs/msg/String"]
+    writer.write(connection, 7, store.serialize_cdr(String(data="kept"), "std_msgs/msg/String"))
+    storage = writer.storage
+    assert storage.chunk.bio.tell() > 0
+    storage.close_chunk()
+    storage.bio.flush()
+    # on disk before close, as after a killed recorder: the mcap reader recovers it
+    assert [(topic, log) for topic, log, _data in read_mcap_messages(tmp_path / "bag")] == [("/x", 7)]
+    writer.close()
 
 
 def test_the_same_seed_twice_records_identical_state_messages(mission, tmp_path):
@@ -264,7 +351,8 @@ def test_out_of_range_parameters_are_refused_with_a_message():
         result = node.set_parameters([rclpy.Parameter("physics_rate_hz", value=5.0)])[0]
         assert not result.successful and result.reason
         result = node.set_parameters([rclpy.Parameter("plant_seed", value=3)])[0]
-        assert not result.successful and "restart" in result.reason
+        assert not result.successful and "read-only" in result.reason
+        assert node.describe_parameters(["plant_seed"])[0].read_only  # ROS tools see it before trying
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
@@ -667,6 +755,67 @@ def test_foxglove_clients_receive_and_decode_the_states_of_a_running_mission(tmp
     assert "live" in result
 
 
+@pytest.mark.slow
+def test_a_foxglove_client_sees_frames_and_diagnostics_and_its_point_becomes_the_next_goal(tmp_path):
+    """The live view advertises /tf and /diagnostics and clientPublish; a point a client publishes on the
+    goal channel (in the section frame, as Foxglove's publish tool clicks it) is the mission's next leg."""
+    import asyncio
+    import json
+    import socket
+    import struct
+
+    import websockets
+
+    from uuv_bringup import missions
+    from uuv_msgs_py.bag import read_run
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    first = missions.seeded(17).scenario.target_y
+    goal = (first[0] - 1.0, first[1] + 0.5)  # (x, depth): a metre back, half a metre deeper
+    result: dict = {}
+    run = threading.Thread(target=lambda: result.update(live=run_mission(tmp_path / "bag", seed=17, realtime=True,
+                                                                      foxglove_port=port)))
+    run.start()
+
+    async def client():
+        for _ in range(600):  # the recorder takes a moment to start its server
+            try:
+                ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"])
+                break
+            except OSError:
+                await asyncio.sleep(0.05)
+        async with ws:
+            info, channels = None, {}
+            while info is None or "/diagnostics" not in channels:
+                message = json.loads(await asyncio.wait_for(ws.recv(), timeout=60))
+                if message["op"] == "serverInfo":
+                    info = message
+                elif message["op"] == "advertise":
+                    channels.update({c["topic"]: c for c in message["channels"]})
+            await ws.send(json.dumps({"op": "advertise", "channels": [
+                {"id": 1, "topic": "/uuv/goal", "encoding": "json", "schemaName": "geometry_msgs/msg/PointStamped"},
+                {"id": 2, "topic": "/uuv/command", "encoding": "json", "schemaName": "sensor_msgs/msg/JointState"}]}))
+            point = {"header": {"frame_id": "section"}, "point": {"x": goal[0], "y": -goal[1], "z": 0.0}}
+            await asyncio.sleep(0.5)
+            for channel in (2, 1):  # the refused channel's message is dropped, the goal's is taken
+                await ws.send(struct.pack("<BI", 0x01, channel) + json.dumps(point).encode())
+            await asyncio.sleep(1.0)
+            return info, channels
+
+    info, channels = asyncio.run(client())
+    run.join(timeout=300)
+    assert "clientPublish" in info["capabilities"] and "json" in info["supportedEncodings"]
+    assert channels["/tf"]["schemaName"] == "tf2_msgs/msg/TFMessage"
+    assert channels["/diagnostics"]["schemaName"] == "diagnostic_msgs/msg/DiagnosticArray"
+    assert "live" in result
+    run = read_run(tmp_path / "bag")
+    assert [m["leg"] for m in run.missions] == [0, 1]
+    assert run.mission["scenario"]["target_y"] == pytest.approx([goal[0], goal[1], goal[0]])
+    assert run.counts["/uuv/goal"] == 1 and "/diagnostics" in run.counts and run.counts["/tf"] > 100
+
+
 def test_the_foxglove_layout_shows_topics_and_fields_the_graph_has():
     import json
 
@@ -680,11 +829,12 @@ def test_the_foxglove_layout_shows_topics_and_fields_the_graph_has():
     assert set(scene["topics"]) <= graph and {topics.resolve(t) for t in (topics.MARKERS, topics.PLAN_SAMPLES,
                                                                             topics.PLAN_PATH)} <= set(scene["topics"])
     assert scene["cameraState"]["phi"] == 90 and scene["cameraState"]["perspective"] is False  # at the plane
+    assert (scene["followTf"], scene["followMode"]) == ("uuv", "follow-position")  # beside the vehicle, as it moves
+    assert {topics.TF, topics.TF_STATIC, topics.resolve(topics.ODOM)} <= set(scene["topics"])
     assert [p["value"] for p in panels["Plot!commands"]["paths"]] == [
         f"{topics.resolve(topics.COMMAND)}.effort[{k}]" for k in range(4)]
-    for path in panels["Plot!planner"]["paths"]:
-        index = int(path["value"].split("[")[1].rstrip("]"))
-        assert path["value"].startswith(topics.resolve(topics.PLANNER_TICK)) and convert.TICK_FIELDS[index] == path["label"]
+    for path in panels["Plot!planner"]["paths"]:  # fields of uuv_interfaces/PlannerTick, by name
+        assert path["value"] == f"{topics.resolve(topics.PLANNER_TICK)}.{path['label']}" and path["label"] in convert.TICK_FIELDS
     assert [p["value"] for p in panels["Plot!water"]["paths"]] == [f"{topics.resolve(topics.CURRENT)}.twist.linear.x"]
     assert panels["DiagnosticSummary!diagnostics"]["topicToRender"] == topics.DIAGNOSTICS
     # every panel of the layout tree is configured
@@ -855,12 +1005,25 @@ def test_node_entry_points_keep_discovery_on_this_machine_and_bad_domain_ids_are
         out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--domain-id", bad, "--bag",
                               str(tmp_path / f"b{bad}")], capture_output=True, text=True, timeout=120)
         assert out.returncode == 2 and "--domain-id must be in 0..232" in out.stderr
+    for bad, needle in (("abc", "ROS_DOMAIN_ID must be a whole number"), ("300", "ROS_DOMAIN_ID must be in 0..232")):
+        out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--bag", str(tmp_path / "e")],
+                             env={**_os.environ, "ROS_DOMAIN_ID": bad}, capture_output=True, text=True, timeout=120)
+        assert out.returncode == 2 and needle in out.stderr, out.stderr
+
+
+def test_the_launcher_runs_in_the_users_ros_domain(tmp_path, isolated_domain):
+    """ROS_DOMAIN_ID set: the mission runs there (its nodes and its bag); unset: a free one, and it says so."""
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "5", "--processes",
+                          "--bag", str(tmp_path / "bag"), "--json"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert f"domain {isolated_domain} (ROS_DOMAIN_ID)" in out.stderr
 
 
 def _forgeries():
     """``(topic, message)`` for each forged input, each one a reproduced defect or a boundary."""
     from diagnostic_msgs.msg import KeyValue
-    from std_msgs.msg import Float64MultiArray, String
+    from std_msgs.msg import String
+    from uuv_interfaces.msg import PlannerTick
     from uuv_msgs_py import convert, topics
     from uuv_msgs_py.types import ObstacleEstimate, Plan, TickAnswer
     from visualization_msgs.msg import Marker, MarkerArray
@@ -870,9 +1033,9 @@ def _forgeries():
     x = rest_state((0.0, 3.0, 0.0))
     status = convert.diagnostics_msg("uuv_planner", "ok", "forged", {"tick_s": 1.0}, 1.0)
     status.status[0].values = [KeyValue(key="tick_s", value="abc")]  # killed the feedback process
-    tick_short = Float64MultiArray(data=[1.0, 2.0])
+    tick_short = PlannerTick(tick_s=1.0, next_tick_s=0.5)  # the next tick before this one
     tick_nan = convert.tick_msg(TickAnswer(1.0, 2.0, 1.0))
-    tick_nan.data[0] = float("nan")
+    tick_nan.tick_s = float("nan")
     good_estimate = convert.obstacle_estimate_msg(ObstacleEstimate(np.array([[0.0, 3.0, 0.5]]), 0.3, 0.1), 1.0)
     lone = MarkerArray(markers=[m for m in good_estimate.markers if m.ns == "estimate"])  # no uncertainty box
     nan_estimate = convert.obstacle_estimate_msg(ObstacleEstimate(np.array([[0.0, 3.0, 0.5]]), 0.3, 0.1), 1.0)
@@ -980,7 +1143,7 @@ def test_recorder_parameters_are_checked_before_the_bag_exists_and_refused_at_ru
         node = RecorderNode(context=ctx, parameter_overrides=[Parameter("bag", value=str(tmp_path / "live"))])
         for name, value in (("flush_period_s", 0.2), ("bag", "/elsewhere"), ("expect_publishers", ["state"])):
             result = node.set_parameters([Parameter(name, value=value)])[0]
-            assert not result.successful and "start-up" in result.reason, (name, result.reason)
+            assert not result.successful and "read-only" in result.reason, (name, result.reason)
         assert node.recorder.flush_period_s == 0.5
         node.recorder.close()
         node.destroy_node()

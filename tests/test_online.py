@@ -50,10 +50,13 @@ def delayed_runs(tmp_path_factory):
     runs = {}
     with domain_coordinator.domain_id() as domain:  # a domain of its own: no other test's graph in the bags
         os.environ["ROS_DOMAIN_ID"] = str(domain)
-        for name, latency in (("undelayed", 0.05), ("0.7", 0.7), ("2.0", 2.0)):
-            run_mission(root / name, latency=latency, delay_compensation=True)
-            run = read_run(root / name)
-            runs[name] = (run, score_run(run))
+        try:
+            for name, latency in (("undelayed", 0.05), ("0.7", 0.7), ("2.0", 2.0)):
+                run_mission(root / name, latency=latency, delay_compensation=True)
+                run = read_run(root / name)
+                runs[name] = (run, score_run(run))
+        finally:
+            del os.environ["ROS_DOMAIN_ID"]  # a domain no longer held is no one's
     return runs
 
 

@@ -7,6 +7,7 @@
   <maintainer email="uuv@example.org">UUV-USV risk-aware control maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>uuv_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>uuv_sim</exec_depend>
   <exec_depend>uuv_feedback</exec_depend>

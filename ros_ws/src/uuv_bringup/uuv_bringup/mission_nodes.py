@@ -120,6 +120,8 @@ class MissionRun:
         goals_sent_s: the sim times at which the operator sent its goals [s].
         mission_answers: the mission node's answers ``(t_s, level, message)``.
         start_failure: why the clock never started (empty: it did).
+        recorder_died_at: ``time.monotonic()`` when the launcher saw the recorder die, which ends the
+            run at once (``None``: it did not).
     """
 
     wall_s: float
@@ -127,6 +129,7 @@ class MissionRun:
     goals_sent_s: list
     mission_answers: list
     start_failure: str = ""
+    recorder_died_at: float | None = None
 
 
 @dataclass
@@ -304,8 +307,13 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> InProces
         sim = nodes["sim"]
         wall0 = time.monotonic()
         sim.start()
-        killed = False
+        killed, recorder_death = False, None
         while not sim.done.wait(0.05):
+            if recorder_proc is not None and recorder_proc.poll() is not None:
+                recorder_death = time.monotonic()
+                print(f"[mission] recorder exited with {recorder_proc.returncode}: ending the run (nothing records "
+                      "it)", file=sys.stderr, flush=True)
+                break
             if (args.kill_planner_at is not None and not killed and "planner" in nodes
                     and sim.sim.t_s >= args.kill_planner_at):
                 thread, stop = spinners.pop("planner")
@@ -324,8 +332,9 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> InProces
         if recorder_proc is not None:
             if recorder_proc.poll() is not None:
                 died["recorder"] = recorder_proc.returncode
-                print(f"[mission] recorder exited with {recorder_proc.returncode} before the end of the run",
-                      file=sys.stderr, flush=True)
+                if recorder_death is None:
+                    print(f"[mission] recorder exited with {recorder_proc.returncode} before the end of the run",
+                          file=sys.stderr, flush=True)
             else:
                 recorder_proc.send_signal(signal.SIGTERM)  # closes the bag cleanly
                 recorder_proc.wait(timeout=30)
@@ -334,12 +343,15 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> InProces
         _close_bag(Path(params["uuv_recorder"]["bag"]))
         fb = nodes["feedback"]
         planner = nodes.get("planner")
+        started = sim.sim is not None  # a simulation is built from the first mission
         return InProcessRun(
             wall_s=wall, died=died, goals_sent_s=list(operator.sent) if operator else [],
             mission_answers=list(operator.answers) if operator else [], start_failure=sim.start_failure,
-            sim_wall_s=sim.wall_duration_s, t_end_s=sim.sim.t_s,
+            recorder_died_at=recorder_death,
+            sim_wall_s=sim.wall_duration_s, t_end_s=sim.sim.t_s if started else 0.0,
             history_t=np.array(sim.history_t), history_x=np.array(sim.history_x).reshape(-1, 12),
-            mission=nodes["mission"].mission, world=sim.sim.world_info(), events=sim.sim.events.tolist(),
+            mission=nodes["mission"].mission, world=sim.sim.world_info() if started else {},
+            events=sim.sim.events.tolist() if started else [0, 0, 0],
             command_timeouts=sim.command_timeouts, modes=dict(fb.modes),
             feedback_latencies_s=np.array(fb.latencies_s),
             planner_wait_s=getattr(fb, "planner_wait_s", 0.0),  # the method node waits for no planner
@@ -391,14 +403,17 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> Processes
                                            pass_fds=(params_fh.fileno(),), preexec_fn=die_with_parent,
                                            process_group=0)
             print(f"[mission] started {name} ({exe.name}) pid {procs[name].pid}", file=sys.stderr, flush=True)
-        killed = False
-        while procs["sim"].poll() is None:
+        killed, recorder_death = False, None
+        while procs["sim"].poll() is None and "recorder" not in died:
             time.sleep(0.1)
             for name, p in procs.items():
                 if name != "sim" and name not in died and p.poll() is not None:
                     died[name] = p.returncode
-                    print(f"[mission] {name} exited with {p.returncode} before the end of the run",
+                    print(f"[mission] {name} exited with {p.returncode} before the end of the run"
+                          + (": ending the run (nothing records it)" if name == "recorder" else ""),
                           file=sys.stderr, flush=True)
+                    if name == "recorder":
+                        recorder_death = time.monotonic()
             if args.kill_planner_at is not None and not killed and time.monotonic() - wall0 > args.kill_planner_at:
                 procs["planner"].kill()
                 killed = True
@@ -427,6 +442,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> Processes
     if "recorder" in procs and procs["recorder"].returncode != 0:
         died.setdefault("recorder", procs["recorder"].returncode)
     return ProcessesRun(wall_s=wall, died=dict(died), goals_sent_s=answers[0], mission_answers=answers[1],
+                        recorder_died_at=recorder_death,
                         returncodes={k: p.returncode for k, p in procs.items()}, launched_from=str(commands["sim"]))
 
 

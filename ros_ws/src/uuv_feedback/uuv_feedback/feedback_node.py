@@ -12,8 +12,8 @@ a bad plan is logged and the previous one kept. The gains and the model are
 the mission's (``/uuv/mission``): the node answers no state before the first
 mission, and takes the gains of each later leg.
 
-Lockstep: the planner answers every replan tick on ``/uuv/planner/tick`` (typed:
-``convert.TICK_FIELDS``), naming the next tick and the plan it published, if any. At ``t >= tick + activation_latency_s`` the
+Lockstep: the planner answers every replan tick on ``/uuv/planner/tick`` (a
+``uuv_interfaces/PlannerTick``), naming the next tick and the plan it published, if any. At ``t >= tick + activation_latency_s`` the
 answer to state t waits until that status and plan are both here, so the plan
 takes over at exactly the same simulated instant on every run. A solve may
 take long (a cold one under load, 20 s was seen); a planner at work says so on
@@ -34,7 +34,8 @@ from dataclasses import dataclass, field
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header
+from std_msgs.msg import Header
+from uuv_interfaces.msg import PlannerTick
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
@@ -86,7 +87,7 @@ class FeedbackNode(Node):
         subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, group)
         # raw: a plan too large to be one is refused by its size, before it costs a deserialization
         topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group, raw=True)
-        topics.subscription(self, Float64MultiArray, topics.PLANNER_TICK, self._on_planner_tick, group)
+        topics.subscription(self, PlannerTick, topics.PLANNER_TICK, self._on_planner_tick, group)
         subscribe_heartbeat(self, topics.PLANNER_HEARTBEAT, self._on_planner_heartbeat, group)
         topics.wall_timer(self, 0.05, self._watchdog, group)
         self._lock = threading.Lock()
@@ -222,7 +223,7 @@ class FeedbackNode(Node):
             if key in self._unoffered:
                 self._offer(self._unoffered.pop(key), tick)
 
-    def _on_planner_tick(self, msg: Float64MultiArray) -> None:
+    def _on_planner_tick(self, msg: PlannerTick) -> None:
         try:
             answer, _figures = convert.msg_to_tick(msg)
         except convert.MessageError as exc:

@@ -15,6 +15,7 @@ Bag time is simulated time (the recorder runs on ``use_sim_time``).
 """
 from __future__ import annotations
 
+import datetime
 import math
 import threading
 import time
@@ -28,12 +29,53 @@ from . import topics
 JAZZY = None
 
 
+#: custom_data key of metadata.yaml: when the recording began, wall clock, ISO 8601 UTC
+RECORDER_STARTED_KEY = "uuv/recorder_started_utc"
+ROS_DISTRO = "jazzy"  # the ROS 2 of the pinned wheels (requirements.txt)
+
+
+def name_the_distro(metadata_yaml: Path) -> None:
+    """Put ``ros_distro: jazzy`` into a closed bag's metadata.yaml, as rosbag2 writes it (rosbags writes
+    its own name there, and in the copy it keeps inside the MCAP file, which is left as it is)."""
+    import yaml
+
+    doc = yaml.safe_load(metadata_yaml.read_text())
+    doc["rosbag2_bagfile_information"]["ros_distro"] = ROS_DISTRO
+    tmp = metadata_yaml.with_suffix(".yaml.tmp")
+    tmp.write_text(yaml.safe_dump(doc, sort_keys=False))
+    tmp.replace(metadata_yaml)
+
+
+#: the graph's own interface packages (built by tools/ros_wheels.py), beside the typestore's standard types
+INTERFACE_PACKAGES = ("uuv_interfaces",)
+
+
+def interface_definitions(package: str) -> dict[str, str]:
+    """``{msgtype: .msg text}`` of an installed interface package, read from the ``share/<package>/msg``
+    of the prefix its Python module is installed in (a venv, or a colcon install's package folder)."""
+    import importlib
+
+    module = importlib.import_module(package)
+    prefix = Path(module.__file__).resolve().parents[4]  # <prefix>/lib/python3.X/site-packages/<package>/
+    folder = prefix / "share" / package / "msg"
+    found = {f"{package}/msg/{path.stem}": path.read_text() for path in sorted(folder.glob("*.msg"))}
+    if not found:
+        raise FileNotFoundError(f"{folder} holds no .msg file: is {package} installed (tools/ros_wheels.py)?")
+    return found
+
+
 def typestore():
+    """rosbags' Jazzy typestore with the graph's own types registered (bags store each type's
+    definition, so a reader needs neither this function nor the package)."""
     global JAZZY
     if JAZZY is None:
-        from rosbags.typesys import Stores, get_typestore
+        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-        JAZZY = get_typestore(Stores.ROS2_JAZZY)
+        store = get_typestore(Stores.ROS2_JAZZY)
+        for package in INTERFACE_PACKAGES:
+            for msgtype, text in interface_definitions(package).items():
+                store.register(get_types_from_msg(text, msgtype))
+        JAZZY = store
     return JAZZY
 
 
@@ -53,6 +95,8 @@ class Recorder:
         self._lock = threading.Lock()
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
+        # stamps and log times are sim time; the wall time the recording began is kept beside them
+        self._writer.set_custom_data(RECORDER_STARTED_KEY, datetime.datetime.now(datetime.timezone.utc).isoformat())
         self._connections = {}
         self._subscriptions = {}
         self.live_view = live_view  # a uuv_msgs_py.live_view.LiveView, or None
@@ -105,7 +149,10 @@ class Recorder:
         return [t for t in expected if t not in self._subscriptions or self._subscriptions[t].get_publisher_count() < 1]
 
     def flush(self) -> None:
-        """Close the pending chunk and push it to disk (bounded loss on a hard kill)."""
+        """Close the pending chunk and push it to disk (bounded loss on a hard kill).
+
+        rosbags has no public flush: this uses its MCAP storage's ``chunk.bio``, ``close_chunk()``
+        and ``bio`` (rosbags pinned in requirements.txt; ``tests/test_nodes.py`` checks them)."""
         with self._lock:
             storage = getattr(self._writer, "storage", None)
             if self._closed or storage is None:
@@ -121,6 +168,7 @@ class Recorder:
                 return
             self._closed = True
             self._writer.close()
+            name_the_distro(self.path / "metadata.yaml")
         try:
             self._flush_timer.cancel()
         except Exception:  # noqa: BLE001 - the node may already be gone

@@ -14,11 +14,13 @@ import math
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, PointStamped, PoseStamped, TwistStamped
-from nav_msgs.msg import Path
+from geometry_msgs.msg import Point, PointStamped, PoseStamped, Quaternion, TransformStamped, TwistStamped
+from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, String
+from std_msgs.msg import ColorRGBA, Header, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from tf2_msgs.msg import TFMessage
+from uuv_interfaces.msg import PlannerTick
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .layout import JOINT_NAMES, N_JOINT, N_STATE
@@ -299,35 +301,38 @@ def tick_answer_values(answer: TickAnswer) -> dict:
 
 
 
-# The typed form of a tick's answer, on /uuv/planner/tick: a std_msgs/Float64MultiArray whose one
-# dimension is labelled with these field names, in this order; NaN means "none" (no next tick, no plan).
+# The figures a tick message carries beside its answer, in uuv_interfaces/msg/PlannerTick's field order
 TICK_FIELDS = ("tick_s", "next_tick_s", "plan_t0_s", "solve_time_s", "iterations", "cvar_m",
                "terminal_mean_sq_error_m2", "feasible", "certified_collision_bound")
-TICK_LABEL = "|".join(TICK_FIELDS)
 
 
-def tick_msg(answer: TickAnswer, solve_time_s: float = math.nan, iterations: float = math.nan,
+def tick_msg(answer: TickAnswer, solve_time_s: float = math.nan, iterations: int = 0,
              cvar_m: float = math.nan, terminal_mean_sq_error_m2: float = math.nan,
-             feasible: bool = False, certified_collision_bound: float = math.nan) -> Float64MultiArray:
-    """A tick's answer and its solve's figures, typed (decoded by :func:`msg_to_tick`); Foxglove plots ``data[k]``.
-    ``certified_collision_bound``: the plan's certified P(collision) bound, NaN when it was not certified."""
+             feasible: bool = False, certified_collision_bound: float = math.nan) -> PlannerTick:
+    """A tick's answer and its solve's figures as a ``uuv_interfaces/PlannerTick`` (decoded by
+    :func:`msg_to_tick`); NaN = none. ``certified_collision_bound``: the plan's certified
+    P(collision) bound, NaN when it was not certified."""
     def none_nan(v):
         return math.nan if v is None else float(v)
 
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=TICK_LABEL, size=len(TICK_FIELDS), stride=len(TICK_FIELDS))]
-    msg.data = [float(answer.tick_s), none_nan(answer.next_tick_s), none_nan(answer.plan_t0_s), float(solve_time_s),
-                float(iterations), float(cvar_m), float(terminal_mean_sq_error_m2), 1.0 if feasible else 0.0,
-                float(certified_collision_bound)]
-    return msg
+    return PlannerTick(header=Header(stamp=to_stamp(answer.tick_s)), tick_s=float(answer.tick_s),
+                       next_tick_s=none_nan(answer.next_tick_s), plan_t0_s=none_nan(answer.plan_t0_s),
+                       solve_time_s=float(solve_time_s), iterations=_iterations(iterations),
+                       cvar_m=float(cvar_m), terminal_mean_sq_error_m2=float(terminal_mean_sq_error_m2),
+                       feasible=bool(feasible), certified_collision_bound=float(certified_collision_bound))
 
 
-def msg_to_tick(msg: Float64MultiArray) -> tuple[TickAnswer, dict[str, float]]:
-    """The answer and the figures in a tick message; a :class:`MessageError` if it is not one."""
-    dims = list(msg.layout.dim)
-    if len(dims) != 1 or dims[0].label != TICK_LABEL or len(msg.data) != len(TICK_FIELDS):
-        raise MessageError(f"planner tick: expected one dimension {TICK_LABEL!r} of {len(TICK_FIELDS)} values")
-    values = dict(zip(TICK_FIELDS, (float(v) for v in msg.data)))
+def _iterations(n) -> int:
+    """A solver's iteration count as the message's ``uint32`` (0 when there is none)."""
+    n = float(n) if n is not None else 0.0
+    return int(min(n, 2**32 - 1)) if math.isfinite(n) and n > 0 else 0
+
+
+def msg_to_tick(msg: PlannerTick) -> tuple[TickAnswer, dict[str, float]]:
+    """The answer and the figures (floats, NaN = none) in a tick message; a :class:`MessageError` if it is not one."""
+    if not isinstance(msg, PlannerTick):
+        raise MessageError(f"planner tick: expected a uuv_interfaces/PlannerTick, got {type(msg).__name__}")
+    values = {k: float(getattr(msg, k)) for k in TICK_FIELDS}
     if not math.isfinite(values["tick_s"]):
         raise MessageError(f"planner tick: the tick answered must be a time, got {values['tick_s']}")
     try:
@@ -497,6 +502,66 @@ def scene_markers(y: np.ndarray, true_obstacles: np.ndarray, t_s: float, heave_m
         m.scale.x = m.scale.y = m.scale.z = 2.0 * float(a)
         arr.markers.append(m)
     return arr
+
+
+# -- frames ------------------------------------------------------------------------------
+USV_FRAME = "usv"  # the vessel at its pivot (the winch): x along the track, z up; it does not pitch
+UUV_FRAME = "uuv"  # the vehicle, z along the tether towards the pivot, x the swing direction (theta increasing backwards)
+
+
+def _about_y(angle_rad: float) -> Quaternion:
+    """The rotation by ``angle_rad`` about the y axis (which points out of the x-z plane of the planar model)."""
+    return Quaternion(x=0.0, y=math.sin(0.5 * angle_rad), z=0.0, w=math.cos(0.5 * angle_rad))
+
+
+def vehicle_transforms(theta_rad: float, r_m: float, X_m: float, heave_m: float, t_s: float) -> TFMessage:
+    """``world -> usv -> uuv`` at ``t_s``, from the swing angle, the tether's radius and the vessel's
+    position (the state's ``theta``, ``r``, ``X``) and the vessel's heave (up positive).
+
+    ``usv`` is the pivot at ``(X, 0, heave)`` in ``world`` (x along the track, z up = -depth); ``uuv``
+    hangs ``r`` below it at angle ``theta``, at ``(-r sin theta, 0, -r cos theta)``, turned by
+    ``theta`` about y so that its z axis points along the tether to the pivot: the axes of its radial
+    and swing thrusters (``u_r``, ``u_theta``)."""
+    theta, r = float(theta_rad), float(r_m)
+    usv = TransformStamped(child_frame_id=USV_FRAME)
+    usv.header.stamp, usv.header.frame_id = to_stamp(t_s), FRAME
+    usv.transform.translation.x, usv.transform.translation.z = float(X_m), float(heave_m)
+    usv.transform.rotation.w = 1.0
+    uuv = TransformStamped(child_frame_id=UUV_FRAME)
+    uuv.header.stamp, uuv.header.frame_id = usv.header.stamp, USV_FRAME
+    uuv.transform.translation.x, uuv.transform.translation.z = -r * math.sin(theta), -r * math.cos(theta)
+    uuv.transform.rotation = _about_y(theta)
+    return TFMessage(transforms=[usv, uuv])
+
+
+SECTION_FRAME = "section"  # world turned +90 degrees about x: its x-y plane is the world's x-z plane
+
+
+def section_transform() -> TFMessage:
+    """``world -> section`` (static): a 3D panel displaying ``section`` shows the planar model's x-z
+    plane as its ground plane, where Foxglove's publish tools click (uuv_msgs_py.live_view)."""
+    tf = TransformStamped(child_frame_id=SECTION_FRAME)
+    tf.header.frame_id = FRAME
+    half = math.sqrt(0.5)
+    tf.transform.rotation = Quaternion(x=half, y=0.0, z=0.0, w=half)
+    return TFMessage(transforms=[tf])
+
+
+def odometry_msg(position_m, velocity_m_s, angle_rad: float, angle_rate_rad_s: float, child_frame: str,
+                 t_s: float) -> Odometry:
+    """A body's pose and twist (REP 105): position ``(x, z)`` in ``world`` [m] (z up = -depth), its
+    velocity ``(x_dot, z_dot)`` in ``world`` [m/s], turned about y by ``angle_rad`` (rate
+    ``angle_rate_rad_s``); the twist is expressed in ``child_frame``, as Odometry's convention has it."""
+    msg = Odometry(child_frame_id=child_frame)
+    msg.header.stamp, msg.header.frame_id = to_stamp(t_s), FRAME
+    (px, pz), (vx, vz), a = (float(v) for v in position_m), (float(v) for v in velocity_m_s), float(angle_rad)
+    msg.pose.pose.position.x, msg.pose.pose.position.z = px, pz
+    msg.pose.pose.orientation = _about_y(a)
+    # the world velocity in the body's axes: R_y(a)^T v
+    msg.twist.twist.linear.x = math.cos(a) * vx - math.sin(a) * vz
+    msg.twist.twist.linear.z = math.sin(a) * vx + math.cos(a) * vz
+    msg.twist.twist.angular.y = float(angle_rate_rad_s)
+    return msg
 
 
 def path_msg(outputs: np.ndarray, t_s: float) -> Path:

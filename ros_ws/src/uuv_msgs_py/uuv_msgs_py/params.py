@@ -13,8 +13,7 @@ from __future__ import annotations
 import dataclasses
 import re
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.parameter import Parameter
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 
 def _doc_lines(cls) -> dict[str, str]:
@@ -59,7 +58,8 @@ def declare_config(node, cls, prefix: str = "", overrides: dict | None = None):
         if overrides and f.name in overrides:
             default = overrides[f.name]
         name = prefix + f.name
-        desc = ParameterDescriptor(name=name, description=docs.get(f.name, ""), read_only=False)
+        # read at start-up only: read_only tells ROS tools so (and rclpy refuses a change before any callback)
+        desc = ParameterDescriptor(name=name, description=docs.get(f.name, ""), read_only=True)
         lo_hi = f.metadata.get("range")
         if isinstance(default, bool):
             pass
@@ -76,15 +76,5 @@ def declare_config(node, cls, prefix: str = "", overrides: dict | None = None):
             if lo_hi and not all(lo_hi[0] <= v <= lo_hi[1] for v in value):
                 raise ValueError(f"parameter {name}: every entry must be in [{lo_hi[0]}, {lo_hi[1]}], got {value}")
         values[f.name] = value
-    config = cls(**values)  # __post_init__ validates relations between fields
-
-    def refuse(params: list[Parameter]) -> SetParametersResult:
-        names = [p.name for p in params if p.name.startswith(prefix) and p.name[len(prefix):] in values]
-        if names:
-            return SetParametersResult(successful=False,
-                                       reason=f"{names} are read at start-up; restart the node to change them")
-        return SetParametersResult(successful=True)
-
-    node.add_on_set_parameters_callback(refuse)
-    return config
+    return cls(**values)  # __post_init__ validates relations between fields
 

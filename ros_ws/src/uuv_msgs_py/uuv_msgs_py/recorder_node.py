@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -63,18 +64,22 @@ class RecorderNode(Node):
         self.cfg = declare_config(self, RecorderConfig)
         path, flush, port = self.cfg.bag, self.cfg.flush_period_s, self.cfg.foxglove_port
         expected = self.declare_parameter("expect_publishers", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-            description="announce ready once each of these topics has a publisher matched")).value
-        self.add_on_set_parameters_callback(self._refuse_expect_publishers)
+            description="announce ready once each of these topics has a publisher matched", read_only=True)).value
         self.expected = list(expected or [])
         unknown = [t for t in self.expected if t not in topics.TOPIC_TYPES]
         if unknown:
             raise ValueError(f"expect_publishers names topics that are not recorded: {unknown}")
         self.live_view = None
         if port:
-            from .live_view import LiveView
+            from .live_view import ClientGoals, LiveView
 
+            # a client's goal goes on the graph's goal topic, where the mission node validates it
+            self._pub_goal = topics.publisher(self, PointStamped, topics.GOAL)
+            goals = ClientGoals(self.resolve_topic_name(topics.GOAL), self._publish_client_goal,
+                                self.get_logger().warning)
             # channels named as the graph names its topics (namespace and remaps applied), like the bag
-            self.live_view = LiveView({self.resolve_topic_name(t): ty for t, ty in topics.TOPIC_TYPES.items()}, port)
+            self.live_view = LiveView({self.resolve_topic_name(t): ty for t, ty in topics.TOPIC_TYPES.items()}, port,
+                                      goals=goals)
             self.get_logger().info(f"live view: Foxglove, open ws://127.0.0.1:{self.live_view.port}")
         self.recorder = Recorder(self, path, flush_period_s=flush, live_view=self.live_view)
         self.ready = False
@@ -82,11 +87,12 @@ class RecorderNode(Node):
         self._ready_timer = topics.wall_timer(self, 0.02, self._check_ready)
         self.get_logger().info(f"recording to {path}")
 
-    @staticmethod
-    def _refuse_expect_publishers(params) -> SetParametersResult:
-        if any(p.name == "expect_publishers" for p in params):
-            return SetParametersResult(successful=False, reason="expect_publishers is read at start-up")
-        return SetParametersResult(successful=True)
+    def _publish_client_goal(self, frame_id: str, point) -> None:
+        msg = PointStamped()
+        msg.header.stamp, msg.header.frame_id = self.get_clock().now().to_msg(), frame_id
+        msg.point.x, msg.point.y, msg.point.z = point
+        self.get_logger().info(f"live view: a client's goal {point} in {frame_id!r}, passed to the mission node")
+        self._pub_goal.publish(msg)
 
     def _check_ready(self) -> None:
         if self.recorder.unmatched(self.expected):

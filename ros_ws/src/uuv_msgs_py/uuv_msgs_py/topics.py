@@ -3,11 +3,13 @@
 Names are relative: a graph's nodes share a namespace (``NAMESPACE`` by
 default, so the topics are ``/uuv/state``, ``/uuv/command``, ...), and two
 vehicles run side by side in one ROS domain under ``/uuv1`` and ``/uuv2``.
-``/clock`` and ``/diagnostics`` are absolute, as ROS tools expect; a graph in
-another namespace remaps ``/clock`` to ``<namespace>/clock`` (:func:`remaps`),
-so two simulators' clocks never mix.
+``/clock``, ``/tf`` and ``/diagnostics`` are absolute, as ROS tools expect; a
+graph in another namespace remaps each to ``<namespace>/clock``, ... (:func:`remaps`),
+so two simulators' clocks, frames and statuses never mix.
 """
 from __future__ import annotations
+
+import threading
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -20,7 +22,7 @@ PLAN = "plan"  # trajectory_msgs/JointTrajectory: positions/velocities = nominal
 PLAN_PATH = "plan/path"  # nav_msgs/Path of the nominal UUV path (frame "world", z up = -depth)
 PLAN_SAMPLES = "plan/samples"  # visualization_msgs/MarkerArray: the plan's sampled closed-loop paths (the tube)
 PLANNER_STATUS = "planner/status"  # diagnostic_msgs/DiagnosticArray, one per replan tick
-# std_msgs/Float64MultiArray, one per replan tick: the lockstep handshake, typed (convert.TICK_FIELDS)
+# uuv_interfaces/PlannerTick, one per replan tick: the lockstep handshake and the solve's figures
 PLANNER_TICK = "planner/tick"
 FEEDBACK_STATUS = "feedback/status"
 # sensor_msgs/JointState, effort = the feedback law's integral F_I [N] with which it answered the state of the
@@ -39,9 +41,20 @@ CURRENT = "sim/current"
 # diagnostic_msgs/DiagnosticArray (latched): "ready" once the recorder has matched every
 # publisher it was told to expect; the simulator's start gate waits for it
 RECORDER_STATUS = "recorder/status"
-# every node's status also goes here, as ROS tools expect (rqt's monitor, Foxglove's diagnostics panel);
-# not recorded: the bag has each node's own status topic
+# every node's status also goes here, as ROS tools expect (rqt's monitor, Foxglove's diagnostics panel),
+# on change and again every STATUS_REPEAT_PERIOD_S of the node's clock (as diagnostic_updater does)
 DIAGNOSTICS = "/diagnostics"
+STATUS_REPEAT_PERIOD_S = 1.0
+# tf2_msgs/TFMessage: world -> usv -> uuv from the simulator's true state (convert.vehicle_transforms),
+# at the markers' rate
+TF = "/tf"
+# tf2_msgs/TFMessage (latched): world -> section, the plane of the planar model turned onto a 3D panel's
+# ground plane (convert.section_transform), where Foxglove's "publish point" clicks
+TF_STATIC = "/tf_static"
+ODOM = "odom"  # nav_msgs/Odometry of the UUV (child frame "uuv"), true, at the markers' rate
+USV_ODOM = "usv/odom"  # nav_msgs/Odometry of the vessel's pivot (child frame "usv"), true, at the markers' rate
+#: absolute names, remapped into a graph's namespace off the default one
+GLOBAL_TOPICS = (CLOCK, TF, TF_STATIC, DIAGNOSTICS)
 # std_msgs/Header, lockstep liveness in wall time (not recorded: how many there are depends on the machine's
 # speed, not on the run). A solve may take longer than a silence may last: while the planner works on a tick
 # it says so every HEARTBEAT_PERIOD_S (stamp = the tick's state), and while the feedback holds a state for a
@@ -59,7 +72,7 @@ TOPIC_TYPES = {
     PLAN_PATH: "nav_msgs/msg/Path",
     PLAN_SAMPLES: "visualization_msgs/msg/MarkerArray",
     PLANNER_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
-    PLANNER_TICK: "std_msgs/msg/Float64MultiArray",
+    PLANNER_TICK: "uuv_interfaces/msg/PlannerTick",
     FEEDBACK_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
     FEEDBACK_INTEGRAL: "sensor_msgs/msg/JointState",
     SIM_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
@@ -70,6 +83,11 @@ TOPIC_TYPES = {
     GOAL: "geometry_msgs/msg/PointStamped",
     WORLD: "std_msgs/msg/String",
     CURRENT: "geometry_msgs/msg/TwistStamped",
+    TF: "tf2_msgs/msg/TFMessage",
+    TF_STATIC: "tf2_msgs/msg/TFMessage",
+    ODOM: "nav_msgs/msg/Odometry",
+    USV_ODOM: "nav_msgs/msg/Odometry",
+    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }
 
 # Every message matters in lockstep: reliable, with room for a burst. A reader
@@ -103,6 +121,11 @@ VIS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=Reli
 
 TOPIC_QOS = {
     CLOCK: CLOCK_QOS,
+    TF: VIS_QOS,
+    TF_STATIC: LATCHED_QOS,
+    ODOM: VIS_QOS,
+    USV_ODOM: VIS_QOS,
+    DIAGNOSTICS: STATUS_QOS,
     PLAN: LATCHED_QOS,
     OBSTACLE_ESTIMATE: ESTIMATE_QOS,
     MISSION: LATCHED_QOS,
@@ -121,36 +144,53 @@ TOPIC_QOS = {
 
 
 class StatusPublisher:
-    """A node's ``DiagnosticArray`` status: on its own topic (recorded) and on ``/diagnostics``,
-    with the node's fully qualified name as ``hardware_id`` (two vehicles' nodes stay apart)."""
+    """A node's ``DiagnosticArray`` status: on its own topic (recorded, once per change) and on
+    ``/diagnostics``, where the last one is also repeated every :data:`STATUS_REPEAT_PERIOD_S` of
+    the node's clock, stamped anew, so that a monitor does not mark a quiet node stale (as
+    diagnostic_updater does). ``hardware_id`` is the node's fully qualified name (two vehicles'
+    nodes stay apart)."""
 
     def __init__(self, node, topic: str):
         from diagnostic_msgs.msg import DiagnosticArray
 
+        self._node = node
         self._own = publisher(node, DiagnosticArray, topic)
         self._all = publisher(node, DiagnosticArray, DIAGNOSTICS)
         self.hardware_id = node.get_fully_qualified_name()
+        self._last = None
+        self._lock = threading.Lock()
+        self._timer = node.create_timer(STATUS_REPEAT_PERIOD_S, self._repeat)
 
     def publish(self, msg) -> None:
         for status in msg.status:
             status.hardware_id = self.hardware_id
         self._own.publish(msg)
-        self._all.publish(msg)
+        with self._lock:
+            self._all.publish(msg)
+            self._last = msg
+
+    def _repeat(self) -> None:
+        with self._lock:
+            if self._last is None:
+                return
+            self._last.header.stamp = self._node.get_clock().now().to_msg()
+            self._all.publish(self._last)
 
 
 def resolve(topic: str, namespace: str = NAMESPACE) -> str:
     """The absolute name of ``topic`` in a graph under ``namespace`` (``/clock`` is remapped off the default)."""
     namespace = "/" + namespace.strip("/") if namespace.strip("/") else ""
-    if topic == CLOCK:
-        return CLOCK if namespace in ("", NAMESPACE) else f"{namespace}/clock"
+    if topic in GLOBAL_TOPICS:
+        return topic if namespace in ("", NAMESPACE) else f"{namespace}{topic}"
     return topic if topic.startswith("/") else f"{namespace}/{topic}"
 
 
 def remaps(namespace: str = NAMESPACE) -> list[str]:
     """ROS arguments that put a node into the graph under ``namespace`` (after ``--ros-args``)."""
     args = ["-r", f"__ns:={'/' + namespace.strip('/')}"]
-    if resolve(CLOCK, namespace) != CLOCK:
-        args += ["-r", f"{CLOCK}:={resolve(CLOCK, namespace)}"]
+    for topic in GLOBAL_TOPICS:
+        if resolve(topic, namespace) != topic:
+            args += ["-r", f"{topic}:={resolve(topic, namespace)}"]
     return args
 
 

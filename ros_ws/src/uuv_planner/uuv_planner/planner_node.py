@@ -36,8 +36,9 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header
+from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
+from uuv_interfaces.msg import PlannerTick
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
 from uuv_msgs_py.runner import run_node, state_in_stream, subscribe_json
@@ -112,7 +113,7 @@ class PlannerNode(Node):
         self._pub_path = topics.publisher(self, Path, topics.PLAN_PATH)
         self._pub_samples = topics.publisher(self, MarkerArray, topics.PLAN_SAMPLES)
         self._pub_status = topics.StatusPublisher(self, topics.PLANNER_STATUS)
-        self._pub_tick = topics.publisher(self, Float64MultiArray, topics.PLANNER_TICK)
+        self._pub_tick = topics.publisher(self, PlannerTick, topics.PLANNER_TICK)
         self._pub_heartbeat = topics.publisher(self, Header, topics.PLANNER_HEARTBEAT)
         subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, intake)
         topics.subscription(self, MarkerArray, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
@@ -476,7 +477,7 @@ class PlannerNode(Node):
         self._pub_status.publish(convert.diagnostics_msg("uuv_planner", level, message, values, tick))
         # the typed handshake last: once the feedback has it, the status is already out
         self._pub_tick.publish(convert.tick_msg(
-            answer, values.get("solve_time_s", math.nan), values.get("iterations", math.nan),
+            answer, values.get("solve_time_s", math.nan), values.get("iterations", 0),
             _finite_or_nan(values.get("cvar_m")), _finite_or_nan(values.get("terminal_mean_sq_error_m2")),
             values.get("status") in ("feasible", "budget"), _finite_or_nan(values.get("certified_collision_bound"))))
         with self._lock:

@@ -461,13 +461,14 @@ def sat(v: Any, params: ModelParams | None = None) -> np.ndarray:
     return join(saturate_inputs(split(np.asarray(v, dtype=float)), params, NUMPY_OPS))
 
 
-def heave_map(environment, t_s) -> np.ndarray:
+def heave_map(environment, t_s, derivative: int = 0) -> np.ndarray:
     """The pivot's heave ``z_p`` [m] (up positive) of an ``Environment`` at times ``t`` (shape of
-    ``t``), or of an ``EnvironmentBatch``'s members: ``(T, n)`` for times ``(T,)``."""
+    ``t``), or of an ``EnvironmentBatch``'s members: ``(T, n)`` for times ``(T,)``; ``derivative``
+    1 or 2: its rate [m/s] or its acceleration [m/s²] instead."""
     t = np.asarray(t_s, dtype=float)
     if hasattr(environment, "n"):
         t = t.reshape(-1, 1)
-    return np.asarray(wave_heave(param_view(ModelParams(), environment=environment), t, NUMPY_OPS)[0]) + 0.0 * t
+    return np.asarray(wave_heave(param_view(ModelParams(), environment=environment), t, NUMPY_OPS)[derivative]) + 0.0 * t
 
 
 def current_map(environment, depth_m) -> np.ndarray:

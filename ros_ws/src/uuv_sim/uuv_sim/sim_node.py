@@ -28,7 +28,9 @@ import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
 from uuv_msgs_py.runner import run_node, subscribe_heartbeat, subscribe_json
@@ -40,6 +42,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
+from .model import STATE_NAMES
 from .mission import Mission, mission_from_dict
 from .simulation import SimConfig, Simulation
 
@@ -89,7 +92,9 @@ class SimNode(Node):
     CONFIGS = (SimConfig, SimNodeConfig)  # its parameters (``--help`` lists them)
     #: the topics this node publishes (a recorder waits to have matched them all)
     PUBLISHES = (topics.CLOCK, topics.STATE, topics.GROUND_TRUTH, topics.SIM_STATUS, topics.MARKERS,
-                 topics.OBSTACLE_ESTIMATE, topics.WORLD, topics.CURRENT, topics.DIAGNOSTICS)
+                 topics.OBSTACLE_ESTIMATE, topics.WORLD, topics.CURRENT, topics.DIAGNOSTICS, topics.TF, topics.TF_STATIC,
+                 topics.ODOM,
+                 topics.USV_ODOM)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_sim", **kwargs)
@@ -103,6 +108,11 @@ class SimNode(Node):
         self._pub_truth = topics.publisher(self, JointState, topics.GROUND_TRUTH)
         self._pub_status = topics.StatusPublisher(self, topics.SIM_STATUS)
         self._pub_markers = topics.publisher(self, MarkerArray, topics.MARKERS)
+        self._pub_tf = topics.publisher(self, TFMessage, topics.TF)
+        self._pub_tf_static = topics.publisher(self, TFMessage, topics.TF_STATIC)  # latched: kept for late joiners
+        self._pub_tf_static.publish(convert.section_transform())
+        self._pub_odom = topics.publisher(self, Odometry, topics.ODOM)
+        self._pub_usv_odom = topics.publisher(self, Odometry, topics.USV_ODOM)
         self._pub_estimate = topics.publisher(self, MarkerArray, topics.OBSTACLE_ESTIMATE)
         self._pub_world = topics.publisher(self, String, topics.WORLD)
         self._pub_current = topics.publisher(self, TwistStamped, topics.CURRENT)
@@ -309,9 +319,21 @@ class SimNode(Node):
             current = None if self.sim.true_environment is None else self.sim.true_current_m_s()
             self._pub_markers.publish(convert.scene_markers(self.sim.true_output(), self.sim.true_obstacles, t,
                                                             self.sim.heave_m(), current))
-        if np.any(self.sim.events != self._events_reported) or t + 1e-9 >= self.stop_s:
+            self._publish_frames(x_true, t)
+        if np.any(self.sim.events != self._events_reported) or t + 1e-9 >= self.stop_s or t < 1e-9:
             self._events_reported = self.sim.events.copy()
             self._publish_status(t)
+
+    def _publish_frames(self, x_true: np.ndarray, t: float) -> None:
+        """``/tf`` and both bodies' odometry, from the true state (the scene the markers draw)."""
+        theta, r, X = (float(x_true[STATE_NAMES.index(k)]) for k in ("theta", "r", "X"))
+        theta_rate = float(x_true[STATE_NAMES.index("theta_dot")])
+        heave = self.sim.heave_m()
+        (x, d, _), (x_rate, d_rate, X_rate) = self.sim.true_output(), self.sim.true_output_velocity()
+        self._pub_tf.publish(convert.vehicle_transforms(theta, r, X, heave, t))
+        self._pub_odom.publish(convert.odometry_msg((x, -d), (x_rate, -d_rate), theta, theta_rate, convert.UUV_FRAME, t))
+        self._pub_usv_odom.publish(convert.odometry_msg((X, heave), (X_rate, self.sim.heave_rate_m_s()), 0.0, 0.0,
+                                                        convert.USV_FRAME, t))
 
     def _publish_status(self, t: float) -> None:
         slack, retension, stop = (int(v) for v in self.sim.events)

@@ -15,7 +15,7 @@ import numpy as np
 from .plant import HybridPlant, PlantEvents
 from .environment import Environment
 from .metrics import world_outputs
-from .model import SCALAR_OPS, current_map, heave_map, penetration
+from .model import SCALAR_OPS, current_map, heave_map, output_velocity, penetration, split
 from .mission import Mission
 from .uncertainty import ObstacleUncertainty, measure, sample_models
 
@@ -93,6 +93,15 @@ class Simulation:
     def true_output(self) -> np.ndarray:
         """``y = (x, d, X)`` now, ``d`` below the mean surface (the heave included) [m]."""
         return world_outputs(self.plant.state, self.heave_m())
+
+    def heave_rate_m_s(self) -> float:
+        """The rate of the vessel's heave now [m/s] (up positive; 0 in flat water)."""
+        water = self.true_environment
+        return 0.0 if water is None else float(heave_map(water, self.t_s, derivative=1))
+
+    def true_output_velocity(self) -> np.ndarray:
+        """``dy/dt`` now [m/s], the heave's rate included."""
+        return np.array(output_velocity(split(self.plant.state), SCALAR_OPS, self.heave_rate_m_s()), dtype=float)
 
     def measured_current_m_s(self) -> float:
         """The current at the UUV's depth as its current sensor reads it [m/s]: the truth plus

@@ -31,6 +31,9 @@
     bag: out/bag
     expect_publishers:
     - /clock
+    - /diagnostics
+    - /tf
+    - /tf_static
     - command
     - feedback/integral
     - feedback/status
@@ -39,6 +42,7 @@
     - mission
     - mission/status
     - obstacles/estimate
+    - odom
     - plan
     - plan/path
     - plan/samples
@@ -48,6 +52,7 @@
     - sim/status
     - sim/world
     - state
+    - usv/odom
     foxglove_port: 0
     use_sim_time: true
 /**/uuv_sim:
