@@ -34,7 +34,7 @@ ATTACKS = (
            "wrong shapes and types, valid JSON of the wrong shape, huge, NaN, giant arrays",
            "a typed object or a `MessageError`, never another exception",
            ("tests/test_fuzz.py::test_any_joint_state_is_a_state_a_command_and_an_integral_or_a_message_error",
-            "tests/test_fuzz.py::test_any_marker_array_is_an_obstacle_estimate_or_a_message_error",
+            "tests/test_fuzz.py::test_any_typed_estimate_is_an_obstacle_estimate_or_a_message_error",
             "tests/test_fuzz.py::test_any_planner_tick_is_a_tick_answer_or_a_message_error",
             "tests/test_fuzz.py::test_any_point_is_a_goal_or_a_message_error",
             "tests/test_fuzz_mission.py::test_any_joint_trajectory_is_a_plan_or_a_message_error",

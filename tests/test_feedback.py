@@ -171,14 +171,16 @@ def test_tick_answer_times_must_be_finite_and_not_negative():
                                                                       "plan_t0_s": -1.0}
 
 
-def test_the_obstacle_estimate_travels_in_typed_marker_fields_exactly():
+def test_the_obstacle_estimate_travels_in_its_typed_fields_exactly_and_is_drawn_apart():
     import math
 
     from uuv_msgs_py.types import ObstacleEstimate
 
     est = ObstacleEstimate(np.array([[0.3, 3.0, 1.0], [-1.2, 4.5, 0.6]]), 0.3, 0.1, 1.75)
     msg = convert.obstacle_estimate_msg(est, 1.25)
-    assert all(m.text == "" for m in msg.markers)  # no JSON: fields
+    assert [(o.x_m, o.depth_m, o.radius_m) for o in msg.obstacles] == [(0.3, 3.0, 1.0), (-1.2, 4.5, 0.6)]
+    view = convert.obstacle_estimate_markers(est, 1.25)
+    assert sorted({m.ns for m in view.markers}) == ["estimate", "estimate_bound", "estimate_uncertainty"]
     t, back = convert.msg_to_obstacle_estimate(msg)
     assert t == 1.25 and np.array_equal(back.obstacles, est.obstacles)
     assert (back.position_halfwidth_m, back.size_rel) == (0.3, 0.1) and back.next_update_s == pytest.approx(1.75)
@@ -187,26 +189,24 @@ def test_the_obstacle_estimate_travels_in_typed_marker_fields_exactly():
     assert forever.next_update_s == math.inf and forever.size_rel == 0.0
 
 
-def _spoil(msg, ns, field, value):
-    for m in msg.markers:
-        if m.ns == ns:
-            if field == "drop":
-                msg.markers.remove(m)
-                return msg
-            setattr(m.scale, field, value) if field in "xyz" else setattr(m.pose.position, field[-1], value)
-    return msg
-
-
-@pytest.mark.parametrize("ns, field, value", [("estimate_uncertainty", "y", 2.0), ("estimate_uncertainty", "x", -1.0),
-                                             ("estimate", "x", float("nan")), ("estimate", "x", 0.0),
-                                             ("estimate_uncertainty", "drop", None), ("estimate", "drop", None),
-                                             ("estimate", "pz", float("inf"))])
-def test_an_obstacle_estimate_of_the_wrong_shape_is_a_message_error(ns, field, value):
+@pytest.mark.parametrize("spoil", [
+    lambda m: setattr(m, "size_rel", 2.0), lambda m: setattr(m, "size_rel", -0.1),
+    lambda m: setattr(m, "position_halfwidth_m", -1.0), lambda m: setattr(m, "position_halfwidth_m", float("inf")),
+    lambda m: setattr(m.obstacles[0], "x_m", float("nan")), lambda m: setattr(m.obstacles[0], "radius_m", 0.0),
+    lambda m: setattr(m.obstacles[0], "depth_m", float("inf")), lambda m: m.obstacles.clear(),
+    lambda m: setattr(m, "next_update_s", 0.5), lambda m: setattr(m, "next_update_s", float("nan"))],
+    ids=["size above 1", "size below 0", "negative halfwidth", "infinite halfwidth", "NaN centre", "zero radius",
+         "infinite depth", "no obstacles", "next update before its stamp", "NaN next update"])
+def test_an_obstacle_estimate_of_the_wrong_shape_is_a_message_error(spoil):
     from uuv_msgs_py.types import ObstacleEstimate
 
     msg = convert.obstacle_estimate_msg(ObstacleEstimate(np.array([[0.0, 3.0, 1.0]]), 0.3, 0.1, 2.0), 1.0)
+    spoil(msg)
     with pytest.raises(convert.MessageError, match="obstacle estimate"):
-        convert.msg_to_obstacle_estimate(_spoil(msg, ns, field, value))
+        convert.msg_to_obstacle_estimate(msg)
+    with pytest.raises(convert.MessageError, match="expected a uuv_interfaces/ObstacleEstimate"):
+        convert.msg_to_obstacle_estimate(convert.obstacle_estimate_markers(
+            ObstacleEstimate(np.array([[0.0, 3.0, 1.0]]), 0.3, 0.1, 2.0), 1.0))
 
 
 def test_the_typed_tick_answer_round_trips_and_anything_else_is_refused():

@@ -32,21 +32,16 @@ def test_any_joint_state_is_a_state_a_command_and_an_integral_or_a_message_error
 
 @pytest.mark.slow
 @FUZZ
-@given(st.lists(st.tuples(st.sampled_from(["estimate", "estimate_uncertainty", "estimate_bound", "other", ""]),
-                          st.integers(-3, 3), any_float, any_float, any_float, any_float, st.integers(0, 10)),
-                max_size=8), seconds)
-def test_any_marker_array_is_an_obstacle_estimate_or_a_message_error(markers, sec):
-    from builtin_interfaces.msg import Duration
-    from visualization_msgs.msg import Marker, MarkerArray
+@given(st.lists(st.tuples(any_float, any_float, any_float), max_size=6), any_float, any_float, any_float, seconds,
+       nanoseconds)
+def test_any_typed_estimate_is_an_obstacle_estimate_or_a_message_error(obstacles, halfwidth, size_rel, next_s, sec,
+                                                                       nsec):
+    from uuv_interfaces.msg import Obstacle, ObstacleEstimate
 
     for scale in SCALES:
-        msg = MarkerArray()
-        for ns, mid, x, z, sx, sy, life in markers:
-            m = Marker(ns=ns, id=mid, lifetime=Duration(sec=life))
-            m.pose.position.x, m.pose.position.z = x * scale, z
-            m.scale.x, m.scale.y = sx * scale, sy
-            m.header.stamp.sec = sec
-            msg.markers.append(m)
+        msg = ObstacleEstimate(obstacles=[Obstacle(x_m=x * scale, depth_m=d, radius_m=a * scale) for x, d, a in obstacles],
+                               position_halfwidth_m=halfwidth, size_rel=size_rel, next_update_s=next_s * scale)
+        stamp(msg, sec, nsec)
         decodes_or_refuses(convert.msg_to_obstacle_estimate, msg)
 
 

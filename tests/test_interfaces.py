@@ -9,6 +9,9 @@ sys.path.insert(0, str(ROOT / "tools"))
 
 #: every type of uuv_interfaces, with its fields and their types as rosidl generates them
 EXPECTED = {
+    "Obstacle": {"x_m": "double", "depth_m": "double", "radius_m": "double"},
+    "ObstacleEstimate": {"header": "std_msgs/Header", "obstacles": "sequence<uuv_interfaces/Obstacle>",
+                         "position_halfwidth_m": "double", "size_rel": "double", "next_update_s": "double"},
     "PlannerTick": {"header": "std_msgs/Header", "tick_s": "double", "next_tick_s": "double", "plan_t0_s": "double",
                     "solve_time_s": "double", "iterations": "uint32", "cvar_m": "double",
                     "terminal_mean_sq_error_m2": "double", "feasible": "boolean",

@@ -110,6 +110,7 @@ def test_the_reference_missions_state_bytes_are_the_committed_ones(mission):
 def test_every_schema_in_the_bag_is_complete_so_a_reader_needs_no_package(mission):
     """Foxglove and rosbags decode a bag from its own schemas: each names every type it nests."""
     from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
     from uuv_msgs_py.bag import read_run
 
@@ -136,6 +137,31 @@ def test_every_schema_in_the_bag_is_complete_so_a_reader_needs_no_package(missio
             stores[schema.id].deserialize_cdr(message.data, schema.name)
             decoded += 1
     assert decoded == sum(read_run(bag).counts.values())
+    with AnyReader([bag]) as anyreader:  # and rosbags from the bag's own definitions
+        assert sum(1 for c, _t, raw in anyreader.messages() if anyreader.deserialize(raw, c.msgtype)) == decoded
+
+
+def test_a_bag_of_the_untyped_form_still_scores_as_it_did(tmp_path):
+    """A 0.16.0 bag (seed 5, no dwell): its tick a Float64MultiArray, its estimate a MarkerArray."""
+    import json
+    import tarfile
+
+    from rosbags.highlevel import AnyReader
+
+    with tarfile.open(ROOT / "tests" / "data" / "bag_0.16.0_seed5.tgz") as archive:
+        archive.extractall(tmp_path, filter="data")
+    bag = tmp_path / "bag_old5"
+    with AnyReader([bag]) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+    assert types["/uuv/planner/tick"] == "std_msgs/msg/Float64MultiArray"
+    assert types["/uuv/obstacles/estimate"] == "visualization_msgs/msg/MarkerArray"
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(bag), "--json"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    metrics = json.loads(out.stdout.strip().splitlines()[-1])["metrics"]
+    # what 0.16.0's score_bag.py said of it
+    assert metrics["final_error_m"] == 0.3436142934536909 and metrics["energy_ns"] == 4327.932583242755
+    assert not metrics["collision"] and metrics["duration_s"] == 4.0
 
 
 def test_the_recorders_flush_uses_rosbags_internals_that_the_pinned_version_has(tmp_path):
@@ -797,15 +823,29 @@ def test_a_foxglove_client_sees_frames_and_diagnostics_and_its_point_becomes_the
             await ws.send(json.dumps({"op": "advertise", "channels": [
                 {"id": 1, "topic": "/uuv/goal", "encoding": "json", "schemaName": "geometry_msgs/msg/PointStamped"},
                 {"id": 2, "topic": "/uuv/command", "encoding": "json", "schemaName": "sensor_msgs/msg/JointState"}]}))
+            status, state = channels["/uuv/mission/status"], channels["/uuv/state"]
+            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 9, "channelId": status["id"]},
+                                                                          {"id": 8, "channelId": state["id"]}]}))
+            while True:  # the vehicle is flying: the mission node is up and listens for goals
+                frame = await asyncio.wait_for(ws.recv(), timeout=120)
+                if isinstance(frame, bytes) and frame[0] == 0x01 and struct.unpack_from("<I", frame, 1)[0] == 8:
+                    break
             point = {"header": {"frame_id": "section"}, "point": {"x": goal[0], "y": -goal[1], "z": 0.0}}
-            await asyncio.sleep(0.5)
             for channel in (2, 1):  # the refused channel's message is dropped, the goal's is taken
                 await ws.send(struct.pack("<BI", 0x01, channel) + json.dumps(point).encode())
-            await asyncio.sleep(1.0)
-            return info, channels
+            answers = []
+            while not any("goal accepted" in a or "refused" in a for a in answers):  # the mission node's answer
+                frame = await asyncio.wait_for(ws.recv(), timeout=120)
+                if isinstance(frame, bytes) and frame[0] == 0x01 and struct.unpack_from("<I", frame, 1)[0] == 9:
+                    answers += [s.message for s in deserialize_message(frame[13:], DiagnosticArray).status]
+            return info, channels, answers
 
-    info, channels = asyncio.run(client())
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+
+    info, channels, answers = asyncio.run(client())
     run.join(timeout=300)
+    assert any("leg 1: goal accepted" in a for a in answers), answers
     assert "clientPublish" in info["capabilities"] and "json" in info["supportedEncodings"]
     assert channels["/tf"]["schemaName"] == "tf2_msgs/msg/TFMessage"
     assert channels["/diagnostics"]["schemaName"] == "diagnostic_msgs/msg/DiagnosticArray"
@@ -813,7 +853,7 @@ def test_a_foxglove_client_sees_frames_and_diagnostics_and_its_point_becomes_the
     run = read_run(tmp_path / "bag")
     assert [m["leg"] for m in run.missions] == [0, 1]
     assert run.mission["scenario"]["target_y"] == pytest.approx([goal[0], goal[1], goal[0]])
-    assert run.counts["/uuv/goal"] == 1 and "/diagnostics" in run.counts and run.counts["/tf"] > 100
+    assert run.counts.get("/uuv/goal") == 1 and "/diagnostics" in run.counts and run.counts["/tf"] > 100, run.counts
 
 
 def test_the_foxglove_layout_shows_topics_and_fields_the_graph_has():
@@ -827,7 +867,7 @@ def test_the_foxglove_layout_shows_topics_and_fields_the_graph_has():
     scene = panels["3D!scene"]
     graph = {topics.resolve(t) for t in topics.TOPIC_TYPES}  # the default graph's names
     assert set(scene["topics"]) <= graph and {topics.resolve(t) for t in (topics.MARKERS, topics.PLAN_SAMPLES,
-                                                                            topics.PLAN_PATH)} <= set(scene["topics"])
+                                                                            topics.PLAN_PATH, topics.OBSTACLE_MARKERS)} <= set(scene["topics"])
     assert scene["cameraState"]["phi"] == 90 and scene["cameraState"]["perspective"] is False  # at the plane
     assert (scene["followTf"], scene["followMode"]) == ("uuv", "follow-position")  # beside the vehicle, as it moves
     assert {topics.TF, topics.TF_STATIC, topics.resolve(topics.ODOM)} <= set(scene["topics"])
@@ -1026,7 +1066,6 @@ def _forgeries():
     from uuv_interfaces.msg import PlannerTick
     from uuv_msgs_py import convert, topics
     from uuv_msgs_py.types import ObstacleEstimate, Plan, TickAnswer
-    from visualization_msgs.msg import Marker, MarkerArray
 
     from uuv_sim.model import ModelParams, rest_state
 
@@ -1036,11 +1075,12 @@ def _forgeries():
     tick_short = PlannerTick(tick_s=1.0, next_tick_s=0.5)  # the next tick before this one
     tick_nan = convert.tick_msg(TickAnswer(1.0, 2.0, 1.0))
     tick_nan.tick_s = float("nan")
-    good_estimate = convert.obstacle_estimate_msg(ObstacleEstimate(np.array([[0.0, 3.0, 0.5]]), 0.3, 0.1), 1.0)
-    lone = MarkerArray(markers=[m for m in good_estimate.markers if m.ns == "estimate"])  # no uncertainty box
+    lone = convert.obstacle_estimate_msg(ObstacleEstimate(np.array([[0.0, 3.0, 0.5]]), 0.3, 0.1), 1.0)
+    lone.obstacles = []  # an estimate of nothing
     nan_estimate = convert.obstacle_estimate_msg(ObstacleEstimate(np.array([[0.0, 3.0, 0.5]]), 0.3, 0.1), 1.0)
-    nan_estimate.markers[0].pose.position.x = float("nan")
-    wrong_type = MarkerArray(markers=[Marker(ns="estimate", id=0)])  # zero size, no box
+    nan_estimate.obstacles[0].x_m = float("nan")
+    wrong_type = convert.obstacle_estimate_msg(ObstacleEstimate(np.array([[0.0, 3.0, 0.5]]), 0.3, 0.1), 1.0)
+    wrong_type.obstacles[0].radius_m, wrong_type.size_rel = 0.0, 5.0  # zero size, impossible uncertainty
     trim = ModelParams().gravity_trim()
     far = Plan(1.0, 0.05, np.tile(trim, (40, 1)), np.tile(x, (41, 1)))
     far.nominal[7, 1] = far.nominal[7, 2] = 1e30  # made the plant NaN for the rest of the run

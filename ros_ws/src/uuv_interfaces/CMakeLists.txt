@@ -6,6 +6,8 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/Obstacle.msg"
+  "msg/ObstacleEstimate.msg"
   "msg/PlannerTick.msg"
   DEPENDENCIES std_msgs)
 

@@ -7,6 +7,7 @@
   <maintainer email="uuv@example.org">UUV-USV risk-aware control maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>uuv_interfaces</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>uuv_msgs_py</exec_depend>

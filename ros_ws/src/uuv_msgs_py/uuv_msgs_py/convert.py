@@ -20,7 +20,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Header, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from tf2_msgs.msg import TFMessage
-from uuv_interfaces.msg import PlannerTick
+from uuv_interfaces.msg import Obstacle, PlannerTick
+from uuv_interfaces.msg import ObstacleEstimate as ObstacleEstimateMsg
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .layout import JOINT_NAMES, N_JOINT, N_STATE
@@ -356,20 +357,40 @@ def msg_to_heartbeat(msg: Header) -> float:
 
 
 # -- obstacles ------------------------------------------------------------------------
-def obstacle_estimate_msg(est: ObstacleEstimate, t_s: float) -> MarkerArray:
-    """The estimate as markers with documented fields (no text), which Foxglove also draws.
+def obstacle_estimate_msg(est: ObstacleEstimate, t_s: float) -> ObstacleEstimateMsg:
+    """The estimate as a ``uuv_interfaces/ObstacleEstimate`` stamped ``t_s`` (decoded by
+    :func:`msg_to_obstacle_estimate`)."""
+    msg = ObstacleEstimateMsg(position_halfwidth_m=float(est.position_halfwidth_m), size_rel=float(est.size_rel),
+                              next_update_s=float(est.next_update_s))
+    msg.header.stamp, msg.header.frame_id = to_stamp(t_s), FRAME
+    msg.obstacles = [Obstacle(x_m=float(x), depth_m=float(d), radius_m=float(a))
+                     for x, d, a in np.asarray(est.obstacles, dtype=float).reshape(-1, 3)]
+    return msg
 
-    Per obstacle ``k`` (frame ``world``, z = -depth):
 
-    * ns ``estimate``, SPHERE: the estimated centre; ``scale.x`` = estimated diameter;
-      ``lifetime`` = how long this estimate is in force (until ``next_update_s``; 0: until replaced);
-    * ns ``estimate_uncertainty``, CUBE at the same centre: ``scale.x`` = ``scale.z`` = twice
-      ``position_halfwidth_m`` (the true centre lies in this square of the x-z plane) and
-      ``scale.y`` = ``size_rel`` (the relative radius uncertainty, carried exactly in the
-      thickness out of the plane, where the view does not look);
-    * ns ``estimate_bound``, SPHERE: the largest the obstacle can be, ``2 a (1 + size_rel)``
-      across (for the view only).
-    """
+def msg_to_obstacle_estimate(msg: ObstacleEstimateMsg) -> tuple[float, ObstacleEstimate]:
+    """``(stamp [s], estimate)`` of :func:`obstacle_estimate_msg`; a :class:`MessageError` says what is wrong."""
+    if not isinstance(msg, ObstacleEstimateMsg):
+        raise MessageError(f"obstacle estimate: expected a uuv_interfaces/ObstacleEstimate, got {type(msg).__name__}")
+    if not msg.obstacles:
+        raise MessageError("obstacle estimate: no obstacles")
+    rows = np.array([(o.x_m, o.depth_m, o.radius_m) for o in msg.obstacles], dtype=float)
+    if not np.all(np.isfinite(rows)) or np.any(rows[:, 2] <= 0.0):
+        raise MessageError("obstacle estimate: non-finite or non-positive values")
+    halfwidth, size_rel, next_s = float(msg.position_halfwidth_m), float(msg.size_rel), float(msg.next_update_s)
+    if not (halfwidth >= 0.0 and math.isfinite(halfwidth) and 0.0 <= size_rel < 1.0):
+        raise MessageError(f"obstacle estimate: uncertainty out of range (halfwidth {halfwidth}, size_rel {size_rel})")
+    t = from_stamp(msg.header.stamp)
+    if math.isnan(next_s) or next_s == -math.inf or (math.isfinite(next_s) and next_s <= t):
+        raise MessageError(f"obstacle estimate: next update at {next_s} s is not after its stamp {t} s")
+    return t, ObstacleEstimate(rows, halfwidth, size_rel, next_s)
+
+
+def obstacle_estimate_markers(est: ObstacleEstimate, t_s: float) -> MarkerArray:
+    """The estimate drawn (view only: ``topics.OBSTACLE_MARKERS``). Per obstacle ``k`` (frame ``world``,
+    z = -depth): ns ``estimate``, a SPHERE of the estimated size at the estimated centre, shown
+    until the next estimate; ns ``estimate_uncertainty``, a CUBE, the square of the x-z plane the
+    true centre lies in; ns ``estimate_bound``, a SPHERE, the largest the obstacle can be."""
     arr = MarkerArray()
     in_force = est.next_update_s - t_s if math.isfinite(est.next_update_s) else 0.0
     for k, (x, d, a) in enumerate(np.asarray(est.obstacles).reshape(-1, 3)):
@@ -381,42 +402,14 @@ def obstacle_estimate_msg(est: ObstacleEstimate, t_s: float) -> MarkerArray:
         box = _marker("estimate_uncertainty", k, Marker.CUBE, t_s, (1.0, 0.3, 0.2, 0.15))
         box.pose.position = centre
         box.scale.x = box.scale.z = 2.0 * est.position_halfwidth_m
-        box.scale.y = float(est.size_rel)
+        box.scale.y = 0.02
+        box.lifetime = m.lifetime
         bound = _marker("estimate_bound", k, Marker.SPHERE, t_s, (1.0, 0.3, 0.2, 0.12))
         bound.pose.position = centre
         bound.scale.x = bound.scale.y = bound.scale.z = 2.0 * float(a) * (1.0 + est.size_rel)
+        bound.lifetime = m.lifetime
         arr.markers += [m, box, bound]
     return arr
-
-
-def msg_to_obstacle_estimate(msg: MarkerArray) -> tuple[float, ObstacleEstimate]:
-    """The estimate in ``msg`` (see :func:`obstacle_estimate_msg`); a :class:`MessageError` says what is wrong."""
-    by_ns: dict[str, dict[int, Marker]] = {"estimate": {}, "estimate_uncertainty": {}}
-    for m in msg.markers:
-        if m.ns in by_ns:
-            by_ns[m.ns][m.id] = m
-    estimates = by_ns["estimate"]
-    if not estimates:
-        raise MessageError("obstacle estimate: no 'estimate' markers")
-    if set(by_ns["estimate_uncertainty"]) != set(estimates):
-        raise MessageError("obstacle estimate: each 'estimate' marker needs its 'estimate_uncertainty' marker")
-    rows, halfwidths, sizes, lifetimes, stamps = [], [], [], [], []
-    for k in sorted(estimates):
-        m, box = estimates[k], by_ns["estimate_uncertainty"][k]
-        x, z, diameter = m.pose.position.x, m.pose.position.z, m.scale.x
-        values = (x, z, diameter, box.scale.x, box.scale.y)
-        if not all(math.isfinite(v) for v in values) or diameter <= 0:
-            raise MessageError("obstacle estimate: non-finite or non-positive values")
-        rows.append((x, -z, diameter / 2.0))
-        halfwidths.append(box.scale.x / 2.0)
-        sizes.append(box.scale.y)
-        lifetimes.append(from_stamp(m.lifetime))
-        stamps.append(from_stamp(m.header.stamp))
-    halfwidth, size_rel = max(halfwidths), max(sizes)
-    if not (halfwidth >= 0.0 and 0.0 <= size_rel < 1.0):
-        raise MessageError(f"obstacle estimate: uncertainty out of range (halfwidth {halfwidth}, size_rel {size_rel})")
-    t, lifetime = stamps[0], lifetimes[0]
-    return t, ObstacleEstimate(np.array(rows), halfwidth, size_rel, t + lifetime if lifetime > 0 else math.inf)
 
 
 def current_msg(current_m_s: float, t_s: float) -> TwistStamped:

@@ -22,6 +22,8 @@ import json
 import math
 from typing import Callable
 
+from foxglove.websocket import ServerListener
+
 from .convert import SECTION_FRAME
 
 #: what a client may publish on the goal channel
@@ -64,7 +66,7 @@ def decode_client_goal(schema_name: str, encoding: str, data: bytes) -> tuple[st
     return frame, point
 
 
-class ClientGoals:
+class ClientGoals(ServerListener):
     """The server's listener: accepts the goal channel only, and hands each decoded goal to
     ``on_goal(frame_id, (x, y, z))`` in ``world`` (a point in :data:`SECTION_FRAME` is turned into
     it); everything refused goes to ``log`` with the reason."""

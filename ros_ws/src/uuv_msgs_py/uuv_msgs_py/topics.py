@@ -29,7 +29,8 @@ FEEDBACK_STATUS = "feedback/status"
 # same stamp: a replan's samples start from it, as the vehicle does
 FEEDBACK_INTEGRAL = "feedback/integral"
 SIM_STATUS = "sim/status"  # slack events, hull stops, sim time
-OBSTACLE_ESTIMATE = "obstacles/estimate"  # visualization_msgs/MarkerArray (contract in convert.py)
+OBSTACLE_ESTIMATE = "obstacles/estimate"  # uuv_interfaces/ObstacleEstimate: the estimate in force, latched
+OBSTACLE_MARKERS = "obstacles/estimate/markers"  # visualization_msgs/MarkerArray: the estimate drawn (view only)
 MARKERS = "markers"  # vessel, UUV, tether, true obstacle for Foxglove
 MISSION = "mission"  # std_msgs/String (latched), JSON of uuv_sim.mission.Mission: what every node builds from
 MISSION_STATUS = "mission/status"  # diagnostic_msgs/DiagnosticArray: goals accepted or refused, and why
@@ -76,7 +77,8 @@ TOPIC_TYPES = {
     FEEDBACK_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
     FEEDBACK_INTEGRAL: "sensor_msgs/msg/JointState",
     SIM_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
-    OBSTACLE_ESTIMATE: "visualization_msgs/msg/MarkerArray",
+    OBSTACLE_ESTIMATE: "uuv_interfaces/msg/ObstacleEstimate",
+    OBSTACLE_MARKERS: "visualization_msgs/msg/MarkerArray",
     MARKERS: "visualization_msgs/msg/MarkerArray",
     MISSION: "std_msgs/msg/String",
     MISSION_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
@@ -128,6 +130,7 @@ TOPIC_QOS = {
     DIAGNOSTICS: STATUS_QOS,
     PLAN: LATCHED_QOS,
     OBSTACLE_ESTIMATE: ESTIMATE_QOS,
+    OBSTACLE_MARKERS: ESTIMATE_QOS,
     MISSION: LATCHED_QOS,
     MARKERS: VIS_QOS,
     PLAN_PATH: LATCHED_QOS,

@@ -38,6 +38,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
+from uuv_interfaces.msg import ObstacleEstimate as ObstacleEstimateMsg
 from uuv_interfaces.msg import PlannerTick
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
@@ -116,7 +117,7 @@ class PlannerNode(Node):
         self._pub_tick = topics.publisher(self, PlannerTick, topics.PLANNER_TICK)
         self._pub_heartbeat = topics.publisher(self, Header, topics.PLANNER_HEARTBEAT)
         subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, intake)
-        topics.subscription(self, MarkerArray, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
+        topics.subscription(self, ObstacleEstimateMsg, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
         topics.subscription(self, TwistStamped, topics.CURRENT, self._on_current, intake)
         topics.wall_timer(self, 0.05, self._launch, intake)
         topics.wall_timer(self, topics.HEARTBEAT_PERIOD_S, self._heartbeat, intake)
@@ -206,7 +207,7 @@ class PlannerNode(Node):
                                f"{tuple(round(v, 3) for v in mission.scenario.target_y)} by "
                                f"t = {mission.scenario.t_f_s:.2f} s")
 
-    def _on_estimate(self, msg: MarkerArray) -> None:
+    def _on_estimate(self, msg: ObstacleEstimateMsg) -> None:
         try:
             stamp, est = convert.msg_to_obstacle_estimate(msg)
         except convert.MessageError as exc:

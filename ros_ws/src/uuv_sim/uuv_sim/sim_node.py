@@ -31,6 +31,7 @@ from rosgraph_msgs.msg import Clock
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
+from uuv_interfaces.msg import ObstacleEstimate as ObstacleEstimateMsg
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
 from uuv_msgs_py.runner import run_node, subscribe_heartbeat, subscribe_json
@@ -92,7 +93,7 @@ class SimNode(Node):
     CONFIGS = (SimConfig, SimNodeConfig)  # its parameters (``--help`` lists them)
     #: the topics this node publishes (a recorder waits to have matched them all)
     PUBLISHES = (topics.CLOCK, topics.STATE, topics.GROUND_TRUTH, topics.SIM_STATUS, topics.MARKERS,
-                 topics.OBSTACLE_ESTIMATE, topics.WORLD, topics.CURRENT, topics.DIAGNOSTICS, topics.TF, topics.TF_STATIC,
+                 topics.OBSTACLE_ESTIMATE, topics.OBSTACLE_MARKERS, topics.WORLD, topics.CURRENT, topics.DIAGNOSTICS, topics.TF, topics.TF_STATIC,
                  topics.ODOM,
                  topics.USV_ODOM)
 
@@ -113,7 +114,8 @@ class SimNode(Node):
         self._pub_tf_static.publish(convert.section_transform())
         self._pub_odom = topics.publisher(self, Odometry, topics.ODOM)
         self._pub_usv_odom = topics.publisher(self, Odometry, topics.USV_ODOM)
-        self._pub_estimate = topics.publisher(self, MarkerArray, topics.OBSTACLE_ESTIMATE)
+        self._pub_estimate = topics.publisher(self, ObstacleEstimateMsg, topics.OBSTACLE_ESTIMATE)
+        self._pub_estimate_markers = topics.publisher(self, MarkerArray, topics.OBSTACLE_MARKERS)
         self._pub_world = topics.publisher(self, String, topics.WORLD)
         self._pub_current = topics.publisher(self, TwistStamped, topics.CURRENT)
         self._group = MutuallyExclusiveCallbackGroup()
@@ -310,8 +312,9 @@ class SimNode(Node):
             if self.sim.true_environment is not None:  # the current sensor, before the estimate of its stamp
                 self._pub_current.publish(convert.current_msg(self.sim.measured_current_m_s(), t))
             est, unc = self.sim.obstacle_estimate()
-            self._pub_estimate.publish(convert.obstacle_estimate_msg(ObstacleEstimate(
-                est, unc.position_halfwidth_m, unc.size_rel, next_update_s=self._next_estimate_s), t))
+            estimate = ObstacleEstimate(est, unc.position_halfwidth_m, unc.size_rel, next_update_s=self._next_estimate_s)
+            self._pub_estimate.publish(convert.obstacle_estimate_msg(estimate, t))
+            self._pub_estimate_markers.publish(convert.obstacle_estimate_markers(estimate, t))
         self._pub_truth.publish(convert.state_to_msg(x_true, t))
         self._pub_state.publish(convert.state_to_msg(self.sim.measured_state(), t))
         if t + 1e-9 >= self._next_marker_s:

@@ -42,6 +42,7 @@
     - mission
     - mission/status
     - obstacles/estimate
+    - obstacles/estimate/markers
     - odom
     - plan
     - plan/path
