@@ -219,7 +219,8 @@ def test_the_typed_tick_answer_round_trips_and_anything_else_is_refused():
         assert back == answer and figures["solve_time_s"] == 0.12 and figures["feasible"] == 1.0
     msg = convert.tick_msg(TickAnswer(1.0, 2.0, 1.0), iterations=float("nan"))
     assert math.isnan(msg.solve_time_s) and msg.iterations == 0 and msg.header.stamp.sec == 1
-    assert tuple(msg.get_fields_and_field_types())[1:] == convert.TICK_FIELDS  # the figures, in the message's order
+    figures = [k for k in msg.get_fields_and_field_types() if k not in ("header", "status", "reason")]
+    assert tuple(figures) == convert.TICK_FIELDS  # the figures, in the message's order
     for spoil in (lambda m: setattr(m, "tick_s", float("nan")), lambda m: setattr(m, "tick_s", float("inf")),
                   lambda m: setattr(m, "next_tick_s", -2.0)):
         bad = convert.tick_msg(TickAnswer(1.0, 2.0, 1.0))

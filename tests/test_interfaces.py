@@ -14,7 +14,8 @@ EXPECTED = {
                          "position_halfwidth_m": "double", "size_rel": "double", "next_update_s": "double"},
     "PlannerTick": {"header": "std_msgs/Header", "tick_s": "double", "next_tick_s": "double", "plan_t0_s": "double",
                     "solve_time_s": "double", "iterations": "uint32", "cvar_m": "double",
-                    "terminal_mean_sq_error_m2": "double", "feasible": "boolean",
+                    "terminal_mean_sq_error_m2": "double", "status": "string", "reason": "string",
+                    "feasible": "boolean",
                     "certified_collision_bound": "double"},
 }
 
@@ -45,7 +46,8 @@ def test_a_typed_tick_round_trips_through_cdr_and_through_the_bags_typestore():
     from uuv_msgs_py.bag import typestore
     from uuv_msgs_py.types import TickAnswer
 
-    msg = convert.tick_msg(TickAnswer(3.0, 4.0, 3.0), 0.25, 17, -0.02, 0.09, True, 0.004)
+    msg = convert.tick_msg(TickAnswer(3.0, 4.0, 3.0), 0.25, 17, -0.02, 0.09, True, 0.004, "budget", "x" * 900)
+    assert (msg.status, len(msg.reason)) == ("budget", convert.MAX_REASON_CHARS)
     data = serialize_message(msg)
     back = deserialize_message(data, PlannerTick)
     assert convert.msg_to_tick(back) == convert.msg_to_tick(msg)

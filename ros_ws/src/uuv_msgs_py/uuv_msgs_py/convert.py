@@ -302,6 +302,7 @@ def tick_answer_values(answer: TickAnswer) -> dict:
 
 
 
+MAX_REASON_CHARS = 500  # a tick's reason is cut to this: an exception's text can be long
 # The figures a tick message carries beside its answer, in uuv_interfaces/msg/PlannerTick's field order
 TICK_FIELDS = ("tick_s", "next_tick_s", "plan_t0_s", "solve_time_s", "iterations", "cvar_m",
                "terminal_mean_sq_error_m2", "feasible", "certified_collision_bound")
@@ -309,7 +310,8 @@ TICK_FIELDS = ("tick_s", "next_tick_s", "plan_t0_s", "solve_time_s", "iterations
 
 def tick_msg(answer: TickAnswer, solve_time_s: float = math.nan, iterations: int = 0,
              cvar_m: float = math.nan, terminal_mean_sq_error_m2: float = math.nan,
-             feasible: bool = False, certified_collision_bound: float = math.nan) -> PlannerTick:
+             feasible: bool = False, certified_collision_bound: float = math.nan, status: str = "",
+             reason: str = "") -> PlannerTick:
     """A tick's answer and its solve's figures as a ``uuv_interfaces/PlannerTick`` (decoded by
     :func:`msg_to_tick`); NaN = none. ``certified_collision_bound``: the plan's certified
     P(collision) bound, NaN when it was not certified."""
@@ -320,7 +322,8 @@ def tick_msg(answer: TickAnswer, solve_time_s: float = math.nan, iterations: int
                        next_tick_s=none_nan(answer.next_tick_s), plan_t0_s=none_nan(answer.plan_t0_s),
                        solve_time_s=float(solve_time_s), iterations=_iterations(iterations),
                        cvar_m=float(cvar_m), terminal_mean_sq_error_m2=float(terminal_mean_sq_error_m2),
-                       feasible=bool(feasible), certified_collision_bound=float(certified_collision_bound))
+                       feasible=bool(feasible), certified_collision_bound=float(certified_collision_bound),
+                       status=str(status), reason=str(reason)[:MAX_REASON_CHARS])
 
 
 def _iterations(n) -> int:
@@ -330,7 +333,8 @@ def _iterations(n) -> int:
 
 
 def msg_to_tick(msg: PlannerTick) -> tuple[TickAnswer, dict[str, float]]:
-    """The answer and the figures (floats, NaN = none) in a tick message; a :class:`MessageError` if it is not one."""
+    """The answer and the figures (floats, NaN = none) in a tick message; a :class:`MessageError` if it is not one.
+    The outcome's words (``msg.status``, ``msg.reason``) are the message's own strings."""
     if not isinstance(msg, PlannerTick):
         raise MessageError(f"planner tick: expected a uuv_interfaces/PlannerTick, got {type(msg).__name__}")
     values = {k: float(getattr(msg, k)) for k in TICK_FIELDS}

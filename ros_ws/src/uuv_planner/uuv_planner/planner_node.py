@@ -480,7 +480,8 @@ class PlannerNode(Node):
         self._pub_tick.publish(convert.tick_msg(
             answer, values.get("solve_time_s", math.nan), values.get("iterations", 0),
             _finite_or_nan(values.get("cvar_m")), _finite_or_nan(values.get("terminal_mean_sq_error_m2")),
-            values.get("status") in ("feasible", "budget"), _finite_or_nan(values.get("certified_collision_bound"))))
+            values.get("status") in ("feasible", "budget"), _finite_or_nan(values.get("certified_collision_bound")),
+            str(values.get("status", "")), str(values.get("reason", ""))))
         with self._lock:
             self._next_tick, self._request, self._job = next_tick, None, None
 
