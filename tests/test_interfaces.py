@@ -71,6 +71,19 @@ def test_the_wheel_builders_include_paths_are_pointed_at_this_interpreters(tmp_p
     assert fix_exported_paths(tmp_path / "share", "/venv/include/python3.11", "/venv/numpy/include") == []
 
 
+def test_a_missing_compiler_is_named_before_cmake_runs(tmp_path):
+    from ros_wheels import build, missing_compilers
+
+    assert missing_compilers({"CC": "/nonexistent/cc", "CXX": "c++"}) == ["/nonexistent/cc"]
+    assert missing_compilers({}) == []  # this machine builds the packages
+    env = {"CC": "/nonexistent/cc"}
+    with pytest.MonkeyPatch.context() as mp:
+        for k, v in env.items():
+            mp.setenv(k, v)
+        with pytest.raises(RuntimeError, match="needs a C and a C\\+\\+ compiler; not found: /nonexistent/cc"):
+            build(ROOT / "ros_ws" / "src" / "uuv_interfaces", tmp_path, tmp_path / "build")
+
+
 def test_the_venvs_exports_name_no_path_of_the_wheel_builder():
     share = Path(sys.prefix) / "share"
     stale = [p for p in share.glob("*/cmake/*.cmake") if "/opt/python/" in p.read_text()]

@@ -77,6 +77,13 @@ def _base():
     (lambda d: d["scenario"].update(obstacles=[[0.0, 1.0]]), r"^scenario.obstacles\[\] must be 3 numbers"),
     (lambda d: d.pop("method"), r"^mission: 'method' is required"),
     (lambda d: d.update(scenario={"seed": "17"}), r"^scenario.seed must be an integer"),
+    # a forged /uuv/mission once crashed the scoring with these (TypeError, OverflowError)
+    (lambda d: d.update(leg=None), r"^leg must be an integer in \[0, 2\^31\), got None"),
+    (lambda d: d.update(leg=[1]), r"^leg must be an integer in \[0, 2\^31\), got \[1\]"),
+    (lambda d: d.update(leg=float("inf")), r"^leg must be an integer"),
+    (lambda d: d.update(leg=10**400), r"^leg must be an integer"),
+    (lambda d: d.update(leg=2.0), r"^leg must be an integer"),
+    (lambda d: d.update(leg=True), r"^leg must be an integer"),
 ])
 def test_a_bad_mission_is_refused_with_its_reason(change, message):
     data = _base()

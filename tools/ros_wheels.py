@@ -59,9 +59,21 @@ def _imports(name: str) -> bool:
     return probe.returncode == 0
 
 
+def missing_compilers(env: dict | None = None) -> list[str]:
+    """The C and C++ compilers CMake would look for that are not there (``CC``/``CXX``, else ``cc``/``c++``)."""
+    env = os.environ if env is None else env
+    wanted = (env.get("CC") or "cc", env.get("CXX") or "c++")
+    return [name for name in wanted if shutil.which(name.split()[0]) is None]
+
+
 def build(source: Path, prefix: Path, build_root: Path, jobs: int = 2) -> None:
     """Configure, build and install one CMake package into ``prefix``; raises with CMake's output."""
     import numpy  # noqa: F401  (the generated Python typesupport compiles against it)
+
+    missing = missing_compilers()
+    if missing:
+        raise RuntimeError(f"building the message type support needs a C and a C++ compiler; not found: "
+                           f"{', '.join(missing)} (install gcc and g++, or set CC and CXX)")
 
     work = build_root / source.name
     shutil.rmtree(work, ignore_errors=True)

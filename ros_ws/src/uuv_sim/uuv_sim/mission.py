@@ -206,8 +206,8 @@ class Mission:
                              "(the authors' profile); a mission's simulator adds its sensing noise to the state")
         if self.environment is not None and not isinstance(self.environment, Environment):
             raise ValueError(f"environment must be an Environment or None, got {self.environment!r}")
-        if int(self.leg) != self.leg or self.leg < 0:
-            raise ValueError(f"leg must be a non-negative integer, got {self.leg}")
+        if not isinstance(self.leg, int) or isinstance(self.leg, bool) or not 0 <= self.leg < 2**31:
+            raise ValueError(f"leg must be an integer in [0, 2^31), got {self.leg!r}")
         if not (isinstance(self.start_s, (int, float)) and 0.0 <= self.start_s < self.scenario.t_f_s):
             raise ValueError(f"start_s must be in [0, t_f_s = {self.scenario.t_f_s}), got {self.start_s}")
         reason = goal_problem(self.scenario.target_y, self.scenario.obstacles, self.terminal)
