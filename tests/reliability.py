@@ -40,7 +40,7 @@ ATTACKS = (
             "tests/test_fuzz_mission.py::test_any_joint_trajectory_is_a_plan_or_a_message_error",
             "tests/test_fuzz_mission.py::test_any_string_is_a_mission_or_a_clear_refusal")),
     Attack("Forged messages in a running graph", "mid-run, from a second participant: planner status with "
-           "`tick_s=\"abc\"`, malformed ticks and estimates, a 1e30 plan, a 10^5-point plan, a state stamped "
+           "`tick_s=\"abc\"`, simulator status with `slack_onsets=\"abc\"`, malformed ticks and estimates, a 1e30 plan, a 10^5-point plan, a state stamped "
            "1e6 s, `{}` as the mission, a bad world",
            "each refused at the node's edge, no callback error, no stall; ground truth byte-identical to the "
            "unattacked run; the bag scores the same",

@@ -541,3 +541,19 @@ def test_the_tracker_hands_its_learnt_integral_to_the_station_keeper_at_arrival(
     handed.hold(target, integral_n=learnt)
     fresh.hold(target, integral_n=np.zeros(4))
     assert np.allclose(u, handed.command(low, 1.0), atol=1e-9) and not np.allclose(u, fresh.command(low, 1.0))
+
+
+def test_a_status_whose_numbers_are_not_numbers_is_a_message_error():
+    from diagnostic_msgs.msg import KeyValue
+
+    good = convert.diagnostics_msg("uuv_planner", "ok", "plan published", {"solve_time_s": 0.25, "iterations": 12,
+                                                                           "status": "feasible"}, 1.0)
+    assert convert.msg_to_diagnostics(good)[0][3] == {"solve_time_s": "0.25", "iterations": "12", "status": "feasible"}
+    for key, value in (("solve_time_s", "abc"), ("slack_onsets", "abc"), ("slack_onsets", "1.5"),
+                       ("command_timeouts", "-1"), ("iterations", "inf")):
+        bad = convert.diagnostics_msg("uuv_sim", "ok", "forged", {}, 1.0)
+        bad.status[0].values = [KeyValue(key=key, value=value)]
+        with pytest.raises(convert.MessageError, match=f"{key} = '{value}' is not a"):
+            convert.msg_to_diagnostics(bad)
+    odd = convert.diagnostics_msg("uuv_sim", "ok", "x", {"clearance_m": float("inf"), "note": "abc"}, 1.0)
+    assert convert.msg_to_diagnostics(odd)[0][3]["note"] == "abc"  # words where words belong; inf is a number

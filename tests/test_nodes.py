@@ -1072,6 +1072,8 @@ def _forgeries():
     x = rest_state((0.0, 3.0, 0.0))
     status = convert.diagnostics_msg("uuv_planner", "ok", "forged", {"tick_s": 1.0}, 1.0)
     status.status[0].values = [KeyValue(key="tick_s", value="abc")]  # killed the feedback process
+    sim_status = convert.diagnostics_msg("uuv_sim", "ok", "forged", {"t_s": 1.0}, 1.0)
+    sim_status.status[0].values = [KeyValue(key="slack_onsets", value="abc")]  # made score_bag refuse the bag
     tick_short = PlannerTick(tick_s=1.0, next_tick_s=0.5)  # the next tick before this one
     tick_nan = convert.tick_msg(TickAnswer(1.0, 2.0, 1.0))
     tick_nan.tick_s = float("nan")
@@ -1088,7 +1090,7 @@ def _forgeries():
     huge.points = [huge.points[0]] * 100_000  # blocked the feedback's callbacks for 5 s
     future = convert.state_to_msg(x, 1e6)  # made the next real plan "in the past"
     return [
-        (topics.PLANNER_STATUS, status), (topics.PLANNER_TICK, tick_short), (topics.PLANNER_TICK, tick_nan),
+        (topics.PLANNER_STATUS, status), (topics.SIM_STATUS, sim_status), (topics.PLANNER_TICK, tick_short), (topics.PLANNER_TICK, tick_nan),
         (topics.OBSTACLE_ESTIMATE, lone), (topics.OBSTACLE_ESTIMATE, nan_estimate),
         (topics.OBSTACLE_ESTIMATE, wrong_type), (topics.PLAN, convert.plan_to_msg(far)), (topics.PLAN, huge),
         (topics.STATE, future), (topics.MISSION, String(data="{}")), (topics.MISSION, String(data="[1, 2]")),
@@ -1153,7 +1155,8 @@ def test_forged_messages_on_every_input_change_nothing_in_a_running_mission(miss
     # (the 13.6 MB plan may be overwritten in the latched topic's one-deep history before the recorder has it)
     forged_plans = attacked.counts[topics.resolve(topics.PLAN)] - reference.counts[topics.resolve(topics.PLAN)]
     assert forged_plans in (1, 2)
-    assert attacked.rejected == {topics.resolve(topics.PLAN): forged_plans, topics.resolve(topics.MISSION): 1}
+    assert attacked.rejected == {topics.resolve(topics.PLAN): forged_plans, topics.resolve(topics.MISSION): 1,
+                                 topics.resolve(topics.PLANNER_STATUS): 1, topics.resolve(topics.SIM_STATUS): 1}
     scored, expected = score_run(attacked), score_run(reference)
     assert scored["metrics"] == expected["metrics"] and scored["ignored_missions"] == 1
     assert len(attacked.worlds) == 2 and scored["legs"] == 1

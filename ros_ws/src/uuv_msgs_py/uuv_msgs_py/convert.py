@@ -283,9 +283,31 @@ def modes_at(times, changes) -> list[str]:
     return [changes[k - 1][1] if (k := bisect.bisect_right(stamps, float(t) + 1e-9)) else "" for t in times]
 
 
+# status values a reader takes as numbers (DiagnosticArray values are strings): a status that says
+# otherwise is refused whole, as a corrupt message is
+STATUS_NUMBERS = frozenset({"t_s", "tick_s", "next_tick_s", "plan_t0_s", "solve_time_s", "late_by_s",
+                            "certified_collision_bound", "hull_stop_s", "clearance_m"})
+STATUS_COUNTS = frozenset({"slack_onsets", "retensions", "command_timeouts", "states_published", "feedback_dead",
+                           "iterations"})
+
+
 def msg_to_diagnostics(msg: DiagnosticArray) -> list[tuple[str, int, str, dict]]:
-    return [(s.name, int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level), s.message,
-             {kv.key: kv.value for kv in s.values}) for s in msg.status]
+    """``(name, level, message, values)`` of each status; a :class:`MessageError` if a value of
+    :data:`STATUS_NUMBERS` is not a number or one of :data:`STATUS_COUNTS` not a count."""
+    out = []
+    for s in msg.status:
+        values = {kv.key: kv.value for kv in s.values}
+        for key, value in values.items():
+            if key in STATUS_NUMBERS or key in STATUS_COUNTS:
+                try:
+                    number = float(value)
+                except ValueError:
+                    raise MessageError(f"status {s.name!r}: {key} = {value[:40]!r} is not a number") from None
+                if key in STATUS_COUNTS and not (math.isfinite(number) and number >= 0 and number == int(number)):
+                    raise MessageError(f"status {s.name!r}: {key} = {value[:40]!r} is not a count")
+        out.append((s.name, int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level),
+                    s.message, values))
+    return out
 
 
 # -- the planner's lockstep answers ------------------------------------------------------
