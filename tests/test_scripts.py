@@ -1,4 +1,5 @@
 """Every script refuses a bad argument or a bad bag in one line, before any work, never with a traceback."""
+import os
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -15,8 +16,10 @@ def _bad_bags(tmp: Path) -> dict[str, Path]:
     (tmp / "empty-folder").mkdir()
     (tmp / "zero.mcap").write_bytes(b"")
     (tmp / "garbage.mcap").write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 100)
+    (tmp / "fifo-bag").mkdir()
+    os.mkfifo(tmp / "fifo-bag" / "z.mcap")  # once hung score_bag.py for good
     return {"missing": tmp / "nowhere", "empty folder": tmp / "empty-folder", "zero bytes": tmp / "zero.mcap",
-            "garbage": tmp / "garbage.mcap"}
+            "garbage": tmp / "garbage.mcap", "a FIFO named z.mcap": tmp / "fifo-bag"}
 
 
 def test_scripts_refuse_bad_arguments_and_bad_bags_in_one_line(tmp_path):

@@ -274,6 +274,12 @@ def bag_messages(path: str | Path):
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no bag at {path}")
+    # a FIFO or a device named like a bag file would block the reader for good: only regular files are read
+    files = [path] if not path.is_dir() else [p for p in path.iterdir() if p.suffix in (".mcap", ".yaml")
+                                               or p.name.endswith(".mcap.partial")]
+    special = [p.name for p in files if p.exists() and not p.is_file()]
+    if special:
+        raise ValueError(f"bag {path} holds {', '.join(sorted(special))}, which is not a regular file: not read")
     try:
         return _bag_messages(path)
     except Exception as exc:  # noqa: BLE001 - rosbags and mcap raise their own kinds for a broken file
