@@ -162,11 +162,13 @@ def main(argv=None) -> int:
         run = read_run(args.bag)
         scored = score_run(run)
     except (OSError, ValueError) as exc:
-        print(f"[mission] the run cannot be scored: {exc}" + (f"; node(s) died during the run: {dead}" if died else ""),
+        print(f"[mission] the run cannot be scored: {exc}" + (f"; node(s) died during the run: {dead}" if died else "")
+              + (f"; the wall-clock timeout ({args.wall_timeout:g} s) stopped the run" if live.wall_timed_out else ""),
               file=sys.stderr)
         return 1
     summary = {"mode": mode, "realtime": args.realtime, "wall_s": live.wall_s, **scored,
                "mission_answers": [message for _t, _level, message in live.mission_answers],
+               **({"wall_timed_out": args.wall_timeout} if live.wall_timed_out else {}),
                **({"start_failure": live.start_failure} if live.start_failure else {})}
     if isinstance(live, ProcessesRun):
         summary["launched_from"] = live.launched_from
@@ -211,6 +213,9 @@ def flight_failure(summary: dict, realtime: bool, planning: bool) -> str:
 
     if summary.get("start_failure"):
         return summary["start_failure"]
+    if "wall_timed_out" in summary:
+        return (f"the wall-clock timeout ({summary['wall_timed_out']:g} s) stopped the run after "
+                f"{summary['metrics']['duration_s']:.2f} s of simulated time, before its end")
     fraction = summary.get("on_plan_fraction", float("nan"))
     if realtime and planning and not fraction >= MIN_ON_PLAN_FRACTION:
         flown = "no plan" if not fraction > 0 else f"a plan for only {100 * fraction:.0f} % of the legs' time"

@@ -256,6 +256,19 @@ def test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_ba
             assert summary["command_modes"].get("hold:target", 0) > 0, summary["command_modes"]
 
 
+def test_a_run_stopped_by_the_wall_clock_timeout_exits_non_zero_and_says_so(tmp_path, isolated_domain):
+    """A wall timeout once exited 0 with a "final error" over the part that ran."""
+    import json
+
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--wall-timeout", "1",
+                          "--bag", str(tmp_path / "bag"), "--json"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 1, out.stderr[-2000:]
+    assert "the wall-clock timeout (1 s) stopped the run" in out.stderr.strip().splitlines()[-1], out.stderr[-2000:]
+    if out.stdout.strip():  # scored, if the mission was in the bag by then
+        summary = json.loads(out.stdout.strip().splitlines()[-1])
+        assert summary["wall_timed_out"] == 1.0 and summary["metrics"]["duration_s"] < 15.0
+
+
 def test_a_recorder_that_cannot_start_ends_the_launcher_on_its_death_not_on_a_timeout(tmp_path, isolated_domain):
     """An out-of-range live-view port kills the recorder at start-up; the launcher sees the death and stops."""
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--foxglove", "99999",

@@ -122,6 +122,7 @@ class MissionRun:
         start_failure: why the clock never started (empty: it did).
         recorder_died_at: ``time.monotonic()`` when the launcher saw the recorder die, which ends the
             run at once (``None``: it did not).
+        wall_timed_out: the wall-clock timeout stopped the run before its end.
     """
 
     wall_s: float
@@ -130,6 +131,7 @@ class MissionRun:
     mission_answers: list
     start_failure: str = ""
     recorder_died_at: float | None = None
+    wall_timed_out: bool = False
 
 
 @dataclass
@@ -307,7 +309,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> InProces
         sim = nodes["sim"]
         wall0 = time.monotonic()
         sim.start()
-        killed, recorder_death = False, None
+        killed, recorder_death, timed_out = False, None, False
         while not sim.done.wait(0.05):
             if recorder_proc is not None and recorder_proc.poll() is not None:
                 recorder_death = time.monotonic()
@@ -325,6 +327,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> InProces
                 print(f"[mission] planner killed at t = {sim.sim.t_s:.2f} s", file=sys.stderr)
             if time.monotonic() - wall0 > args.wall_timeout:
                 print("[mission] wall-clock timeout: stopping", file=sys.stderr)
+                timed_out = True
                 break
         wall = time.monotonic() - wall0
         time.sleep(0.3)  # let the last messages reach the recorder
@@ -347,7 +350,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> InProces
         return InProcessRun(
             wall_s=wall, died=died, goals_sent_s=list(operator.sent) if operator else [],
             mission_answers=list(operator.answers) if operator else [], start_failure=sim.start_failure,
-            recorder_died_at=recorder_death,
+            recorder_died_at=recorder_death, wall_timed_out=timed_out,
             sim_wall_s=sim.wall_duration_s, t_end_s=sim.sim.t_s if started else 0.0,
             history_t=np.array(sim.history_t), history_x=np.array(sim.history_x).reshape(-1, 12),
             mission=nodes["mission"].mission, world=sim.sim.world_info() if started else {},
@@ -403,7 +406,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> Processes
                                            pass_fds=(params_fh.fileno(),), preexec_fn=die_with_parent,
                                            process_group=0)
             print(f"[mission] started {name} ({exe.name}) pid {procs[name].pid}", file=sys.stderr, flush=True)
-        killed, recorder_death = False, None
+        killed, recorder_death, timed_out = False, None, False
         while procs["sim"].poll() is None and "recorder" not in died:
             time.sleep(0.1)
             for name, p in procs.items():
@@ -419,6 +422,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> Processes
                 killed = True
             if time.monotonic() - wall0 > args.wall_timeout:
                 print("[mission] wall-clock timeout: stopping", file=sys.stderr)
+                timed_out = True
                 break
         wall = time.monotonic() - wall0
         if procs["sim"].returncode not in (0, None):
@@ -442,7 +446,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> Processes
     if "recorder" in procs and procs["recorder"].returncode != 0:
         died.setdefault("recorder", procs["recorder"].returncode)
     return ProcessesRun(wall_s=wall, died=dict(died), goals_sent_s=answers[0], mission_answers=answers[1],
-                        recorder_died_at=recorder_death,
+                        recorder_died_at=recorder_death, wall_timed_out=timed_out,
                         returncodes={k: p.returncode for k, p in procs.items()}, launched_from=str(commands["sim"]))
 
 
