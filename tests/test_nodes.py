@@ -274,6 +274,27 @@ def test_every_replan_starts_its_samples_from_the_feedbacks_integral_at_its_stat
     assert len(run.planner) == 10 and nonzero >= 8  # from tick 1 s on the vehicle's integral is not zero
 
 
+def test_a_flood_of_current_measurements_grows_no_buffer_of_the_planner():
+    """20 000 in-range currents with distinct stamps once stalled the loop 7.4 s: the buffer was never pruned."""
+    import rclpy
+    from rclpy.context import Context
+    from uuv_msgs_py import convert
+
+    from uuv_planner.planner_node import CURRENT_WINDOW, PlannerNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        node = PlannerNode(context=ctx)
+        for k in range(20_000):
+            node._on_current(convert.current_msg(0.1 + 1e-6 * k, 0.01 * k))
+        assert len(node._currents) <= 2 * CURRENT_WINDOW
+        assert max(node._currents) == pytest.approx(199.99)  # the newest are kept
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
     import rclpy
     from rclpy.context import Context

@@ -226,6 +226,9 @@ class PlannerNode(Node):
             return
         with self._lock:
             self._currents[round(stamp, 6)] = value
+            if len(self._currents) > 2 * CURRENT_WINDOW:  # bounded: the oldest go, no estimate reads them
+                for key in sorted(self._currents)[: len(self._currents) - CURRENT_WINDOW]:
+                    del self._currents[key]
         self._launch()
 
     def _on_integral(self, raw: bytes) -> None:
@@ -263,15 +266,16 @@ class PlannerNode(Node):
         return True, integral, source
 
     def _current_in_force(self, t_s: float, give_up: bool) -> tuple[bool, float | None]:
-        """The current estimate at ``t_s`` [m/s]: the mean of the measurements stamped at or before it,
-        once the one of the newest obstacle estimate's stamp before ``t_s`` is here (``None``: none yet)."""
+        """The current estimate at ``t_s`` [m/s]: the mean of the newest :data:`CURRENT_WINDOW`
+        measurements stamped at or before it, once the one of the newest obstacle estimate's stamp
+        before ``t_s`` is here (``None``: none yet)."""
         if self.planner is None or self.planner.environment is None:
             return True, None
         stamps = [s for s, _ in self._estimates if s <= t_s + 1e-9]
         if stamps and round(stamps[-1], 6) not in self._currents and not give_up:
             return False, None
-        values = [v for s, v in self._currents.items() if s <= t_s + 1e-9]
-        return True, (float(np.mean(values)) if values else None)
+        values = [v for _s, v in sorted((s, v) for s, v in self._currents.items() if s <= t_s + 1e-9)]
+        return True, (float(np.mean(values[-CURRENT_WINDOW:])) if values else None)
 
     def _on_state(self, raw: bytes) -> None:
         stamp = convert.raw_header_stamp_s(raw)
@@ -484,6 +488,11 @@ class PlannerNode(Node):
             str(values.get("status", "")), str(values.get("reason", ""))))
         with self._lock:
             self._next_tick, self._request, self._job = next_tick, None, None
+
+
+#: the current estimate averages this many of the newest measurements (one a second: the last half minute);
+#: the buffer holds at most twice as many, so no flood of them grows it
+CURRENT_WINDOW = 32
 
 
 def _finite_or_nan(v) -> float:
