@@ -213,6 +213,9 @@ def flight_failure(summary: dict, realtime: bool, planning: bool) -> str:
 
     if summary.get("start_failure"):
         return summary["start_failure"]
+    if summary.get("ends_before_t_f"):
+        return (f"the bag's data ends at {summary['data_end_s']:.2f} s, before the last leg's t_f = "
+                f"{summary['t_f_s']:.2f} s: the run was cut short")
     if "wall_timed_out" in summary:
         return (f"the wall-clock timeout ({summary['wall_timed_out']:g} s) stopped the run after "
                 f"{summary['metrics']['duration_s']:.2f} s of simulated time, before its end")

@@ -19,6 +19,9 @@ from uuv_msgs_py.bag import read_run
 from uuv_planner.evaluation.score import score_run
 
 
+TRUNCATED = 3  # the exit status of a bag scored whose data ends before t_f
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("bag", help="bag folder (metadata.yaml + .mcap)")
@@ -45,6 +48,10 @@ def main(argv=None) -> int:
         print(f"read from          {scores['read_from']}; skipped messages {scores['rejected_messages']}")
     if args.json:
         print(json.dumps(scores))
+    if scores["ends_before_t_f"]:
+        print(f"score_bag: the bag's data ends at {scores['data_end_s']:.2f} s, before the last leg's t_f = "
+              f"{scores['t_f_s']:.2f} s: the final error above is at the data's end", file=sys.stderr)
+        return TRUNCATED
     return 0
 
 

@@ -164,6 +164,30 @@ def test_a_bag_of_the_untyped_form_still_scores_as_it_did(tmp_path):
     assert not metrics["collision"] and metrics["duration_s"] == 4.0
 
 
+def test_a_bag_whose_data_ends_before_t_f_is_scored_with_that_said_and_a_status_of_its_own(tmp_path):
+    """A bag cut at 2 s of a 4 s leg (as after a killed recorder) was once scored "at t_f", exit 0."""
+    import json
+    import tarfile
+
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+
+    with tarfile.open(ROOT / "tests" / "data" / "bag_0.16.0_seed5.tgz") as archive:
+        archive.extractall(tmp_path, filter="data")
+    cut = tmp_path / "cut"
+    with Reader(tmp_path / "bag_old5") as reader, Writer(cut, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        out = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, rihs01=c.digest)
+               for c in reader.connections}
+        for connection, log_ns, raw in reader.messages():
+            if log_ns < 2_000_000_000:
+                writer.write(out[connection.id], log_ns, raw)
+    run = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(cut), "--json"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 3, run.stderr
+    assert "the bag's data ends at 2.00 s, before the last leg's t_f = 4.00 s" in run.stderr.strip().splitlines()[-1]
+    scores = json.loads(run.stdout.strip().splitlines()[-1])
+    assert scores["ends_before_t_f"] and scores["t_f_s"] == 4.0
+
+
 def test_the_recorders_flush_uses_rosbags_internals_that_the_pinned_version_has(tmp_path):
     """rosbags has no public flush; the recorder's (uuv_msgs_py.bag.Recorder.flush) relies on these."""
     from importlib.metadata import version

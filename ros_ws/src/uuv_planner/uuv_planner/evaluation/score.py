@@ -96,7 +96,8 @@ def online_report(run, t_f_s: float) -> dict:
 def score_run(run) -> dict:
     """Metrics of a :class:`uuv_msgs_py.bag.Run` against its last leg's target and the true obstacle.
 
-    The final error is taken at the last leg's arrival time.
+    The final error is taken at the last leg's arrival time, or at the data's end when the bag
+    ends before it (``ends_before_t_f``: a killed recorder, a run cut short).
     """
     legs = missions_of(run)
     last = legs[-1]
@@ -132,4 +133,7 @@ def score_run(run) -> dict:
         "plans": len(run.plans), "command_modes": modes, "messages": dict(run.counts),
         "legs": len(legs), "ignored_missions": len(run.missions) - len(legs),
         "rejected_messages": dict(run.rejected), "read_from": run.source,
+        # the data ends before the last leg's arrival (a killed recorder): the error is not the one at t_f
+        "ends_before_t_f": bool(run.truth_t[-1] < last.scenario.t_f_s - 1e-6),
+        "data_end_s": float(run.truth_t[-1]), "t_f_s": float(last.scenario.t_f_s),
     }
