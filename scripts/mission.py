@@ -213,12 +213,12 @@ def flight_failure(summary: dict, realtime: bool, planning: bool) -> str:
 
     if summary.get("start_failure"):
         return summary["start_failure"]
-    if summary.get("ends_before_t_f"):
-        return (f"the bag's data ends at {summary['data_end_s']:.2f} s, before the last leg's t_f = "
-                f"{summary['t_f_s']:.2f} s: the run was cut short")
     if "wall_timed_out" in summary:
         return (f"the wall-clock timeout ({summary['wall_timed_out']:g} s) stopped the run after "
                 f"{summary['metrics']['duration_s']:.2f} s of simulated time, before its end")
+    if summary.get("ends_before_t_f"):
+        return (f"the bag's data ends at {summary['data_end_s']:.2f} s, before the last leg's t_f = "
+                f"{summary['t_f_s']:.2f} s: the run was cut short")
     fraction = summary.get("on_plan_fraction", float("nan"))
     if realtime and planning and not fraction >= MIN_ON_PLAN_FRACTION:
         flown = "no plan" if not fraction > 0 else f"a plan for only {100 * fraction:.0f} % of the legs' time"

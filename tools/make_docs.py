@@ -233,6 +233,12 @@ def claims_table() -> str:
     listed = claims.load_claims()
     setups = {profile: claims.verdicts(listed, profile_results(profile)[0].location_means())
               for profile in PROFILE_CAMPAIGNS}
+    # the project's setup with the authors' MPPI in place of the tuned one (their MPPI is the authors' profile's)
+    project = profile_results("project")[0].location_means()
+    swapped = {(m, e, k): v for (m, e, k), v in project.items() if m not in ("mppi", "mppi-authors")}
+    swapped.update({("mppi", e, k): v for (m, e, k), v in project.items() if m == "mppi-authors"})
+    setups = {"project": setups["project"], "project, authors' MPPI": claims.verdicts(listed, swapped),
+              "authors": setups["authors"]}
     return (claims.markdown(setups) + "\n\n"
             + "\n".join(provenance(f"{folder}/results.csv.gz") for folder in PROFILE_CAMPAIGNS.values()))
 
@@ -242,19 +248,20 @@ def headline() -> str:
     """The README's table: the four methods at ε 0.2, and the certified online method at every ε."""
     four, paired = f"{PROFILE_CAMPAIGNS['project']}/results.csv.gz", "docs/paper_online/online_paired.json"
     _results, rows, label = profile_results("project")
-    _results, theirs, their_label = profile_results("authors")
+    _results, theirs, _their_label = profile_results("authors")
     theirs = {r["method"]: r for r in theirs if r["eps"] == 0.2}
+    # the authors' profile runs their MPPI under the name mppi; the tuned one has no counterpart there
+    counterpart = {"mppi": None, "mppi-authors": "mppi"}
 
-    def name(m):
-        own, other = label(m), their_label(m)
-        return own if own == other else f"{own.rstrip(')')} / {other.split('(')[-1]}"  # MPPI (64×100 / authors, 20×200)
+    def authors_setup(m):
+        other = theirs.get(counterpart.get(m, m))
+        return (("—",) * 3 if other is None else
+                (f"{other['final_error_m_mean']:.3f}", percent(other["collision_mean"]), f"{other['energy_ns_mean']:.0f}"))
 
     body = table(("method (ε 0.2)", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]",
                   "authors' setup: final error [m]", "collision rate", "energy [N s]"),
-                 [(name(r["method"]), f"{r['final_error_m_mean']:.3f}", percent(r["collision_mean"]),
-                   f"{r['energy_ns_mean']:.0f}", f"{theirs[r['method']]['final_error_m_mean']:.3f}",
-                   percent(theirs[r["method"]]["collision_mean"]), f"{theirs[r['method']]['energy_ns_mean']:.0f}")
-                  for r in rows if r["eps"] == 0.2])
+                 [(label(r["method"]), f"{r['final_error_m_mean']:.3f}", percent(r["collision_mean"]),
+                   f"{r['energy_ns_mean']:.0f}", *authors_setup(r["method"])) for r in rows if r["eps"] == 0.2])
     certified = [r for r in load(paired) if r["method"] == "ra-saa-fb-certified"]
     worst = max(certified, key=lambda r: r["collision_rate_upper"])
     clustered = max(certified, key=lambda r: r.get("collision_rate_upper_clustered", 0.0))
@@ -274,12 +281,29 @@ def headline() -> str:
 
 @generator("mppi_authors")
 def mppi_authors() -> str:
-    path = "docs/campaign_authors/summary_mppi_authors_eps0.2.json"
-    rows, label = campaign_rows(load(path))
-    body = table(("method", "ε", "final error [m]", "collision rate", "energy ∫\\|f\\| dt [N s]"),
-                 [(label(r["method"]), f"{r['eps']:g}", mean_std(r, "final_error_m", "{:.2f}"),
-                   percent(r["collision_mean"]), f"{r['energy_ns_mean']:.0f}") for r in rows])
-    return body + "\n\n" + provenance(path)
+    """The two MPPIs of the project profile's campaign at every ε, paired with each other by location."""
+    from uuv_planner.evaluation.stats import holm, paired_difference
+
+    results, rows, label = profile_results("project")
+    by = {(r["method"], r["eps"]): r for r in rows}
+    means = results.location_means()
+    tests = [paired_difference(means[("mppi-authors", e, k)], means[("mppi", e, k)])
+             for e in results.eps for k in ("final_error_m", "collision")]
+    adjusted = iter(holm([t["p"] for t in tests]))
+    lines = []
+    for e in results.eps:
+        cells = [f"{e:g}"]
+        for m in ("mppi", "mppi-authors"):
+            r = by[(m, e)]
+            cells += [f"{r['final_error_m_mean']:.2f}", percent(r["collision_mean"]), f"{r['energy_ns_mean']:.0f}"]
+        cells += [f"{next(adjusted):.1g}", f"{next(adjusted):.1g}"]
+        lines.append(cells)
+    tuned, theirs = label("mppi"), label("mppi-authors")
+    return (table(("ε", f"{tuned}: final error [m]", "collision rate", "energy [N s]", f"{theirs}: final error [m]",
+                   "collision rate", "energy [N s]", "p (Holm): final error", "p (Holm): collision"), lines)
+            + f"\n\nMeans over the {results.locations} locations' means; p: the paired t-test of the two MPPIs by "
+            f"location, Holm-adjusted over the table's {len(tests)} tests.\n\n"
+            + provenance(f"{PROFILE_CAMPAIGNS['project']}/results.csv.gz"))
 
 
 @generator("water_campaign")
@@ -340,6 +364,15 @@ def paper_online() -> str:
     from online_report import markdown_rows
 
     path = "docs/paper_online/online_paired.json"
+    return markdown_rows(load(path)) + "\n\n" + provenance(path)
+
+
+@generator("certify_heldout")
+def certify_heldout() -> str:
+    """The certified method on plants of a seed never used in development, beside offline on the same."""
+    from online_report import markdown_rows
+
+    path = "docs/certify_heldout/online_paired.json"
     return markdown_rows(load(path)) + "\n\n" + provenance(path)
 
 
