@@ -111,6 +111,37 @@ def test_a_mission_file_that_is_not_a_mission_is_refused_naming_the_file(tmp_pat
     assert out.returncode == 2 and "drop --seed" in out.stderr
 
 
+def test_a_mission_file_of_any_size_and_shape_is_a_mission_or_one_line(tmp_path):
+    """Each once gave a traceback, took half a minute, or misled."""
+    import os
+
+    base = "method: ra-saa-fb\nscenario: {seed: 17}\n"
+    obstacles = ", ".join(["[0.0, 9.0, 0.1]"] * 65)
+    cases = (
+        (base + "leg: [1]\n", "leg must be an integer"),
+        (base + "leg: null\n", "leg must be an integer"),
+        (base + "eps: .inf\n", "eps must be in"),
+        (base + "eps: " + "9" * 400 + "\n", "eps must be in"),
+        ("a: " + "[" * 10_000 + "]" * 10_000 + "\n", "nested too deeply|not YAML"),
+        (base + "name: " + "x" * 300 + "\n", "name must be a string of at most 200 characters"),
+        ("method: ra-saa-fb\nscenario: {start_y: [0, 2, 0], target_y: [3, 3, 3], obstacles: [" + obstacles + "]}\n",
+         "65 obstacles, at most 64"),
+        (base + "# " + "x" * (1 << 20) + "\n", "bytes, at most 1048576"),
+    )
+    for text, message in cases:
+        path = tmp_path / "m.yaml"
+        path.write_text(text)
+        with pytest.raises(ValueError, match=f"^mission file {path}: .*({message})"):
+            missions.load(path)
+    path = tmp_path / "m.yaml"
+    path.write_text(base + "eps: 2e-1\nalpha: 5e-2\n")  # YAML 1.1 would read these as strings
+    assert (missions.load(path).eps, missions.load(path).alpha) == (0.2, 0.05)
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    with pytest.raises(ValueError, match="not a regular file"):
+        missions.load(fifo)
+
+
 def test_a_goal_is_a_new_leg_from_where_the_vehicle_is():
     m = missions.seeded(17)
     leg = m.with_goal((0.0, 3.0, 0.2), (-1.0, 4.0, -1.0), 5.0)

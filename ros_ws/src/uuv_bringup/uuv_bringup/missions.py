@@ -42,21 +42,51 @@ def seeded(seed: int, method: str = methods.DEFAULT, eps: float = 0.2, current_m
                                   environment=environment_of(current_m_s, waves_m), alpha=alpha))
 
 
+MAX_FILE_BYTES = 1 << 20  # a mission file is a few hundred bytes; a megabyte is not a mission
+
+
+def _yaml_loader():
+    """PyYAML's SafeLoader reading floats as YAML 1.2 does: ``1e308`` and ``2e-1`` are numbers
+    (YAML 1.1 wants a dot, ``1.0e+308``, and reads them as strings otherwise)."""
+    import re
+
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_implicit_resolver("tag:yaml.org,2002:float", re.compile(
+        r"^[-+]?(?:[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?|\.[0-9_]+(?:[eE][-+]?[0-9]+)?|[0-9][0-9_]*[eE][-+]?[0-9]+"
+        r"|\.(?:inf|Inf|INF)|[-+]\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"), list("-+0123456789."))
+    return Loader
+
+
+_Loader = _yaml_loader()
+
+
 def load(path: str | Path) -> Mission:
     """The mission in the YAML file ``path``; a ``ValueError`` naming the file and what is wrong."""
     import yaml
 
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        if path.exists() and not path.is_file():
+            raise ValueError(f"mission file {path}: not a regular file")
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise ValueError(f"mission file {path}: {path.stat().st_size} bytes, at most {MAX_FILE_BYTES}")
+        data = yaml.load(path.read_text(), Loader=_Loader)  # noqa: S506 - a SafeLoader, with YAML 1.2's floats
     except OSError as exc:
         raise ValueError(f"mission file {path}: {exc.strerror or exc}") from None
     except yaml.YAMLError as exc:
-        raise ValueError(f"mission file {path}: not YAML ({exc})") from None
+        raise ValueError(f"mission file {path}: not YAML ({str(exc)[:300]})") from None
+    except RecursionError:
+        raise ValueError(f"mission file {path}: nested too deeply to be a mission") from None
     try:
         mission = from_dict(data)
-    except ValueError as exc:
+    except (ValueError, TypeError, OverflowError) as exc:  # every key's check says which key; a stray type too
         raise ValueError(f"mission file {path}: {exc}") from None
+    except RecursionError:
+        raise ValueError(f"mission file {path}: nested too deeply to be a mission") from None
     return mission if mission.name else dataclasses.replace(mission, name=path.stem)
 
 

@@ -37,6 +37,11 @@ TERMINAL_FORMS = ("authors", "paper-squared")
 WATER_SPEEDS = ("ground", "vessel")
 
 
+#: bounds of a mission's dictionary form: it travels whole in every /uuv/mission message
+MAX_OBSTACLES = 64
+MAX_NAME_CHARS = 200
+
+
 @dataclass(frozen=True)
 class TerminalConfig:
     """What "arrived" means to the planner (docs/design.md §3), in one of two forms.
@@ -206,6 +211,9 @@ class Mission:
                              "(the authors' profile); a mission's simulator adds its sensing noise to the state")
         if self.environment is not None and not isinstance(self.environment, Environment):
             raise ValueError(f"environment must be an Environment or None, got {self.environment!r}")
+        if not isinstance(self.name, str) or len(self.name) > MAX_NAME_CHARS:
+            raise ValueError(f"name must be a string of at most {MAX_NAME_CHARS} characters, got "
+                             f"{type(self.name).__name__} of {len(str(self.name))}")
         if not isinstance(self.leg, int) or isinstance(self.leg, bool) or not 0 <= self.leg < 2**31:
             raise ValueError(f"leg must be an integer in [0, 2^31), got {self.leg!r}")
         if not (isinstance(self.start_s, (int, float)) and 0.0 <= self.start_s < self.scenario.t_f_s):
@@ -314,7 +322,9 @@ def _scenario(data) -> Scenario:
     start, target = (_numbers(data[k], f"scenario.{k}", 3) for k in ("start_y", "target_y"))
     obstacles = data.get("obstacles", [])
     if not isinstance(obstacles, (list, tuple)):
-        raise ValueError(f"scenario.obstacles is a list of [x, d, radius], got {obstacles!r}")
+        raise ValueError(f"scenario.obstacles is a list of [x, d, radius], got {str(obstacles)[:80]!r}")
+    if len(obstacles) > MAX_OBSTACLES:
+        raise ValueError(f"scenario.obstacles: {len(obstacles)} obstacles, at most {MAX_OBSTACLES}")
     obstacles = tuple(_numbers(ob, "scenario.obstacles[]", 3) for ob in obstacles)
     if "t_f_s" in data:
         t_f = _numbers([data["t_f_s"]], "scenario.t_f_s", 1)[0]
