@@ -158,6 +158,10 @@ def test_a_goal_is_a_new_leg_from_where_the_vehicle_is():
     with pytest.raises(ValueError, match="depth must be > 0"):
         m.with_goal((0.0, 3.0, 0.2), (0.0, -1.0, 0.0), 5.0)
     assert isinstance(leg, Mission)
+    # 10 km away was a 20 002 s leg that froze lockstep; the mission node refuses it with this reason
+    with pytest.raises(ValueError, match="a leg of 20000 s, at most 120 s: .* through nearer goals"):
+        m.with_goal((0.0, 3.0, 0.0), (10_000.0, 3.0, 10_000.0), 5.0)
+    assert m.with_goal((0.0, 3.0, 0.0), (30.0, 3.0, 30.0), 5.0).scenario.t_f_s == 5.0 + 60.0  # 30 m at 0.5 m/s
 
 
 def test_a_missions_terminal_bound_is_0_2_m_and_a_files_keys_change_it_key_by_key():

@@ -40,6 +40,9 @@ WATER_SPEEDS = ("ground", "vessel")
 #: bounds of a mission's dictionary form: it travels whole in every /uuv/mission message
 MAX_OBSTACLES = 64
 MAX_NAME_CHARS = 200
+#: the longest leg [s]: the planner's horizon is the leg (10 km away was 20 002 s, and froze lockstep);
+#: a longer transit is several goals
+MAX_LEG_S = 120.0
 
 
 @dataclass(frozen=True)
@@ -218,6 +221,9 @@ class Mission:
             raise ValueError(f"leg must be an integer in [0, 2^31), got {self.leg!r}")
         if not (isinstance(self.start_s, (int, float)) and 0.0 <= self.start_s < self.scenario.t_f_s):
             raise ValueError(f"start_s must be in [0, t_f_s = {self.scenario.t_f_s}), got {self.start_s}")
+        if self.scenario.t_f_s - self.start_s > MAX_LEG_S:
+            raise ValueError(f"a leg of {self.scenario.t_f_s - self.start_s:g} s, at most {MAX_LEG_S:g} s: the "
+                             "planner's horizon is the leg; reach a far target through nearer goals")
         reason = goal_problem(self.scenario.target_y, self.scenario.obstacles, self.terminal)
         if reason:
             raise ValueError(f"target {reason}")
