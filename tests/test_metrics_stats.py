@@ -414,6 +414,13 @@ def test_a_cell_is_refused_naming_what_does_not_match_this_campaign(tmp_path):
         "gains": ({**good, "gains": {"kp": [1.0] * 4, "kd": [0.0] * 4}}, "gains is"),
         "old format": ({k: v for k, v in good.items() if k != "format"}, "format is None"),
         "list": ([1, 2], "not a JSON object"),
+        # each accepted silently, or a traceback in evaluate.py, once
+        "negative error": ({**good, "final_error_m": [-1.0] * 4}, "final_error_m has a value outside [0, 1e+06]"),
+        "huge energy": ({**good, "energy_ns": [1e308] * 4}, "energy_ns has a value outside"),
+        "models 2.0": ({**good, "models": 4.0}, "models is 4.0, this campaign's is 4"),
+        "true error": ({**good, "final_error_m": [True] * 4}, "final_error_m has a value that is not a finite"),
+        "garbage paths": ({**good, "paths_y": "abc"}, "paths_y is not"),
+        "ragged paths": ({**good, "paths_y": [[[0, 1, 2]], [[0, 1]]]}, "paths_y is not"),
     }
     for name, (payload, reason) in broken.items():
         assert reason in campaign.check_cell(payload, key), name
@@ -448,6 +455,13 @@ def test_a_resumed_campaign_never_reuses_cells_of_other_settings_and_recomputes_
     assert "recomputing cell ('astar-pid-cbf', 0.2, 0) (unreadable" in caplog.text
     assert "recomputing cell ('astar-pid-cbf', 0.2, 1) (seed is 3" in caplog.text
     assert numbers_of(again) == numbers_of(first)
+    loc0.unlink()
+    loc0.mkdir()  # a folder where the cell's file belongs once crashed evaluate.py
+    (loc0 / "x").write_text("")
+    caplog.clear()
+    with caplog.at_level("WARNING", logger=campaign.__name__):
+        assert numbers_of(campaign.run_campaign(base, tmp_path, workers=1, progress=False)) == numbers_of(first)
+    assert "is a folder" in caplog.text and loc0.is_file()
 
 
 def numbers_of(summary):

@@ -30,6 +30,7 @@ import math
 import multiprocessing
 import os
 import resource
+import shutil
 import signal
 import time
 from dataclasses import dataclass, field
@@ -356,19 +357,38 @@ def cell_file(out: str | Path, config: CampaignConfig, method: str, eps: float, 
     return Path(out) / "cells" / config.run_name / method / f"eps{eps:g}" / f"loc{location:04d}.json"
 
 
+#: the range of each per-plant value a cell may hold: what a plant can do (|u| <= 6000 N on four
+#: axes for at most a 120 s leg and its dwell bounds the energies far below these)
+PER_PLANT_RANGES = {"final_error_m": (0.0, 1e6), "min_clearance_m": (-1e6, 1e6), "energy_ns": (0.0, 1e9),
+                    "energy_n2s": (0.0, 1e15)}
+
+
 def check_cell(payload, key: dict) -> str | None:
     """Why ``payload`` is not a valid cell for ``key`` (``None`` if it is)."""
     if not isinstance(payload, dict):
         return f"not a JSON object ({type(payload).__name__})"
     for name, want in key.items():
-        if payload.get(name) != want:
-            return f"{name} is {payload.get(name)!r}, this campaign's is {want!r}"
+        got = payload.get(name)
+        if got != want or type(got) is not type(want):  # models 2.0 is not the campaign's 2
+            return f"{name} is {got!r}, this campaign's is {want!r}"
     for name in PER_PLANT:
         values = payload.get(name)
         if not isinstance(values, list) or len(values) != key["models"]:
             return f"{name} is not a list of {key['models']} values"
-        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+        flag = name == "collision"  # a flag per plant: a bool is one
+        if not all(isinstance(v, (int, float)) and (flag or not isinstance(v, bool)) and math.isfinite(v)
+                   for v in values):
             return f"{name} has a value that is not a finite number"
+        low, high = PER_PLANT_RANGES.get(name, (-math.inf, math.inf))
+        if not all(low <= v <= high for v in values):
+            return f"{name} has a value outside [{low:g}, {high:g}]"
+    if "paths_y" in payload:
+        try:
+            paths = np.asarray(payload["paths_y"], dtype=float)
+        except (TypeError, ValueError):
+            return "paths_y is not an array of numbers"
+        if paths.ndim != 3 or paths.shape[0] != key["models"] or paths.shape[2] != 3 or not np.all(np.isfinite(paths)):
+            return f"paths_y is not {key['models']} finite paths of (x, d, X)"
     if not all(v in (0, 1) for v in payload["collision"]):
         return "collision has a value other than 0 or 1"
     for name in ("offline_time_s", "online_time_s"):
@@ -443,7 +463,11 @@ def _todo(config: CampaignConfig, out: Path) -> list:
     """The cells to (re)compute; an invalid cell file is reported, and replaced once recomputed."""
     todo = []
     for cell in config.cells():
-        _, reason = load_cell(cell_file(out, config, *cell), config.cell_key(*cell))
+        path = cell_file(out, config, *cell)
+        if path.is_dir() and not path.is_symlink():  # nothing else may stand where the cell's file is written
+            log.warning("campaign: cell %s is a folder (%s): removed, recomputing", cell, path)
+            shutil.rmtree(path)
+        _, reason = load_cell(path, config.cell_key(*cell))
         if reason is not None:
             if reason != "missing":
                 log.warning("campaign: recomputing cell %s (%s)", cell, reason)
