@@ -38,7 +38,9 @@ ATTACKS = (
             "tests/test_fuzz.py::test_any_planner_tick_is_a_tick_answer_or_a_message_error",
             "tests/test_fuzz.py::test_any_point_is_a_goal_or_a_message_error",
             "tests/test_fuzz_mission.py::test_any_joint_trajectory_is_a_plan_or_a_message_error",
-            "tests/test_fuzz_mission.py::test_any_string_is_a_mission_or_a_clear_refusal")),
+            "tests/test_fuzz_mission.py::test_any_string_is_a_mission_or_a_clear_refusal",
+            "tests/test_fuzz.py::test_any_status_is_statuses_or_a_message_error",
+            "tests/test_fuzz.py::test_any_cell_payload_is_a_cell_or_a_reason")),
     Attack("Forged messages in a running graph", "mid-run, from a second participant: planner status with "
            "`tick_s=\"abc\"`, simulator status with `slack_onsets=\"abc\"`, malformed ticks and estimates, a 1e30 plan, a 10^5-point plan, a state stamped "
            "1e6 s, `{}` as the mission, a bad world",
@@ -51,9 +53,13 @@ ATTACKS = (
            "`hold:bad-state` or the plan refused with its reason; no NaN command; the node lives on",
            ("tests/test_nodes.py::test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan",
             "tests/test_nodes.py::test_a_plan_out_of_bounds_or_too_long_is_refused_and_a_raising_callback_does_not_kill_its_node")),  # noqa: E501
-    Attack("Bad goals", "NaN, above the surface, below the seabed, inside the obstacle, wrong frame",
-           "refused with the reason on `mission/status`; the run byte-identical to one without them",
-           ("tests/test_nodes.py::test_malformed_goals_are_refused_and_the_vehicle_flies_on_exactly_as_without_them",)),
+    Attack("Bad goals", "NaN, above the surface, below the seabed, inside the obstacle, wrong frame; "
+           "10 km away (a 20 002 s leg); a Foxglove client publishing on another channel",
+           "refused with the reason on `mission/status`; the run byte-identical to one without them; a leg of "
+           "at most 120 s; a client's only channel the goal's, validated like any goal",
+           ("tests/test_nodes.py::test_malformed_goals_are_refused_and_the_vehicle_flies_on_exactly_as_without_them",
+            "tests/test_mission.py::test_a_goal_is_a_new_leg_from_where_the_vehicle_is",
+            "tests/test_nodes.py::test_a_foxglove_client_sees_frames_and_diagnostics_and_its_point_becomes_the_next_goal")),  # noqa: E501
     Attack("A node killed in lockstep", "`kill -9` of the sim, planner, feedback, mission node or recorder "
            "mid-run (`--processes`)",
            "the mission ends within 30 s; exit 1 naming the node; the bag closed (recovered if the recorder "
@@ -86,19 +92,32 @@ ATTACKS = (
     Attack("A killed recorder", "`kill -9` of the recorder mid-run",
            "the MCAP chunks up to the last flush are read; the launcher rewrites them as a closed bag",
            ("tests/test_faults.py::test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads",)),
+    Attack("A recorder that dies, a run stopped short", "`--foxglove 99999` (the recorder refuses the port "
+           "and exits); `--wall-timeout 1`; a bag cut before `t_f`",
+           "the launcher ends on the death event, naming it, no timeout waited out; every such run exits 1 with "
+           "one line saying why; `score_bag.py` says the data ends before `t_f` and exits 3",
+           ("tests/test_faults.py::test_a_recorder_that_cannot_start_ends_the_launcher_on_its_death_not_on_a_timeout",
+            "tests/test_faults.py::test_a_run_stopped_by_the_wall_clock_timeout_exits_non_zero_and_says_so",
+            "tests/test_nodes.py::test_a_bag_whose_data_ends_before_t_f_is_scored_with_that_said_and_a_status_of_its_own")),  # noqa: E501
+    Attack("Floods", "20 000 in-range current measurements with distinct stamps",
+           "the planner's buffer stays bounded (the newest 32 are averaged); nothing stalls",
+           ("tests/test_nodes.py::test_a_flood_of_current_measurements_grows_no_buffer_of_the_planner",)),
     Attack("Bad bags", "NaN states, malformed plans and corrupt CDR inside a bag; zero-byte, garbage and "
-           "missing files, an empty folder",
+           "missing files, an empty folder, a FIFO named `z.mcap`; a bag of the untyped 0.16.0 form",
            "bad messages skipped and counted, the rest scored; a broken bag refused in one line (exit 2)",
            ("tests/test_nodes.py::test_a_bag_with_bad_messages_is_read_and_scored_with_them_skipped_and_counted",
-            "tests/test_scripts.py::test_scripts_refuse_bad_arguments_and_bad_bags_in_one_line")),
+            "tests/test_scripts.py::test_scripts_refuse_bad_arguments_and_bad_bags_in_one_line",
+            "tests/test_nodes.py::test_a_bag_of_the_untyped_form_still_scores_as_it_did")),
     Attack("Bad parameters and arguments", "out-of-range and wrong-type node parameters (recorder "
-           "`flush_period_s` 0, -1), `set_parameters` at run time, bad script arguments, bad mission files",
+           "`flush_period_s` 0, -1), `set_parameters` at run time, bad script arguments, bad mission files "
+           "(`leg: [1]`, 10 000-deep nesting, 1 MiB, 65 obstacles)",
            "exit 2 with one line naming it, before anything is created; run-time changes refused with a reason",
            ("tests/test_nodes.py::test_out_of_range_parameters_are_refused_with_a_message",
             "tests/test_nodes.py::test_every_node_executable_explains_its_parameters_and_refuses_bad_ones_in_one_line",
             "tests/test_nodes.py::test_recorder_parameters_are_checked_before_the_bag_exists_and_refused_at_run_time",
             "tests/test_mission.py::test_a_bad_mission_is_refused_with_its_reason",
-            "tests/test_mission.py::test_a_mission_file_that_is_not_a_mission_is_refused_naming_the_file")),
+            "tests/test_mission.py::test_a_mission_file_that_is_not_a_mission_is_refused_naming_the_file",
+            "tests/test_mission.py::test_a_mission_file_of_any_size_and_shape_is_a_mission_or_one_line")),
     Attack("Network exposure", "node executables with `ROS_AUTOMATIC_DISCOVERY_RANGE` unset; "
            "`--domain-id -1` and `300`",
            "discovery on this machine only (no multicast group joined off loopback, read from "

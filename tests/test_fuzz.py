@@ -98,3 +98,45 @@ def test_the_plant_stays_finite_under_random_commands_of_any_magnitude():
         sim.advance(u, sim.config.state_period_s)
     assert np.all(np.isfinite(sim.true_state())) and np.all(np.isfinite(sim.measured_state()))
     assert np.all(np.abs(sim.true_state()[8:]) <= 6000.0 + 1e-9)  # the force states stay within the bounds
+
+
+@pytest.mark.slow
+@FUZZ
+@given(st.lists(st.tuples(st.sampled_from(sorted(convert.STATUS_NUMBERS | convert.STATUS_COUNTS) + ["status", "mode", ""]),
+                          st.one_of(st.text(max_size=12), any_float.map(repr), st.integers().map(str))), max_size=8))
+def test_any_status_is_statuses_or_a_message_error(pairs):
+    """The score's inputs: every value a status can carry, as the reader meets it in a bag."""
+    from diagnostic_msgs.msg import KeyValue
+
+    for variant in (pairs, pairs[::-1], [(k, v * 3) for k, v in pairs], [(k, v[:1]) for k, v in pairs],
+                    [(k, " " + v) for k, v in pairs], [(k, v + "e9") for k, v in pairs], [(k, "nan") for k, _ in pairs],
+                    [(k, "-1") for k, _ in pairs], [(k, "") for k, _ in pairs], pairs * 20):
+        msg = convert.diagnostics_msg("uuv_sim", "ok", "fuzz", {}, 1.0)
+        msg.status[0].values = [KeyValue(key=k, value=v) for k, v in variant]
+        decodes_or_refuses(convert.msg_to_diagnostics, msg)
+
+
+cell_values = st.one_of(any_float, st.integers(), st.booleans(), st.text(max_size=4), st.none(),
+                        st.lists(any_float, max_size=5))
+
+
+@pytest.mark.slow
+@FUZZ
+@given(st.dictionaries(st.sampled_from(["final_error_m", "collision", "energy_ns", "energy_n2s", "min_clearance_m",
+                                        "offline_time_s", "online_time_s", "paths_y", "models", "seed", "format"]),
+                       st.one_of(cell_values, st.lists(cell_values, max_size=5)), max_size=11))
+def test_any_cell_payload_is_a_cell_or_a_reason(changes):
+    """A resumed campaign meets whatever a cell file holds: the check names a reason, it never raises."""
+    import json
+
+    from uuv_planner.evaluation.campaign import CampaignConfig, check_cell
+
+    config = CampaignConfig(locations=1, models=3, eps=(0.2,), methods=("mppi",))
+    key = config.cell_key("mppi", 0.2, 0)
+    good = {**key, "final_error_m": [0.3] * 3, "collision": [0, 1, 0], "energy_ns": [5e3] * 3,
+            "energy_n2s": [4e6] * 3, "min_clearance_m": [0.5] * 3, "offline_time_s": 1.0, "online_time_s": 0.1}
+    assert check_cell(good, key) is None
+    for payload in ({**good, **changes}, changes, {**good, **{k: [v] * 3 for k, v in changes.items()}},
+                    json.loads(json.dumps({**good, **changes}, default=str).replace("NaN", "1e999"))):
+        reason = check_cell(payload, key)
+        assert reason is None or isinstance(reason, str)
