@@ -187,6 +187,10 @@ def main(argv=None) -> int:
         summary["feedback_modes"] = live.modes
         summary["rtf"] = live.t_end_s / live.sim_wall_s if live.sim_wall_s > 0 else float("nan")
     print_summary(summary)
+    if args.realtime and summary.get("rtf", 1.0) < MIN_REALTIME_FACTOR:
+        print(f"[mission] warning: the simulator fell behind the wall clock ({summary['rtf']:.2f} simulated s per "
+              "wall s): the machine is too busy for real time; the figures above are of a slower run",
+              file=sys.stderr)
     if args.plot:
         from uuv_planner.evaluation.figures import mission_figure
 
@@ -204,6 +208,9 @@ def main(argv=None) -> int:
         print(f"[mission] {failure}", file=sys.stderr)
         return 1
     return 0
+
+
+MIN_REALTIME_FACTOR = 0.9  # below this a real-time run is said to have fallen behind
 
 
 def flight_failure(summary: dict, realtime: bool, planning: bool) -> str:
