@@ -101,3 +101,30 @@ def test_the_interface_packages_import_with_their_type_support(package):
         cls = getattr(module, name)
         if isinstance(cls, type) and hasattr(cls, "get_fields_and_field_types"):
             check_for_type_support(cls)  # raises if the C type support did not load
+
+
+def test_the_frames_are_the_state_geometry_and_the_section_turns_clicks_into_the_plane():
+    """/tf's uuv sits where the output map puts the vehicle; a point in section maps to world as the
+    static transform says."""
+    import numpy as np
+
+    from uuv_msgs_py import convert
+    from uuv_sim.model import output_map, rest_state
+
+    def rotate(q, v):  # v' = q v q*
+        w, u = q.w, np.array([q.x, q.y, q.z])
+        return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+    x = rest_state((1.5, 4.0, 0.5))
+    x[0], x[4] = 0.3, 0.1  # swung
+    theta, r, X = x[0], x[1], x[3]
+    usv, uuv = convert.vehicle_transforms(theta, r, X, 0.2, 3.0).transforms
+    pivot = np.array([usv.transform.translation.x, 0.0, usv.transform.translation.z])
+    at = pivot + np.array([uuv.transform.translation.x, uuv.transform.translation.y, uuv.transform.translation.z])
+    x_uuv, depth, _ = output_map(x)
+    assert at == pytest.approx([x_uuv, 0.0, -(depth - 0.2)])  # the heave lifts the vehicle with the pivot
+    up_the_tether = rotate(uuv.transform.rotation, np.array([0.0, 0.0, 1.0]))
+    assert up_the_tether == pytest.approx((pivot - at) / r)  # its z axis points to the pivot
+    section = convert.section_transform().transforms[0].transform.rotation
+    for point in ((1.0, 2.0, 0.0), (-3.0, 0.5, 0.25)):
+        assert rotate(section, np.array(point)) == pytest.approx(convert.section_to_world(point))

@@ -566,6 +566,13 @@ def section_transform() -> TFMessage:
     return TFMessage(transforms=[tf])
 
 
+def section_to_world(point) -> tuple[float, float, float]:
+    """A point of :data:`SECTION_FRAME` in ``world``, by :func:`section_transform`'s rotation:
+    ``(x, y, z) -> (x, -z, y)``."""
+    x, y, z = (float(v) for v in point)
+    return x, -z, y
+
+
 def odometry_msg(position_m, velocity_m_s, angle_rad: float, angle_rate_rad_s: float, child_frame: str,
                  t_s: float) -> Odometry:
     """A body's pose and twist (REP 105): position ``(x, z)`` in ``world`` [m] (z up = -depth), its

@@ -24,7 +24,7 @@ from typing import Callable
 
 from foxglove.websocket import ServerListener
 
-from .convert import SECTION_FRAME
+from .convert import SECTION_FRAME, section_to_world
 
 #: what a client may publish on the goal channel
 GOAL_SCHEMAS = ("geometry_msgs/msg/PointStamped", "geometry_msgs/msg/PoseStamped")
@@ -33,12 +33,6 @@ CLIENT_ENCODINGS = ("cdr", "json")
 MAX_CLIENT_MESSAGE_BYTES = 4096
 # Foxglove's publish tools click on the z = 0 plane of the 3D panel's display frame; in SECTION_FRAME
 # (world turned +90 degrees about x: its y is world's z) that plane is the planar model's x-z plane
-
-
-def section_to_world(point) -> tuple[float, float, float]:
-    """A point of :data:`SECTION_FRAME` in ``world``: ``(x, y, z) -> (x, -z, y)``."""
-    x, y, z = (float(v) for v in point)
-    return x, -z, y
 
 
 def decode_client_goal(schema_name: str, encoding: str, data: bytes) -> tuple[str, tuple[float, float, float]]:
