@@ -187,10 +187,9 @@ def main(argv=None) -> int:
         summary["feedback_modes"] = live.modes
         summary["rtf"] = live.t_end_s / live.sim_wall_s if live.sim_wall_s > 0 else float("nan")
     print_summary(summary)
-    if args.realtime and summary.get("rtf", 1.0) < MIN_REALTIME_FACTOR:
-        print(f"[mission] warning: the simulator fell behind the wall clock ({summary['rtf']:.2f} simulated s per "
-              "wall s): the machine is too busy for real time; the figures above are of a slower run",
-              file=sys.stderr)
+    warning = pacing_warning(summary, args.realtime)
+    if warning:
+        print(f"[mission] warning: {warning}", file=sys.stderr)
     if args.plot:
         from uuv_planner.evaluation.figures import mission_figure
 
@@ -211,6 +210,15 @@ def main(argv=None) -> int:
 
 
 MIN_REALTIME_FACTOR = 0.9  # below this a real-time run is said to have fallen behind
+
+
+def pacing_warning(summary: dict, realtime: bool) -> str:
+    """What to say of a real-time run that fell behind the wall clock (empty: it kept up, or it was lockstep)."""
+    rtf = summary.get("rtf", 1.0)
+    if not realtime or rtf >= MIN_REALTIME_FACTOR:
+        return ""
+    return (f"the simulator fell behind the wall clock ({rtf:.2f} simulated s per wall s): the machine is too "
+            "busy for real time; the figures above are of a slower run")
 
 
 def flight_failure(summary: dict, realtime: bool, planning: bool) -> str:

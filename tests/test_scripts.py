@@ -85,3 +85,16 @@ def test_evaluate_runs_one_campaign_per_water_and_compares_them(tmp_path):
     assert errors[0] != errors[1]  # the current moved the plants
     assert (out / "water.png").stat().st_size > 10_000
     assert (out / "current0-waves0" / "summary.json").exists() and (out / "current0.2-waves0" / "result.png").exists()
+
+
+def test_a_real_time_run_that_fell_behind_says_so_and_one_that_kept_up_or_ran_lockstep_does_not():
+    """Under CPU load a real-time run once ran at 0.42 of the wall clock and said nothing of it."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("mission_script", ROOT / "scripts" / "mission.py")
+    mission = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mission)
+    assert "fell behind the wall clock (0.42 simulated s per wall s)" in mission.pacing_warning({"rtf": 0.42}, True)
+    assert mission.pacing_warning({"rtf": 0.95}, True) == ""  # kept up
+    assert mission.pacing_warning({"rtf": 0.42}, False) == ""  # lockstep: as fast as it goes, never behind
+    assert mission.pacing_warning({}, True) == ""  # processes mode: no factor measured
