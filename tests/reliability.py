@@ -42,11 +42,13 @@ ATTACKS = (
             "tests/test_fuzz.py::test_any_status_is_statuses_or_a_message_error",
             "tests/test_fuzz.py::test_any_cell_payload_is_a_cell_or_a_reason")),
     Attack("Forged messages in a running graph", "mid-run, from a second participant: planner status with "
-           "`tick_s=\"abc\"`, simulator status with `slack_onsets=\"abc\"`, malformed ticks and estimates, a 1e30 plan, a 10^5-point plan, a state stamped "
+           "`tick_s=\"abc\"`, simulator status with `slack_onsets=\"abc\"`, a goal and 300 states stamped 1e6 s, "
+           "malformed ticks and estimates, a 1e30 plan, a 10^5-point plan, a state stamped "
            "1e6 s, `{}` as the mission, a bad world",
            "each refused at the node's edge, no callback error, no stall; ground truth byte-identical to the "
            "unattacked run; the bag scores the same",
            ("tests/test_nodes.py::test_forged_messages_on_every_input_change_nothing_in_a_running_mission",
+            "tests/test_nodes.py::test_a_goal_waits_for_a_state_of_the_missions_time_and_a_forged_far_stamp_moves_nothing",
             "tests/test_feedback.py::test_one_far_stamp_moves_no_clock_but_a_confirmed_jump_does")),
     Attack("Bad plans and states at the feedback", "NaN/inf states, non-increasing times, out-of-bounds and "
            "over-long plans; a callback that raises",

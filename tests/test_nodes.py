@@ -298,6 +298,33 @@ def test_every_replan_starts_its_samples_from_the_feedbacks_integral_at_its_stat
     assert len(run.planner) == 10 and nonzero >= 8  # from tick 1 s on the vehicle's integral is not zero
 
 
+def test_a_goal_waits_for_a_state_of_the_missions_time_and_a_forged_far_stamp_moves_nothing():
+    """A goal plus forged states stamped 1e6 s once moved the mission to t = 1e6 s."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.serialization import serialize_message
+    from uuv_msgs_py import convert
+
+    from uuv_bringup.mission_node import MissionNode
+    from uuv_sim.model import rest_state
+
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args"])
+    try:
+        node = MissionNode(context=ctx)
+        target = node.mission.scenario.target_y
+        node._on_goal(convert.goal_msg((target[0] - 0.5, target[1] + 0.3, target[0] - 0.5)))
+        x = rest_state((0.0, 3.0, 0.0))
+        for _ in range(300):
+            node._on_state(serialize_message(convert.state_to_msg(x, 1e6)))
+        assert node.mission.leg == 0 and node.implausible_states == 300 and not node.refused
+        node._on_state(serialize_message(convert.state_to_msg(x, 2.0)))  # the simulator's own
+        assert node.mission.leg == 1 and node.mission.start_s == 2.0
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def test_a_flood_of_current_measurements_grows_no_buffer_of_the_planner():
     """20 000 in-range currents with distinct stamps once stalled the loop 7.4 s: the buffer was never pruned."""
     import rclpy

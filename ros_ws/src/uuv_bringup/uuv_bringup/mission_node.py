@@ -17,6 +17,7 @@ plan or keeps its hold.
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass, field
@@ -32,6 +33,7 @@ from uuv_msgs_py.runner import run_node
 
 from uuv_sim.mission import Mission, goal_problem
 from uuv_sim.model import output_map
+from uuv_sim.sim_node import SimNodeConfig
 from uuv_sim.uncertainty import PAPER_ALPHA
 
 from uuv_planner import methods
@@ -63,6 +65,8 @@ class MissionNodeConfig:
 
 
 GOAL_STATE_TIMEOUT_S = 5.0  # a goal waits this long (wall) for the state its leg starts from
+# the latest a leg may start after the arrival in force: the simulator's longest dwell
+MAX_DWELL_S = next(f.metadata["range"][1] for f in dataclasses.fields(SimNodeConfig) if f.name == "dwell_s")
 
 
 def load_mission(cfg: MissionNodeConfig) -> Mission:
@@ -86,6 +90,7 @@ class MissionNode(Node):
         topics.subscription(self, PointStamped, topics.GOAL, self._on_goal)
         topics.wall_timer(self, 0.1, self._check_pending)
         self.refused: list[str] = []
+        self.implausible_states = 0  # states a pending goal passed over: stamped outside the mission's time
         self._last_t_s = 0.0
         self._publish("ok", f"leg {self.mission.leg}: {self.mission.name or 'mission'}", 0.0)
 
@@ -123,9 +128,19 @@ class MissionNode(Node):
         if self._pending is None:
             return
         target, _since = self._pending
-        self._pending = None  # the timer drops the subscription (not from inside its own callback)
         try:
             t, x = convert.msg_to_state(deserialize_message(raw, JointState))
+        except ValueError as exc:
+            self._pending = None
+            self._refuse(str(exc))
+            return
+        if not self.mission.start_s - 1e-9 <= t <= self.mission.scenario.t_f_s + MAX_DWELL_S:
+            # not a state of this mission's time (a forged 1e6 s stamp once moved the mission there):
+            # the goal waits for one that is, or times out
+            self.implausible_states += 1
+            return
+        self._pending = None  # the timer drops the subscription (not from inside its own callback)
+        try:
             self._last_t_s = t
             mission = missions.checked(self.mission.with_goal(tuple(float(v) for v in output_map(x)), target, t))
         except ValueError as exc:
