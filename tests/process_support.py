@@ -44,3 +44,27 @@ def started_nodes(launcher, count: int = 5) -> dict[str, int]:
         if m := re.match(r"\[mission\] started (\w+) .* pid (\d+)", line):
             pids[m.group(1)] = int(m.group(2))
     return pids
+
+
+class busy_processes:
+    """``n`` processes that each keep a core busy, for as long as the ``with`` block runs; ended by
+    pid on the way out, however the block ends. The load a shared CI machine puts beside a test."""
+
+    def __init__(self, n: int = 2):
+        self.n, self.pids = n, []
+        self._procs = []
+
+    def __enter__(self):
+        import subprocess
+        import sys
+
+        self._procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(self.n)]
+        self.pids = [p.pid for p in self._procs]
+        return self
+
+    def __exit__(self, *_exc):
+        for p in self._procs:
+            p.kill()
+        for p in self._procs:
+            p.wait(timeout=10)
+        return False

@@ -101,6 +101,9 @@ ATTACKS = (
            ("tests/test_faults.py::test_a_recorder_that_cannot_start_ends_the_launcher_on_its_death_not_on_a_timeout",
             "tests/test_faults.py::test_a_run_stopped_by_the_wall_clock_timeout_exits_non_zero_and_says_so",
             "tests/test_nodes.py::test_a_bag_whose_data_ends_before_t_f_is_scored_with_that_said_and_a_status_of_its_own")),  # noqa: E501
+    Attack("A busy machine", "two processes keeping both cores busy beside a lockstep mission",
+           "the same `/uuv/state` bytes as on an idle machine (lockstep owns simulated time)",
+           ("tests/test_nodes.py::test_lockstep_beside_two_busy_processes_measures_the_same_states",)),
     Attack("Floods", "20 000 in-range current measurements with distinct stamps",
            "the planner's buffer stays bounded (the newest 32 are averaged); nothing stalls",
            ("tests/test_nodes.py::test_a_flood_of_current_measurements_grows_no_buffer_of_the_planner",)),

@@ -107,6 +107,26 @@ def test_the_reference_missions_state_bytes_are_the_committed_ones(mission):
     assert digest.hexdigest() == REFERENCE_STATE_SHA256
 
 
+@pytest.mark.slow
+def test_lockstep_beside_two_busy_processes_measures_the_same_states(tmp_path):
+    """Lockstep owns simulated time: a machine shared with two busy processes changes its pace, not
+    one byte of what the simulator measured."""
+    import hashlib
+
+    from process_support import alive, busy_processes
+    from rosbags.highlevel import AnyReader
+
+    with busy_processes(2) as load:
+        assert all(alive(pid) for pid in load.pids)
+        run_mission(tmp_path / "bag")
+    assert not any(alive(pid) for pid in load.pids)  # ended by pid
+    digest = hashlib.sha256()
+    with AnyReader([tmp_path / "bag"]) as reader:
+        for _c, _t, raw in reader.messages(connections=[c for c in reader.connections if c.topic == "/uuv/state"]):
+            digest.update(raw)
+    assert digest.hexdigest() == REFERENCE_STATE_SHA256
+
+
 def test_every_schema_in_the_bag_is_complete_so_a_reader_needs_no_package(mission):
     """Foxglove and rosbags decode a bag from its own schemas: each names every type it nests."""
     from mcap.reader import make_reader
