@@ -1217,6 +1217,10 @@ def test_forged_messages_on_every_input_change_nothing_in_a_running_mission(miss
     def attack():
         while not stop.is_set() and not begun.wait(0.05):
             pass
+        # a forgery sent before its reader has matched is lost, not refused (under load one was): wait
+        # for every forged publisher to have a reader (the recorder has them all)
+        while not stop.is_set() and not all(p.get_subscription_count() >= 1 for p in pubs.values()):
+            time.sleep(0.05)
         for topic, msg in forgeries:
             pubs[topic].publish(msg)
             time.sleep(0.2)  # the latched topics keep one message: let each reach every reader
