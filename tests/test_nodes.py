@@ -320,18 +320,14 @@ def test_every_replan_starts_its_samples_from_the_feedbacks_integral_at_its_stat
 
 def test_a_goal_waits_for_a_state_of_the_missions_time_and_a_forged_far_stamp_moves_nothing():
     """A goal plus forged states stamped 1e6 s once moved the mission to t = 1e6 s."""
-    import rclpy
-    from rclpy.context import Context
+    from graph_support import node_in_own_context
     from rclpy.serialization import serialize_message
     from uuv_msgs_py import convert
 
     from uuv_bringup.mission_node import MissionNode
     from uuv_sim.model import rest_state
 
-    ctx = Context()
-    rclpy.init(context=ctx, args=["--ros-args"])
-    try:
-        node = MissionNode(context=ctx)
+    with node_in_own_context(MissionNode) as node:
         target = node.mission.scenario.target_y
         node._on_goal(convert.goal_msg((target[0] - 0.5, target[1] + 0.3, target[0] - 0.5)))
         x = rest_state((0.0, 3.0, 0.0))
@@ -340,30 +336,20 @@ def test_a_goal_waits_for_a_state_of_the_missions_time_and_a_forged_far_stamp_mo
         assert node.mission.leg == 0 and node.implausible_states == 300 and not node.refused
         node._on_state(serialize_message(convert.state_to_msg(x, 2.0)))  # the simulator's own
         assert node.mission.leg == 1 and node.mission.start_s == 2.0
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_a_flood_of_current_measurements_grows_no_buffer_of_the_planner():
     """20 000 in-range currents with distinct stamps once stalled the loop 7.4 s: the buffer was never pruned."""
-    import rclpy
-    from rclpy.context import Context
+    from graph_support import node_in_own_context
     from uuv_msgs_py import convert
 
     from uuv_planner.planner_node import CURRENT_WINDOW, PlannerNode
 
-    ctx = Context()
-    rclpy.init(context=ctx, args=["--ros-args"])
-    try:
-        node = PlannerNode(context=ctx)
+    with node_in_own_context(PlannerNode) as node:
         for k in range(20_000):
             node._on_current(convert.current_msg(0.1 + 1e-6 * k, 0.01 * k))
         assert len(node._currents) <= 2 * CURRENT_WINDOW
         assert max(node._currents) == pytest.approx(199.99)  # the newest are kept
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():

@@ -89,13 +89,15 @@ class SimNodeConfig:
 PREPARING_SILENCE_S = 4 * topics.HEARTBEAT_PERIOD_S
 
 
+_FRAME_STATE = tuple(STATE_NAMES.index(k) for k in ("theta", "r", "X", "theta_dot"))  # what /tf needs of a state
+
+
 class SimNode(Node):
     CONFIGS = (SimConfig, SimNodeConfig)  # its parameters (``--help`` lists them)
     #: the topics this node publishes (a recorder waits to have matched them all)
     PUBLISHES = (topics.CLOCK, topics.STATE, topics.GROUND_TRUTH, topics.SIM_STATUS, topics.MARKERS,
-                 topics.OBSTACLE_ESTIMATE, topics.OBSTACLE_MARKERS, topics.WORLD, topics.CURRENT, topics.DIAGNOSTICS, topics.TF, topics.TF_STATIC,
-                 topics.ODOM,
-                 topics.USV_ODOM)
+                 topics.OBSTACLE_ESTIMATE, topics.OBSTACLE_MARKERS, topics.WORLD, topics.CURRENT, topics.DIAGNOSTICS,
+                 topics.TF, topics.TF_STATIC, topics.ODOM, topics.USV_ODOM)
 
     def __init__(self, **kwargs):
         super().__init__("uuv_sim", **kwargs)
@@ -329,8 +331,7 @@ class SimNode(Node):
 
     def _publish_frames(self, x_true: np.ndarray, t: float) -> None:
         """``/tf`` and both bodies' odometry, from the true state (the scene the markers draw)."""
-        theta, r, X = (float(x_true[STATE_NAMES.index(k)]) for k in ("theta", "r", "X"))
-        theta_rate = float(x_true[STATE_NAMES.index("theta_dot")])
+        theta, r, X, theta_rate = (float(x_true[k]) for k in _FRAME_STATE)
         heave = self.sim.heave_m()
         (x, d, _), (x_rate, d_rate, X_rate) = self.sim.true_output(), self.sim.true_output_velocity()
         self._pub_tf.publish(convert.vehicle_transforms(theta, r, X, heave, t))
