@@ -149,9 +149,10 @@ def main(argv=None) -> int:
     from uuv_planner.evaluation.score import score_run
 
     died = dict(live.died)
-    if live.recorder_died_at is not None:  # the run ended at the death; what was flushed is scored below
-        print(f"[mission] the recorder died (exit {died.get('recorder')}); the launcher stopped the graph "
-              f"{time.monotonic() - live.recorder_died_at:.2f} s later", file=sys.stderr)
+    if live.death_at is not None:  # the run ended at the death; what was recorded is scored below
+        first = next(iter(died))
+        print(f"[mission] the {first} died (exit {died[first]}); the launcher stopped the graph and closed the bag "
+              f"{time.monotonic() - live.death_at:.2f} s later", file=sys.stderr)
     if live.start_failure:
         print(f"[mission] {live.start_failure}; the bag {args.bag} is closed", file=sys.stderr)
         return 1
@@ -186,6 +187,12 @@ def main(argv=None) -> int:
         summary["feedback_latency_p99_ms"] = float(np.percentile(live.feedback_latencies_s, 99) * 1e3)
         summary["feedback_modes"] = live.modes
         summary["rtf"] = live.t_end_s / live.sim_wall_s if live.sim_wall_s > 0 else float("nan")
+        summary["sim_t_end_s"], summary["clock_stalled_wall_s"] = live.t_end_s, live.clock_stalled_wall_s
+    if died:
+        summary["died"] = died
+    failure = (f"node(s) died during the run: {dead}" if died
+               else flight_failure(summary, args.realtime, methods.get(mission.method).publishes_plan))
+    summary["result"] = failure or "ok"
     print_summary(summary)
     warning = pacing_warning(summary, args.realtime)
     if warning:
@@ -195,14 +202,11 @@ def main(argv=None) -> int:
 
         mission_figure(args.plot, run, f"{mission.name or 'mission'}, eps {mission.eps}, {mission.method} ({mode})")
         print(f"wrote {args.plot}", file=sys.stderr)
-    if died:
-        summary["died"] = died
     if args.json:
         print(json.dumps(summary, default=float))
     if died:
-        print(f"[mission] node(s) died during the run: {dead}; the bag is closed and scored above", file=sys.stderr)
+        print(f"[mission] {failure}; the bag is closed and scored above", file=sys.stderr)
         return 1
-    failure = flight_failure(summary, args.realtime, methods.get(mission.method).publishes_plan)
     if failure:
         print(f"[mission] {failure}", file=sys.stderr)
         return 1
@@ -210,6 +214,7 @@ def main(argv=None) -> int:
 
 
 MIN_REALTIME_FACTOR = 0.9  # below this a real-time run is said to have fallen behind
+STALLED_CLOCK_WALL_S = 10.0  # a wall timeout with the clock still this long before it: a stalled clock
 
 
 def pacing_warning(summary: dict, realtime: bool) -> str:
@@ -222,19 +227,31 @@ def pacing_warning(summary: dict, realtime: bool) -> str:
 
 
 def flight_failure(summary: dict, realtime: bool, planning: bool) -> str:
-    """Why a run failed although every node lived (empty: it did not). On the wall clock a planning
-    method must have flown at least ``MIN_ON_PLAN_FRACTION`` of its legs' time on a plan."""
+    """Why a run failed although every node lived (empty: it did not): the clock never started, the wall
+    timeout (a stalled clock said so), data that ends before ``t_f``, a planning method that collided while
+    holding without a plan or flew no plan at all, and on the wall clock one that flew less than
+    ``MIN_ON_PLAN_FRACTION`` of its legs' time on a plan."""
+    from uuv_feedback.tracker import HOLD_NO_PLAN
     from uuv_planner.evaluation.score import MIN_ON_PLAN_FRACTION
 
     if summary.get("start_failure"):
         return summary["start_failure"]
     if "wall_timed_out" in summary:
+        stalled = summary.get("clock_stalled_wall_s", 0.0)
         return (f"the wall-clock timeout ({summary['wall_timed_out']:g} s) stopped the run after "
-                f"{summary['metrics']['duration_s']:.2f} s of simulated time, before its end")
+                f"{summary['metrics']['duration_s']:.2f} s of simulated time, before its end"
+                + (f": the simulated clock had stalled at {summary['sim_t_end_s']:.2f} s for {stalled:.1f} s "
+                   "of wall time" if stalled >= STALLED_CLOCK_WALL_S else ""))
     if summary.get("ends_before_t_f"):
         return (f"the bag's data ends at {summary['data_end_s']:.2f} s, before the last leg's t_f = "
                 f"{summary['t_f_s']:.2f} s: the run was cut short")
+    holding = summary.get("collision_modes", {}).get(HOLD_NO_PLAN, 0)
+    if planning and holding:
+        return (f"the vehicle collided while holding without a plan ({holding} states inside the true obstacle "
+                f"on {HOLD_NO_PLAN}): the planner gave it none to fly")
     fraction = summary.get("on_plan_fraction", float("nan"))
+    if planning and not fraction > 0.0:
+        return "the vehicle flew no plan: every command was a hold; see the replans above"
     if realtime and planning and not fraction >= MIN_ON_PLAN_FRACTION:
         flown = "no plan" if not fraction > 0 else f"a plan for only {100 * fraction:.0f} % of the legs' time"
         return (f"the vehicle flew {flown} (at least {100 * MIN_ON_PLAN_FRACTION:.0f} % is required on the wall "
@@ -261,6 +278,7 @@ def print_summary(s: dict) -> None:
         ("feedback modes", ", ".join(f"{k} {v}" for k, v in s.get("feedback_modes", s["command_modes"]).items())),
         ("wall time", f"{s['wall_s']:.1f} s"),
     ]
+    tail = [("result", "ok" if s.get("result", "ok") == "ok" else f"FAILED: {s['result']}")]
     if s.get("replans_certified", 0) + s.get("replans_uncertified", 0):
         rows.append(("replans certified / uncertified", f"{s['replans_certified']} / {s['replans_uncertified']}"))
         rows.append(("certified P(collision) bound median / max",
@@ -268,6 +286,7 @@ def print_summary(s: dict) -> None:
     if "rtf" in s:
         rows.append(("simulated s per wall s", f"{s['rtf']:.2f}"))
         rows.append(("feedback latency p99 (in process)", f"{s['feedback_latency_p99_ms']:.2f} ms"))
+    rows += tail
     width = max(len(r[0]) for r in rows)
     print("-" * (width + 20))
     for k, v in rows:

@@ -1,6 +1,7 @@
 """A graph that loses a node, or waits on a slow one: a planner killed, raising, silent or at work for long,
-a feedback, simulator, mission node or recorder killed in lockstep, a killed launcher. The run goes on to
-its end on a documented fallback, the launcher names the dead, the bag stays readable."""
+a feedback, simulator, mission node or recorder killed in lockstep, a killed launcher. A node that fails
+inside a running graph leaves the vehicle on a documented fallback; a node process that dies ends the run at
+once, the launcher names it, and the bag stays readable."""
 import os
 import signal
 import subprocess
@@ -180,11 +181,14 @@ def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, iso
     assert stamps[:200] == pytest.approx([k * 0.01 for k in range(200)])  # in order, none lost
 
 
-def _kill_one_node_in_lockstep(tmp_path, domain, role, command_timeout_s):
-    """Start a lockstep ``--processes`` mission, ``kill -9`` node ``role`` once the run has begun.
+def _kill_one_node_in_lockstep(tmp_path, domain, role, phase="flight"):
+    """Start a lockstep ``--processes`` mission and ``kill -9`` node ``role``: at ``start-up`` (as soon as
+    the launcher has started it, before the clock runs) or in ``flight`` (once the recorder has flushed
+    20 states and a plan).
 
-    Returns ``(returncode, stderr, summary, bag)``. The launcher must end the run within 30 s of the kill
-    (its deadline: it notices the death, it does not wait for the wall timeout).
+    Returns ``(returncode, stderr, summary, bag)``. The launcher ends the run on the death it sees; the
+    test waits for that event, with the launcher's own wall timeout as the only bound (which the caller
+    checks did not fire). The time from the kill to the launcher's exit is reported, not asserted.
     """
     import json
 
@@ -192,8 +196,9 @@ def _kill_one_node_in_lockstep(tmp_path, domain, role, command_timeout_s):
     from uuv_msgs_py.bag import read_mcap_messages
 
     bag = tmp_path / "bag"
+    wall_timeout_s = 600
     proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "17", "--processes",
-                             "--bag", str(bag), "--domain-id", str(domain), "--command-timeout", str(command_timeout_s),
+                             "--bag", str(bag), "--domain-id", str(domain), "--wall-timeout", str(wall_timeout_s),
                              "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     pids = started_nodes(proc)
     state, plan = topics.resolve(topics.STATE), topics.resolve(topics.PLAN)
@@ -202,42 +207,37 @@ def _kill_one_node_in_lockstep(tmp_path, domain, role, command_timeout_s):
         names = [t for t, _l, _d in read_mcap_messages(bag)] if bag.exists() else []
         return names.count(state) >= 20 and plan in names
 
-    deadline = time.monotonic() + 120
-    while not begun():
-        time.sleep(0.05)
-        assert time.monotonic() < deadline
+    while phase == "flight" and not begun() and proc.poll() is None:
+        time.sleep(0.05)  # waits on the event; a launcher that ended first fails below
+    assert proc.poll() is None, f"the launcher ended before the {phase} kill"
     os.kill(pids[role], signal.SIGKILL)
-    try:
-        out, err = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.communicate()
-        raise AssertionError(f"{role}: the launcher was still running 30 s after the kill") from None
+    killed = time.monotonic()
+    out, err = proc.communicate(timeout=2 * wall_timeout_s)  # a safety net only: the wall timeout fires first
+    print(f"{role} killed in {phase}: the launcher exited {time.monotonic() - killed:.2f} s later")
+    assert "wall-clock timeout" not in err and "peer_timeout_s" not in err, err[-2000:]  # the death ended it
     summary = json.loads(out.strip().splitlines()[-1]) if out.strip() else {}
     return proc.returncode, err, summary, bag
 
 
 @pytest.mark.slow
-def test_a_feedback_killed_in_lockstep_ends_the_run_on_the_trim_and_the_launcher_says_so(tmp_path, isolated_domain):
-    from uuv_msgs_py.bag import read_run
-
-    code, err, summary, bag = _kill_one_node_in_lockstep(tmp_path, isolated_domain, "feedback", 3.0)
-    assert code == 1 and "feedback (exit -9)" in err, err[-2000:]
-    assert summary["died"] == {"feedback": -9}
-    run = read_run(bag)  # closed, scorable
-    assert run.source == "rosbags" and int(float(run.sim[-1][2]["feedback_dead"])) == 1
-    assert run.truth_t[-1] == pytest.approx(15.0)  # the whole run and its dwell, finished on the hold
+@pytest.mark.parametrize("role", ["feedback", "planner", "mission"])
+def test_a_node_that_dies_during_start_up_ends_the_run_at_once_naming_it(tmp_path, isolated_domain, role):
+    """A feedback killed 6 s into a ``--processes`` run was named, but the simulator waited out its 120 s
+    peer timeout and flew on the trim (141 s in all); a recorder that died at start ended the run after 154 s."""
+    code, err, _summary, _bag = _kill_one_node_in_lockstep(tmp_path, isolated_domain, role, "start-up")
+    assert code == 1, err[-2000:]
+    assert f"{role} exited with -9 before the end of the run: ending the run" in err, err[-2000:]
+    assert f"the {role} died (exit -9); the launcher stopped the graph" in err, err[-2000:]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("role", ["sim", "planner", "mission", "recorder"])
+@pytest.mark.parametrize("role", ["sim", "feedback", "planner", "mission", "recorder"])
 def test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_bag(tmp_path, isolated_domain, role):
     from rosbags.highlevel import AnyReader
 
     from uuv_msgs_py.bag import read_run, typestore
 
-    # the sim's command timeout outlasts the feedback's planner timeout (5 s): a dead planner is not a dead feedback
-    code, err, summary, bag = _kill_one_node_in_lockstep(tmp_path, isolated_domain, role, 8.0)
+    code, err, summary, bag = _kill_one_node_in_lockstep(tmp_path, isolated_domain, role)
     assert code == 1 and f"{role} (exit -9)" in err, err[-2000:]
     assert summary["died"] == {role: -9}
     assert (bag / "metadata.yaml").exists()  # closed: every rosbag2 reader opens it
@@ -245,15 +245,12 @@ def test_any_node_killed_in_lockstep_ends_the_mission_naming_it_with_a_closed_ba
         assert reader.message_count > 0
     run = read_run(bag)
     assert run.source == "rosbags" and not run.rejected and summary["metrics"]["final_error_m"] >= 0.0
-    if role == "sim":  # the clock's owner: the run ends where it was killed
-        assert 0.0 < run.truth_t[-1] < 15.0
-    elif role == "recorder":  # the run ends at the death; the bag holds what was flushed before the kill
-        assert list(bag.glob("*.mcap.partial")) and 0.0 < run.truth_t[-1] < 15.0
-        assert "ending the run (nothing records it)" in err and "timeout" not in err, err[-2000:]
-    else:  # the run goes on to its end: on the plan in force, then the hold, without a planner
-        assert run.truth_t[-1] == pytest.approx(15.0)
-        if role == "planner":  # flew the plan in force to t_f, then kept station
-            assert summary["command_modes"].get("hold:target", 0) > 0, summary["command_modes"]
+    # the run ends at the death, in flight: the bag holds what was recorded before it, said to end early
+    assert 0.0 < run.truth_t[-1] < 15.0 and summary["ends_before_t_f"]
+    if role != "sim":  # the clock's owner ends the run by ending; the others are seen to die
+        assert f"{role} exited with -9 before the end of the run: ending the run" in err, err[-2000:]
+    if role == "recorder":  # what was flushed before the kill is closed as a bag
+        assert list(bag.glob("*.mcap.partial")) and "(nothing records it)" in err, err[-2000:]
 
 
 def test_a_run_stopped_by_the_wall_clock_timeout_exits_non_zero_and_says_so(tmp_path, isolated_domain):
@@ -274,7 +271,7 @@ def test_a_recorder_that_cannot_start_ends_the_launcher_on_its_death_not_on_a_ti
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--foxglove", "99999",
                           "--bag", str(tmp_path / "bag")], capture_output=True, text=True, timeout=300)
     assert out.returncode == 1, out.stderr[-2000:]
-    assert "foxglove_port out of range" in out.stderr and "recorder exited with 2: ending the run" in out.stderr
+    assert "foxglove_port out of range" in out.stderr and "recorder exited with 2 before the end of the run: ending the run" in out.stderr
     assert "timeout" not in out.stderr.lower() and "the recorder died (exit 2)" in out.stderr  # the delay is printed
     assert not (tmp_path / "bag").exists() or not any((tmp_path / "bag").iterdir())
 

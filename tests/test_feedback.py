@@ -243,6 +243,28 @@ def test_one_far_stamp_moves_no_clock_but_a_confirmed_jump_does():
     assert guard.t_s == 100.01
 
 
+def test_a_consistent_forged_stream_outside_the_missions_time_cannot_capture_the_guard():
+    """300 states stamped 1e6 s agreed with each other, so the guard followed them and then refused every
+    genuine state; the mission's window (0 to t_f and the longest dwell) refuses all of them."""
+    from uuv_msgs_py.types import StampGuard
+    from uuv_sim.mission import MAX_DWELL_S, seeded_mission, state_window_s
+
+    mission = seeded_mission(17, "ra-saa-fb", FeedbackGains())
+    open_guard, guard = StampGuard(), StampGuard()
+    guard.limit_to(*state_window_s(mission))
+    assert state_window_s(mission) == (0.0, mission.scenario.t_f_s + MAX_DWELL_S)
+    forged = [1e6 + 0.005 * k for k in range(300)]
+    genuine = [0.005 * k for k in range(300)]
+    stream = [t for pair in zip(genuine, forged) for t in pair]  # interleaved, as from two publishers
+    assert sum(open_guard.accept(t) for t in stream[:4] + forged) > 250  # captured without a window
+    accepted = [t for t in stream if guard.accept(t)]
+    assert accepted == genuine and guard.t_s == genuine[-1]
+    guard.forget()  # a listener back on the stream after a while takes its next state
+    assert guard.accept(12.0) and not guard.accept(1e6) and guard.window == state_window_s(mission)
+    with pytest.raises(ValueError, match="empty stamp window"):
+        guard.limit_to(5.0, 1.0)
+
+
 def test_a_plan_too_large_to_be_one_is_refused_by_its_size_and_the_largest_legal_one_is_not():
     from rclpy.serialization import serialize_message
 

@@ -164,6 +164,33 @@ def test_a_goal_is_a_new_leg_from_where_the_vehicle_is():
     assert m.with_goal((0.0, 3.0, 0.0), (30.0, 3.0, 30.0), 5.0).scenario.t_f_s == 5.0 + 60.0  # 30 m at 0.5 m/s
 
 
+def test_a_goal_lies_within_the_tether_and_a_leg_within_the_actuators_reach():
+    """The workspace of a goal: its depth range, the tether's length from its vessel, and an arrival time
+    that the actuators at their limits can make (a lower bound: a refused goal is out of reach)."""
+    from uuv_sim.mission import leg_problem
+    from uuv_sim.model import ModelParams
+
+    m = missions.seeded(17)
+    assert "farther than the tether reaches (max_tether_m 30 m)" in goal_problem((25.0, 18.0, 0.0), ())
+    assert goal_problem((20.0, 18.0, 0.0), ()) == ""  # 26.9 m of tether
+    short = ModelParams(max_tether_m=10.0)
+    assert "tether" in goal_problem((0.0, 12.0, 0.0), (), params=short)
+    with pytest.raises(ValueError, match="max_tether_m must exceed min_radius_m"):
+        ModelParams(max_tether_m=0.2)
+    vessel, relative = ModelParams().top_speeds_m_s()
+    assert (vessel, relative) == (6000.0 / 1000.0, 6000.0 / 300.0)  # the vessel's and the winch's drag
+    # 100 m of vessel travel needs at least 100 / 6 s
+    assert "out of reach in a leg of 10 s" in leg_problem((0.0, 3.0, 0.0), (100.0, 3.0, 100.0), 10.0)
+    assert leg_problem((0.0, 3.0, 0.0), (100.0, 3.0, 100.0), 17.0) == ""
+    with pytest.raises(ValueError, match="out of reach"):
+        m.with_goal((0.0, 3.0, 0.0), (100.0, 3.0, 100.0), 5.0, t_f_s=15.0)
+    with pytest.raises(ValueError, match="tether reaches"):
+        m.with_goal((0.0, 3.0, 0.0), (0.0, 3.0, 40.0), 5.0)
+    with pytest.raises(ValueError, match="tether reaches"):
+        mission_from_dict({**m.to_dict(), "model": {**m.to_dict()["model"], "max_tether_m": 5.0},
+                           "scenario": {"start_y": [0, 3, 0], "target_y": [0, 6, 0], "obstacles": []}})
+
+
 def test_a_missions_terminal_bound_is_0_2_m_and_a_files_keys_change_it_key_by_key():
     """Station keeping travels whatever of the bound the plan used, so a mission arrives within 0.2 m;
     the campaign's and plan.py's problem keeps the authors' 0.3 m."""

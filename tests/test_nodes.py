@@ -1167,11 +1167,14 @@ def _forgeries():
     huge = convert.plan_to_msg(Plan(1.0, 0.05, np.tile(trim, (40, 1)), np.tile(x, (41, 1))))
     huge.points = [huge.points[0]] * 100_000  # blocked the feedback's callbacks for 5 s
     future = convert.state_to_msg(x, 1e6)  # made the next real plan "in the past"
+    # a consistent stream far from the mission's time captured the feedback's guard, which then refused
+    # every genuine state
+    forged_stream = [convert.state_to_msg(x, 1e6 + 0.005 * k) for k in range(300)]
     return [
         (topics.PLANNER_STATUS, status), (topics.SIM_STATUS, sim_status), (topics.PLANNER_TICK, tick_short), (topics.PLANNER_TICK, tick_nan),
         (topics.OBSTACLE_ESTIMATE, lone), (topics.OBSTACLE_ESTIMATE, nan_estimate),
         (topics.OBSTACLE_ESTIMATE, wrong_type), (topics.PLAN, convert.plan_to_msg(far)), (topics.PLAN, huge),
-        (topics.STATE, future), (topics.MISSION, String(data="{}")), (topics.MISSION, String(data="[1, 2]")),
+        (topics.STATE, future), (topics.STATE, forged_stream), (topics.MISSION, String(data="{}")), (topics.MISSION, String(data="[1, 2]")),
         (topics.WORLD, String(data='{"obstacles_true": "abc"}')),
     ]
 
@@ -1192,7 +1195,8 @@ def test_forged_messages_on_every_input_change_nothing_in_a_running_mission(miss
     ctx = Context()
     rclpy.init(context=ctx, args=["--ros-args"])
     node = rclpy.create_node("attacker", namespace=topics.NAMESPACE, context=ctx)
-    pubs = {topic: topics.publisher(node, type(msg), topic) for topic, msg in forgeries}
+    pubs = {topic: topics.publisher(node, type(msg[0] if isinstance(msg, list) else msg), topic)
+            for topic, msg in forgeries}
     begun, sent = threading.Event(), threading.Event()
     topics.subscription(node, JointState, topics.STATE,
                         lambda m: begun.set() if 1.0 <= convert.from_stamp(m.header.stamp) < 100.0 else None)
@@ -1208,7 +1212,8 @@ def test_forged_messages_on_every_input_change_nothing_in_a_running_mission(miss
         while not stop.is_set() and not all(p.get_subscription_count() >= 1 for p in pubs.values()):
             time.sleep(0.05)
         for topic, msg in forgeries:
-            pubs[topic].publish(msg)
+            for one in msg if isinstance(msg, list) else [msg]:
+                pubs[topic].publish(one)
             time.sleep(0.2)  # the latched topics keep one message: let each reach every reader
         sent.set()
 

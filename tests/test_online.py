@@ -240,13 +240,34 @@ def test_a_real_time_run_that_flies_no_plan_exits_non_zero_saying_so(tmp_path):
     assert "no first plan" in out.stderr and "the clock was not started" in out.stderr
 
 
-def test_a_flight_that_was_mostly_without_a_plan_fails_on_the_wall_clock_only():
+def test_a_flight_without_a_plan_or_a_collision_on_hold_fails_in_any_mode_and_one_mostly_without_on_the_wall_clock():
+    """A loaded real-time run flew no plan, collided on ``hold:no-plan`` and exited 0 saying "replans 3/4
+    feasible"; a wall timeout over a frozen clock exited 0 too."""
+    from types import SimpleNamespace
+
+    from uuv_planner.evaluation.score import collision_modes
+    from uuv_sim.model import rest_state
+
     sys.path.insert(0, str(ROOT / "scripts"))
     from mission import flight_failure
 
     assert "flew no plan" in flight_failure({"on_plan_fraction": 0.0}, realtime=True, planning=True)
+    assert "flew no plan" in flight_failure({"on_plan_fraction": 0.0}, realtime=False, planning=True)
     assert "only 40 %" in flight_failure({"on_plan_fraction": 0.4}, realtime=True, planning=True)
     assert flight_failure({"on_plan_fraction": 0.6}, realtime=True, planning=True) == ""
-    assert flight_failure({"on_plan_fraction": 0.0}, realtime=False, planning=True) == ""
+    assert flight_failure({"on_plan_fraction": 0.4}, realtime=False, planning=True) == ""
     assert flight_failure({"on_plan_fraction": float("nan")}, realtime=True, planning=False) == ""
     assert flight_failure({"start_failure": "no first plan"}, realtime=True, planning=True) == "no first plan"
+    # ten states, the last four inside an obstacle at (0, 5): the commands before them held without a plan
+    truth = np.array([rest_state((0.0, d, 0.0)) for d in np.linspace(3.0, 5.0, 10)])
+    run = SimpleNamespace(truth=truth, truth_t=np.arange(10) * 0.1, command_t=np.arange(10) * 0.1,
+                          command_modes=["track"] * 5 + ["hold:no-plan"] * 5)
+    modes = collision_modes(run, np.array([[0.0, 5.0, 0.7]]))
+    assert modes == {"hold:no-plan": 4}
+    assert collision_modes(run, np.array([[4.0, 5.0, 0.7]])) == {}  # no collision
+    collided = {"on_plan_fraction": 0.5, "collision_modes": modes}
+    assert "collided while holding without a plan (4 states" in flight_failure(collided, False, True)
+    assert flight_failure({"on_plan_fraction": 0.5, "collision_modes": {"track": 4}}, False, True) == ""
+    stalled = {"wall_timed_out": 90.0, "metrics": {"duration_s": 3.3}, "sim_t_end_s": 3.3,
+               "clock_stalled_wall_s": 86.7}
+    assert "the simulated clock had stalled at 3.30 s for 86.7 s of wall time" in flight_failure(stalled, False, True)

@@ -10,14 +10,14 @@ A goal on ``/uuv/goal`` (``geometry_msgs/PointStamped`` in ``world``, z up =
 method and gains, the new target, arrival after the docs/design.md §2 horizon for that
 distance. The node listens to ``/uuv/state`` only while a goal waits for its
 start (the 200 Hz stream would otherwise cost the loop about a fifth of its
-speed in one process). A goal that is not finite, above the surface, below the seabed or
-inside an obstacle is refused, with the reason on ``/uuv/mission/status``
+speed in one process). A goal that is not finite, above the surface, below the seabed,
+beyond the tether (``max_tether_m``), inside an obstacle, or out of reach in a leg of at most
+``MAX_LEG_S`` at the actuators' limits is refused, with the reason on ``/uuv/mission/status``
 and in the log; the mission in force stays, so the vehicle goes on with its
 plan or keeps its hold.
 """
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 from dataclasses import dataclass, field
@@ -29,11 +29,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import run_node
+from uuv_msgs_py.runner import run_node, stamp_guard, state_in_stream
 
-from uuv_sim.mission import Mission, goal_problem
+from uuv_sim.mission import Mission, goal_problem, state_window_s
 from uuv_sim.model import output_map
-from uuv_sim.sim_node import SimNodeConfig
 from uuv_sim.uncertainty import PAPER_ALPHA
 
 from uuv_planner import methods
@@ -65,8 +64,6 @@ class MissionNodeConfig:
 
 
 GOAL_STATE_TIMEOUT_S = 5.0  # a goal waits this long (wall) for the state its leg starts from
-# the latest a leg may start after the arrival in force: the simulator's longest dwell
-MAX_DWELL_S = next(f.metadata["range"][1] for f in dataclasses.fields(SimNodeConfig) if f.name == "dwell_s")
 
 
 def load_mission(cfg: MissionNodeConfig) -> Mission:
@@ -92,7 +89,13 @@ class MissionNode(Node):
         self.refused: list[str] = []
         self.implausible_states = 0  # states a pending goal passed over: stamped outside the mission's time
         self._last_t_s = 0.0
+        self._guard_to_leg()
         self._publish("ok", f"leg {self.mission.leg}: {self.mission.name or 'mission'}", 0.0)
+
+    def _guard_to_leg(self) -> None:
+        """A leg starts from a state of the leg in force: from its start to its arrival and the longest dwell."""
+        earliest, latest = state_window_s(self.mission)
+        stamp_guard(self).limit_to(max(earliest, self.mission.start_s - 1e-9), latest)
 
     def _publish(self, level: str, message: str, t_s: float) -> None:
         self._pub_mission.publish(convert.json_msg(self.mission.to_dict()))
@@ -113,7 +116,8 @@ class MissionNode(Node):
         """Check the goal now; it becomes the next leg at the next measured state (never raises)."""
         try:
             target = convert.msg_to_goal(msg)
-            reason = goal_problem(target, self.mission.scenario.obstacles, self.mission.terminal)
+            reason = goal_problem(target, self.mission.scenario.obstacles, self.mission.terminal,
+                                  self.mission.model)
             if reason:
                 raise ValueError(f"target {reason}")
         except ValueError as exc:  # MessageError is one
@@ -121,6 +125,7 @@ class MissionNode(Node):
             return
         self._pending = (target, time.monotonic())  # a newer goal replaces one still waiting
         if self._state_sub is None:
+            stamp_guard(self).forget()  # it was away from the stream since the last goal
             # raw: only the one state a leg starts from is decoded
             self._state_sub = topics.subscription(self, JointState, topics.STATE, self._on_state, raw=True)
 
@@ -134,9 +139,9 @@ class MissionNode(Node):
             self._pending = None
             self._refuse(str(exc))
             return
-        if not self.mission.start_s - 1e-9 <= t <= self.mission.scenario.t_f_s + MAX_DWELL_S:
-            # not a state of this mission's time (a forged 1e6 s stamp once moved the mission there):
-            # the goal waits for one that is, or times out
+        if not state_in_stream(self, t):
+            # not a state of this leg's time (a forged 1e6 s stamp once moved the mission there), or one
+            # far from the stream's: the goal waits for one that is, or times out
             self.implausible_states += 1
             return
         self._pending = None  # the timer drops the subscription (not from inside its own callback)
@@ -147,6 +152,7 @@ class MissionNode(Node):
             self._refuse(str(exc))
             return
         self.mission = mission
+        self._guard_to_leg()
         self.get_logger().info(f"goal accepted: leg {mission.leg} from t = {t:.2f} s to "
                                f"{tuple(round(v, 3) for v in target)} by t = {mission.scenario.t_f_s:.2f} s")
         self._publish("ok", f"leg {mission.leg}: goal accepted", t)

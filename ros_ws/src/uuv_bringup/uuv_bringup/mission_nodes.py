@@ -120,8 +120,9 @@ class MissionRun:
         goals_sent_s: the sim times at which the operator sent its goals [s].
         mission_answers: the mission node's answers ``(t_s, level, message)``.
         start_failure: why the clock never started (empty: it did).
-        recorder_died_at: ``time.monotonic()`` when the launcher saw the recorder die, which ends the
-            run at once (``None``: it did not).
+        death_at: ``time.monotonic()`` when the launcher saw a node die, which ends the run at once
+            whatever its phase (the planner's first build, the start gate, flight, the dwell);
+            ``None``: none died (a planner killed on request, ``kill_planner_at``, does not count).
         wall_timed_out: the wall-clock timeout stopped the run before its end.
     """
 
@@ -130,7 +131,7 @@ class MissionRun:
     goals_sent_s: list
     mission_answers: list
     start_failure: str = ""
-    recorder_died_at: float | None = None
+    death_at: float | None = None
     wall_timed_out: bool = False
 
 
@@ -140,6 +141,8 @@ class InProcessRun(MissionRun):
 
     Attributes:
         sim_wall_s: wall time of the simulated part [s]; t_end_s: its simulated end [s].
+        clock_stalled_wall_s: wall time from the clock's last advance to the run's end [s] (a run the
+            wall timeout stopped with this large had a stalled clock).
         history_t, history_x: the true states ``(T, 12)`` at their times [s].
         mission: the last leg's :class:`uuv_sim.mission.Mission`; world: the simulator's truth.
         events: slack onsets, re-tensions, hull-stop substeps; command_timeouts: lockstep's.
@@ -151,6 +154,7 @@ class InProcessRun(MissionRun):
 
     sim_wall_s: float = math.nan
     t_end_s: float = math.nan
+    clock_stalled_wall_s: float = 0.0
     history_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     history_x: np.ndarray = field(default_factory=lambda: np.zeros((0, 12)))
     mission: object = None
@@ -310,11 +314,14 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> InProces
         wall0 = time.monotonic()
         sim.start()
         killed, recorder_death, timed_out = False, None, False
+        clock, clock_moved = -1.0, time.monotonic()
         while not sim.done.wait(0.05):
+            if sim.sim is not None and sim.sim.t_s != clock:
+                clock, clock_moved = sim.sim.t_s, time.monotonic()
             if recorder_proc is not None and recorder_proc.poll() is not None:
                 recorder_death = time.monotonic()
-                print(f"[mission] recorder exited with {recorder_proc.returncode}: ending the run (nothing records "
-                      "it)", file=sys.stderr, flush=True)
+                print(f"[mission] recorder exited with {recorder_proc.returncode} before the end of the run: ending "
+                      "the run (nothing records it)", file=sys.stderr, flush=True)
                 break
             if (args.kill_planner_at is not None and not killed and "planner" in nodes
                     and sim.sim.t_s >= args.kill_planner_at):
@@ -330,6 +337,7 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> InProces
                 timed_out = True
                 break
         wall = time.monotonic() - wall0
+        stalled_s = time.monotonic() - clock_moved
         time.sleep(0.3)  # let the last messages reach the recorder
         died = {}
         if recorder_proc is not None:
@@ -350,8 +358,8 @@ def run_in_process(args: MissionOptions, params: dict | None = None) -> InProces
         return InProcessRun(
             wall_s=wall, died=died, goals_sent_s=list(operator.sent) if operator else [],
             mission_answers=list(operator.answers) if operator else [], start_failure=sim.start_failure,
-            recorder_died_at=recorder_death, wall_timed_out=timed_out,
-            sim_wall_s=sim.wall_duration_s, t_end_s=sim.sim.t_s if started else 0.0,
+            death_at=recorder_death, wall_timed_out=timed_out,
+            sim_wall_s=sim.wall_duration_s, t_end_s=sim.sim.t_s if started else 0.0, clock_stalled_wall_s=stalled_s,
             history_t=np.array(sim.history_t), history_x=np.array(sim.history_x).reshape(-1, 12),
             mission=nodes["mission"].mission, world=sim.sim.world_info() if started else {},
             events=sim.sim.events.tolist() if started else [0, 0, 0],
@@ -406,17 +414,18 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> Processes
                                            pass_fds=(params_fh.fileno(),), preexec_fn=die_with_parent,
                                            process_group=0)
             print(f"[mission] started {name} ({exe.name}) pid {procs[name].pid}", file=sys.stderr, flush=True)
-        killed, recorder_death, timed_out = False, None, False
-        while procs["sim"].poll() is None and "recorder" not in died:
+        killed, death_at, timed_out = False, None, False
+        while procs["sim"].poll() is None and death_at is None:
             time.sleep(0.1)
             for name, p in procs.items():
                 if name != "sim" and name not in died and p.poll() is not None:
                     died[name] = p.returncode
-                    print(f"[mission] {name} exited with {p.returncode} before the end of the run"
-                          + (": ending the run (nothing records it)" if name == "recorder" else ""),
-                          file=sys.stderr, flush=True)
-                    if name == "recorder":
-                        recorder_death = time.monotonic()
+                    if name == "planner" and killed:  # the fault asked for: the vehicle flies on without it
+                        continue
+                    # whatever the phase: no peer timeout is waited out for a node the launcher saw die
+                    print(f"[mission] {name} exited with {p.returncode} before the end of the run: ending the run"
+                          + (" (nothing records it)" if name == "recorder" else ""), file=sys.stderr, flush=True)
+                    death_at = time.monotonic()
             if args.kill_planner_at is not None and not killed and time.monotonic() - wall0 > args.kill_planner_at:
                 procs["planner"].kill()
                 killed = True
@@ -427,6 +436,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> Processes
         wall = time.monotonic() - wall0
         if procs["sim"].returncode not in (0, None):
             died["sim"] = procs["sim"].returncode
+            death_at = time.monotonic() if death_at is None else death_at
             print(f"[mission] sim exited with {procs['sim'].returncode} before the end of the run",
                   file=sys.stderr, flush=True)
         time.sleep(0.5)
@@ -446,7 +456,7 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> Processes
     if "recorder" in procs and procs["recorder"].returncode != 0:
         died.setdefault("recorder", procs["recorder"].returncode)
     return ProcessesRun(wall_s=wall, died=dict(died), goals_sent_s=answers[0], mission_answers=answers[1],
-                        recorder_died_at=recorder_death, wall_timed_out=timed_out,
+                        death_at=death_at, wall_timed_out=timed_out,
                         returncodes={k: p.returncode for k, p in procs.items()}, launched_from=str(commands["sim"]))
 
 

@@ -39,9 +39,10 @@ from uuv_interfaces.msg import PlannerTick
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import answer_state, run_node, state_in_stream, subscribe_heartbeat, subscribe_json
+from uuv_msgs_py.runner import (answer_state, run_node, stamp_guard, state_in_stream, subscribe_heartbeat,
+                               subscribe_json)
 
-from uuv_sim.mission import Mission, mission_from_dict
+from uuv_sim.mission import Mission, mission_from_dict, state_window_s
 
 from .tracker import HOLD_BAD_STATE, PlanTracker, TrackerConfig
 
@@ -117,6 +118,7 @@ class FeedbackNode(Node):
             self.tracker.set_gains(mission.gains)
         self.tracker.arrive(mission.scenario.target_y, mission.scenario.t_f_s)
         self.mission = mission
+        stamp_guard(self).limit_to(*state_window_s(mission))
         if first:  # only now can a state be answered: subscribing says "ready" to the simulator
             topics.subscription(self, JointState, topics.STATE, self._on_state, self._group)
             for plan in self._early_plans:

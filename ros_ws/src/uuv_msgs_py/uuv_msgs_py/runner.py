@@ -165,15 +165,20 @@ def subscribe_heartbeat(node, topic: str, on_stamp: Callable[[float], None], cal
     return topics.subscription(node, Header, topic, callback, callback_group)
 
 
-def state_in_stream(node, t_s: float) -> bool:
-    """Whether a state stamped ``t_s`` belongs to ``node``'s state stream (:class:`types.StampGuard`,
-    one per node): a lone stamp far from the others (a forged 1e6 s) is refused and moves nothing."""
+def stamp_guard(node):
+    """``node``'s :class:`types.StampGuard` (one per node, made on first use)."""
     from .types import StampGuard
 
     guard = getattr(node, "stamp_guard", None)
     if guard is None:
         guard = node.stamp_guard = StampGuard()
-    return guard.accept(t_s)
+    return guard
+
+
+def state_in_stream(node, t_s: float) -> bool:
+    """Whether a state stamped ``t_s`` belongs to ``node``'s state stream (:class:`types.StampGuard`,
+    one per node): a lone stamp far from the others (a forged 1e6 s) is refused and moves nothing."""
+    return stamp_guard(node).accept(t_s)
 
 
 def answer_state(node, msg, command: Callable, publisher, in_stream: bool | None = None) -> str:

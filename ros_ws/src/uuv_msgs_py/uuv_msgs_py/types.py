@@ -128,12 +128,28 @@ class StampGuard:
     candidate and refused; it is accepted once the next state agrees with it
     (within ``max_jump_s``), so a genuine jump (a restarted simulator) costs
     one state, while a lone 1e6 s stamp changes nothing.
+
+    A stamp outside the ``window`` (``[earliest, latest]`` s: the node's mission sets it with
+    :meth:`limit_to`, docs/reliability.md "Stamps") is refused and held as no candidate, so a
+    stream forged far from the mission's time cannot capture the guard however consistent it is.
+    A consistent forged stream inside the window can: nothing authenticates a message here.
     """
 
     def __init__(self, max_jump_s: float = 1.0):
         self.max_jump_s = float(max_jump_s)
         self.t_s: float | None = None
         self._candidate: float | None = None
+        self.window: tuple[float, float] = (-math.inf, math.inf)
+
+    def limit_to(self, earliest_s: float, latest_s: float) -> None:
+        """Refuse every stamp outside ``[earliest_s, latest_s]`` from now on."""
+        if not earliest_s <= latest_s:
+            raise ValueError(f"an empty stamp window [{earliest_s}, {latest_s}]")
+        self.window = (float(earliest_s), float(latest_s))
+
+    def forget(self) -> None:
+        """Start afresh (the window stays): for a listener that was away from the stream."""
+        self.t_s = self._candidate = None
 
     def accept(self, t_s: float) -> bool:
         """Whether the state stamped ``t_s`` [s] belongs to the stream (and, if so, advance to it)."""

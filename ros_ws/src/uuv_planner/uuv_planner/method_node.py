@@ -20,10 +20,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from uuv_msgs_py import topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import answer_state, run_node, subscribe_json
+from uuv_msgs_py.runner import answer_state, run_node, stamp_guard, subscribe_json
 
 from uuv_feedback.tracker import HOLD_BAD_STATE
-from uuv_sim.mission import Mission, mission_from_dict
+from uuv_sim.mission import Mission, mission_from_dict, state_window_s
 
 from . import methods
 
@@ -75,6 +75,7 @@ class MethodNode(Node):
         leg = dataclasses.replace(mission.scenario, t_f_s=mission.scenario.t_f_s - mission.start_s)
         self.controller.reset(leg, 1, self.rng)
         self.mission, self.trim, self._held = mission, mission.model.gravity_trim(), None
+        stamp_guard(self).limit_to(*state_window_s(mission))
         if first:  # ready to answer states: subscribing says so to the simulator
             topics.subscription(self, JointState, topics.STATE, self._on_state)
 

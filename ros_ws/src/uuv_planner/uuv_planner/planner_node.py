@@ -42,13 +42,13 @@ from uuv_interfaces.msg import ObstacleEstimate as ObstacleEstimateMsg
 from uuv_interfaces.msg import PlannerTick
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import run_node, state_in_stream, subscribe_json
+from uuv_msgs_py.runner import run_node, stamp_guard, state_in_stream, subscribe_json
 from uuv_msgs_py.types import ObstacleEstimate, TickAnswer
 from visualization_msgs.msg import MarkerArray
 
 import numpy as np
 
-from uuv_sim.mission import Mission, mission_from_dict
+from uuv_sim.mission import Mission, mission_from_dict, state_window_s
 from uuv_sim.model import output_map
 from uuv_sim.uncertainty import ObstacleUncertainty
 
@@ -182,6 +182,7 @@ class PlannerNode(Node):
                 self._budget = ComputeBudget(self.online_cfg, self.cfg.period_s, self.planner.config.dt_s,
                                              self.online_cfg.realtime)
                 self.mission = mission
+                stamp_guard(self).limit_to(*state_window_s(mission))
                 if self.online_cfg.delay_compensation:  # the offline phase: the first plan before the clock
                     try:
                         self._plan_offline(mission)
@@ -199,6 +200,7 @@ class PlannerNode(Node):
             return
         with self._lock:
             self.mission = mission  # the worker retargets before its next solve
+            stamp_guard(self).limit_to(*state_window_s(mission))
             self._certified.new_leg()
             if self._next_tick is None:  # the old leg's schedule had ended: resume on the tick grid
                 period = self.cfg.period_s

@@ -43,6 +43,8 @@ MAX_NAME_CHARS = 200
 #: the longest leg [s]: the planner's horizon is the leg (10 km away was 20 002 s, and froze lockstep);
 #: a longer transit is several goals
 MAX_LEG_S = 120.0
+#: the longest dwell a simulator keeps station after a leg's t_f [s] (``SimNodeConfig.dwell_s``'s range)
+MAX_DWELL_S = 600.0
 
 
 @dataclass(frozen=True)
@@ -224,9 +226,13 @@ class Mission:
         if self.scenario.t_f_s - self.start_s > MAX_LEG_S:
             raise ValueError(f"a leg of {self.scenario.t_f_s - self.start_s:g} s, at most {MAX_LEG_S:g} s: the "
                              "planner's horizon is the leg; reach a far target through nearer goals")
-        reason = goal_problem(self.scenario.target_y, self.scenario.obstacles, self.terminal)
+        reason = goal_problem(self.scenario.target_y, self.scenario.obstacles, self.terminal, self.model)
         if reason:
             raise ValueError(f"target {reason}")
+        reason = leg_problem(self.scenario.start_y, self.scenario.target_y, self.scenario.t_f_s - self.start_s,
+                             self.model)
+        if reason:
+            raise ValueError(reason)
         for ob in self.scenario.obstacles:
             if clearance_m(self.scenario.start_y[:2], ob) <= 0.0:
                 raise ValueError(f"start {tuple(self.scenario.start_y[:2])} is inside the obstacle {ob}")
@@ -250,9 +256,18 @@ class Mission:
         return dataclasses.replace(self, scenario=scenario, leg=self.leg + 1, start_s=float(t_now_s))
 
 
-def goal_problem(target_y, obstacles, terminal: TerminalConfig = TerminalConfig()) -> str:
+def state_window_s(mission: Mission) -> tuple[float, float]:
+    """The stamps a state of ``mission``'s graph can carry [s, sim clock]: from 0 to the last leg's
+    ``t_f`` and the longest dwell. Every node that takes state refuses the others
+    (:meth:`uuv_msgs_py.types.StampGuard.limit_to`)."""
+    return 0.0, mission.scenario.t_f_s + MAX_DWELL_S
+
+
+def goal_problem(target_y, obstacles, terminal: TerminalConfig = TerminalConfig(),
+                 params: ModelParams = ModelParams()) -> str:
     """Why ``target_y`` cannot be a goal ('' if it can): not finite, above the surface,
-    below the seabed or inside an obstacle of the prior."""
+    below the seabed, farther from its vessel than the tether reaches (``params.max_tether_m``)
+    or inside an obstacle of the prior."""
     try:
         target = tuple(float(v) for v in target_y)
     except (TypeError, ValueError):
@@ -263,9 +278,28 @@ def goal_problem(target_y, obstacles, terminal: TerminalConfig = TerminalConfig(
         return f"depth {target[1]} m is at or above the surface"
     if target[1] >= terminal.seabed_depth_m:
         return f"depth {target[1]} m is at or below the seabed ({terminal.seabed_depth_m} m)"
+    tether = math.hypot(target[0] - target[2], target[1])
+    if tether > params.max_tether_m:
+        return (f"{target} is {tether:.2f} m from its vessel, farther than the tether reaches "
+                f"(max_tether_m {params.max_tether_m:g} m)")
     for ob in obstacles:
         if clearance_m(target[:2], ob) <= 0.0:
             return f"{target[:2]} is inside the obstacle {tuple(ob)}"
+    return ""
+
+
+def leg_problem(start_y, target_y, duration_s: float, params: ModelParams = ModelParams()) -> str:
+    """Why no vehicle of ``params`` can go from ``start_y`` to ``target_y`` in ``duration_s`` ('' if
+    it may): the vessel at its top speed, the UUV at the vessel's and its own relative top speed
+    (:meth:`~uuv_sim.model.ModelParams.top_speeds_m_s`, a lower bound on the time, so a goal this
+    refuses is out of reach at the actuators' limits)."""
+    vessel, relative = params.top_speeds_m_s()
+    (x0, d0, X0), (xd, dd, Xd) = start_y, target_y
+    needed = max(abs(Xd - X0) / vessel, math.hypot(xd - x0, dd - d0) / (vessel + relative))
+    if needed > duration_s:
+        return (f"the goal {tuple(target_y)} is out of reach in a leg of {duration_s:g} s: at the actuators' "
+                f"limits it needs at least {needed:.1f} s (vessel {vessel:.2f} m/s, UUV {relative:.2f} m/s "
+                f"relative to it)")
     return ""
 
 

@@ -80,6 +80,8 @@ class ModelParams:
             winch and vessel by default); outside the bend ``sat`` is exact.
         min_radius_m: the vessel's hull: the winch cannot reel the UUV closer
             than this [m] (see :func:`hull_stop`).
+        max_tether_m: the tether on the winch's drum: no goal may lie farther from its
+            vessel than this [m] (:func:`uuv_sim.mission.goal_problem`).
     """
 
     m: float = 120.0
@@ -99,6 +101,7 @@ class ModelParams:
     u_max_n: tuple[float, float, float, float] = (400.0, 400.0, 6000.0, 6000.0)
     sat_softness: float = 0.05
     min_radius_m: float = 0.3
+    max_tether_m: float = 30.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -126,6 +129,21 @@ class ModelParams:
             raise ValueError("sat_softness must be in (0, 0.5)")
         if not self.min_radius_m > 0.0:
             raise ValueError("min_radius_m must be positive")
+        if not self.max_tether_m > self.min_radius_m:
+            raise ValueError(f"max_tether_m must exceed min_radius_m ({self.min_radius_m} m), got {self.max_tether_m}")
+
+    def top_speeds_m_s(self) -> tuple[float, float]:
+        """Upper bounds on the vessel's speed and on the UUV's speed relative to it [m/s]: each
+        axis at its largest input against its drag (linear for the vessel and the winch, quadratic for
+        the thrusters), lags and the other forces ignored; ``inf`` without drag."""
+        def top(force_n: float, drag: float, power: int) -> float:
+            return math.inf if drag <= 0.0 else (force_n / drag) ** (1.0 / power)
+
+        force = [max(abs(lo), abs(hi)) for lo, hi in zip(self.u_min_n, self.u_max_n)]
+        vessel = top(force[3], self.c_X, 1)
+        relative = max(top(force[0], self.c_theta, 2), top(force[1] + self.m_bar * self.g, self.c_r, 2),
+                       top(force[2], self.c_l, 1))
+        return vessel, relative
 
     @property
     def time_constants_s(self) -> tuple[float, float, float, float]:

@@ -44,7 +44,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from .model import STATE_NAMES
-from .mission import Mission, mission_from_dict
+from .mission import MAX_DWELL_S, Mission, mission_from_dict
 from .simulation import SimConfig, Simulation
 
 
@@ -76,7 +76,7 @@ class SimNodeConfig:
     lockstep: bool = True
     realtime_factor: float = field(default=1.0, metadata={"range": (0.01, 100.0)})
     command_timeout_s: float = field(default=10.0, metadata={"range": (0.01, 600.0)})
-    dwell_s: float = field(default=5.0, metadata={"range": (0.0, 600.0)})
+    dwell_s: float = field(default=5.0, metadata={"range": (0.0, MAX_DWELL_S)})
     marker_rate_hz: float = field(default=10.0, metadata={"range": (0.1, 100.0)})
     estimate_period_s: float = field(default=0.5, metadata={"range": (0.05, 60.0)})
     min_state_subscribers: int = field(default=1, metadata={"range": (0, 100)})

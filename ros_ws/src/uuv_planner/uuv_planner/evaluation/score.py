@@ -6,7 +6,7 @@ import statistics
 import numpy as np
 
 from uuv_sim.environment import Environment
-from uuv_sim.metrics import run_metrics
+from uuv_sim.metrics import clearance_m, run_metrics
 from uuv_sim.model import heave_map
 from uuv_sim.mission import Mission, mission_from_dict
 from uuv_sim.simulation import obstacles_of_world
@@ -136,4 +136,19 @@ def score_run(run) -> dict:
         # the data ends before the last leg's arrival (a killed recorder): the error is not the one at t_f
         "ends_before_t_f": bool(run.truth_t[-1] < last.scenario.t_f_s - 1e-6),
         "data_end_s": float(run.truth_t[-1]), "t_f_s": float(last.scenario.t_f_s),
+        "collision_modes": collision_modes(run, obstacles, heave),
     }
+
+
+def collision_modes(run, obstacles, heave=None) -> dict:
+    """How many ground-truth states inside a true obstacle the vehicle spent in each command mode: the
+    mode of the last command at or before each (``hold:no-plan``: it collided holding, with no plan)."""
+    inside = clearance_m(run.truth, obstacles, heave) < 0.0
+    if not inside.any() or not len(run.command_t):
+        return {}
+    at = np.searchsorted(run.command_t, run.truth_t[inside], side="right") - 1
+    modes: dict[str, int] = {}
+    for k in at:
+        mode = run.command_modes[k] if k >= 0 else "none yet"
+        modes[mode] = modes.get(mode, 0) + 1
+    return modes
