@@ -1,9 +1,51 @@
-"""Watching the processes a launcher starts: which exist, and whether they are still alive."""
+"""Watching the processes a launcher starts (which exist, whether they are still alive), and waiting for
+them on a machine that may be busy: every bound scales with a unit of work measured when it is needed."""
 from __future__ import annotations
 
 import re
 import signal
+import statistics
+import time
 from pathlib import Path
+
+#: the wall time of :func:`work_unit_s`'s piece of work on the reference machine, idle [s]
+REFERENCE_WORK_UNIT_S = 0.0116
+
+
+def work_unit_s() -> float:
+    """The wall time of a fixed CPU-bound piece of work now (the median of five) [s]: on a machine shared
+    with other processes it grows with their load."""
+    times = []
+    for _ in range(5):
+        started = time.perf_counter()
+        sum(i * i for i in range(200_000))
+        times.append(time.perf_counter() - started)
+    return statistics.median(times)
+
+
+def load_scale() -> float:
+    """How much slower than the idle reference machine this one runs now (at least 1)."""
+    return max(1.0, work_unit_s() / REFERENCE_WORK_UNIT_S)
+
+
+def budget_s(idle_s: float) -> float:
+    """A wall-time bound for what needs at most ``idle_s`` on the idle reference machine, scaled by the
+    load measured now: a safety net against a hang, never a claim about speed."""
+    return idle_s * load_scale()
+
+
+def wait_until(done, what: str, idle_s: float, step=None) -> None:
+    """Call ``step`` (default: sleep 50 ms) until ``done()``; fail naming ``what`` once the wait has outlasted
+    ``idle_s`` scaled by the load, which is measured again before the wait is given up."""
+    step = step or (lambda: time.sleep(0.05))
+    started, scale = time.monotonic(), load_scale()
+    while not done():
+        if time.monotonic() - started > idle_s * scale:
+            scale = max(scale, load_scale())
+            assert time.monotonic() - started <= idle_s * scale, (
+                f"{what}: not within {idle_s * scale:.0f} s ({idle_s:g} s on the idle reference machine, "
+                f"x {scale:.1f} for the load)")
+        step()
 
 
 def ctrl_c_default() -> None:

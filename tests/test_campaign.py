@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy import stats
-from process_support import alive, children, ctrl_c_default
+from process_support import alive, budget_s, children, ctrl_c_default, wait_until
 
 from uuv_planner.evaluation import campaign as campaign_module
 from uuv_planner.evaluation.campaign import CampaignConfig, cell_file, run_campaign
@@ -90,7 +90,7 @@ def test_evaluate_script_writes_tables_and_figures(tiny, tmp_path):
     out_dir, _ = tiny
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "evaluate.py"), "--locations", "2", "--models", "3",
                           "--eps", "0.2", "--out", str(out_dir), "--no-progress"],
-                         check=True, capture_output=True, text=True, timeout=600)
+                         check=True, capture_output=True, text=True, timeout=budget_s(600))
     assert "RA-SAA+FB" in out.stdout
     for name in ("summary.csv", "summary.json", "results.csv", "result.png", "trajectories.png"):
         assert (out_dir / name).stat().st_size > 100
@@ -111,17 +111,18 @@ def test_no_campaign_worker_outlives_evaluate(tmp_path, how):
     proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "evaluate.py"), "--locations", "6", "--models", "20",
                              "--methods", "mppi", "--workers", "2", "--out", str(tmp_path), "--no-progress"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_default)
-    deadline = time.monotonic() + 120
-    while len(workers := children(proc.pid)) < 2:
-        assert proc.poll() is None and time.monotonic() < deadline, "evaluate.py started no workers"
-        time.sleep(0.1)
+    wait_until(lambda: len(children(proc.pid)) >= 2 or proc.poll() is not None, "evaluate.py's workers", 120.0)
+    workers = children(proc.pid)
+    assert proc.poll() is None and len(workers) >= 2, "evaluate.py started no workers"
     time.sleep(1.0)  # the workers are inside their first cells (7-8 s each)
+    cells = tmp_path / "cells"
+    before = sorted(cells.rglob("*.json")) if cells.exists() else []
     proc.send_signal(signal.SIGKILL if how == "kill -9" else signal.SIGINT)
-    proc.wait(timeout=60)  # not communicate(): the workers hold the stderr pipe open as long as they live
-    deadline = time.monotonic() + 3  # well before a cell would end and its worker find no parent
-    while any(alive(w) for w in workers):
-        assert time.monotonic() < deadline, f"workers {[w for w in workers if alive(w)]} outlived evaluate.py"
-        time.sleep(0.1)
+    proc.wait(timeout=budget_s(60))  # not communicate(): the workers hold the stderr pipe open as long as they live
+    wait_until(lambda: not any(alive(w) for w in workers), "the workers' end after evaluate.py's", 3.0)
+    # they died with it, not after their cells: a worker that lived on would have finished its cell
+    after = sorted(cells.rglob("*.json")) if cells.exists() else []
+    assert after == before or how == "Ctrl-C", f"a worker finished a cell after evaluate.py died: {after}"
     err = proc.stderr.read()
     if how == "Ctrl-C":
         assert proc.returncode == 130 and "the finished cells are kept" in err and "Traceback" not in err, err

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from process_support import budget_s
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("uuv_interfaces", "uuv_msgs_py", "uuv_sim", "uuv_feedback", "uuv_planner", "uuv_bringup")
@@ -27,7 +28,7 @@ def install(tmp_path_factory):
                           "--base-paths", str(work / "src"),
                           "--build-base", str(work / "build"), "--install-base", str(work / "install"),
                           "--cmake-args", f"-DPython3_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF"],
-                         cwd=work, env=underlay, capture_output=True, text=True, timeout=600)
+                         cwd=work, env=underlay, capture_output=True, text=True, timeout=budget_s(600))
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert sorted(line.split()[2] for line in out.stdout.splitlines() if line.startswith("Finished <<<")) == sorted(
         PACKAGES), out.stdout[-2000:]
@@ -51,7 +52,7 @@ def test_colcon_builds_the_workspace_and_every_node_is_where_ros2_run_looks(inst
              "uuv_interfaces").read_text().split()
     assert "msg/PlannerTick.msg" in types
     typed = subprocess.run([sys.executable, "-c", "import uuv_interfaces.msg as m; print(m.__file__)"], env=_env(install),
-                           capture_output=True, text=True, timeout=60, check=True)
+                           capture_output=True, text=True, timeout=budget_s(60), check=True)
     assert typed.stdout.strip().startswith(str(install / "uuv_interfaces"))  # the workspace's, not the venv's
     for package, exe in NODES:
         path = install / package / "lib" / package / exe
@@ -63,10 +64,10 @@ def test_colcon_builds_the_workspace_and_every_node_is_where_ros2_run_looks(inst
     env = _env(install)
     found = subprocess.run([sys.executable, "-c", "import json; from uuv_msgs_py.runner import executable; "
                             f"print(json.dumps([str(executable(p, e)) for p, e in {list(NODES)!r}]))"],
-                           env=env, capture_output=True, text=True, timeout=60, check=True)
+                           env=env, capture_output=True, text=True, timeout=budget_s(60), check=True)
     assert json.loads(found.stdout) == [str(install / p / "lib" / p / e) for p, e in NODES]
     out = subprocess.run([str(install / "uuv_sim" / "lib" / "uuv_sim" / "uuv_sim_node"), "--help"], env=env,
-                         capture_output=True, text=True, timeout=60)
+                         capture_output=True, text=True, timeout=budget_s(60))
     assert out.returncode == 0 and "physics_rate_hz" in out.stdout
 
 
@@ -78,7 +79,7 @@ def test_the_launcher_runs_a_mission_from_the_colcon_install(install, tmp_path):
     with domain_coordinator.domain_id() as domain:
         out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "5", "--processes",
                               "--bag", str(tmp_path / "bag"), "--domain-id", str(domain), "--json"],
-                             env=env, capture_output=True, text=True, timeout=300)
+                             env=env, capture_output=True, text=True, timeout=budget_s(300))
     assert out.returncode == 0, out.stderr[-3000:]
     summary = json.loads(out.stdout.strip().splitlines()[-1])
     assert summary["replans_feasible"] == summary["replans"] >= 3 and not summary["metrics"]["collision"]

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from process_support import budget_s
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = sorted({ROOT / "README.md", ROOT / "CHANGELOG.md", *(ROOT / "docs").glob("*.md"),
@@ -75,7 +76,7 @@ def test_every_table_is_generated_or_marked_as_a_hand_written_reference(page):
 
 def test_every_page_is_what_make_docs_writes_from_the_committed_data():
     out = subprocess.run([sys.executable, str(ROOT / "tools" / "make_docs.py"), "--check"], cwd=ROOT,
-                         capture_output=True, text=True, timeout=300)
+                         capture_output=True, text=True, timeout=budget_s(300))
     assert out.returncode == 0, out.stdout + out.stderr
 
 

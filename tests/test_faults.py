@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 from graph_support import ROOT, run_mission
-from process_support import alive, ctrl_c_default, started_nodes
+from process_support import alive, budget_s, ctrl_c_default, started_nodes, wait_until
 
 pytestmark = pytest.mark.usefixtures("isolated_domain")  # each test in a ROS domain of its own
 
@@ -109,12 +109,12 @@ def test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hu
             ex.add_node(node)
         sim.start()
         held_since = dead_at = None
-        deadline = time.monotonic() + 60
         next_beat = 0.0
-        while dead_at is None or sim.sim.t_s < 1.0:
+
+        def step():
+            nonlocal held_since, dead_at, next_beat
             ex.spin_once(timeout_sec=0.01)
             now = time.monotonic()
-            assert now < deadline, (held_since, dead_at)
             if now > next_beat:
                 heartbeat.publish(convert.heartbeat_msg(0.0, "fake_planner"))
                 next_beat = now + 0.25
@@ -122,7 +122,10 @@ def test_a_planner_at_work_longer_than_a_silence_may_last_is_waited_for_and_a_hu
                 held_since = now
             if dead_at is None and not fb.planner_alive:
                 dead_at = now
-        assert held_since is not None and hung_s - 0.1 < dead_at - held_since < hung_s + 1.0  # 3x the silence
+
+        wait_until(lambda: dead_at is not None and sim.sim.t_s >= 1.0, "the hung planner given up", 60.0, step)
+        # given up after 3x the silence, never before; late by as much as the machine's load delays a spin
+        assert held_since is not None and hung_s - 0.1 < dead_at - held_since < hung_s + budget_s(1.0)
         assert sim.command_timeouts == 0 and not sim.feedback_dead  # the feedback's relay kept it alive
         assert len(relayed) >= 8 and relayed == pytest.approx([fb.tracker_cfg.activation_latency_s] * len(relayed))
         ex.shutdown()
@@ -151,22 +154,17 @@ def test_recorder_killed_hard_leaves_a_file_the_mcap_library_reads(tmp_path, iso
     try:
         node = rclpy.create_node("publisher", context=ctx)
         pub = topics.publisher(node, JointState, topics.STATE)
-        deadline = time.monotonic() + 30
-        while pub.get_subscription_count() < 1:
-            time.sleep(0.05)
-            assert time.monotonic() < deadline, "recorder did not subscribe"
+        wait_until(lambda: pub.get_subscription_count() >= 1, "the recorder subscribing", 30.0)
         x = rest_state((0.0, 3.0, 0.0))
         for k in range(200):
             pub.publish(convert.state_to_msg(x, k * 0.01))
         # wait (bounded) until the recorder's periodic flush has put them on disk, then kill it mid-run
-        deadline = time.monotonic() + 30
-        while sum(1 for topic, _t, _d in read_mcap_messages(bag) if topic == topics.resolve(topics.STATE, "/")) < 200:
-            time.sleep(0.1)
-            assert time.monotonic() < deadline, "the recorder never flushed"
+        wait_until(lambda: sum(1 for topic, _t, _d in read_mcap_messages(bag)
+                               if topic == topics.resolve(topics.STATE, "/")) >= 200, "the recorder's flush", 30.0)
         for k in range(200, 210):  # and a few more that may or may not make it
             pub.publish(convert.state_to_msg(x, k * 0.01))
         proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=10)
+        proc.wait(timeout=budget_s(10))
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
@@ -212,7 +210,7 @@ def _kill_one_node_in_lockstep(tmp_path, domain, role, phase="flight"):
     assert proc.poll() is None, f"the launcher ended before the {phase} kill"
     os.kill(pids[role], signal.SIGKILL)
     killed = time.monotonic()
-    out, err = proc.communicate(timeout=2 * wall_timeout_s)  # a safety net only: the wall timeout fires first
+    out, err = proc.communicate(timeout=budget_s(2) * wall_timeout_s)  # a safety net only: the wall timeout fires first
     print(f"{role} killed in {phase}: the launcher exited {time.monotonic() - killed:.2f} s later")
     assert "wall-clock timeout" not in err and "peer_timeout_s" not in err, err[-2000:]  # the death ended it
     summary = json.loads(out.strip().splitlines()[-1]) if out.strip() else {}
@@ -258,7 +256,7 @@ def test_a_run_stopped_by_the_wall_clock_timeout_exits_non_zero_and_says_so(tmp_
     import json
 
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--wall-timeout", "1",
-                          "--bag", str(tmp_path / "bag"), "--json"], capture_output=True, text=True, timeout=300)
+                          "--bag", str(tmp_path / "bag"), "--json"], capture_output=True, text=True, timeout=budget_s(300))
     assert out.returncode == 1, out.stderr[-2000:]
     assert "the wall-clock timeout (1 s) stopped the run" in out.stderr.strip().splitlines()[-1], out.stderr[-2000:]
     if out.stdout.strip():  # scored, if the mission was in the bag by then
@@ -269,7 +267,7 @@ def test_a_run_stopped_by_the_wall_clock_timeout_exits_non_zero_and_says_so(tmp_
 def test_a_recorder_that_cannot_start_ends_the_launcher_on_its_death_not_on_a_timeout(tmp_path, isolated_domain):
     """An out-of-range live-view port kills the recorder at start-up; the launcher sees the death and stops."""
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--foxglove", "99999",
-                          "--bag", str(tmp_path / "bag")], capture_output=True, text=True, timeout=300)
+                          "--bag", str(tmp_path / "bag")], capture_output=True, text=True, timeout=budget_s(300))
     assert out.returncode == 1, out.stderr[-2000:]
     assert "foxglove_port out of range" in out.stderr and "recorder exited with 2 before the end of the run: ending the run" in out.stderr
     assert "timeout" not in out.stderr.lower() and "the recorder died (exit 2)" in out.stderr  # the delay is printed
@@ -291,17 +289,12 @@ def test_no_node_and_no_file_outlives_a_killed_launcher(tmp_path, isolated_domai
     from uuv_msgs_py.bag import read_mcap_messages
 
     bag, state = tmp_path / "bag", topics.resolve(topics.STATE)
-    deadline = time.monotonic() + 120
-    while not (bag.exists() and any(t == state for t, _l, _d in read_mcap_messages(bag))):
-        time.sleep(0.05)  # the run has begun
-        assert time.monotonic() < deadline
+    wait_until(lambda: bag.exists() and any(t == state for t, _l, _d in read_mcap_messages(bag)), "the run's start",
+               120.0)
     proc.send_signal(signal.SIGKILL if how == "kill -9" else signal.SIGINT)
-    proc.wait(timeout=30)
-
-    deadline = time.monotonic() + 20
-    while any(alive(pid) for pid in pids.values()):
-        assert time.monotonic() < deadline, {name: pid for name, pid in pids.items() if alive(pid)}
-        time.sleep(0.1)
+    proc.wait(timeout=budget_s(30))
+    # the kernel's SIGTERM (PR_SET_PDEATHSIG) or the launcher's: waited for, bounded only against a hang
+    wait_until(lambda: not any(alive(pid) for pid in pids.values()), "every node's end after the launcher's", 20.0)
     assert list(scratch.iterdir()) == []
     if how == "Ctrl-C":
         err = proc.stderr.read()

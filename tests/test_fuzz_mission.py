@@ -4,6 +4,7 @@ Each payload must become a typed object or a ``MessageError`` (``ValueError``
 for the mission's dictionary form); nothing else may escape. The plant must
 stay finite under any finite command, however large.
 """
+import functools
 import json
 import math
 
@@ -64,6 +65,57 @@ def test_any_string_is_a_mission_or_a_clear_refusal(value):
     for payload in spoilt:
         try:
             mission = mission_from_dict(convert.msg_to_json(String(data=payload), "mission"))
+        except ValueError:
+            continue
+        assert isinstance(mission, Mission)
+        assert all(math.isfinite(v) for v in (*mission.scenario.start_y, *mission.scenario.target_y))
+
+
+def _leaf_paths(value, path=()):
+    """Every path into a mission's dictionary form: each key of each mapping, each item of each list."""
+    yield path
+    if isinstance(value, dict):
+        for key, child in value.items():
+            yield from _leaf_paths(child, (*path, key))
+    elif isinstance(value, list):
+        for i, child in enumerate(value):
+            yield from _leaf_paths(child, (*path, i))
+
+
+def _replaced(value, path, new):
+    if not path:
+        return new
+    head, rest = path[0], path[1:]
+    copy = dict(value) if isinstance(value, dict) else list(value)
+    copy[head] = _replaced(value[head], rest, new)
+    return copy
+
+
+@functools.cache
+def _valid_mission_dict():
+    from uuv_sim.environment import Environment
+    from uuv_sim.mission import FeedbackGains, seeded_mission
+
+    return seeded_mission(17, "ra-saa-fb", FeedbackGains(), environment=Environment(0.1, 0.05)).to_dict()
+
+
+@functools.cache
+def _mission_paths() -> list:
+    return list(_leaf_paths(_valid_mission_dict()))[1:]
+
+
+@pytest.mark.slow
+@FUZZ
+@given(json_values, st.randoms(use_true_random=False))
+def test_any_value_at_any_key_of_a_valid_mission_is_a_mission_or_one_value_error(value, rng):
+    """A valid mission with one value changed anywhere in it: the deep paths the random documents above seldom
+    reach (``leg: null`` once crashed the scoring with a TypeError, a 400-digit number with an OverflowError)."""
+    from uuv_sim.mission import Mission, mission_from_dict
+
+    base = _valid_mission_dict()
+    for path in rng.sample(_mission_paths(), SPOILS):  # each drawn value at ten places
+        try:
+            mission = mission_from_dict(_replaced(base, path, value))
         except ValueError:
             continue
         assert isinstance(mission, Mission)

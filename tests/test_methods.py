@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from process_support import wait_until
 
 from uuv_feedback.law import FeedbackGains, FeedbackLaw
 from uuv_planner import methods
@@ -37,8 +38,6 @@ def test_unknown_methods_are_refused_with_the_valid_names():
 
 def _feedback_node_on(mission):
     """A feedback node in its own context, given ``mission`` on the topic, until it has built its tracker."""
-    import time
-
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -55,10 +54,8 @@ def _feedback_node_on(mission):
         topics.publisher(owner, String, topics.MISSION).publish(convert.json_msg(mission.to_dict()))
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        deadline = time.monotonic() + 10
-        while node.tracker is None:
-            ex.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline, "the feedback node never got the mission"
+        wait_until(lambda: node.tracker is not None, "the feedback node getting the mission", 10.0,
+                   lambda: ex.spin_once(timeout_sec=0.05))
         gains = node.tracker.law.gains
         ex.shutdown()
         node.destroy_node()

@@ -11,6 +11,7 @@ from uuv_bringup import missions
 from uuv_planner import methods
 from uuv_sim.mission import FeedbackGains, Mission, goal_problem, mission_from_dict
 from uuv_sim.scenario import generate
+from process_support import budget_s
 
 ROOT = Path(__file__).resolve().parents[1]
 HARBOUR = ROOT / "ros_ws" / "src" / "uuv_bringup" / "uuv_bringup" / "missions" / "harbour_two_obstacles.yaml"
@@ -104,10 +105,10 @@ def test_a_mission_file_that_is_not_a_mission_is_refused_naming_the_file(tmp_pat
         missions.load(tmp_path / "missing.yaml")
     path = tmp_path / "bad.yaml"
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--mission", str(path),
-                          "--bag", str(tmp_path / "bag")], capture_output=True, text=True, timeout=120)
+                          "--bag", str(tmp_path / "bag")], capture_output=True, text=True, timeout=budget_s(120))
     assert out.returncode == 2 and "unknown key(s) speed" in out.stderr and not (tmp_path / "bag").exists()
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--mission", str(HARBOUR),
-                          "--seed", "3", "--bag", str(tmp_path / "bag")], capture_output=True, text=True, timeout=120)
+                          "--seed", "3", "--bag", str(tmp_path / "bag")], capture_output=True, text=True, timeout=budget_s(120))
     assert out.returncode == 2 and "drop --seed" in out.stderr
 
 

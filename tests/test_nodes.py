@@ -1,5 +1,6 @@
 """The ROS 2 graph: real nodes on real topics — missions, determinism, bags, modes, forged input
 (a node lost, silent or killed: ``test_faults.py``)."""
+import json
 import math
 import os
 import subprocess
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from graph_support import ROOT, run_mission
+from process_support import budget_s, wait_until
 
 pytestmark = pytest.mark.usefixtures("isolated_domain")  # each test in a ROS domain of its own
 
@@ -176,7 +178,7 @@ def test_a_bag_of_the_untyped_form_still_scores_as_it_did(tmp_path):
     assert types["/uuv/planner/tick"] == "std_msgs/msg/Float64MultiArray"
     assert types["/uuv/obstacles/estimate"] == "visualization_msgs/msg/MarkerArray"
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(bag), "--json"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=budget_s(120))
     assert out.returncode == 0, out.stderr
     metrics = json.loads(out.stdout.strip().splitlines()[-1])["metrics"]
     # what 0.16.0's score_bag.py said of it
@@ -201,7 +203,7 @@ def test_a_bag_whose_data_ends_before_t_f_is_scored_with_that_said_and_a_status_
             if log_ns < 2_000_000_000:
                 writer.write(out[connection.id], log_ns, raw)
     run = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(cut), "--json"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=budget_s(120))
     assert run.returncode == 3, run.stderr
     assert "the bag's data ends at 2.00 s, before the last leg's t_f = 4.00 s" in run.stderr.strip().splitlines()[-1]
     scores = json.loads(run.stdout.strip().splitlines()[-1])
@@ -389,11 +391,9 @@ def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(fb)
         ex.add_node(probe)
-        deadline = time.monotonic() + 10
-        while (pub_state.get_subscription_count() < 1 or probe.count_subscribers(topics.PLAN) < 1
-               or probe.count_publishers(topics.DIAGNOSTICS) < 1):
-            ex.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline
+        wait_until(lambda: (pub_state.get_subscription_count() >= 1 and probe.count_subscribers(topics.PLAN) >= 1
+                            and probe.count_publishers(topics.DIAGNOSTICS) >= 1), "the feedback's endpoints", 10.0,
+                   lambda: ex.spin_once(timeout_sec=0.05))
         x = rest_state((0.0, 3.0, 0.0))
         plan = Plan(0.0, 0.05, np.tile(ModelParams().gravity_trim(), (40, 1)), np.tile(x, (41, 1)))
         bad = convert.plan_to_msg(plan)
@@ -403,24 +403,18 @@ def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
         nan_state.position = [float("nan")] * 4
         for k, msg in enumerate([convert.state_to_msg(x, 0.05), nan_state, convert.state_to_msg(x, 0.15)]):
             pub_state.publish(msg)
-        deadline = time.monotonic() + 10
-        while len(commands) < 3 or len(fb_modes) < 3:
-            ex.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline
+        wait_until(lambda: len(commands) >= 3 and len(fb_modes) >= 3, "three commands", 10.0,
+                   lambda: ex.spin_once(timeout_sec=0.05))
         assert fb.rejected_plans == 1
         assert [c.header.frame_id for c in commands[:3]] == ["world"] * 3  # a frame, not a mode
         assert [m for _t, m in fb_modes] == ["hold:no-plan", "hold:bad-state", "hold:no-plan"]  # changes, as announced
         assert all(np.all(np.isfinite(c.effort)) for c in commands)
         pub_plan.publish(convert.plan_to_msg(plan))  # a good plan is taken
-        deadline = time.monotonic() + 10
-        while fb.tracker.active is None and not fb.tracker.pending:
-            ex.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline
+        wait_until(lambda: fb.tracker.active is not None or fb.tracker.pending, "the good plan taken", 10.0,
+                   lambda: ex.spin_once(timeout_sec=0.05))
         pub_state.publish(convert.state_to_msg(x, 0.5))
-        deadline = time.monotonic() + 10
-        while len(commands) < 4 or len(fb_modes) < 4:
-            ex.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline
+        wait_until(lambda: len(commands) >= 4 and len(fb_modes) >= 4, "the fourth command", 10.0,
+                   lambda: ex.spin_once(timeout_sec=0.05))
         assert [m for _t, m in fb_modes][-1] == "track" and fb_modes[-1][0] == pytest.approx(0.5)
         # the effort is this state's command, not the previous one's: the law on the plan at t = 0.5 s
         from uuv_feedback.tracker import PlanTracker
@@ -467,7 +461,7 @@ def test_processes_mode_runs_a_short_mission(tmp_path, isolated_domain):
     out = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "5", "--processes", "--bag",
          str(tmp_path / "bag"), "--domain-id", str(isolated_domain), "--json", "--plot", str(tmp_path / "p.png")],
-        capture_output=True, text=True, timeout=300)
+        capture_output=True, text=True, timeout=budget_s(300))
     assert out.returncode == 0, out.stderr[-3000:]
     import json
 
@@ -517,10 +511,8 @@ def test_player_replays_a_bag_with_clock(mission, monkeypatch):
         ex.add_node(sink)
         spin = threading.Thread(target=ex.spin, daemon=True)
         spin.start()
-        deadline = time.monotonic() + 10
-        while source.count_subscribers(topics.GROUND_TRUTH) < 1 or source.count_subscribers(topics.CLOCK) < 1:
-            time.sleep(0.02)
-            assert time.monotonic() < deadline, "the sink never matched"
+        wait_until(lambda: source.count_subscribers(topics.GROUND_TRUTH) >= 1 and source.count_subscribers(topics.CLOCK) >= 1,
+                   "the sink matching", 10.0)
         # the player's clock is a fake that only its sleeps move: the pacing is read off it, not the wall
         fake = {"now": 0.0, "slept": 0.0}
 
@@ -534,9 +526,7 @@ def test_player_replays_a_bag_with_clock(mission, monkeypatch):
         sent = player.play()
         monkeypatch.undo()
         expected = sum(1 for m in player.messages if m[1] == topics.GROUND_TRUTH)
-        deadline = time.monotonic() + 10
-        while len(states) < expected and time.monotonic() < deadline:
-            time.sleep(0.02)
+        wait_until(lambda: len(states) >= expected, "every state played", 10.0)
         ex.shutdown()
         assert sent > 0 and len(states) == expected  # reliable, deep queue: all of them
         stamps = [c.clock.sec + c.clock.nanosec * 1e-9 for c in clocks]
@@ -647,10 +637,8 @@ def test_the_recorder_says_ready_only_once_every_expected_publisher_is_matched(t
             ex.spin_once(timeout_sec=0.02)
         assert not recorder.ready and not said
         topics.publisher(probe, JointTrajectory, topics.PLAN)
-        deadline = time.monotonic() + 10
-        while not said:
-            ex.spin_once(timeout_sec=0.02)
-            assert time.monotonic() < deadline, "the recorder never said ready"
+        wait_until(lambda: bool(said), "the recorder saying ready", 10.0,
+                   lambda: ex.spin_once(timeout_sec=0.02))
         assert recorder.ready and said[0][0] == "uuv_recorder" and said[0][2] == "ready"
         assert said[0][3]["bag"] == str(tmp_path / "bag")  # the simulator waits for the recorder of its bag
         recorder.recorder.close()
@@ -730,7 +718,7 @@ def test_a_mission_file_with_its_own_start_target_and_two_obstacles_runs_end_to_
          # interpreted: its seven two-obstacle structures would take 80 s of gcc on an empty cache, which this
          # test of a mission file does not need; the compiled planner flies every other mission here
          "--no-compile"],
-        capture_output=True, text=True, timeout=600)
+        capture_output=True, text=True, timeout=budget_s(600))
     assert out.returncode == 0, out.stderr[-3000:]
     summary = json.loads(out.stdout.strip().splitlines()[-1])
     assert summary["replans_feasible"] == summary["replans"] == 12  # ticks 0..11 s of a 12 s mission
@@ -789,18 +777,18 @@ def test_every_node_executable_explains_its_parameters_and_refuses_bad_ones_in_o
     from uuv_msgs_py.runner import executable
 
     for package, exe in NODE_EXECUTABLES:
-        out = subprocess.run([str(executable(package, exe)), "--help"], capture_output=True, text=True, timeout=60)
+        out = subprocess.run([str(executable(package, exe)), "--help"], capture_output=True, text=True, timeout=budget_s(60))
         assert out.returncode == 0 and out.stdout.startswith(f"usage: ros2 run <package> {exe}"), (exe, out.stderr)
         assert "parameters" in out.stdout, exe
     sim = str(executable("uuv_sim", "uuv_sim_node"))
-    text = subprocess.run([sim, "--help"], capture_output=True, text=True, timeout=60).stdout
+    text = subprocess.run([sim, "--help"], capture_output=True, text=True, timeout=budget_s(60)).stdout
     for config in SimNode.CONFIGS:  # every parameter, with its range and unit
         for f in dataclasses.fields(config):
             assert f"  {f.name} (" in text, f.name
     assert "physics_rate_hz (float, default 1000.0 in [100.0, 20000.0]): RK4 substep rate of the hybrid plant [Hz]." in text
     for bad, needle in (("physics_rate_hz:=5.0", "out of range"), ("physics_rate_hz:=abc", "expecting type")):
         out = subprocess.run([sim, "--ros-args", "-p", bad], capture_output=True, text=True,
-                             timeout=60)
+                             timeout=budget_s(60))
         lines = out.stderr.strip().splitlines()
         assert out.returncode == 2 and len(lines) == 1 and needle in lines[0] and "physics_rate_hz" in lines[0], out.stderr
 
@@ -843,7 +831,7 @@ def test_foxglove_clients_receive_and_decode_the_states_of_a_running_mission(tmp
             await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": state["id"]}]}))
             decoded = []
             while len(decoded) < 50:
-                frame = await asyncio.wait_for(ws.recv(), timeout=30)
+                frame = await asyncio.wait_for(ws.recv(), timeout=budget_s(30))
                 if isinstance(frame, bytes) and frame[0] == 0x01:  # message data: op, subscription id, log time
                     subscription, _log_time_ns = struct.unpack_from("<IQ", frame, 1)
                     assert subscription == 7
@@ -851,7 +839,7 @@ def test_foxglove_clients_receive_and_decode_the_states_of_a_running_mission(tmp
             return decoded
 
     decoded = asyncio.run(client())
-    run.join(timeout=120)
+    run.join(timeout=budget_s(120))
     assert list(decoded[-1].name) == ["theta", "r", "l", "X"] and decoded[-1].header.frame_id == "world"
     stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in decoded]
     assert stamps == sorted(stamps) and stamps[-1] > stamps[0]
@@ -893,7 +881,7 @@ def test_a_foxglove_client_sees_frames_and_diagnostics_and_its_point_becomes_the
         async with ws:
             info, channels = None, {}
             while info is None or "/diagnostics" not in channels:
-                message = json.loads(await asyncio.wait_for(ws.recv(), timeout=60))
+                message = json.loads(await asyncio.wait_for(ws.recv(), timeout=budget_s(60)))
                 if message["op"] == "serverInfo":
                     info = message
                 elif message["op"] == "advertise":
@@ -905,7 +893,7 @@ def test_a_foxglove_client_sees_frames_and_diagnostics_and_its_point_becomes_the
             await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 9, "channelId": status["id"]},
                                                                           {"id": 8, "channelId": state["id"]}]}))
             while True:  # the vehicle is flying: the mission node is up and listens for goals
-                frame = await asyncio.wait_for(ws.recv(), timeout=120)
+                frame = await asyncio.wait_for(ws.recv(), timeout=budget_s(120))
                 if isinstance(frame, bytes) and frame[0] == 0x01 and struct.unpack_from("<I", frame, 1)[0] == 8:
                     break
             point = {"header": {"frame_id": "section"}, "point": {"x": goal[0], "y": -goal[1], "z": 0.0}}
@@ -913,7 +901,7 @@ def test_a_foxglove_client_sees_frames_and_diagnostics_and_its_point_becomes_the
                 await ws.send(struct.pack("<BI", 0x01, channel) + json.dumps(point).encode())
             answers = []
             while not any("goal accepted" in a or "refused" in a for a in answers):  # the mission node's answer
-                frame = await asyncio.wait_for(ws.recv(), timeout=120)
+                frame = await asyncio.wait_for(ws.recv(), timeout=budget_s(120))
                 if isinstance(frame, bytes) and frame[0] == 0x01 and struct.unpack_from("<I", frame, 1)[0] == 9:
                     answers += [s.message for s in deserialize_message(frame[13:], DiagnosticArray).status]
             return info, channels, answers
@@ -922,7 +910,7 @@ def test_a_foxglove_client_sees_frames_and_diagnostics_and_its_point_becomes_the
     from rclpy.serialization import deserialize_message
 
     info, channels, answers = asyncio.run(client())
-    run.join(timeout=300)
+    run.join(timeout=budget_s(300))
     assert any("leg 1: goal accepted" in a for a in answers), answers
     assert "clientPublish" in info["capabilities"] and "json" in info["supportedEncodings"]
     assert channels["/tf"]["schemaName"] == "tf2_msgs/msg/TFMessage"
@@ -971,7 +959,7 @@ def test_two_vehicles_share_a_domain_under_their_own_namespaces_and_nothing_cros
         [sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", seed, "--namespace", ns, "--bag",
          str(tmp_path / ns.strip("/")), "--domain-id", str(isolated_domain), "--json"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for ns, seed in (("/uuv1", "5"), ("/uuv2", "17"))}
-    outs = {ns: p.communicate(timeout=600) for ns, p in procs.items()}
+    outs = {ns: p.communicate(timeout=budget_s(600)) for ns, p in procs.items()}
     for ns, p in procs.items():
         assert p.returncode == 0, outs[ns][1][-3000:]
     for ns, seed, ticks in (("/uuv1", 5, 4), ("/uuv2", 17, 10)):
@@ -995,6 +983,8 @@ def test_a_bag_with_bad_messages_is_read_and_scored_with_them_skipped_and_counte
     from uuv_msgs_py.bag import read_run, typestore
 
     from uuv_planner.evaluation.score import score_run
+    from diagnostic_msgs.msg import KeyValue
+    from std_msgs.msg import String
 
     bag, _live = mission
     good = read_run(bag)
@@ -1013,11 +1003,22 @@ def test_a_bag_with_bad_messages_is_read_and_scored_with_them_skipped_and_counte
         writer.write(conns[state_name], 1, serialize_message(nan_state))
         writer.write(conns[plan_name], 2, serialize_message(bad_plan))
         writer.write(conns[plan_name], 3, b"\x00\x01\x00\x00garbage")
+        # forged missions with a leg of the wrong type once crashed the scoring (a TypeError), and a status
+        # with solve_time_s "abc" made score_bag.py refuse the whole bag
+        mission_name, status_name = topics.resolve(topics.MISSION), topics.resolve(topics.PLANNER_STATUS)
+        for k, leg in enumerate(("null", "[1]", "1" + "0" * 400)):  # the last overflowed a float
+            forged = json.dumps({**good.missions[0], "leg": "LEG"}).replace('"LEG"', leg)
+            writer.write(conns[mission_name], 4 + k, serialize_message(String(data=forged)))
+        status = convert.diagnostics_msg("uuv_planner", "ok", "forged", {"tick_s": 1.0}, 1.0)
+        status.status[0].values = [KeyValue(key="solve_time_s", value="abc")]
+        writer.write(conns[status_name], 7, serialize_message(status))
     run = read_run(spoilt)
-    assert run.rejected == {state_name: 1, plan_name: 2} and run.source == "rosbags"
-    assert score_run(run)["metrics"] == score_run(good)["metrics"] and len(run.plans) == len(good.plans)
+    assert run.rejected == {state_name: 1, plan_name: 2, status_name: 1} and run.source == "rosbags"
+    scored = score_run(run)
+    assert scored["metrics"] == score_run(good)["metrics"] and len(run.plans) == len(good.plans)
+    assert scored["ignored_missions"] == 3 and scored["legs"] == 1
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(spoilt)], capture_output=True,
-                         text=True, timeout=120)
+                         text=True, timeout=budget_s(120))
     assert out.returncode == 0 and "skipped messages" in out.stdout
     for broken in (tmp_path / "empty", tmp_path / "zero"):
         broken.mkdir()
@@ -1025,7 +1026,7 @@ def test_a_bag_with_bad_messages_is_read_and_scored_with_them_skipped_and_counte
     (tmp_path / "zero" / "zero_0.mcap").write_bytes(b"")
     for broken in (tmp_path / "empty", tmp_path / "zero", tmp_path / "missing"):
         out = subprocess.run([sys.executable, str(ROOT / "scripts" / "score_bag.py"), str(broken)],
-                             capture_output=True, text=True, timeout=120)
+                             capture_output=True, text=True, timeout=budget_s(120))
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
 
 
@@ -1068,14 +1069,11 @@ def test_a_plan_out_of_bounds_or_too_long_is_refused_and_a_raising_callback_does
         pub = topics.publisher(node, String, "edge")
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        deadline = time.monotonic() + 10
-        while pub.get_subscription_count() < 1:
-            ex.spin_once(timeout_sec=0.05)
+        wait_until(lambda: pub.get_subscription_count() >= 1, "the subscription", 10.0,
+                   lambda: ex.spin_once(timeout_sec=0.05))
         for _ in range(3):
             pub.publish(String(data="x"))
-        while len(seen) < 3:
-            ex.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline
+        wait_until(lambda: len(seen) >= 3, "three raising callbacks", 10.0, lambda: ex.spin_once(timeout_sec=0.05))
         assert node.callback_errors == 3
         ex.shutdown()
         node.destroy_node()
@@ -1089,12 +1087,12 @@ def test_node_entry_points_keep_discovery_on_this_machine_and_bad_domain_ids_are
     env = {k: v for k, v in _os.environ.items() if k != "ROS_AUTOMATIC_DISCOVERY_RANGE"}
     out = subprocess.run([sys.executable, "-c", "import os; from uuv_msgs_py.runner import keep_discovery_local; "
                           "keep_discovery_local(); print(os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'])"],
-                         env=env, capture_output=True, text=True, timeout=60, check=True)
+                         env=env, capture_output=True, text=True, timeout=budget_s(60), check=True)
     assert out.stdout.strip() == "LOCALHOST"
     out = subprocess.run([sys.executable, "-c", "import os; from uuv_msgs_py.runner import keep_discovery_local; "
                           "keep_discovery_local(); print(os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'])"],
                          env={**env, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, capture_output=True, text=True,
-                         timeout=60, check=True)
+                         timeout=budget_s(60), check=True)
     assert out.stdout.strip() == "SUBNET"  # the user's choice stands
     # observed in the kernel: a node executable started with the variable unset joins no multicast
     # group beyond loopback (plain rclpy joins the SPDP group 239.255.0.1 on every interface)
@@ -1118,21 +1116,21 @@ def test_node_entry_points_keep_discovery_on_this_machine_and_bad_domain_ids_are
         assert not {g for g in groups_off_loopback() - before if g[1] == "0100FFEF"}  # 239.255.0.1, little-endian
     finally:
         node.terminate()
-        node.wait(timeout=20)
+        node.wait(timeout=budget_s(20))
     for bad in ("-1", "300"):
         out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--domain-id", bad, "--bag",
-                              str(tmp_path / f"b{bad}")], capture_output=True, text=True, timeout=120)
+                              str(tmp_path / f"b{bad}")], capture_output=True, text=True, timeout=budget_s(120))
         assert out.returncode == 2 and "--domain-id must be in 0..232" in out.stderr
     for bad, needle in (("abc", "ROS_DOMAIN_ID must be a whole number"), ("300", "ROS_DOMAIN_ID must be in 0..232")):
         out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--bag", str(tmp_path / "e")],
-                             env={**_os.environ, "ROS_DOMAIN_ID": bad}, capture_output=True, text=True, timeout=120)
+                             env={**_os.environ, "ROS_DOMAIN_ID": bad}, capture_output=True, text=True, timeout=budget_s(120))
         assert out.returncode == 2 and needle in out.stderr, out.stderr
 
 
 def test_the_launcher_runs_in_the_users_ros_domain(tmp_path, isolated_domain):
     """ROS_DOMAIN_ID set: the mission runs there (its nodes and its bag); unset: a free one, and it says so."""
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--seed", "5", "--processes",
-                          "--bag", str(tmp_path / "bag"), "--json"], capture_output=True, text=True, timeout=300)
+                          "--bag", str(tmp_path / "bag"), "--json"], capture_output=True, text=True, timeout=budget_s(300))
     assert out.returncode == 0, out.stderr[-2000:]
     assert f"domain {isolated_domain} (ROS_DOMAIN_ID)" in out.stderr
 
@@ -1264,7 +1262,7 @@ def test_recorder_parameters_are_checked_before_the_bag_exists_and_refused_at_ru
     for bad in ("0.0", "-1.0", "1e9"):
         bag = tmp_path / f"bag{bad}"
         out = subprocess.run([str(executable("uuv_msgs_py", "uuv_recorder")), "--ros-args", "-p", f"bag:={bag}",
-                              "-p", f"flush_period_s:={bad}"], capture_output=True, text=True, timeout=60)
+                              "-p", f"flush_period_s:={bad}"], capture_output=True, text=True, timeout=budget_s(60))
         assert out.returncode == 2 and "flush_period_s out of range" in out.stderr, out.stderr
         assert not bag.exists()
     ctx = Context()

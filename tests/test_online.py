@@ -25,6 +25,7 @@ from uuv_sim.model import NUMPY_OPS, output_map
 from uuv_sim.plant import HybridPlant, run_plant
 from uuv_sim.scenario import generate
 from uuv_sim.uncertainty import ModelBatch, NoiseConfig, measure
+from process_support import budget_s
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_ERROR_M = 0.35
@@ -235,7 +236,7 @@ def test_a_real_time_run_that_flies_no_plan_exits_non_zero_saying_so(tmp_path):
                        "  obstacles: [[0.0, 8.0, 0.5]]\n")
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--mission", str(mission),
                           "--realtime", "--bag", str(tmp_path / "bag"), "--peer-timeout", "1", "--dwell", "0"],
-                         capture_output=True, text=True, timeout=600)
+                         capture_output=True, text=True, timeout=budget_s(600))
     assert out.returncode == 1, out.stderr[-2000:]
     assert "no first plan" in out.stderr and "the clock was not started" in out.stderr
 

@@ -15,6 +15,7 @@ from uuv_planner.planner import Planner
 from uuv_sim.mission import TerminalConfig
 from uuv_planner.saa import SaaConfig, SolveRequest, draw_samples, get_problem, knot_matrix, parameter_matrix
 from uuv_sim.scenario import Scenario, generate
+from process_support import budget_s
 
 ROOT = Path(__file__).resolve().parents[1]
 BLOCKED = 17  # the obstacle lies across the straight start-target line
@@ -238,7 +239,7 @@ def test_plan_script_json_contract(tmp_path):
     out = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "plan.py"), "--seed", str(BLOCKED), "--json", "--validate", "200",
          "--plot", str(tmp_path / "plan.png")],
-        check=True, capture_output=True, text=True, timeout=300,
+        check=True, capture_output=True, text=True, timeout=budget_s(300),
     )
     payload = json.loads(out.stdout.strip().splitlines()[-1])
     for key in ("status", "solve_time_s", "iterations", "objective", "cvar", "terminal_mean_sq_error",

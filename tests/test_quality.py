@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from process_support import budget_s
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -17,7 +18,7 @@ def test_ruff_finds_no_errors():
     if ruff is None:
         pytest.fail("ruff is pinned in requirements.txt and should be in the venv")
     out = subprocess.run([ruff, "check", "--no-cache", "--select", "F,E9", "ros_ws", "scripts", "tests", "tools"],
-                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+                         cwd=ROOT, capture_output=True, text=True, timeout=budget_s(120))
     assert out.returncode == 0, out.stdout + out.stderr
 
 

@@ -4,12 +4,13 @@ import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from process_support import budget_s
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _run(args):
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=budget_s(120))
 
 
 def _bad_bags(tmp: Path) -> dict[str, Path]:

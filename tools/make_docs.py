@@ -710,11 +710,24 @@ def reliability_table() -> str:
               f"on {record['machine']}; source: `docs/data/reliability.json`.*")
 
 
+@generator("defects")
+def defects_table() -> str:
+    import reliability
+
+    record = load("docs/data/reliability.json")
+    reproduced = load(f"docs/data/defects_at_{reliability.DEFECTS_FOUND_AT}.json")
+    return (reliability.render_defects(record["observed"], reproduced)
+            + f"\n\n*At `{reliability.DEFECTS_FOUND_AT}`: each test run on that commit's packages "
+              f"(`{reproduced['command']}`, {reproduced['date']}); a test that needs what that code did not have "
+              "fails on the import, and says so. Now: the full test run of `docs/data/reliability.json` (commit "
+              f"`{record['commit']}`).*")
+
+
 def take_reliability_record(path: Path) -> None:
     import reliability
 
     observed = json.loads(path.read_text())
-    unknown = set(observed) - {a.name for a in reliability.ATTACKS}
+    unknown = set(observed) - reliability.known_names()
     if unknown:
         raise SystemExit(f"{path}: attack classes not in tests/reliability.py: {sorted(unknown)}")
     commit = subprocess.run(["git", "rev-parse", "--short=7", "HEAD"], cwd=ROOT, capture_output=True,

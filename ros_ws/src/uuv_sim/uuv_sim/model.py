@@ -261,14 +261,15 @@ def _force_lag(s: Sequence, u: Sequence, p: Any) -> list:
     return [(u[i] - s[8 + i]) / taus[i] for i in range(N_INPUT)]
 
 
-def _taut_radial_acceleration(s: Sequence, p: Any, radial_force):
-    """``r_dd`` of UUV and reel moving as one along a taut tether [m/s²]."""
-    return (radial_force - p.c_l * s[5] + s[10]) / (p.m + p.M_l)
+def taut_radial_acceleration(radial_force, r_d, f_l, p: Any):
+    """``r_dd`` of UUV and reel moving as one along a taut tether [m/s²], from the radial force balance on
+    the UUV alone [N], its radial speed [m/s] and the winch force [N] (the 3D model's too)."""
+    return (radial_force - p.c_l * r_d + f_l) / (p.m + p.M_l)
 
 
-def _tension(s: Sequence, p: Any, l_dd):
+def tether_tension(l_dd, l_d, f_l, p: Any):
     """Tether tension ``f_T = M_l l_dd + c_l l_d - f_l`` for the reel's acceleration ``l_dd`` [N]."""
-    return p.M_l * l_dd + p.c_l * s[6] - s[10]
+    return p.M_l * l_dd + p.c_l * l_d - f_l
 
 
 def taut_rhs(s: Sequence, u: Sequence, p: Any, ops: Ops, t=0.0) -> list:
@@ -283,13 +284,13 @@ def taut_rhs(s: Sequence, u: Sequence, p: Any, ops: Ops, t=0.0) -> list:
     the UUV.
     """
     X_dd, theta_dd, radial_force = _common_terms(s, p, ops, t)
-    r_dd = _taut_radial_acceleration(s, p, radial_force)
+    r_dd = taut_radial_acceleration(radial_force, s[5], s[10], p)
     return [s[4], s[5], s[6], s[7], theta_dd, r_dd, r_dd, X_dd, *_force_lag(s, u, p)]
 
 
 def taut_tension(s: Sequence, u: Sequence, p: Any, ops: Ops, t=0.0):
     """Tether tension under the taut model [N] (> 0: the tether pulls)."""
-    return _tension(s, p, taut_rhs(s, u, p, ops, t)[6])
+    return tether_tension(taut_rhs(s, u, p, ops, t)[6], s[6], s[10], p)
 
 
 def hybrid_rhs(s: Sequence, u: Sequence, p: Any, slack, ops: Ops, t=0.0) -> tuple[list, Any]:
@@ -300,8 +301,8 @@ def hybrid_rhs(s: Sequence, u: Sequence, p: Any, slack, ops: Ops, t=0.0) -> tupl
     (``m r_dd = radial force``, ``M_l l_dd = -c_l l_d + f_l``).
     """
     X_dd, theta_dd, radial_force = _common_terms(s, p, ops, t)
-    r_dd_taut = _taut_radial_acceleration(s, p, radial_force)
-    tension = _tension(s, p, r_dd_taut)
+    r_dd_taut = taut_radial_acceleration(radial_force, s[5], s[10], p)
+    tension = tether_tension(r_dd_taut, s[6], s[10], p)
     r_dd = ops.where(slack, radial_force / p.m, r_dd_taut)
     l_dd = ops.where(slack, (s[10] - p.c_l * s[6]) / p.M_l, r_dd_taut)
     return [s[4], s[5], s[6], s[7], theta_dd, r_dd, l_dd, X_dd, *_force_lag(s, u, p)], tension

@@ -1,0 +1,199 @@
+"""The 3D model (``uuv_sim.model3d``): the planar model as its special case, and three checks that do not
+share its derivation (energy, a Cartesian Newton–Euler model with the tether as a constraint, symmetry)."""
+import math
+
+import numpy as np
+import pytest
+
+from uuv_msgs_py.layout import N_INPUT_3D, N_STATE_3D, PLANAR_IN_3D
+from uuv_sim.model import NUMPY_OPS, ModelParams, hybrid_rhs, join, param_view, split, taut_rhs
+from uuv_sim.model3d import (ModelParams3d, hybrid_rhs_3d, output_map_3d, rest_state_3d, state_derivative_3d,
+                             taut_rhs_3d, tether_frame)
+
+
+def _planar_states(rng, n):
+    """Random planar states across the working range, forces anywhere in the bounds."""
+    x = np.zeros((n, 12))
+    x[:, 0] = rng.uniform(-1.2, 1.2, n)
+    x[:, 1] = x[:, 2] = rng.uniform(0.5, 25.0, n)
+    x[:, 3] = rng.uniform(-20.0, 20.0, n)
+    x[:, 4:8] = rng.normal(0.0, 1.0, (n, 4))
+    x[:, 8:12] = rng.uniform([-400, -400, -6000, -6000], [400, 400, 6000, 6000], (n, 4))
+    return x
+
+
+def _lift(planar: np.ndarray) -> np.ndarray:
+    lifted = np.zeros((*planar.shape[:-1], N_STATE_3D))
+    lifted[..., list(PLANAR_IN_3D)] = planar
+    return lifted
+
+
+@pytest.mark.parametrize("water", [None, (0.3, 0.02)])
+def test_the_planar_model_is_the_3d_model_with_the_out_of_plane_state_and_inputs_at_zero(water):
+    """10 000 random states, taut and hybrid, still water and a sheared current: to 1e-12, and the
+    out-of-plane derivatives exactly 0."""
+    rng = np.random.default_rng(3)
+    n = 10_000
+    planar = _planar_states(rng, n)
+    u = rng.uniform([-400, -400, -6000, -6000], [400, 400, 6000, 6000], (n, 4))
+    slack = rng.random(n) < 0.5
+    p2 = param_view(ModelParams(), environment=None if water is None else (*water, 0.0, 0.0, 0.0, 0.0))
+    p3 = ModelParams3d().view(None if water is None else (*water, 0.0, 0.0))
+    u3 = np.concatenate([u, np.zeros((n, 2))], axis=1)
+    want = join(taut_rhs(split(planar), split(u), p2, NUMPY_OPS))
+    got = join(taut_rhs_3d(split(_lift(planar)), split(u3), p3, NUMPY_OPS))
+    assert np.max(np.abs(got[:, list(PLANAR_IN_3D)] - want)) <= 1e-12
+    assert np.all(got[:, [4, 5, 10, 11, 16, 17]] == 0.0)
+    want_h, tension = hybrid_rhs(split(planar), split(u), p2, slack, NUMPY_OPS)
+    got_h, tension_3d = hybrid_rhs_3d(split(_lift(planar)), split(u3), p3, slack, NUMPY_OPS)
+    assert np.max(np.abs(join(got_h)[:, list(PLANAR_IN_3D)] - join(want_h))) <= 1e-12
+    assert np.max(np.abs(tension_3d - tension)) <= 1e-12
+
+
+def _rk4(f, x, dt, steps):
+    out = [x]
+    for _ in range(steps):
+        k1 = f(x)
+        k2 = f(x + 0.5 * dt * k1)
+        k3 = f(x + 0.5 * dt * k2)
+        k4 = f(x + dt * k3)
+        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        out.append(x)
+    return np.array(out)
+
+
+def _frictionless() -> ModelParams3d:
+    planar = ModelParams(c_r=0.0, c_theta=0.0, c_l=0.0, c_X=0.0)
+    return ModelParams3d(planar, c_phi=0.0, c_Y=0.0)
+
+
+def _hamiltonian(x: np.ndarray, p: ModelParams3d) -> np.ndarray:
+    """``T + V`` of the taut tether with the vessel still: the UUV's kinetic energy on the sphere, the
+    reel's, and the apparent weight's potential ``-m_bar g d`` [J]."""
+    theta, r, phi = x[..., 0], x[..., 1], x[..., 4]
+    th_d, r_d, l_d, phi_d = x[..., 6], x[..., 7], x[..., 8], x[..., 10]
+    q = p.planar
+    kinetic = 0.5 * q.m * (r_d ** 2 + (r * np.cos(phi) * th_d) ** 2 + (r * phi_d) ** 2) + 0.5 * q.M_l * l_d ** 2
+    return kinetic - q.m_bar * q.g * r * np.cos(theta) * np.cos(phi)
+
+
+def test_without_drag_input_or_noise_the_hamiltonian_is_conserved_to_the_integrators_accuracy():
+    """Energy is not in the derivation: a wrong Coriolis or centripetal term would pump or drain it. RK4's
+    error falls as dt^4: halving the step divides the drift by about 16."""
+    p = _frictionless()
+    x0 = rest_state_3d((1.0, 1.5, 5.0, 0.0, 0.0), p)
+    x0[12:] = 0.0  # no force: the UUV swings and bobs on the tether under its apparent weight alone
+    x0[6], x0[7], x0[8], x0[10] = 0.3, 0.4, 0.4, -0.5  # l_dot = r_dot: taut from the start
+
+    def f(x):
+        return state_derivative_3d(x, np.zeros(N_INPUT_3D), p)
+
+    drifts = []
+    for dt in (4e-3, 2e-3):
+        path = _rk4(f, x0, dt, round(8.0 / dt))
+        energy = _hamiltonian(path, p)
+        drifts.append(np.max(np.abs(energy - energy[0])) / abs(energy[0]))
+        assert np.ptp(path[:, 4]) > 0.2 and np.ptp(path[:, 0]) > 0.2  # it swung both ways, far
+    print(f"relative energy drift over 8 s: {drifts[0]:.2e} at dt 4 ms, {drifts[1]:.2e} at 2 ms")
+    assert drifts[1] < 1e-9 and 10.0 < drifts[0] / drifts[1] < 24.0, drifts
+
+
+def _newton_euler_acceleration(x, u, p: ModelParams3d, current):
+    """The UUV's and reel's accelerations from Newton's second law in Cartesian coordinates, the tether a
+    constraint ``|rho| = l`` whose tension is solved for; returns ``rho_dd`` (3,) and ``l_dd`` [m/s²].
+
+    Built from the tether frame only as the directions of the thrusts and of the drag's components."""
+    q = p.planar
+    theta, r, phi = x[0], x[1], x[4]
+    th_d, r_d, l_d, X_d, phi_d, Y_d = x[6:12]
+    f_th, f_r, f_l, f_X, f_phi, f_Y = x[12:18]
+    e_r, e_th, e_ph = (np.array(e, dtype=float) for e in tether_frame(theta, phi, NUMPY_OPS))
+    rho = r * e_r
+    rho_d = r_d * e_r + r * math.cos(phi) * th_d * e_th + r * phi_d * e_ph
+    v0x, sx, v0y, sy = current
+    pivot_acc = np.array([(f_X - q.c_X * (X_d - v0x)) / q.M, (f_Y - p.c_Y * (Y_d - v0y)) / q.M, 0.0])
+    depth = rho[2]
+    water = np.array([X_d - (v0x + sx * depth), Y_d - (v0y + sy * depth), 0.0]) + rho_d  # through the water
+    drag = -sum(c * abs(water @ e) * (water @ e) * e for c, e in ((q.c_r, e_r), (q.c_theta, e_th), (p.c_phi, e_ph)))
+    force = (np.array([0.0, 0.0, q.m_bar * q.g]) + f_th * e_th + f_r * e_r + f_phi * e_ph + drag
+             - q.m * pivot_acc)  # in the vessel's frame: the pivot's acceleration as an inertial force
+    # m rho_dd = force - T e_r, M_l l_dd = T - c_l l_d + f_l, and d²|rho|/dt² = l_dd:
+    # e_r . rho_dd + (|rho_d|² - (e_r . rho_d)²) / r = l_dd
+    centripetal = (rho_d @ rho_d - (e_r @ rho_d) ** 2) / r
+    tension = ((force @ e_r) / q.m + centripetal - (f_l - q.c_l * l_d) / q.M_l) / (1.0 / q.m + 1.0 / q.M_l)
+    return (force - tension * e_r) / q.m, (tension - q.c_l * l_d + f_l) / q.M_l
+
+
+def test_a_cartesian_newton_euler_model_with_the_tether_as_a_constraint_agrees_to_1e_9():
+    """The Lagrangian model's accelerations, mapped to Cartesian ``rho_dd`` by CasADi's exact derivatives
+    of the position ``rho(theta, phi, r)``, against Newton–Euler in Cartesian coordinates."""
+    import casadi as ca
+
+    qs = ca.SX.sym("q", 3)  # (theta, phi, r)
+    qd = ca.SX.sym("qd", 3)
+    qdd = ca.SX.sym("qdd", 3)
+    e_r, _, _ = tether_frame(qs[0], qs[1], ca)
+    rho = qs[2] * ca.vertcat(*e_r)
+    jac = ca.jacobian(rho, qs)
+    rho_dd = jac @ qdd + ca.jacobian(jac @ qd, qs) @ qd
+    to_cartesian = ca.Function("rho_dd", [qs, qd, qdd], [rho_dd])
+
+    rng = np.random.default_rng(11)
+    p = ModelParams3d(c_phi=90.0, c_Y=800.0)
+    current = (0.25, 0.03, -0.15, 0.01)
+    for _ in range(200):
+        y0 = (rng.uniform(-4, 4), rng.uniform(-4, 4), rng.uniform(1, 12), rng.uniform(-4, 4), rng.uniform(-4, 4))
+        x = rest_state_3d(y0, p)
+        x[6:12] = rng.normal(0.0, 0.8, 6)
+        x[8] = x[7]  # taut: the reel moves with the UUV
+        x[12:] = rng.uniform(p.u_min_n, p.u_max_n)
+        u = rng.uniform(p.u_min_n, p.u_max_n)
+        dx = state_derivative_3d(x, u, p, current)
+        lagrange = np.array(to_cartesian([x[0], x[4], x[1]], [x[6], x[10], x[7]], [dx[6], dx[10], dx[7]])).ravel()
+        newton, l_dd = _newton_euler_acceleration(x, u, p, current)
+        scale = 1.0 + np.max(np.abs(newton))
+        assert np.max(np.abs(lagrange - newton)) <= 1e-9 * scale, (lagrange, newton)
+        assert abs(dx[8] - l_dd) <= 1e-9 * scale
+
+
+def test_mirroring_the_scene_in_y_mirrors_the_trajectory():
+    """``y -> -y``: the out-of-plane angle, the sway, their rates, forces, inputs and the current's y
+    components change sign, and so, exactly, does the trajectory's ``y``; the rest is the same."""
+    p = ModelParams3d()
+    flip_state = np.ones(N_STATE_3D)
+    flip_state[[4, 5, 10, 11, 16, 17]] = -1.0
+    flip_input = np.array([1.0, 1.0, 1.0, 1.0, -1.0, -1.0])
+    current = (0.2, 0.02, 0.1, -0.01)
+    mirrored_current = (0.2, 0.02, -0.1, 0.01)
+    x0 = rest_state_3d((1.0, 2.0, 4.0, 0.0, 0.5), p)
+    t = np.arange(0.0, 6.0, 0.01)
+
+    def inputs(k):
+        return p.gravity_trim() + np.array([30.0 * math.sin(0.7 * k * 0.01), 20.0, -50.0, 400.0, 60.0, -300.0])
+
+    def fly(x, flip, water):
+        path = [x]
+        for k in range(len(t) - 1):
+            u = inputs(k) * flip
+            path.append(_rk4(lambda s: state_derivative_3d(s, u, p, water), path[-1], 0.01, 1)[-1])
+        return output_map_3d(np.array(path))
+
+    y = fly(x0, np.ones(N_INPUT_3D), current)
+    y_mirror = fly(x0 * flip_state, flip_input, mirrored_current)
+    assert np.ptp(y[:, 1]) > 0.5  # it did move across the plane
+    assert np.allclose(y_mirror[:, [0, 2, 3]], y[:, [0, 2, 3]], rtol=0, atol=1e-12)
+    assert np.allclose(y_mirror[:, [1, 4]], -y[:, [1, 4]], rtol=0, atol=1e-12)
+
+
+def test_the_rest_state_sits_where_it_was_asked_and_holds_on_the_trim_straight_below():
+    p = ModelParams3d()
+    x = rest_state_3d((1.0, -2.0, 5.0, 0.5, 0.25), p)
+    assert np.allclose(output_map_3d(x), (1.0, -2.0, 5.0, 0.5, 0.25), atol=1e-12)
+    below = rest_state_3d((0.5, 0.25, 5.0, 0.5, 0.25), p)
+    assert np.max(np.abs(state_derivative_3d(below, p.gravity_trim(), p))) <= 1e-12
+    with pytest.raises(ValueError, match="below the surface"):
+        rest_state_3d((0.0, 0.0, 0.0, 0.0, 0.0), p)
+    with pytest.raises(ValueError, match="shape"):
+        state_derivative_3d(np.zeros(12), np.zeros(6), p)
+    with pytest.raises(ValueError, match="time constants"):
+        ModelParams3d(T_phi=0.0)
