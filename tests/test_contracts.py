@@ -338,7 +338,7 @@ def test_run_plant_and_simulate_open_loop_hold_each_input_for_a_step():
 @pytest.mark.parametrize("kp, kd", [((1.0,) * 3, (1.0,) * 4), ((1.0,) * 4, (1.0,) * 3), ((-1.0, 0, 0, 0), (0,) * 4),
                                     ((0,) * 4, (math.nan, 0, 0, 0)), ((math.inf, 0, 0, 0), (0,) * 4)])
 def test_bad_gains_are_refused(kp, kd):
-    with pytest.raises(ValueError, match=r"^FeedbackGains.k[pd] must be 4 finite gains >= 0"):
+    with pytest.raises(ValueError, match=r"^FeedbackGains.k[pd] must be 4 \(or, in 3D, 6\) finite gains >= 0"):
         FeedbackGains(kp, kd)
 
 

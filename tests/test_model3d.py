@@ -197,3 +197,84 @@ def test_the_rest_state_sits_where_it_was_asked_and_holds_on_the_trim_straight_b
         state_derivative_3d(np.zeros(12), np.zeros(6), p)
     with pytest.raises(ValueError, match="time constants"):
         ModelParams3d(T_phi=0.0)
+
+
+def test_one_feedback_law_serves_both_models_and_in_3d_brings_the_vehicle_to_a_target_out_of_the_plane():
+    """The saturated PD(+I) law of the planar model on the 3D model's six joints (the planar gains lifted:
+    ``phi`` takes ``theta``'s, ``Y`` ``X``'s): from rest 2 m across the plane and 1 m shallower than the
+    target, holding the target's rest state (straight below the vessel, on the gravity trim), vessel and
+    vehicle get there and stay."""
+    from uuv_feedback.law import FeedbackLaw, IntegratingLaw
+    from uuv_sim.mission import FeedbackGains
+
+    p = ModelParams3d()
+    gains = FeedbackGains(ki=(40.0, 40.0, 40.0, 0.0))
+    law = FeedbackLaw(gains, p)
+    assert law.n_joint == 6 and law.gains.ki == (40.0, 40.0, 40.0, 0.0, 40.0, 0.0)  # no integral on the vessel
+    assert FeedbackLaw(gains, ModelParams()).n_joint == 4  # the planar law as it was
+    with pytest.raises(ValueError, match="planar gains have 4"):
+        FeedbackLaw(gains.in_3d(), ModelParams())
+    target = rest_state_3d((0.5, 2.0, 4.0, 0.5, 2.0), p)
+    x = rest_state_3d((0.5, 0.0, 3.0, 0.5, 0.0), p)
+    flying = IntegratingLaw(law)
+    dt, path = 0.01, []
+    for k in range(3000):  # 30 s
+        u = flying.step(p.gravity_trim(), target, x, k * dt)
+        assert np.all(np.abs(u) <= np.array(p.u_max_n) + 1e-9)
+        x = _rk4(lambda s: state_derivative_3d(s, u, p), x, dt, 1)[-1]
+        path.append(output_map_3d(x))
+    path = np.array(path)
+    error = np.linalg.norm(path[:, :3] - output_map_3d(target)[:3], axis=1)
+    assert error[0] > 2.0 and error[-1] < 0.05 and np.all(error[-500:] < 0.1), error[[0, 500, 1000, -1]]
+
+
+def test_the_3d_collision_function_is_each_obstacles_definition_and_the_planar_one_on_the_plane():
+    from uuv_sim.model import SCALAR_OPS, penetration
+    from uuv_sim.scene3d import Seabed, penetration_3d
+
+    rng = np.random.default_rng(5)
+    for _ in range(1000):
+        x, y, d = rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(0.1, 12)
+        sphere = (rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(1, 8), rng.uniform(0.3, 2))
+        pile = (rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(0.2, 1))
+        floor = Seabed(10.0, 0.1, -0.2)
+        want = max(sphere[3] - math.dist((x, y, d), sphere[:3]), pile[2] - math.dist((x, y), pile[:2]),
+                   d - (10.0 + 0.1 * x - 0.2 * y))
+        assert penetration_3d(x, y, d, [sphere], [pile], floor, SCALAR_OPS) == pytest.approx(want, abs=1e-12)
+        on_plane = (sphere[0], 0.0, sphere[2], sphere[3])
+        assert penetration_3d(x, 0.0, d, [on_plane], [], None, SCALAR_OPS) == pytest.approx(
+            penetration(x, d, [(sphere[0], sphere[2], sphere[3])], SCALAR_OPS), abs=1e-12)
+    assert penetration_3d(0.0, 0.0, 1.0, [], [], None, SCALAR_OPS) == -math.inf
+
+
+def test_the_authors_locations_lift_by_the_documented_rule_and_the_generator_puts_a_sphere_beside_the_line():
+    from uuv_sim.scenario import load_scenarios
+    from uuv_sim.scene3d import (LIFT_MAX_ANGLE_RAD, ObstacleUncertainty3d, clearance_3d, generate_3d, lift,
+                                 sample_obstacles_3d)
+
+    from graph_support import ROOT
+
+    scenarios = load_scenarios(ROOT / "data" / "authors_scenarios" / "path_100_obs.json")
+    angles = []
+    for index, planar in enumerate(scenarios):
+        scene = lift(planar, index)
+        assert scene == lift(planar, index)  # seeded per location
+        (x0, d0, X0), (xd, dd, Xd) = planar.start_y, planar.target_y
+        assert scene.start_y == (x0, 0.0, d0, X0, 0.0) and scene.target_y[2] == dd
+        offset = np.subtract(scene.target_y[:2], scene.start_y[:2])
+        assert np.hypot(*offset) == pytest.approx(abs(xd - x0), abs=1e-9)  # turned, not stretched
+        if abs(xd - x0) > 1e-6:
+            angles.append(math.atan2(offset[1], offset[0] * np.sign(xd - x0)))
+        assert [s[1] for s in scene.spheres] == [0.0] * len(planar.obstacles)
+    assert max(map(abs, angles)) <= LIFT_MAX_ANGLE_RAD + 1e-9 and np.std(angles) > 0.2  # spread over ±30°
+    for seed in range(20):
+        scene = generate_3d(seed)
+        start, target = np.array(scene.start_y[:3]), np.array(scene.target_y[:3])
+        line = start + np.linspace(0, 1, 200)[:, None] * (target - start)
+        clearances = [clearance_3d(p, scene) for p in line]
+        assert min(clearances) < 0.0 and clearance_3d(start, scene) > 0.8 and clearance_3d(target, scene) > 0.8
+        assert abs(scene.target_y[1] - scene.start_y[1]) >= 1.0  # out of the start's plane
+    rng = np.random.default_rng(1)
+    spheres, _piles, depth = sample_obstacles_3d(rng, scene, ObstacleUncertainty3d(), 500)
+    assert spheres.shape == (500, 1, 4) and np.all(np.abs(spheres[:, 0, :3] - scene.spheres[0][:3]) <= 0.3)
+    assert np.all(np.abs(spheres[:, 0, 3] / scene.spheres[0][3] - 1.0) <= 0.1) and np.ptp(depth) > 0.4

@@ -21,19 +21,30 @@ from __future__ import annotations
 from typing import Any, Sequence
 
 import numpy as np
-from uuv_msgs_py.layout import N_INPUT, N_JOINT
-
 from uuv_sim.mission import FeedbackGains  # the gains live with the mission that names them
 from uuv_sim.model import NUMPY_OPS, SCALAR_OPS, ModelParams, Ops, join, saturate, saturate_inputs, split
+from uuv_sim.model3d import ModelParams3d, saturate_inputs_3d
 
 
 class FeedbackLaw:
-    """``mu(x, t) = sat(u_ff(t) + F_I + K_P (q_nom - q) + K_D (q_dot_nom - q_dot))``."""
+    """``mu(x, t) = sat(u_ff(t) + F_I + K_P (q_nom - q) + K_D (q_dot_nom - q_dot))``.
 
-    def __init__(self, gains: FeedbackGains = FeedbackGains(), params: ModelParams = ModelParams()):
+    With :class:`~uuv_sim.model3d.ModelParams3d` it is the same law on the 3D model's six joints and
+    inputs (planar gains are lifted by :meth:`FeedbackGains.in_3d`).
+    """
+
+    def __init__(self, gains: FeedbackGains = FeedbackGains(), params: ModelParams | ModelParams3d = ModelParams()):
+        three_d = isinstance(params, ModelParams3d)
+        if three_d:
+            gains = gains.in_3d()
+        elif gains.joints != len(params.u_min_n):
+            raise ValueError(f"planar gains have {len(params.u_min_n)} entries per joint, got {gains.joints}")
         self.gains = gains
         self.params = params
-        bound = np.maximum(np.abs(params.u_min), np.abs(params.u_max))
+        #: joints (= inputs) of the law's model: 4 planar, 6 in 3D
+        self.n_joint = gains.joints
+        self._saturate = saturate_inputs_3d if three_d else saturate_inputs
+        bound = np.maximum(np.abs(np.asarray(params.u_min_n)), np.abs(np.asarray(params.u_max_n)))
         #: ``|F_I|`` bound per input [N]; zero where ``ki`` is zero (that input integrates nothing)
         self.integral_bound_n = tuple(float(b) for b in np.where(np.asarray(gains.ki) > 0.0,
                                                                   gains.integral_limit_fraction * bound, 0.0))
@@ -45,20 +56,20 @@ class FeedbackLaw:
     def components(self, u_ff: Sequence, x_nom: Sequence, x: Sequence, ops: Ops, integral: Sequence | None = None
                    ) -> list:
         """The law on components (floats, numpy rows or CasADi symbols); ``integral``: ``F_I`` [N] or ``None``."""
-        kp, kd = self.gains.kp, self.gains.kd
+        kp, kd, n = self.gains.kp, self.gains.kd, self.n_joint
         v = [
-            u_ff[i] + kp[i] * (x_nom[i] - x[i]) + kd[i] * (x_nom[N_JOINT + i] - x[N_JOINT + i])
-            for i in range(N_INPUT)
+            u_ff[i] + kp[i] * (x_nom[i] - x[i]) + kd[i] * (x_nom[n + i] - x[n + i])
+            for i in range(n)
         ]
         if integral is not None:
-            v = [v[i] + integral[i] for i in range(N_INPUT)]
-        return saturate_inputs(v, self.params, ops)
+            v = [v[i] + integral[i] for i in range(n)]
+        return self._saturate(v, self.params, ops)
 
     def integral_step(self, integral: Sequence, x_nom: Sequence, x: Sequence, dt_s: Any, ops: Ops) -> list:
         """``F_I`` after ``dt_s`` seconds at the state ``x`` against ``x_nom`` (components)."""
         ki, clip, soft = self.gains.ki, self.gains.integral_error_clip, self.params.sat_softness
         out = []
-        for i in range(N_INPUT):
+        for i in range(self.n_joint):
             bound = self.integral_bound_n[i]
             if bound == 0.0:
                 out.append(integral[i] * 0.0)
@@ -93,7 +104,7 @@ class IntegratingLaw:
 
     def __init__(self, law: FeedbackLaw, integral_n: Any = None):
         self.law = law
-        self.integral_n = np.zeros(N_INPUT) if integral_n is None else np.array(integral_n, dtype=float)
+        self.integral_n = np.zeros(law.n_joint) if integral_n is None else np.array(integral_n, dtype=float)
         self._last: tuple | None = None  # (t_s, x_nom, x) of the previous step
 
     def step(self, u_ff: Any, x_nom: Any, x: Any, t_s: float) -> np.ndarray:
@@ -106,8 +117,9 @@ class IntegratingLaw:
 
     def command(self, u_ff: Any, x_nom: Any, x: Any) -> np.ndarray:
         x = np.asarray(x, dtype=float)
-        if np.shape(self.integral_n) != x.shape[:-1] + (N_INPUT,):
-            self.integral_n = np.broadcast_to(self.integral_n, x.shape[:-1] + (N_INPUT,)).copy()
+        shape = x.shape[:-1] + (self.law.n_joint,)
+        if np.shape(self.integral_n) != shape:
+            self.integral_n = np.broadcast_to(self.integral_n, shape).copy()
         return self.law(u_ff, x_nom, x, self.integral_n if self.law.has_integral else None)
 
     def advance(self, x_nom: Any, x: Any, dt_s: float) -> None:

@@ -24,7 +24,7 @@ import math
 import numbers
 from dataclasses import dataclass, field
 
-from uuv_msgs_py.layout import N_JOINT
+from uuv_msgs_py.layout import N_JOINT, N_JOINT_3D
 
 from .environment import Environment, EnvironmentUncertainty
 from .model import ModelParams
@@ -117,7 +117,8 @@ class FeedbackGains:
     default) the law is the paper's saturated PD.
 
     Attributes:
-        kp: proportional gains per joint ``(theta, r, l, X)`` [N/rad for theta, N/m for r, l, X].
+        kp: proportional gains per joint ``(theta, r, l, X)`` [N/rad for theta, N/m for r, l, X]; the 3D
+            model's six joints add ``(phi, Y)`` (:meth:`in_3d`).
         kd: derivative gains per joint [N·s/rad, N·s/m].
         ki: integral gains per joint [N/(rad·s), N/(m·s)]: the integral force
             ``F_I`` grows at ``ki * e`` and takes up a steady offset the PD
@@ -137,10 +138,12 @@ class FeedbackGains:
     def __post_init__(self) -> None:
         for name in ("kp", "kd", "ki"):
             gains = getattr(self, name)
-            if (not isinstance(gains, (tuple, list)) or len(gains) != N_JOINT
+            if (not isinstance(gains, (tuple, list)) or len(gains) not in (N_JOINT, N_JOINT_3D)
+                    or len(gains) != len(self.kp)
                     or not all(isinstance(g, numbers.Real) and not isinstance(g, bool)
                                and math.isfinite(g) and g >= 0.0 for g in gains)):
-                raise ValueError(f"FeedbackGains.{name} must be {N_JOINT} finite gains >= 0, got {gains}")
+                raise ValueError(f"FeedbackGains.{name} must be {N_JOINT} (or, in 3D, {N_JOINT_3D}) finite gains "
+                                 f">= 0, as many as kp, got {gains}")
             object.__setattr__(self, name, tuple(float(g) for g in gains))
         clip, limit = self.integral_error_clip, self.integral_limit_fraction
         if not (isinstance(clip, numbers.Real) and math.isfinite(clip) and clip > 0.0):
@@ -149,6 +152,20 @@ class FeedbackGains:
             raise ValueError(f"FeedbackGains.integral_limit_fraction must be in [0, 1], got {limit!r}")
         object.__setattr__(self, "integral_error_clip", float(clip))
         object.__setattr__(self, "integral_limit_fraction", float(limit))
+
+    @property
+    def joints(self) -> int:
+        """4 for the planar model's joints, 6 for the 3D model's."""
+        return len(self.kp)
+
+    def in_3d(self) -> FeedbackGains:
+        """The gains on the 3D model's six joints: the out-of-plane swing ``phi`` takes the swing's
+        ``theta`` gains (its integral too), the vessel's sway ``Y`` its surge's ``X`` (no integral, where
+        ``X`` has none). 3D gains are returned as they are."""
+        if self.joints == N_JOINT_3D:
+            return self
+        lift = (lambda g: (*g, g[0], g[3]))
+        return dataclasses.replace(self, kp=lift(self.kp), kd=lift(self.kd), ki=lift(self.ki))
 
     @staticmethod
     def open_loop() -> FeedbackGains:
@@ -211,6 +228,8 @@ class Mission:
         if not (isinstance(self.eps, (int, float)) and 0.0 <= self.eps < 1.0):
             raise ValueError(f"eps must be in [0, 1), got {self.eps}")
         check_alpha(self.alpha)
+        if not isinstance(self.gains, FeedbackGains) or self.gains.joints != N_JOINT:
+            raise ValueError(f"gains: a mission's model is planar, with {N_JOINT} gains per term, got {self.gains!r}")
         if self.noise.sensing_relative:  # the sensor cannot know the error the feedback will form
             raise ValueError("noise.sensing_relative scales the feedback's tracking error: a campaign setting "
                              "(the authors' profile); a mission's simulator adds its sensing noise to the state")

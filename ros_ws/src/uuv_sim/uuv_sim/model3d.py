@@ -80,6 +80,10 @@ class ModelParams3d:
             raise ValueError("ModelParams3d input bounds must be positive")
 
     @property
+    def sat_softness(self) -> float:
+        return self.planar.sat_softness
+
+    @property
     def u_min_n(self) -> tuple[float, ...]:
         return (*self.planar.u_min_n, -self.u_phi_max_n, -self.u_Y_max_n)
 
