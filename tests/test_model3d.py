@@ -259,7 +259,7 @@ def test_the_authors_locations_lift_by_the_documented_rule_and_the_generator_put
     for index, planar in enumerate(scenarios):
         scene = lift(planar, index)
         assert scene == lift(planar, index)  # seeded per location
-        (x0, d0, X0), (xd, dd, Xd) = planar.start_y, planar.target_y
+        (x0, d0, X0), (xd, dd, _vessel) = planar.start_y, planar.target_y
         assert scene.start_y == (x0, 0.0, d0, X0, 0.0) and scene.target_y[2] == dd
         offset = np.subtract(scene.target_y[:2], scene.start_y[:2])
         assert np.hypot(*offset) == pytest.approx(abs(xd - x0), abs=1e-9)  # turned, not stretched
@@ -278,3 +278,22 @@ def test_the_authors_locations_lift_by_the_documented_rule_and_the_generator_put
     spheres, _piles, depth = sample_obstacles_3d(rng, scene, ObstacleUncertainty3d(), 500)
     assert spheres.shape == (500, 1, 4) and np.all(np.abs(spheres[:, 0, :3] - scene.spheres[0][:3]) <= 0.3)
     assert np.all(np.abs(spheres[:, 0, 3] / scene.spheres[0][3] - 1.0) <= 0.1) and np.ptp(depth) > 0.4
+
+
+def test_the_3d_euler_maruyama_step_is_the_planar_one_on_the_plane_and_keeps_the_tether_taut_at_the_hull():
+    from uuv_sim.integrate import em_step, em_step_3d
+
+    rng = np.random.default_rng(8)
+    planar = _planar_states(rng, 500)
+    u = rng.uniform([-400, -400, -6000, -6000], [400, 400, 6000, 6000], (500, 4))
+    dW = rng.normal(0.0, 0.01, (500, 4))
+    want = join(em_step(split(planar), split(u), param_view(ModelParams()), 0.05, split(dW), NUMPY_OPS))
+    dW3 = np.concatenate([dW, np.zeros((500, 2))], axis=1)
+    got = join(em_step_3d(split(_lift(planar)), split(np.concatenate([u, np.zeros((500, 2))], axis=1)),
+                          ModelParams3d().view(), 0.05, split(dW3), NUMPY_OPS))
+    assert np.max(np.abs(got[:, list(PLANAR_IN_3D)] - want)) <= 1e-12 and np.all(got[:, [4, 5, 10, 11]] == 0.0)
+    reeled = rest_state_3d((0.0, 0.0, 0.31, 0.0, 0.0))
+    reeled[7] = -1.0  # reeling in fast at the hull
+    nxt = np.array(em_step_3d(list(reeled), list(ModelParams3d().gravity_trim()), ModelParams3d().view(), 0.05,
+                              None, NUMPY_OPS))
+    assert nxt[1] == nxt[2] == ModelParams().min_radius_m and nxt[7] == nxt[8] == 0.0

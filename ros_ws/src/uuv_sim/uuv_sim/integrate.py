@@ -25,6 +25,7 @@ import numpy as np
 from .model import (
     N_INPUT, N_STATE, NUMPY_OPS, ModelParams, Ops, check_state, hull_stop, output, output_velocity, taut_rhs, wave_heave,
 )
+from .model3d import taut_rhs_3d
 from .uncertainty import ModelBatch
 
 Policy = Callable[[int, np.ndarray], np.ndarray]
@@ -56,6 +57,22 @@ def em_step(s: Sequence, u: Sequence, p, dt_s: float, dW: Sequence | None, ops: 
         nxt = add_process_noise(nxt, dW, False, ops)
     nxt, _ = hull_stop(nxt, min_radius_m, ops)
     nxt[2], nxt[6] = nxt[1], nxt[5]  # taut: the winch moves with the UUV
+    return nxt
+
+
+def em_step_3d(s: Sequence, u: Sequence, p, dt_s: float, dW: Sequence | None, ops: Ops,
+               min_radius_m: float = ModelParams.min_radius_m) -> list:
+    """:func:`em_step` of the 3D model (:mod:`uuv_sim.model3d`): ``dW`` has one component per joint rate
+    ``(theta, r, l, X, phi, Y)``, the winch's taking the UUV's while taut, as in the planar step."""
+    dx = taut_rhs_3d(s, u, p, ops)
+    nxt = [s[i] + dt_s * dx[i] for i in range(len(s))]
+    if dW is not None:
+        for joint, increment in enumerate(dW):
+            nxt[6 + joint] = nxt[6 + joint] + (dW[1] if joint == 2 else increment)
+    stopped = nxt[1] < min_radius_m  # the hull: r >= min_radius_m, inward speed removed there
+    nxt[1] = ops.where(stopped, min_radius_m, nxt[1])
+    nxt[7] = ops.where(stopped, ops.maximum(nxt[7], 0.0), nxt[7])
+    nxt[2], nxt[8] = nxt[1], nxt[7]  # taut: the winch moves with the UUV
     return nxt
 
 
