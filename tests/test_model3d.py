@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from uuv_msgs_py.layout import N_INPUT_3D, N_STATE_3D, PLANAR_IN_3D
-from uuv_sim.model import NUMPY_OPS, ModelParams, hybrid_rhs, join, param_view, split, taut_rhs
+from uuv_sim.model import NUMPY_OPS, SCALAR_OPS, ModelParams, hybrid_rhs, join, param_view, split, taut_rhs
 from uuv_sim.model3d import (ModelParams3d, hybrid_rhs_3d, output_map_3d, rest_state_3d, state_derivative_3d,
                              taut_rhs_3d, tether_frame)
 
@@ -297,3 +297,41 @@ def test_the_3d_euler_maruyama_step_is_the_planar_one_on_the_plane_and_keeps_the
     nxt = np.array(em_step_3d(list(reeled), list(ModelParams3d().gravity_trim()), ModelParams3d().view(), 0.05,
                               None, NUMPY_OPS))
     assert nxt[1] == nxt[2] == ModelParams().min_radius_m and nxt[7] == nxt[8] == 0.0
+
+
+def test_the_output_velocity_is_the_time_derivative_of_the_output():
+    from uuv_sim.model import output_velocity_map
+    from uuv_sim.model3d import output_velocity_3d
+
+    rng = np.random.default_rng(4)
+    x = rest_state_3d((1.0, -1.0, 4.0, 0.2, 0.4))
+    x[6:12] = rng.normal(0.0, 0.5, 6)
+    x[8] = x[7]
+    h = 1e-6
+    dx = state_derivative_3d(x, ModelParams3d().gravity_trim())
+    numeric = (output_map_3d(x + h * dx) - output_map_3d(x - h * dx)) / (2 * h)
+    assert np.allclose(np.array(output_velocity_3d(list(x), NUMPY_OPS)), numeric, atol=1e-6)
+    planar = _planar_states(rng, 100)
+    v3 = join(output_velocity_3d(split(_lift(planar)), NUMPY_OPS))
+    assert np.allclose(v3[:, [0, 2, 3]], output_velocity_map(planar), rtol=0, atol=1e-12) and np.all(v3[:, 1] == 0)
+
+
+def test_a_batch_of_sampled_3d_models_rolls_out_as_each_one_alone():
+    from uuv_sim.integrate import em_step_3d, rollout_3d
+    from uuv_sim.model3d import param_view_3d
+
+    rng = np.random.default_rng(2)
+    params = ModelParams3d()
+    m, m_bar, c = rng.uniform(110, 130, 6), rng.uniform(80, 100, 6), rng.uniform(100, 140, 6)
+    x0 = rest_state_3d((0.5, 1.0, 3.0, 0.0, 0.5), params)
+    u = params.gravity_trim() + np.array([20.0, 0.0, -100.0, 300.0, -40.0, 200.0])
+    dW = rng.normal(0.0, 0.01, (40, 6, 6))
+    batch = rollout_3d(x0, lambda k, x: np.broadcast_to(u[:, None], (6, x.shape[1])),
+                       param_view_3d(params, m=m, m_bar=m_bar, c=c), 6, 0.05, 40, dW)
+    assert batch.xs.shape == (41, 18, 6) and np.ptp(batch.xs[-1, 4]) > 0.0  # the models differ
+    for i in range(6):
+        x = list(x0)
+        one = param_view_3d(params, m=m[i], m_bar=m_bar[i], c=c[i])
+        for k in range(40):
+            x = em_step_3d(x, list(u), one, 0.05, list(dW[k, :, i]), SCALAR_OPS)
+        assert np.allclose(batch.xs[-1, :, i], x, rtol=0, atol=1e-9)

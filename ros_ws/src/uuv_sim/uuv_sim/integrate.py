@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
+from uuv_msgs_py.layout import N_INPUT_3D, N_STATE_3D
 
 from .model import (
     N_INPUT, N_STATE, NUMPY_OPS, ModelParams, Ops, check_state, hull_stop, output, output_velocity, taut_rhs, wave_heave,
@@ -184,3 +185,33 @@ def rollout(
         return Rollout(dt_s, xs, us)
     heave, rate, _ = wave_heave(p, t0_s + dt_s * np.arange(steps + 1)[:, None], NUMPY_OPS)
     return Rollout(dt_s, xs, us, np.broadcast_to(heave, (steps + 1, n)), np.broadcast_to(rate, (steps + 1, n)))
+
+
+def rollout_3d(x0: np.ndarray, policy: Policy, p, n: int, dt_s: float, steps: int,
+               increments: np.ndarray | None = None, min_radius_m: float = ModelParams.min_radius_m) -> Rollout:
+    """:func:`rollout` of ``n`` sampled 3D models at once (:func:`em_step_3d`), state-major.
+
+    Args:
+        x0: initial state ``(18,)`` (shared) or ``(n, 18)``.
+        policy: ``policy(k, x (18, n)) -> u (6, n)``.
+        p: a :class:`~uuv_sim.model3d.ParamView3d` whose entries are floats or ``(n,)`` rows
+            (:func:`~uuv_sim.model3d.param_view_3d` with a ``ModelBatch``'s ``m``, ``m_bar``, ``c``).
+        increments: process noise ``(steps, 6, n)`` on the joint rates, or ``None``.
+    Returns ``xs (steps + 1, 18, n)`` and ``us (steps, 6, n)``.
+    """
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape not in ((N_STATE_3D,), (n, N_STATE_3D)) or not np.all(np.isfinite(x0)):
+        raise ValueError(f"x0 must be finite, (18,) or ({n}, 18), got {x0.shape}")
+    if increments is not None and increments.shape != (steps, N_INPUT_3D, n):
+        raise ValueError(f"increments must have shape {(steps, N_INPUT_3D, n)}, got {increments.shape}")
+    if not (math.isfinite(dt_s) and dt_s > 0):
+        raise ValueError("dt_s must be positive")
+    xs = np.empty((steps + 1, N_STATE_3D, n))
+    us = np.empty((steps, N_INPUT_3D, n))
+    xs[0] = np.broadcast_to(x0.reshape(-1, N_STATE_3D).T, (N_STATE_3D, n))
+    for k in range(steps):
+        us[k] = policy(k, xs[k])
+        dW = None if increments is None else list(increments[k])
+        xs[k + 1] = em_step_3d(list(xs[k]), list(us[k]), p, dt_s, dW, NUMPY_OPS, min_radius_m)
+    return Rollout(dt_s, xs, us)
+

@@ -228,6 +228,17 @@ def output_3d(s: Sequence, ops: Ops) -> list:
     return [X + r * e_r[0], Y + r * e_r[1], r * e_r[2], X, Y]
 
 
+def output_velocity_3d(s: Sequence, ops: Ops) -> list:
+    """``dy/dt`` of :func:`output_3d`: ``(X_dot, Y_dot, 0) + r_dot e_r + r cos(phi) theta_dot e_theta +
+    r phi_dot e_phi``, then the vessel's ``(X_dot, Y_dot)`` [m/s]."""
+    theta, r, phi = s[0], s[1], s[4]
+    th_d, r_d, X_d, phi_d, Y_d = s[6], s[7], s[9], s[10], s[11]
+    e_r, e_th, e_ph = tether_frame(theta, phi, ops)
+    a, b, c = r_d, r * ops.cos(phi) * th_d, r * phi_d
+    return [X_d + a * e_r[0] + b * e_th[0] + c * e_ph[0], Y_d + a * e_r[1] + b * e_th[1] + c * e_ph[1],
+            a * e_r[2] + b * e_th[2] + c * e_ph[2], X_d, Y_d]
+
+
 def saturate_inputs_3d(v: Sequence, params: ModelParams3d, ops: Ops) -> list:
     """The smooth saturation of :func:`uuv_sim.model.saturate` on all six inputs."""
     planar = saturate_inputs(list(v[:4]), params.planar, ops)
