@@ -335,3 +335,44 @@ def test_a_batch_of_sampled_3d_models_rolls_out_as_each_one_alone():
         for k in range(40):
             x = em_step_3d(x, list(u), one, 0.05, list(dW[k, :, i]), SCALAR_OPS)
         assert np.allclose(batch.xs[-1, :, i], x, rtol=0, atol=1e-9)
+
+
+def test_the_hybrid_substep_in_3d_is_the_planar_one_on_the_plane_and_goes_slack_and_catches_out_of_it():
+    """The simulator's physics: a substep of the hybrid tether (RK4, noise, the catch, the hull) on the
+    3D state equals the planar one on the plane; out of it, a winch paying out fast slackens the tether,
+    and the UUV running out onto it is caught with ``m r_dot + M_l l_dot`` conserved."""
+    from uuv_sim.plant import hybrid_substep
+
+    rng = np.random.default_rng(9)
+    planar = _planar_states(rng, 300)
+    u = rng.uniform([-400, -400, -6000, -6000], [400, 400, 6000, 6000], (300, 4))
+    slack = rng.random(300) < 0.3
+    dW = rng.normal(0.0, 0.001, (300, 4))
+    want, want_slack, _ = hybrid_substep(split(planar), split(u), param_view(ModelParams()), slack, split(dW), 1e-3,
+                                         0.3, NUMPY_OPS)
+    u3 = np.concatenate([u, np.zeros((300, 2))], axis=1)
+    dW3 = np.concatenate([dW, np.zeros((300, 2))], axis=1)
+    got, got_slack, _ = hybrid_substep(split(_lift(planar)), split(u3), ModelParams3d().view(), slack, split(dW3),
+                                       1e-3, 0.3, NUMPY_OPS, three_d=True)
+    assert np.max(np.abs(join(got)[:, list(PLANAR_IN_3D)] - join(want))) <= 1e-12
+    assert np.array_equal(got_slack, want_slack)
+    p = ModelParams3d()
+    x = rest_state_3d((1.0, 1.5, 4.0, 0.0, 0.0), p)
+    x[8] = 2.0  # the reel paying out at 2 m/s faster than the UUV follows
+    x[14] = 2000.0
+    s, slack_now = list(x), False
+    events = []
+    for _ in range(400):
+        s, slack_now, ev = hybrid_substep(s, list(p.gravity_trim()), p.view(), slack_now, None, 1e-3, 0.3, SCALAR_OPS,
+                                          three_d=True)
+        events.append(ev)
+    assert any(e[0] for e in events)  # went slack
+    x = rest_state_3d((1.0, 1.5, 4.0, 0.0, 0.0), p)
+    x[2] = x[1] - 1e-4  # slack by a hair, the UUV running out onto the tether
+    x[7], x[8] = 1.0, 0.2
+    q = p.planar
+    momentum = q.m * x[7] + q.M_l * x[8]
+    s, slack_now, (_went, caught, _stopped) = hybrid_substep(list(x), list(p.gravity_trim()), p.view(), True, None,
+                                                              1e-3, 0.3, SCALAR_OPS, three_d=True)
+    assert caught and not slack_now and s[7] == s[8]
+    assert q.m * s[7] + q.M_l * s[8] == pytest.approx(momentum, rel=0.02)  # conserved by the catch (1 ms of forces)

@@ -24,7 +24,8 @@ import numpy as np
 from uuv_msgs_py.layout import N_INPUT_3D, N_STATE_3D
 
 from .model import (
-    N_INPUT, N_STATE, NUMPY_OPS, ModelParams, Ops, check_state, hull_stop, output, output_velocity, taut_rhs, wave_heave,
+    N_INPUT, N_STATE, NUMPY_OPS, PLANAR_TETHER, TETHER_3D, ModelParams, Ops, TetherIndex, check_state, hull_stop, output,
+    output_velocity, taut_rhs, wave_heave,
 )
 from .model3d import taut_rhs_3d
 from .uncertainty import ModelBatch
@@ -33,18 +34,17 @@ Policy = Callable[[int, np.ndarray], np.ndarray]
 """``policy(k, x) -> u``: step index and state-major batch ``(12, n)`` to inputs ``(4, n)`` [N]."""
 
 
-def add_process_noise(s: list, dW: Sequence, slack, ops: Ops) -> list:
-    """Add ``D dW`` (components for theta_dot, r_dot, l_dot, X_dot) to a state.
+def add_process_noise(s: list, dW: Sequence, slack, ops: Ops, at: TetherIndex = PLANAR_TETHER) -> list:
+    """Add ``D dW`` (one component per joint rate: theta_dot, r_dot, l_dot, X_dot, and in 3D phi_dot,
+    Y_dot) to a state.
 
     While taut the winch moves with the UUV, so ``l_dot`` takes ``r_dot``'s
     increment and ``l = r`` is preserved exactly; slack, it has its own.
     """
     winch = ops.where(slack, dW[2], dW[1])
     out = list(s)
-    out[4] = s[4] + dW[0]
-    out[5] = s[5] + dW[1]
-    out[6] = s[6] + winch
-    out[7] = s[7] + dW[3]
+    for joint, increment in enumerate(dW):
+        out[at.rates + joint] = s[at.rates + joint] + (winch if joint == 2 else increment)
     return out
 
 
@@ -68,11 +68,8 @@ def em_step_3d(s: Sequence, u: Sequence, p, dt_s: float, dW: Sequence | None, op
     dx = taut_rhs_3d(s, u, p, ops)
     nxt = [s[i] + dt_s * dx[i] for i in range(len(s))]
     if dW is not None:
-        for joint, increment in enumerate(dW):
-            nxt[6 + joint] = nxt[6 + joint] + (dW[1] if joint == 2 else increment)
-    stopped = nxt[1] < min_radius_m  # the hull: r >= min_radius_m, inward speed removed there
-    nxt[1] = ops.where(stopped, min_radius_m, nxt[1])
-    nxt[7] = ops.where(stopped, ops.maximum(nxt[7], 0.0), nxt[7])
+        nxt = add_process_noise(nxt, dW, False, ops, TETHER_3D)
+    nxt, _ = hull_stop(nxt, min_radius_m, ops, TETHER_3D)
     nxt[2], nxt[8] = nxt[1], nxt[7]  # taut: the winch moves with the UUV
     return nxt
 

@@ -308,17 +308,33 @@ def hybrid_rhs(s: Sequence, u: Sequence, p: Any, slack, ops: Ops, t=0.0) -> tupl
     return [s[4], s[5], s[6], s[7], theta_dd, r_dd, l_dd, X_dd, *_force_lag(s, u, p)], tension
 
 
-def hull_stop(s: Sequence, min_radius_m: float, ops: Ops):
+class TetherIndex(NamedTuple):
+    """Where a model's state holds the tether: the UUV's radius ``r``, the winch length ``l``, their
+    rates, and the first joint rate (the process noise's first entry)."""
+
+    r: int
+    l: int
+    r_dot: int
+    l_dot: int
+    rates: int
+
+
+PLANAR_TETHER = TetherIndex(1, 2, 5, 6, 4)
+TETHER_3D = TetherIndex(1, 2, 7, 8, 6)  # uuv_sim.model3d's state
+
+
+def hull_stop(s: Sequence, min_radius_m: float, ops: Ops, at: TetherIndex = PLANAR_TETHER):
     """The UUV stopped at the hull: ``r >= min_radius_m``, inward speed removed there.
 
     Not in the paper: without it a winch reeling in (e.g. open-loop trim on a
     light sample) drives ``r`` to 0, where ``theta_dd ~ 1 / r`` is singular.
     Returns ``(state, stopped)``; ``l`` is left to the caller (taut: ``l = r``).
+    ``at``: where the state holds the tether (the 3D model's: :data:`TETHER_3D`).
     """
-    stopped = s[1] < min_radius_m
+    stopped = s[at.r] < min_radius_m
     out = list(s)
-    out[1] = ops.where(stopped, min_radius_m, s[1])
-    out[5] = ops.where(stopped, ops.maximum(s[5], 0.0), s[5])
+    out[at.r] = ops.where(stopped, min_radius_m, s[at.r])
+    out[at.r_dot] = ops.where(stopped, ops.maximum(s[at.r_dot], 0.0), s[at.r_dot])
     return out, stopped
 
 

@@ -21,24 +21,27 @@ from typing import Sequence
 import numpy as np
 
 from .integrate import Policy, add_process_noise, open_loop, rk4_step
-from .model import N_BODY_PARAMS, N_INPUT, N_STATE, NUMPY_OPS, Ops, check_state, hull_stop, hybrid_rhs
+from .model import (N_BODY_PARAMS, N_INPUT, N_STATE, NUMPY_OPS, PLANAR_TETHER, TETHER_3D, Ops, TetherIndex,
+                    check_state, hull_stop, hybrid_rhs)
+from .model3d import hybrid_rhs_3d
 from .uncertainty import ModelBatch, NoiseConfig
 
 
-def catch_tether(s: list, slack, p, ops: Ops):
+def catch_tether(s: list, slack, p, ops: Ops, at: TetherIndex = PLANAR_TETHER):
     """Re-tension a slack tether that the UUV has run out to.
 
     When ``r >= l`` and ``r_dot > l_dot`` the tether catches the UUV: a
     perfectly inelastic impact, so ``m r_dot + M_l l_dot`` is conserved and
     both move on at the common speed; ``r`` is put back on the tether length.
-    Returns ``(state, caught)``.
+    Returns ``(state, caught)``. ``at``: where the state holds the tether.
     """
-    caught = ops.where(slack, ops.logical_and(s[1] >= s[2], s[5] > s[6]), False)
-    v_common = (p.m * s[5] + p.M_l * s[6]) / (p.m + p.M_l)
+    r, l, r_d, l_d = at.r, at.l, at.r_dot, at.l_dot
+    caught = ops.where(slack, ops.logical_and(s[r] >= s[l], s[r_d] > s[l_d]), False)
+    v_common = (p.m * s[r_d] + p.M_l * s[l_d]) / (p.m + p.M_l)
     s = list(s)
-    s[1] = ops.where(caught, s[2], s[1])
-    s[5] = ops.where(caught, v_common, s[5])
-    s[6] = ops.where(caught, v_common, s[6])
+    s[r] = ops.where(caught, s[l], s[r])
+    s[r_d] = ops.where(caught, v_common, s[r_d])
+    s[l_d] = ops.where(caught, v_common, s[l_d])
     return s, caught
 
 
@@ -58,7 +61,7 @@ class PlantEvents:
 
 
 def hybrid_substep(s: list, u: Sequence, p, slack, dW: Sequence | None, h: float, min_radius_m: float, ops: Ops,
-                   t=0.0):
+                   t=0.0, three_d: bool = False):
     """One physics substep of the hybrid plant, backend-generic.
 
     The tether goes slack when the taut-model tension is <= 0; RK4 of the
@@ -66,19 +69,23 @@ def hybrid_substep(s: list, u: Sequence, p, slack, dW: Sequence | None, h: float
     theta_dot, r_dot, l_dot, X_dot increments, or ``None``); re-tension by
     :func:`catch_tether`; the hull stop; ``t``: the substep's start in
     mission time [s] (a wave's clock). Returns ``(state, slack, (went_slack,
-    caught, stopped))``.
+    caught, stopped))``. ``three_d``: a state and inputs of :mod:`uuv_sim.model3d` (still water, no
+    wave), with six noise components.
     """
-    _, tension = hybrid_rhs(s, u, p, slack, ops, t)
+    rhs = (lambda z, slack_, _t: hybrid_rhs_3d(z, u, p, slack_, ops)) if three_d else \
+        (lambda z, slack_, tz: hybrid_rhs(z, u, p, slack_, ops, tz))
+    at = TETHER_3D if three_d else PLANAR_TETHER
+    _, tension = rhs(s, slack, t)
     went_slack = ops.where(slack, False, tension <= 0.0)
     slack = ops.where(went_slack, True, slack)
-    s = rk4_step(lambda z, tz: hybrid_rhs(z, u, p, slack, ops, tz)[0], s, h, t)
+    s = rk4_step(lambda z, tz: rhs(z, slack, tz)[0], s, h, t)
     if dW is not None:
-        s = add_process_noise(s, dW, slack, ops)
-    s, caught = catch_tether(s, slack, p, ops)
+        s = add_process_noise(s, dW, slack, ops, at)
+    s, caught = catch_tether(s, slack, p, ops, at)
     slack = ops.where(caught, False, slack)
-    s, stopped = hull_stop(s, min_radius_m, ops)
-    s[2] = ops.where(slack, s[2], s[1])  # taut: the winch moves with the UUV
-    s[6] = ops.where(slack, s[6], s[5])
+    s, stopped = hull_stop(s, min_radius_m, ops, at)
+    s[at.l] = ops.where(slack, s[at.l], s[at.r])  # taut: the winch moves with the UUV
+    s[at.l_dot] = ops.where(slack, s[at.l_dot], s[at.r_dot])
     return s, slack, (went_slack, caught, stopped)
 
 
