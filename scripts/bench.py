@@ -136,6 +136,47 @@ def bench_rollout(args) -> dict:
     return figures
 
 
+@benchmark("rollout3d")
+def bench_rollout_3d(args) -> dict:
+    """The 3D model's closed-loop rollout against the planar one, in the same run, alternating: 1000 sampled
+    models x 200 Euler–Maruyama steps with the PD law in the loop, process noise on.
+
+    ``rollout3d_cost_ratio``: the median over the pairs of the 3D batch's time over the planar one's.
+    """
+    from uuv_feedback.law import FeedbackLaw
+    from uuv_sim.integrate import rollout, rollout_3d
+    from uuv_sim.model import NUMPY_OPS, ModelParams
+    from uuv_sim.model3d import ModelParams3d, param_view_3d, rest_state_3d
+    from uuv_sim.scenario import generate
+    from uuv_sim.uncertainty import NoiseConfig, sample_models
+
+    n, steps, dt = 1000, 200, 0.05
+    params, params3 = ModelParams(), ModelParams3d()
+    scenario = generate(0)
+    rng = np.random.default_rng(0)
+    models = sample_models(rng, n, 0.2, scenario.obstacle_array, params)
+    increments = NoiseConfig().process_increments(rng, steps, n, dt)
+    increments3 = np.concatenate([increments, increments[:, :2]], axis=1)  # the out-of-plane joints' own draws
+    law, law3 = FeedbackLaw(params=params), FeedbackLaw(params=params3)
+    x0 = scenario.initial_state(params)
+    (x_0, d_0, X_0) = scenario.start_y
+    x0_3 = rest_state_3d((x_0, 0.5, d_0, X_0, 0.0), params3)
+    ref, ref3 = [np.full(n, v) for v in x0], [np.full(n, v) for v in rest_state_3d((x_0, 0.0, d_0, X_0, 0.0))]
+    u_ff, u_ff3 = [np.full(n, v) for v in params.gravity_trim()], [np.full(n, v) for v in params3.gravity_trim()]
+    view3 = param_view_3d(params3, m=models.m, m_bar=models.m_bar, c=models.c)
+    planar = lambda: rollout(x0, lambda k, x: law.components(u_ff, ref, x, NUMPY_OPS), models, dt, steps,  # noqa: E731
+                             increments)
+    three_d = lambda: rollout_3d(x0_3, lambda k, x: np.stack(law3.components(u_ff3, ref3, list(x), NUMPY_OPS)),  # noqa: E731
+                                 view3, n, dt, steps, increments3)
+    assert np.all(np.isfinite(planar().xs)) and np.all(np.isfinite(three_d().xs))  # warm-up, finite
+    pairs = [(timed(planar, 1)[0], timed(three_d, 1)[0]) for _ in range(args.repeat)]
+    planar_s = statistics.median(p for p, _ in pairs)
+    three_d_s = statistics.median(t for _, t in pairs)
+    return {"rollout3d_planar_state_steps_per_s": n * steps / planar_s,
+            "rollout3d_state_steps_per_s": n * steps / three_d_s,
+            "rollout3d_cost_ratio": statistics.median(t / p for p, t in pairs)}
+
+
 @benchmark("plan")
 def bench_plan(args) -> dict:
     """RA-SAA+FB solve times on PLAN_SEEDS at eps 0.2, dt 0.05 s, 25 knots.

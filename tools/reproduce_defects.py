@@ -40,6 +40,9 @@ def outcome_of(junit: Path) -> str:
             if child.tag in ("failure", "error"):
                 message = (child.get("message") or child.text or child.tag).strip().splitlines()
                 first = message[0] if message else child.tag
+                if first == "collection failure":  # the module did not import: say what it missed
+                    errors = [line[1:].strip() for line in (child.text or "").splitlines() if line.startswith("E ")]
+                    first = f"collection failure: {errors[-1]}" if errors else first
                 return f"failed: {first[:160]}"
     return "passed"
 
