@@ -5,7 +5,7 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
 from uuv_msgs_py import convert
-from uuv_msgs_py.layout import JOINT_NAMES
+from uuv_msgs_py.layout import JOINT_NAMES, JOINT_NAMES_3D
 
 EXAMPLES = 10_000  # payloads per decoder: 1000 generated ones, each sent as itself and 9 adversarial variants
 SPOILS = 10  # the payloads each generated example becomes (drawing the example costs more than decoding one)
@@ -17,7 +17,8 @@ FUZZ = settings(max_examples=EXAMPLES // SPOILS, deadline=None, suppress_health_
 any_float = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, 1e300, -1e300, 5e-324]),
                       st.floats(-10.0, 10.0))
 float_lists = st.lists(any_float, max_size=14)
-names = st.one_of(st.just(list(JOINT_NAMES)), st.lists(st.sampled_from([*JOINT_NAMES, "", "x", "θ"]), max_size=6),
+names = st.one_of(st.just(list(JOINT_NAMES)), st.just(list(JOINT_NAMES_3D)),
+                  st.lists(st.sampled_from([*JOINT_NAMES_3D, "", "x", "θ"]), max_size=7),
                   st.lists(st.text(max_size=8), max_size=6))
 seconds = st.integers(-(2**31), 2**31 - 1)
 nanoseconds = st.integers(0, 2**32 - 1)

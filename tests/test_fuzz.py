@@ -14,6 +14,7 @@ from fuzz_support import (EXAMPLES, FUZZ, SCALES, any_float, decodes_or_refuses,
                           seconds, stamp, variants)
 
 from uuv_msgs_py import convert
+from uuv_msgs_py.layout import JOINT_NAMES_3D
 
 
 @pytest.mark.slow
@@ -26,6 +27,7 @@ def test_any_joint_state_is_a_state_a_command_and_an_integral_or_a_message_error
         msg = JointState(name=name, position=p, velocity=v, effort=e)
         stamp(msg, sec, nsec)
         decodes_or_refuses(convert.msg_to_state, msg)
+        decodes_or_refuses(lambda m: convert.msg_to_state(m, JOINT_NAMES_3D), msg)
         decodes_or_refuses(convert.msg_to_command, msg)
         decodes_or_refuses(convert.msg_to_integral, msg)
 

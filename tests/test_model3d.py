@@ -376,3 +376,36 @@ def test_the_hybrid_substep_in_3d_is_the_planar_one_on_the_plane_and_goes_slack_
                                                               1e-3, 0.3, SCALAR_OPS, three_d=True)
     assert caught and not slack_now and s[7] == s[8]
     assert q.m * s[7] + q.M_l * s[8] == pytest.approx(momentum, rel=0.02)  # conserved by the catch (1 ms of forces)
+
+
+def test_a_3d_state_travels_as_a_joint_state_of_six_joints_and_its_frames_place_the_vehicle():
+    """The state message of the 3D model (docs/model3d.md, "Messages") round-trips; a planar reader refuses
+    it in one line; ``/tf`` puts the UUV where the model's output does, its z axis along the tether."""
+    from uuv_msgs_py import convert
+    from uuv_msgs_py.layout import JOINT_NAMES_3D
+
+    x = rest_state_3d((1.0, -0.8, 4.0, 0.2, 0.4))
+    x[6:12] = [0.1, -0.2, -0.2, 0.3, 0.05, -0.1]
+    msg = convert.state_to_msg(x, 2.5)
+    assert list(msg.name) == list(JOINT_NAMES_3D) and len(msg.position) == len(msg.velocity) == len(msg.effort) == 6
+    t, back = convert.msg_to_state(msg, JOINT_NAMES_3D)
+    assert t == 2.5 and np.array_equal(back, x)
+    with pytest.raises(convert.MessageError, match="joint names must be"):
+        convert.msg_to_state(msg)  # a planar node meets a 3D state
+    y = output_map_3d(x)
+    tf = convert.vehicle_transforms_3d(x[0], x[4], x[1], x[3], x[5], 2.5)
+    usv, uuv = tf.transforms
+    position = np.array([usv.transform.translation.x + uuv.transform.translation.x,
+                         usv.transform.translation.y + uuv.transform.translation.y,
+                         usv.transform.translation.z + uuv.transform.translation.z])
+    assert np.allclose(position, [y[0], y[1], -y[2]], atol=1e-12)
+    q = uuv.transform.rotation
+    w, v = q.w, np.array([q.x, q.y, q.z])
+    z_axis = 2 * np.dot(v, [0, 0, 1]) * v + (w * w - v @ v) * np.array([0, 0, 1]) + 2 * w * np.cross(v, [0, 0, 1])
+    to_pivot = -np.array([uuv.transform.translation.x, uuv.transform.translation.y, uuv.transform.translation.z])
+    assert np.allclose(z_axis, to_pivot / np.linalg.norm(to_pivot), atol=1e-12)
+    planar = convert.vehicle_transforms(x[0], x[1], x[3], 0.0, 2.5).transforms[1].transform
+    flat = convert.vehicle_transforms_3d(x[0], 0.0, x[1], x[3], 0.0, 2.5).transforms[1].transform
+    assert (flat.translation.x, flat.translation.z) == (planar.translation.x, planar.translation.z)
+    assert np.allclose([flat.rotation.x, flat.rotation.y, flat.rotation.z, flat.rotation.w],
+                       [planar.rotation.x, planar.rotation.y, planar.rotation.z, planar.rotation.w], atol=1e-15)

@@ -24,7 +24,7 @@ from uuv_interfaces.msg import Obstacle, PlannerTick
 from uuv_interfaces.msg import ObstacleEstimate as ObstacleEstimateMsg
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .layout import JOINT_NAMES, N_JOINT, N_STATE
+from .layout import JOINT_NAMES, JOINT_NAMES_3D, N_JOINT, N_STATE, N_STATE_3D
 from .types import ObstacleEstimate, Plan, TickAnswer
 
 FRAME = "world"
@@ -58,9 +58,9 @@ def from_duration(d) -> float:
 
 
 # -- state and command ---------------------------------------------------------
-def _check_joint_names(names, what: str) -> None:
-    if tuple(names) != JOINT_NAMES:
-        raise MessageError(f"{what}: joint names must be {list(JOINT_NAMES)}, got {list(names)}")
+def _check_joint_names(names, what: str, expected: tuple = JOINT_NAMES) -> None:
+    if tuple(names) != expected:
+        raise MessageError(f"{what}: joint names must be {list(expected)}, got {list(names)}")
 
 
 def _finite(values, what: str, n: int) -> np.ndarray:
@@ -86,25 +86,31 @@ def raw_header_stamp_s(cdr: bytes) -> float:
 
 
 def state_to_msg(x: np.ndarray, t_s: float) -> JointState:
-    """State ``(12,)`` -> JointState: position = q, velocity = q_dot, effort = f."""
+    """State -> JointState: position = q, velocity = q_dot, effort = f. A planar state ``(12,)`` names
+    the joints :data:`~uuv_msgs_py.layout.JOINT_NAMES`; a 3D one ``(18,)`` (``uuv_sim.model3d``, the same
+    three blocks of six) :data:`~uuv_msgs_py.layout.JOINT_NAMES_3D`."""
     x = np.asarray(x, dtype=float)
+    joints = JOINT_NAMES_3D if x.shape == (N_STATE_3D,) else JOINT_NAMES
+    n = len(joints)
     msg = JointState()
     msg.header.stamp = to_stamp(t_s)
     msg.header.frame_id = FRAME
-    msg.name = list(JOINT_NAMES)
-    msg.position = x[0:4].tolist()
-    msg.velocity = x[4:8].tolist()
-    msg.effort = x[8:12].tolist()
+    msg.name = list(joints)
+    msg.position = x[0:n].tolist()
+    msg.velocity = x[n:2 * n].tolist()
+    msg.effort = x[2 * n:3 * n].tolist()
     return msg
 
 
-def msg_to_state(msg: JointState) -> tuple[float, np.ndarray]:
-    """JointState -> ``(t_s, x (12,))``; rejects wrong names, lengths, NaN, ``r <= 0``."""
-    _check_joint_names(msg.name, "state")
+def msg_to_state(msg: JointState, joints: tuple = JOINT_NAMES) -> tuple[float, np.ndarray]:
+    """JointState -> ``(t_s, x)``, ``(12,)`` for the planar ``joints`` (the default) or ``(18,)`` for
+    :data:`~uuv_msgs_py.layout.JOINT_NAMES_3D`; rejects other names, lengths, NaN, ``r <= 0``."""
+    _check_joint_names(msg.name, "state", joints)
+    n = len(joints)
     x = np.concatenate([
-        _finite(msg.position, "state position", N_JOINT),
-        _finite(msg.velocity, "state velocity", N_JOINT),
-        _finite(msg.effort, "state effort", N_JOINT),
+        _finite(msg.position, "state position", n),
+        _finite(msg.velocity, "state velocity", n),
+        _finite(msg.effort, "state effort", n),
     ])
     if x[1] <= 0.0:
         raise MessageError(f"state: tether radius r must be > 0, got {x[1]}")
@@ -550,6 +556,37 @@ def vehicle_transforms(theta_rad: float, r_m: float, X_m: float, heave_m: float,
     uuv.header.stamp, uuv.header.frame_id = usv.header.stamp, USV_FRAME
     uuv.transform.translation.x, uuv.transform.translation.z = -r * math.sin(theta), -r * math.cos(theta)
     uuv.transform.rotation = _about_y(theta)
+    return TFMessage(transforms=[usv, uuv])
+
+
+def _about_x(angle_rad: float) -> Quaternion:
+    return Quaternion(x=math.sin(0.5 * angle_rad), y=0.0, z=0.0, w=math.cos(0.5 * angle_rad))
+
+
+def _product(a: Quaternion, b: Quaternion) -> Quaternion:
+    """The rotation ``a`` after ``b`` (Hamilton product ``a b``)."""
+    return Quaternion(w=a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z, x=a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+                      y=a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x, z=a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w)
+
+
+def vehicle_transforms_3d(theta_rad: float, phi_rad: float, r_m: float, X_m: float, Y_m: float, t_s: float
+                          ) -> TFMessage:
+    """``world -> usv -> uuv`` of the 3D model (``uuv_sim.model3d``): ``usv`` at ``(X, Y, 0)``; ``uuv`` at
+    ``r e_r`` from it, ``(-r sin theta cos phi, r sin phi, -r cos theta cos phi)`` in ``world`` (z up),
+    turned by ``R_y(theta) R_x(phi)`` so that its z axis points along the tether to the pivot and its x
+    axis against the swing direction ``e_theta``, as the planar :func:`vehicle_transforms` does at
+    ``phi = 0``."""
+    theta, phi, r = float(theta_rad), float(phi_rad), float(r_m)
+    usv = TransformStamped(child_frame_id=USV_FRAME)
+    usv.header.stamp, usv.header.frame_id = to_stamp(t_s), FRAME
+    usv.transform.translation.x, usv.transform.translation.y = float(X_m), float(Y_m)
+    usv.transform.rotation.w = 1.0
+    uuv = TransformStamped(child_frame_id=UUV_FRAME)
+    uuv.header.stamp, uuv.header.frame_id = usv.header.stamp, USV_FRAME
+    uuv.transform.translation.x = -r * math.sin(theta) * math.cos(phi)
+    uuv.transform.translation.y = r * math.sin(phi)
+    uuv.transform.translation.z = -r * math.cos(theta) * math.cos(phi)
+    uuv.transform.rotation = _product(_about_y(theta), _about_x(phi))
     return TFMessage(transforms=[usv, uuv])
 
 
