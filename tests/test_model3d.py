@@ -409,3 +409,34 @@ def test_a_3d_state_travels_as_a_joint_state_of_six_joints_and_its_frames_place_
     assert (flat.translation.x, flat.translation.z) == (planar.translation.x, planar.translation.z)
     assert np.allclose([flat.rotation.x, flat.rotation.y, flat.rotation.z, flat.rotation.w],
                        [planar.rotation.x, planar.rotation.y, planar.rotation.z, planar.rotation.w], atol=1e-15)
+
+
+@pytest.mark.slow
+def test_mppi_on_the_3d_model_flies_past_a_sphere_across_the_straight_line_to_a_target_out_of_the_plane():
+    """The MPPI baseline's sampling, weighting and warm start on the 3D model and scene (``Mppi3d``):
+    the straight line cuts the sphere; MPPI passes it and arrives within 2 m of the target, less than half
+    the start's distance (MPPI's planar final error is 1.0-1.2 m in the campaign)."""
+    from uuv_planner.baselines.mppi import Mppi3d, MppiConfig
+    from uuv_sim.integrate import em_step_3d
+    from uuv_sim.scene3d import clearance_map_3d, generate_3d
+
+    p = ModelParams3d()
+    for seed in (0, 2):
+        scene = generate_3d(seed)
+        controller = Mppi3d(MppiConfig(samples=128, horizon=80), p)
+        controller.reset(scene, 1, np.random.default_rng(seed))
+        x = rest_state_3d(scene.start_y, p)
+        dt, steps = 0.05, int(round(scene.t_f_s / 0.05))
+        path = [output_map_3d(x)]
+        for k in range(steps):
+            u = controller.command(k, k * dt, x[None])[0]
+            assert u.shape == (6,) and np.all(np.abs(u) <= np.array(p.u_max_n) + 1e-9)
+            for _ in range(5):
+                x = np.array(em_step_3d(list(x), list(u), p.view(), 0.01, None, SCALAR_OPS))
+            path.append(output_map_3d(x))
+        path = np.array(path)
+        clearance = clearance_map_3d(path[:, :3], scene.sphere_array, scene.pile_array, scene.seabed)
+        error = np.linalg.norm(path[-1, :3] - np.array(scene.target_y[:3]))
+        start_error = np.linalg.norm(path[0, :3] - np.array(scene.target_y[:3]))
+        assert clearance.min() > 0.0 and error < min(2.0, 0.5 * start_error), (seed, clearance.min(), error)
+        assert np.ptp(path[:, 1]) >= 1.0  # it crossed the planar model's plane

@@ -32,8 +32,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import savgol_filter
 
-from uuv_sim.integrate import open_loop, rollout
+from uuv_sim.integrate import open_loop, rollout, rollout_3d
 from uuv_sim.model import NUMPY_OPS, ModelParams, output, output_velocity, penetration
+from uuv_sim.model3d import ModelParams3d, output_3d, output_velocity_3d
+from uuv_sim.scene3d import penetration_3d
 from uuv_sim.scenario import Scenario
 from uuv_sim.uncertainty import ModelBatch
 
@@ -137,12 +139,14 @@ class MppiConfig:
 
 class Mppi:
     name = "mppi"
+    n_state, n_input = 12, 4  # the planar model's
 
     def __init__(self, config: MppiConfig = MppiConfig(), params: ModelParams = ModelParams()):
         self.config = config
         self.params = params
         self.offline_time_s = 0.0
         self.online_time_s = 0.0
+        self.u_min, self.u_max = np.asarray(params.u_min_n, float), np.asarray(params.u_max_n, float)
 
     def reset(self, scenario: Scenario, n: int, rng: np.random.Generator) -> None:
         cfg = self.config
@@ -185,21 +189,25 @@ class Mppi:
             cost += cfg.collision_penalty * np.sum(inside, axis=0)
         return np.where(np.isfinite(cost), cost, np.inf)
 
+    def _rollout(self, x0: np.ndarray, v: np.ndarray):
+        """The expected model's rollouts ``x0 (B, 12)`` under ``v (H, 4, B)``."""
+        return rollout(x0, open_loop(v), self.models, self.config.dt_s, self.config.horizon)
+
     def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
         t0 = time.perf_counter()
         cfg = self.config
-        n, K, H = self.n, cfg.samples, cfg.horizon
-        # drawn in the rollout's layout (H, 4, n, K): the reshape to (H, 4, n*K) is free
-        mean = self.mean.transpose(1, 2, 0)[..., None]  # (H, 4, n, 1)
-        std = self.std.reshape(1, 4, 1, 1)
+        n, K, H, I = self.n, cfg.samples, cfg.horizon, self.n_input
+        # drawn in the rollout's layout (H, I, n, K): the reshape to (H, I, n*K) is free
+        mean = self.mean.transpose(1, 2, 0)[..., None]  # (H, I, n, 1)
+        std = self.std.reshape(1, I, 1, 1)
         hold = max(1, cfg.noise_hold_steps)
         blocks = -(-H // hold)
-        draw = self.rng.standard_normal((blocks, 4, n, K), dtype=np.float32)
+        draw = self.rng.standard_normal((blocks, I, n, K), dtype=np.float32)
         v = np.repeat(draw, hold, axis=0)[:H] * std + mean
-        np.clip(v, self.params.u_min.reshape(1, 4, 1, 1), self.params.u_max.reshape(1, 4, 1, 1), out=v)
-        x0 = np.repeat(np.asarray(x, dtype=float).reshape(n, 12), K, axis=0)
-        result = rollout(x0, open_loop(v.reshape(H, 4, n * K)), self.models, cfg.dt_s, H)
-        mean_b = np.broadcast_to(mean, (H, 4, n, K)).reshape(H, 4, n * K) if cfg.input_cost == "authors" else None
+        np.clip(v, self.u_min.reshape(1, I, 1, 1), self.u_max.reshape(1, I, 1, 1), out=v)
+        x0 = np.repeat(np.asarray(x, dtype=float).reshape(n, self.n_state), K, axis=0)
+        result = self._rollout(x0, v.reshape(H, I, n * K))
+        mean_b = np.broadcast_to(mean, (H, I, n, K)).reshape(H, I, n * K) if cfg.input_cost == "authors" else None
         cost = self.costs(result.xs, result.us, mean_b).reshape(n, K)
         finite = np.isfinite(cost)
         low = np.min(np.where(finite, cost, np.inf), axis=1, keepdims=True)
@@ -220,3 +228,73 @@ class Mppi:
         self.mean = np.concatenate([new_mean[:, 1:], new_mean[:, -1:]], axis=1)  # warm start
         self.online_time_s += time.perf_counter() - t0
         return u
+
+
+class Mppi3d(Mppi):
+    """MPPI on the 3D model (``uuv_sim.model3d``), in a :class:`~uuv_sim.scene3d.Scene3d`: the same
+    sampling, weighting, smoothing and warm start as :class:`Mppi` on six inputs; the costs on the 3D
+    output ``(x, y, d, X, Y)`` and the 3D collision function over spheres, piles and the seabed.
+
+    The out-of-plane inputs explore with their planar counterparts' stds (``u_phi`` with ``u_theta``'s,
+    ``u_Y`` with ``u_X``'s). ``reset(scene, n, rng)`` and ``command(k, t_s, x (n, 18)) -> (n, 6)``.
+    """
+
+    name = "mppi-3d"
+    n_state, n_input = 18, 6
+
+    def __init__(self, config: MppiConfig = MppiConfig(), params=None):
+        super().__init__(config, ModelParams3d() if params is None else params)
+
+    def reset(self, scene, n: int, rng: np.random.Generator) -> None:
+        cfg = self.config
+        self.scenario = scene
+        self.n = n
+        self.rng = rng
+        self.target = np.asarray(scene.target_y, dtype=float)
+        self.mean = np.broadcast_to(self.params.gravity_trim(), (n, cfg.horizon, 6)).copy()
+        std = tuple(cfg.noise_std_n)
+        self.std = np.asarray((*std, std[0], std[3]), dtype=float)
+        self.offline_time_s = 0.0
+        self.online_time_s = 0.0
+
+    def observe_obstacles(self, estimate: np.ndarray, fraction: np.ndarray | None = None) -> None:
+        raise ValueError("Mppi3d costs its rollouts against the scene's obstacles; estimates are planar only")
+
+    def _rollout(self, x0: np.ndarray, v: np.ndarray):
+        with np.errstate(over="ignore", invalid="ignore"):  # a sample that diverges costs inf: weight 0
+            return rollout_3d(x0, open_loop_3d(v), self.params.view(), x0.shape[0], self.config.dt_s,
+                              self.config.horizon, None, self.params.planar.min_radius_m)
+
+    def costs(self, xs: np.ndarray, us: np.ndarray, mean: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`Mppi.costs` of 3D rollouts ``xs (H+1, 18, B)``, ``us (H, 6, B)``."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._costs(xs, us, mean)
+
+    def _costs(self, xs: np.ndarray, us: np.ndarray, mean: np.ndarray | None) -> np.ndarray:
+        cfg, scene = self.config, self.scenario
+        states = list(xs.transpose(1, 0, 2))
+        y = np.stack(output_3d(states, NUMPY_OPS))  # (5, H+1, B)
+        err2 = np.sum((y - self.target[:, None, None]) ** 2, axis=0)
+        if cfg.velocity_weight:
+            err2 = err2 + cfg.velocity_weight * np.sum(np.stack(output_velocity_3d(states, NUMPY_OPS)) ** 2, axis=0)
+        cost = cfg.q_weight * err2[1:-1].sum(axis=0) * cfg.dt_s + cfg.p_weight * err2[-1]
+        m = self.params.planar.m
+        if cfg.input_cost == "authors" and mean is not None:
+            weight = cfg.dt_s if cfg.input_cost_weight is None else cfg.input_cost_weight
+            cost += np.sum(mean * (mean - us), axis=(0, 1)) / m ** 2 * weight
+        else:
+            cost += np.sum(us ** 2, axis=(0, 1)) / m ** 2 * cfg.dt_s
+        inside = penetration_3d(y[0, 1:], y[1, 1:], y[2, 1:], scene.spheres, scene.piles, scene.seabed, NUMPY_OPS) > 0.0
+        if cfg.collision_per == "trajectory":
+            cost += cfg.collision_penalty * np.any(inside, axis=0)
+        else:
+            cost += cfg.collision_penalty * np.sum(inside, axis=0)
+        return np.where(np.isfinite(cost), cost, np.inf)
+
+
+def open_loop_3d(u: np.ndarray):
+    """A 3D policy that plays a fixed sequence ``(steps, 6, n)``."""
+    def policy(k: int, x: np.ndarray) -> np.ndarray:
+        return u[k]
+
+    return policy
