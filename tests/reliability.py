@@ -171,6 +171,7 @@ DEFECTS = (
            "a wall timeout exits 1 and names a stalled clock",
            ("tests/test_mission.py::test_a_goal_is_a_new_leg_from_where_the_vehicle_is",
             "tests/test_mission.py::test_a_goal_lies_within_the_tether_and_a_leg_within_the_actuators_reach",
+            "tests/test_nodes.py::test_malformed_goals_are_refused_and_the_vehicle_flies_on_exactly_as_without_them",
             _WALL_TIMEOUT, _EXITS)),
     Defect(2, "high", "a goal and 300 states stamped 1e6 s moved the mission to t = 1e6 s; the feedback's guard "
            "followed the consistent forged stream and refused every genuine state",

@@ -695,13 +695,16 @@ def test_malformed_goals_are_refused_and_the_vehicle_flies_on_exactly_as_without
     nan.point.x = float("nan")
     wrong_frame = convert.goal_msg((-1.0, 4.0, -1.0))
     wrong_frame.header.frame_id = "base_link"
-    goals = ((1.0, nan), (2.0, (0.0, -1.0)), (3.0, (0.0, 25.0)), (4.0, (0.656, 2.03)), (5.0, wrong_frame))
+    # the last, 10 km away, was once a 20 002 s leg that froze lockstep
+    goals = ((1.0, nan), (2.0, (0.0, -1.0)), (3.0, (0.0, 25.0)), (4.0, (0.656, 2.03)), (5.0, wrong_frame),
+             (6.0, (10_000.0, 3.0)))
     live = run_mission(tmp_path / "bag", goals=goals)
     answers = [message for _t, _level, message in live.mission_answers]
-    assert len(live.goals_sent_s) == 5
+    assert len(live.goals_sent_s) == 6
     refusals = [a for a in answers if a.startswith("refused goal")]
-    assert len(refusals) == 5, answers
-    for needle in ("not finite", "above the surface", "below the seabed", "inside the obstacle", "frame"):
+    assert len(refusals) == 6, answers
+    for needle in ("not finite", "above the surface", "below the seabed", "inside the obstacle", "frame",
+                   "at most 120 s"):
         assert any(needle in a for a in refusals), (needle, refusals)
     again = read_run(tmp_path / "bag")
     assert len(again.missions) == 1 and again.raw_states == read_run(bag).raw_states  # byte for byte

@@ -80,9 +80,14 @@ def main(argv=None) -> int:
     ap.add_argument("--commit", default=reliability.DEFECTS_FOUND_AT)
     ap.add_argument("--timeout", type=float, default=300.0, help="wall seconds a test function may run [s]")
     ap.add_argument("--out", type=Path, help="default: docs/data/defects_at_<commit>.json")
+    ap.add_argument("--missing", action="store_true",
+                    help="run only the catalogue's tests that the file does not hold yet, and add them to it")
     args = ap.parse_args(argv)
     out = args.out or ROOT / "docs" / "data" / f"defects_at_{args.commit}.json"
-    outcomes = run_at(args.commit, reliability.defect_tests(), args.timeout)
+    tests = reliability.defect_tests()
+    known = json.loads(out.read_text())["outcomes"] if args.missing and out.exists() else {}
+    outcomes = {**known, **run_at(args.commit, [t for t in tests if t not in known], args.timeout)}
+    outcomes = {t: outcomes[t] for t in tests}  # the catalogue's order, none it no longer names
     record = {"commit": args.commit, "date": datetime.datetime.now(datetime.timezone.utc).date().isoformat(),
               "command": "tools/reproduce_defects.py", "outcomes": outcomes}
     out.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
