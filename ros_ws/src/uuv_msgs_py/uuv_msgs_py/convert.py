@@ -548,14 +548,22 @@ def vehicle_transforms(theta_rad: float, r_m: float, X_m: float, heave_m: float,
     ``theta`` about y so that its z axis points along the tether to the pivot: the axes of its radial
     and swing thrusters (``u_r``, ``u_theta``)."""
     theta, r = float(theta_rad), float(r_m)
+    return _vessel_and_vehicle((float(X_m), 0.0, float(heave_m)), (-r * math.sin(theta), 0.0, -r * math.cos(theta)),
+                               _about_y(theta), t_s)
+
+
+def _vessel_and_vehicle(usv_xyz, uuv_xyz, uuv_rotation: Quaternion, t_s: float) -> TFMessage:
+    """``world -> usv`` at ``usv_xyz`` (unrotated) and ``usv -> uuv`` at ``uuv_xyz``, turned by ``uuv_rotation``."""
     usv = TransformStamped(child_frame_id=USV_FRAME)
     usv.header.stamp, usv.header.frame_id = to_stamp(t_s), FRAME
-    usv.transform.translation.x, usv.transform.translation.z = float(X_m), float(heave_m)
+    t = usv.transform.translation
+    t.x, t.y, t.z = usv_xyz
     usv.transform.rotation.w = 1.0
     uuv = TransformStamped(child_frame_id=UUV_FRAME)
     uuv.header.stamp, uuv.header.frame_id = usv.header.stamp, USV_FRAME
-    uuv.transform.translation.x, uuv.transform.translation.z = -r * math.sin(theta), -r * math.cos(theta)
-    uuv.transform.rotation = _about_y(theta)
+    t = uuv.transform.translation
+    t.x, t.y, t.z = uuv_xyz
+    uuv.transform.rotation = uuv_rotation
     return TFMessage(transforms=[usv, uuv])
 
 
@@ -577,17 +585,8 @@ def vehicle_transforms_3d(theta_rad: float, phi_rad: float, r_m: float, X_m: flo
     axis against the swing direction ``e_theta``, as the planar :func:`vehicle_transforms` does at
     ``phi = 0``."""
     theta, phi, r = float(theta_rad), float(phi_rad), float(r_m)
-    usv = TransformStamped(child_frame_id=USV_FRAME)
-    usv.header.stamp, usv.header.frame_id = to_stamp(t_s), FRAME
-    usv.transform.translation.x, usv.transform.translation.y = float(X_m), float(Y_m)
-    usv.transform.rotation.w = 1.0
-    uuv = TransformStamped(child_frame_id=UUV_FRAME)
-    uuv.header.stamp, uuv.header.frame_id = usv.header.stamp, USV_FRAME
-    uuv.transform.translation.x = -r * math.sin(theta) * math.cos(phi)
-    uuv.transform.translation.y = r * math.sin(phi)
-    uuv.transform.translation.z = -r * math.cos(theta) * math.cos(phi)
-    uuv.transform.rotation = _product(_about_y(theta), _about_x(phi))
-    return TFMessage(transforms=[usv, uuv])
+    offset = (-r * math.sin(theta) * math.cos(phi), r * math.sin(phi), -r * math.cos(theta) * math.cos(phi))
+    return _vessel_and_vehicle((float(X_m), float(Y_m), 0.0), offset, _product(_about_y(theta), _about_x(phi)), t_s)
 
 
 SECTION_FRAME = "section"  # world turned +90 degrees about x: its x-y plane is the world's x-z plane

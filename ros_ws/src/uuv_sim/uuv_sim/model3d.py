@@ -32,13 +32,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any, NamedTuple, Sequence
+from collections import namedtuple
+from typing import Any, Sequence
 
 import numpy as np
 from uuv_msgs_py.layout import N_INPUT_3D, N_STATE_3D, STATE_NAMES_3D  # noqa: F401
 
-from .model import (NUMPY_OPS, ModelParams, Ops, _is_zero, join, param_view, saturate, saturate_inputs, split,
-                    taut_radial_acceleration, tether_tension)
+from .model import (N_BODY_PARAMS, NUMPY_OPS, ModelParams, Ops, ParamView, _is_zero, join, param_view, saturate,
+                    saturate_inputs, split, taut_radial_acceleration, tether_tension)
 
 
 @dataclass(frozen=True)
@@ -101,34 +102,13 @@ class ModelParams3d:
         return np.array([*self.planar.gravity_trim(), 0.0, 0.0])
 
 
-class ParamView3d(NamedTuple):
-    """The 3D model's parameters as the equations read them (floats, arrays or symbols); the current's
-    four entries at the number 0 leave their terms out of the equations."""
-
-    m: Any
-    m_bar: Any
-    M: Any
-    M_l: Any
-    g: Any
-    c_r: Any
-    c_theta: Any
-    c_l: Any
-    c_X: Any
-    T_theta: Any
-    T_r: Any
-    T_l: Any
-    T_X: Any
-    c_phi: Any
-    c_Y: Any
-    T_phi: Any
-    T_Y: Any
-    current_v0: Any = 0.0
-    current_shear: Any = 0.0
-    current_v0_y: Any = 0.0
-    current_shear_y: Any = 0.0
-
-
+_OUT_OF_PLANE_FIELDS = ("c_phi", "c_Y", "T_phi", "T_Y")
 _CURRENT_FIELDS = ("current_v0", "current_shear", "current_v0_y", "current_shear_y")
+ParamView3d = namedtuple("ParamView3d", (*ParamView._fields[:N_BODY_PARAMS], *_OUT_OF_PLANE_FIELDS, *_CURRENT_FIELDS),
+                         defaults=(0.0,) * len(_CURRENT_FIELDS))
+ParamView3d.__doc__ = """The 3D model's parameters as the equations read them (floats, arrays or symbols): the planar
+:class:`~uuv_sim.model.ParamView`'s vehicle entries, the out-of-plane axes', and the current's four (the number 0
+leaves their terms out of the equations)."""
 
 
 def param_view_3d(params: ModelParams3d, current=None, m=None, m_bar=None, c=None) -> ParamView3d:
