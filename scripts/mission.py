@@ -219,8 +219,8 @@ STALLED_CLOCK_WALL_S = 10.0  # a wall timeout with the clock still this long bef
 
 def pacing_warning(summary: dict, realtime: bool) -> str:
     """What to say of a real-time run that fell behind the wall clock (empty: it kept up, or it was lockstep)."""
-    rtf = summary.get("rtf", 1.0)
-    if not realtime or rtf >= MIN_REALTIME_FACTOR:
+    rtf = summary.get("rtf", summary.get("sim_rtf", 1.0))  # in process the launcher's, else the simulator's
+    if not realtime or not rtf < MIN_REALTIME_FACTOR:
         return ""
     return (f"the simulator fell behind the wall clock ({rtf:.2f} simulated s per wall s): the machine is too "
             "busy for real time; the figures above are of a slower run")

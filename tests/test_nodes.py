@@ -483,6 +483,11 @@ def test_realtime_mode_keeps_to_the_wall_clock(tmp_path):
     # paced by the wall clock, never ahead of it (how closely it keeps up is bench.py's realtime figure)
     assert live.sim_wall_s >= 0.95 * simulated, (live.sim_wall_s, simulated)
     assert live.command_timeouts == 0
+    from uuv_msgs_py.bag import read_run
+    from uuv_planner.evaluation.score import score_run
+
+    # the pacing the simulator reports, read from the bag (what a processes-mode run is judged by)
+    assert 0.0 < score_run(read_run(tmp_path / "bag"))["sim_rtf"] <= 1.05
 
 
 def test_player_replays_a_bag_with_clock(mission, monkeypatch):

@@ -98,4 +98,7 @@ def test_a_real_time_run_that_fell_behind_says_so_and_one_that_kept_up_or_ran_lo
     assert "fell behind the wall clock (0.42 simulated s per wall s)" in mission.pacing_warning({"rtf": 0.42}, True)
     assert mission.pacing_warning({"rtf": 0.95}, True) == ""  # kept up
     assert mission.pacing_warning({"rtf": 0.42}, False) == ""  # lockstep: as fast as it goes, never behind
-    assert mission.pacing_warning({}, True) == ""  # processes mode: no factor measured
+    assert mission.pacing_warning({}, True) == ""  # a bag older than the simulator's figure: nothing measured
+    # processes mode: the factor the simulator reports in its status, read from the bag
+    assert "(0.42 simulated s per wall s)" in mission.pacing_warning({"sim_rtf": 0.42}, True)
+    assert mission.pacing_warning({"sim_rtf": float("nan")}, True) == ""

@@ -292,7 +292,7 @@ def modes_at(times, changes) -> list[str]:
 # status values a reader takes as numbers (DiagnosticArray values are strings): a status that says
 # otherwise is refused whole, as a corrupt message is
 STATUS_NUMBERS = frozenset({"t_s", "tick_s", "next_tick_s", "plan_t0_s", "solve_time_s", "late_by_s",
-                            "certified_collision_bound", "hull_stop_s", "clearance_m"})
+                            "certified_collision_bound", "hull_stop_s", "clearance_m", "wall_s"})
 STATUS_COUNTS = frozenset({"slack_onsets", "retensions", "command_timeouts", "states_published", "feedback_dead",
                            "iterations"})
 

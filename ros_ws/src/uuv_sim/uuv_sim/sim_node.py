@@ -342,11 +342,13 @@ class SimNode(Node):
     def _publish_status(self, t: float) -> None:
         slack, retension, stop = (int(v) for v in self.sim.events)
         level = "warn" if slack or stop or self.command_timeouts else "ok"
+        wall = time.monotonic() - self._wall0  # the wall time since the clock started: the run's pacing
         self._pub_status.publish(convert.diagnostics_msg(
             "uuv_sim", level, "running" if t < self.stop_s else "finished",
             {"t_s": t, "slack_onsets": slack, "retensions": retension, "hull_stop_s": stop / self.cfg.physics_rate_hz,
              "command_timeouts": self.command_timeouts, "clearance_m": self.sim.clearance_m(),
-             "states_published": len(self.history_t), "feedback_dead": int(self.feedback_dead)}, t))
+             "states_published": len(self.history_t), "feedback_dead": int(self.feedback_dead),
+             **({"wall_s": wall} if math.isfinite(wall) else {})}, t))
 
     # -- commands -----------------------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:
@@ -389,7 +391,7 @@ class SimNode(Node):
             return
         self._warn_if_timed_out()
         time.sleep(0.2)  # matched publishers still need a moment to match back (DDS discovery)
-        wall0 = time.monotonic()
+        wall0 = self._wall0 = time.monotonic()
         while not self._stop.is_set():
             t = self.sim.t_s
             self._publish(t)

@@ -137,6 +137,10 @@ def score_run(run) -> dict:
         "ends_before_t_f": bool(run.truth_t[-1] < last.scenario.t_f_s - 1e-6),
         "data_end_s": float(run.truth_t[-1]), "t_f_s": float(last.scenario.t_f_s),
         "collision_modes": collision_modes(run, obstacles, heave),
+        # simulated seconds per wall second since the clock started, as the simulator last said (a bag of
+        # every mode, processes included; NaN from a bag older than the figure)
+        "sim_rtf": (float(last_sim["t_s"]) / float(last_sim["wall_s"])
+                    if float(last_sim.get("wall_s", 0.0)) > 0.0 and "t_s" in last_sim else float("nan")),
     }
 
 
