@@ -68,12 +68,18 @@ def test_the_reliability_catalogue_names_real_tests_and_renders_every_attack():
     """A renamed test would leave its attack class untested without anyone noticing."""
     import reliability
 
-    for attack in reliability.ATTACKS:
-        for test in attack.tests:
+    rows = [(a.name, a.tests) for a in reliability.ATTACKS] + [(f"defect {d.number}", d.tests)
+                                                                for d in reliability.DEFECTS]
+    for row, tests in rows:
+        for test in tests:
             path, name = test.split("::")
-            assert re.search(rf"^def {name}\(", (ROOT / path).read_text(), re.M), f"{attack.name}: no test {test}"
+            assert re.search(rf"^def {name}\(", (ROOT / path).read_text(), re.M), f"{row}: no test {test}"
+    assert [d.number for d in reliability.DEFECTS] == list(range(1, len(reliability.DEFECTS) + 1))
     outcomes = {t: "passed" for a in reliability.ATTACKS for t in a.tests}
+    outcomes.update({t: "passed" for t in reliability.defect_tests()})
     assert reliability.complete(outcomes)
+    defects = reliability.render_defects(reliability.observed(outcomes), {"outcomes": {}}).splitlines()
+    assert len(defects) == 2 + len(reliability.DEFECTS) and all("held" in row for row in defects[2:])
     record = reliability.observed(outcomes)
     table = reliability.render(record).splitlines()
     assert [row.split(" | ")[0].lstrip("| ") for row in table[2:]] == [a.name for a in reliability.ATTACKS]
@@ -88,6 +94,7 @@ def test_a_full_run_writes_its_record_to_a_temporary_file_not_the_repository(tmp
 
     monkeypatch.setenv("UUV_RELIABILITY_RECORD", str(tmp_path / "record.json"))
     outcomes = {t: "passed" for a in reliability.ATTACKS for t in a.tests}
+    outcomes.update({t: "passed" for t in reliability.defect_tests()})
     path = reliability.write_record(outcomes)
     assert path == tmp_path / "record.json"
     assert json.loads(path.read_text()) == reliability.observed(outcomes)

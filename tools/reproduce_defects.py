@@ -2,7 +2,7 @@
 """Run the tests of every catalogued defect (``tests/reliability.py``, ``DEFECTS``) on the code of the commit
 the defects were found at, and write what each test did to ``docs/data/defects_at_<commit>.json``.
 
-The commit is checked out in a temporary git worktree and today's ``tests/`` folder is put in it, so the
+The commit is checked out in a temporary git worktree and the current ``tests/`` folder is put in it, so the
 tests that pass on the current code meet the old packages, scripts and data (``PYTHONPATH`` puts the
 worktree's packages before the installed ones; the node executables import them the same way). Each test
 function runs in a pytest process of its own, for at most ``--timeout`` seconds: one that outlasts it is

@@ -153,7 +153,7 @@ class StampGuard:
 
     def accept(self, t_s: float) -> bool:
         """Whether the state stamped ``t_s`` [s] belongs to the stream (and, if so, advance to it)."""
-        if not math.isfinite(t_s):
+        if not math.isfinite(t_s) or not self.window[0] <= t_s <= self.window[1]:
             return False
         if self.t_s is None or abs(t_s - self.t_s) <= self.max_jump_s:
             self.t_s, self._candidate = t_s, None
