@@ -440,3 +440,43 @@ def test_mppi_on_the_3d_model_flies_past_a_sphere_across_the_straight_line_to_a_
         start_error = np.linalg.norm(path[0, :3] - np.array(scene.target_y[:3]))
         assert clearance.min() > 0.0 and error < min(2.0, 0.5 * start_error), (seed, clearance.min(), error)
         assert np.ptp(path[:, 1]) >= 1.0  # it crossed the planar model's plane
+
+
+def test_the_3d_plant_is_the_planar_plant_on_the_plane_and_a_batch_of_different_plants_differs():
+    """The simulator's plants in 3D (``HybridPlant3d``): on the plane, without noise, the planar
+    ``HybridPlant`` batch's states to 1e-9 over 2 s of a swinging, reeling flight; across the plane, the
+    noise is seeded and sampled masses part the plants."""
+    from uuv_sim.plant import HybridPlant, HybridPlant3d
+    from uuv_sim.uncertainty import ModelBatch, NoiseConfig
+
+    planar = ModelParams()
+    models = ModelBatch(planar, np.array([110.0, 130.0]), np.array([85.0, 95.0]), np.array([100.0, 140.0]))
+    x0 = planar_x0 = np.array([0.3, 4.0, 4.0, 0.0, 0.2, -0.1, -0.1, 0.5, 0.0, 0.0, -900.0, 0.0])
+    u = np.array([50.0, -20.0, -700.0, 800.0])
+    flat = HybridPlant(models, np.tile(planar_x0, (2, 1)), NoiseConfig(process_std=(0.0,) * 4),
+                       np.random.default_rng(0), 1e-3)
+    lifted = HybridPlant3d(ModelParams3d(), models.m, models.m_bar, models.c, _lift(x0), (0.0,) * 4,
+                           np.random.default_rng(0), 1e-3)
+    for _ in range(40):
+        flat.advance(np.tile(u, (2, 1)), 0.05)
+        lifted.advance(np.concatenate([u, [0.0, 0.0]]), 0.05)
+    assert np.max(np.abs(lifted.state[:, list(PLANAR_IN_3D)] - flat.state)) <= 1e-9
+    assert np.all(lifted.state[:, [4, 5, 10, 11, 16, 17]] == 0.0)
+    noisy = [HybridPlant3d(ModelParams3d(), models.m, models.m_bar, models.c, rest_state_3d((0.5, 1.0, 3.0, 0.0, 0.0)),
+                           NoiseConfig().process_std, np.random.default_rng(4), 1e-3) for _ in range(2)]
+    for plant in noisy:
+        for _ in range(20):
+            plant.advance(ModelParams3d().gravity_trim(), 0.05)
+    assert np.array_equal(noisy[0].state, noisy[1].state)  # seeded
+    assert np.ptp(noisy[0].state[:, 4]) > 0.0 and np.all(np.isfinite(noisy[0].state))
+
+
+def test_a_3d_scene_and_its_paths_draw_from_above_and_from_the_side(tmp_path):
+    from uuv_sim.plotting import scene_figure_3d
+    from uuv_sim.scene3d import Scene3d, Seabed
+
+    scene = Scene3d((0.0, 0.0, 2.0, 0.0, 0.0), (3.0, 2.0, 4.0, 3.0, 2.0), 10.0, ((1.5, 1.0, 3.0, 0.6),),
+                    ((2.5, -1.0, 0.3),), Seabed(8.0, 0.05, 0.0))
+    straight = np.linspace(scene.start_y, scene.target_y, 50)
+    scene_figure_3d(str(tmp_path / "scene.png"), scene, {"straight": straight}, "a scene")
+    assert (tmp_path / "scene.png").stat().st_size > 20_000

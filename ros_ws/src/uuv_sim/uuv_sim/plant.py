@@ -23,7 +23,7 @@ import numpy as np
 from .integrate import Policy, add_process_noise, open_loop, rk4_step
 from .model import (N_BODY_PARAMS, N_INPUT, N_STATE, NUMPY_OPS, PLANAR_TETHER, TETHER_3D, Ops, TetherIndex,
                     check_state, hull_stop, hybrid_rhs)
-from .model3d import hybrid_rhs_3d
+from .model3d import N_INPUT_3D, N_STATE_3D, hybrid_rhs_3d, param_view_3d
 from .uncertainty import ModelBatch, NoiseConfig
 
 
@@ -258,3 +258,56 @@ def simulate_open_loop(
     """
     plant = HybridPlant(models, x0, noise, rng, physics_dt_s)
     return run_plant(plant, open_loop(u), len(u), dt_s)
+
+
+class HybridPlant3d:
+    """The 3D model's simulated plants (:mod:`uuv_sim.model3d`): :func:`hybrid_substep` with ``three_d`` on
+    numpy rows, one row per sampled plant (``m``, ``m_bar``, ``c`` of each, the rest ``params``'), with
+    process noise of ``process_std`` on the six joint rates (the planar ``NoiseConfig.process_std``, the
+    out-of-plane swing and sway taking the swing's and the surge's) [per √s].
+
+    ``state``: ``(n, 18)``; ``advance(u (n, 6) or (6,), duration_s)`` holds the input, as :class:`HybridPlant`.
+    """
+
+    def __init__(self, params, m, m_bar, c, x0: np.ndarray, process_std: Sequence[float], rng: np.random.Generator,
+                 physics_dt_s: float = 1e-3) -> None:
+        if not (math.isfinite(physics_dt_s) and 0.0 < physics_dt_s <= 0.05):
+            raise ValueError("physics_dt_s must be in (0, 0.05] s")
+        m, m_bar, c = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (m, m_bar, c))
+        self.n = int(m.shape[0])
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape not in ((N_STATE_3D,), (self.n, N_STATE_3D)) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 must be finite, (18,) or ({self.n}, 18), got {x0.shape}")
+        std = tuple(float(v) for v in process_std)
+        if len(std) == 4:
+            std = (*std, std[0], std[3])
+        if len(std) != N_INPUT_3D or not all(math.isfinite(v) and v >= 0.0 for v in std):
+            raise ValueError(f"process_std needs 4 (planar) or 6 finite entries >= 0, got {process_std!r}")
+        self.params, self.rng, self.physics_dt_s = params, rng, float(physics_dt_s)
+        self.min_radius_m = params.planar.min_radius_m
+        self._p = param_view_3d(params, m=m, m_bar=m_bar, c=c)
+        self._std = np.asarray(std) * math.sqrt(self.physics_dt_s)
+        self._s = list(np.broadcast_to(x0.reshape(-1, N_STATE_3D).T, (N_STATE_3D, self.n)).copy())
+        self._slack = np.zeros(self.n, dtype=bool)
+        self.time_s = 0.0
+
+    @property
+    def state(self) -> np.ndarray:
+        return np.stack(self._s, axis=-1)
+
+    def advance(self, u: np.ndarray, duration_s: float) -> PlantEvents:
+        u = np.asarray(u, dtype=float)
+        if not np.all(np.isfinite(u)):
+            raise ValueError("plant input contains NaN or inf")
+        substeps = max(1, int(round(duration_s / self.physics_dt_s)))
+        h = duration_s / substeps
+        uc = list(np.broadcast_to(u.reshape(-1, N_INPUT_3D).T, (N_INPUT_3D, self.n)))
+        counts = np.zeros((3, self.n), dtype=int)
+        for _ in range(substeps):
+            dW = [self._std[i] * self.rng.standard_normal(self.n) for i in range(N_INPUT_3D)] if self._std.any() else None
+            self._s, self._slack, events = hybrid_substep(self._s, uc, self._p, self._slack, dW, h, self.min_radius_m,
+                                                          NUMPY_OPS, three_d=True)
+            for row, event in zip(counts, events):
+                row += np.asarray(event, dtype=int)
+        self.time_s += duration_s
+        return PlantEvents(*counts)

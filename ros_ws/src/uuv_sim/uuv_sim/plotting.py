@@ -85,3 +85,46 @@ def trajectory_figure(path: str, scenario: Scenario, outputs: np.ndarray, title:
     fig.tight_layout()
     save(fig, path)
     plt.close(fig)
+
+
+def scene_figure_3d(path: str, scene, paths: dict, title: str = "") -> None:
+    """A 3D scene (:class:`uuv_sim.scene3d.Scene3d`) and UUV paths in two projections: from above
+    (``x``-``y``) and from the side (``x``-depth, depth downwards). ``paths``: label -> outputs
+    ``(T, 5)`` rows ``(x, y, d, X, Y)`` (:func:`uuv_sim.model3d.output_map_3d`); the vessel's track is
+    drawn faint from above. Spheres project to circles of their radius, piles to circles from above and
+    bands from the side; the seabed is drawn on the side view along the start-target line's ``y``."""
+    from matplotlib.patches import Circle, Rectangle
+
+    plt = _pyplot()
+    fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.8))
+    for x_o, y_o, d_o, a_o in scene.sphere_array:
+        top.add_patch(Circle((x_o, y_o), a_o, color="0.35", alpha=0.45, lw=0))
+        side.add_patch(Circle((x_o, d_o), a_o, color="0.35", alpha=0.45, lw=0))
+    depth_max = max(8.0, max(scene.start_y[2], scene.target_y[2]) + 2.0)
+    for x_o, y_o, a_o in scene.pile_array:
+        top.add_patch(Circle((x_o, y_o), a_o, color="0.2", alpha=0.6, lw=0))
+        side.add_patch(Rectangle((x_o - a_o, 0.0), 2 * a_o, depth_max, color="0.2", alpha=0.3, lw=0))
+    for label, y in paths.items():
+        y = np.asarray(y)
+        line, = top.plot(y[:, 0], y[:, 1], lw=1.2, label=label)
+        top.plot(y[:, 3], y[:, 4], lw=0.8, ls=":", color=line.get_color(), alpha=0.7)
+        side.plot(y[:, 0], y[:, 2], lw=1.2, color=line.get_color())
+    for ax, (i, j) in ((top, (0, 1)), (side, (0, 2))):
+        ax.plot([scene.start_y[i]], [scene.start_y[j]], "o", color="tab:green", ms=8, label="start", zorder=5)
+        ax.plot([scene.target_y[i]], [scene.target_y[j]], "o", color="tab:orange", ms=8, label="target", zorder=5)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    if scene.seabed is not None:
+        xs = np.linspace(*side.get_xlim(), 50)
+        y_line = 0.5 * (scene.start_y[1] + scene.target_y[1])
+        side.plot(xs, scene.seabed.depth_at(xs, y_line), color="tab:brown", lw=1.0, label="seabed")
+    side.axhline(0.0, color="tab:blue", lw=0.8, alpha=0.6)
+    side.invert_yaxis()
+    top.set(xlabel="x [m]", ylabel="y [m]", title="from above (vessel dotted)")
+    side.set(xlabel="x [m]", ylabel="depth d [m]", title="from the side")
+    top.legend(fontsize=8, loc="best")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    save(fig, path)
+    plt.close(fig)
