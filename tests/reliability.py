@@ -119,9 +119,12 @@ ATTACKS = (
            "fixed wall-clock bound (`process_support.wait_until`, `budget_s`: scaled by a unit of work measured "
            "when the wait needs it)",
            ("tests/test_nodes.py::test_lockstep_beside_two_busy_processes_measures_the_same_states",)),
-    Attack("Floods", "20 000 in-range current measurements with distinct stamps",
-           "the planner's buffer stays bounded (the newest 32 are averaged); nothing stalls",
-           ("tests/test_nodes.py::test_a_flood_of_current_measurements_grows_no_buffer_of_the_planner",)),
+    Attack("Floods", "20 000 in-range current measurements with distinct stamps; 20 000 forged tick answers, "
+           "500 distinct forged plans, 5 000 bad goals",
+           "every buffer bounded: the planner averages the newest 32 currents; the feedback keeps at most 64 "
+           "answers, plans seen and plans waiting; the mission node the latest 100 refusals; nothing stalls",
+           ("tests/test_nodes.py::test_a_flood_of_current_measurements_grows_no_buffer_of_the_planner",
+            "tests/test_nodes.py::test_floods_of_forged_ticks_plans_and_goals_grow_no_buffer_of_the_feedback_or_the_mission_node")),  # noqa: E501
     Attack("Bad bags", "NaN states, malformed plans and corrupt CDR inside a bag, missions with `leg` null, "
            "`[1]` or 400 digits, a status with `solve_time_s=\"abc\"`; zero-byte, garbage and "
            "missing files, an empty folder, a FIFO named `z.mcap`; a bag of the untyped 0.16.0 form",

@@ -354,6 +354,40 @@ def test_a_flood_of_current_measurements_grows_no_buffer_of_the_planner():
         assert max(node._currents) == pytest.approx(199.99)  # the newest are kept
 
 
+def test_floods_of_forged_ticks_plans_and_goals_grow_no_buffer_of_the_feedback_or_the_mission_node():
+    """Every buffer a message can grow is bounded: 20 000 forged tick answers with distinct ticks, 500
+    distinct forged plans and 5 000 bad goals keep at most a fixed number; the newest plans and the latest
+    refusals are the ones kept."""
+    from graph_support import node_in_own_context
+    from rclpy.serialization import serialize_message
+    from uuv_interfaces.msg import PlannerTick
+    from uuv_msgs_py import convert
+    from uuv_msgs_py.types import Plan
+
+    from uuv_bringup.mission_node import MissionNode
+    from uuv_feedback.feedback_node import MAX_PENDING, FeedbackNode
+    from uuv_sim.model import ModelParams, rest_state
+
+    from uuv_bringup import missions
+
+    x = rest_state((0.0, 3.0, 0.0))
+    with node_in_own_context(FeedbackNode) as fb:
+        fb._on_mission(missions.seeded(17))
+        for k in range(20_000):
+            fb._on_planner_tick(PlannerTick(tick_s=1.0 + 0.001 * k, next_tick_s=2.0 + 0.001 * k, plan_t0_s=-1.0))
+        assert len(fb._answers) <= MAX_PENDING
+        trim = ModelParams().gravity_trim()
+        for k in range(500):
+            plan = Plan(100.0 + k, 0.05, np.tile(trim, (4, 1)), np.tile(x, (5, 1)))
+            fb._on_plan(serialize_message(convert.plan_to_msg(plan)))
+        assert len(fb._plans_seen) <= MAX_PENDING and len(fb._unoffered) <= MAX_PENDING
+        assert max(fb._plans_seen) == round(599.0 * 1e6)  # the newest kept
+    with node_in_own_context(MissionNode) as node:
+        for k in range(5_000):
+            node._on_goal(convert.goal_msg((0.0, -1.0 - k, 0.0)))  # above the surface: each refused
+        assert len(node.refused) == 100 and "-5000.0" in node.refused[-1]
+
+
 def test_feedback_node_rejects_bad_plans_and_states_and_never_emits_nan():
     import rclpy
     from rclpy.context import Context

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 from geometry_msgs.msg import PointStamped
@@ -86,7 +87,7 @@ class MissionNode(Node):
         self._state_sub = None
         topics.subscription(self, PointStamped, topics.GOAL, self._on_goal)
         topics.wall_timer(self, 0.1, self._check_pending)
-        self.refused: list[str] = []
+        self.refused: deque[str] = deque(maxlen=100)  # the latest refusals (a goal flood grows nothing)
         self.implausible_states = 0  # states a pending goal passed over: stamped outside the mission's time
         self._last_t_s = 0.0
         self._guard_to_leg()

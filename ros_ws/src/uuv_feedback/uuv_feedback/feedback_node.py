@@ -39,12 +39,23 @@ from uuv_interfaces.msg import PlannerTick
 from trajectory_msgs.msg import JointTrajectory
 from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import (answer_state, run_node, stamp_guard, state_in_stream, subscribe_heartbeat,
-                               subscribe_json)
+from uuv_msgs_py.runner import (LATENCY_WINDOW, answer_state, run_node, stamp_guard, state_in_stream,
+                               subscribe_heartbeat, subscribe_json)
 
 from uuv_sim.mission import Mission, mission_from_dict, state_window_s
 
 from .tracker import HOLD_BAD_STATE, PlanTracker, TrackerConfig
+
+
+#: tick answers, plans seen and plans waiting for their answer kept at most (a genuine run needs two or three:
+#: a flood of forged ones is pruned, the newest plans and the nearest ticks kept)
+MAX_PENDING = 64
+
+
+def _keep_newest(ordered: dict) -> None:
+    """Drop the oldest entries of an insertion-ordered dict beyond :data:`MAX_PENDING`."""
+    while len(ordered) > MAX_PENDING:
+        del ordered[next(iter(ordered))]
 
 
 @dataclass(frozen=True)
@@ -93,9 +104,9 @@ class FeedbackNode(Node):
         topics.wall_timer(self, 0.05, self._watchdog, group)
         self._lock = threading.Lock()
         self._next_tick = self.cfg.expect_first_tick_s if self.cfg.lockstep else None
-        self._answers: dict = {}  # tick -> (plan t0 or None, next tick or None)
+        self._answers: dict = {}  # tick -> (plan t0 or None, next tick or None), not yet consumed
         self._integral_tick: float | None = None  # the tick whose state's integral was published last
-        self._plans_seen: set[int] = set()
+        self._plans_seen: dict[int, None] = {}  # plan starts [us], the newest MAX_PENDING (insertion-ordered)
         self._unoffered: dict[int, object] = {}  # lockstep: plans (by start, in us) waiting for their tick's answer
         self._deferred: tuple[float, JointState, float] | None = None
         self.planner_alive = True
@@ -104,7 +115,7 @@ class FeedbackNode(Node):
         self._last_t = 0.0
         self.modes: dict[str, int] = {}
         self.mode: str | None = None
-        self.latencies_s: list[float] = []
+        self.latencies_s: deque[float] = deque(maxlen=LATENCY_WINDOW)
         self.rejected_plans = 0
         self._flown = None  # the plan in force after the last state answered
         self.planner_wait_s = 0.0  # wall time states waited for the planner's answers (lockstep)
@@ -140,6 +151,7 @@ class FeedbackNode(Node):
             plan_t0, next_tick = self._answers[key]
             if plan_t0 is not None and round(plan_t0 * 1e6) not in self._plans_seen:
                 return
+            del self._answers[key]  # consumed: its plan, if any, has been offered
             self._next_tick = next_tick
 
     def _release(self) -> None:
@@ -200,9 +212,11 @@ class FeedbackNode(Node):
             self._status("error", f"rejected plan: {exc}")
             return
         key = round(plan.t0_s * 1e6)
-        self._plans_seen.add(key)
+        self._plans_seen[key] = None
+        _keep_newest(self._plans_seen)
         if self.cfg.lockstep:  # it takes over by its tick's answer: offered once that is here too
             self._unoffered[key] = plan
+            _keep_newest(self._unoffered)
             self._offer_answered()
         else:
             self._offer(plan, None)
@@ -234,6 +248,8 @@ class FeedbackNode(Node):
         if self._next_tick is not None and answer.tick_s > self._next_tick + 1e-9:
             self._next_tick = answer.tick_s  # ticks were missed (planner was down): resume from this one
         self._answers[round(answer.tick_s, 6)] = (answer.plan_t0_s, answer.next_tick_s)
+        while len(self._answers) > MAX_PENDING:  # a flood of forged ticks: the farthest ahead go first
+            del self._answers[max(self._answers)]
         self._offer_answered()
         self.planner_alive = True
         self._release()

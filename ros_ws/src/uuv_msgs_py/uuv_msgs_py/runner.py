@@ -165,6 +165,10 @@ def subscribe_heartbeat(node, topic: str, on_stamp: Callable[[float], None], cal
     return topics.subscription(node, Header, topic, callback, callback_group)
 
 
+#: the answers' latencies a node keeps (``node.latencies_s``, a deque): the last ten minutes at 200 Hz
+LATENCY_WINDOW = 120_000
+
+
 def stamp_guard(node):
     """``node``'s :class:`types.StampGuard` (one per node, made on first use)."""
     from .types import StampGuard

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,7 +21,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from uuv_msgs_py import topics
 from uuv_msgs_py.params import declare_config
-from uuv_msgs_py.runner import answer_state, run_node, stamp_guard, subscribe_json
+from uuv_msgs_py.runner import LATENCY_WINDOW, answer_state, run_node, stamp_guard, subscribe_json
 
 from uuv_feedback.tracker import HOLD_BAD_STATE
 from uuv_sim.mission import Mission, mission_from_dict, state_window_s
@@ -55,7 +56,7 @@ class MethodNode(Node):
         self._held: np.ndarray | None = None
         self._next_s = 0.0
         self.modes: dict[str, int] = {}
-        self.latencies_s: list[float] = []
+        self.latencies_s: deque[float] = deque(maxlen=LATENCY_WINDOW)
         self._pub_cmd = topics.publisher(self, JointState, topics.COMMAND)
         # it stands in the feedback's place: its mode changes go where the feedback's do
         self.status = topics.StatusPublisher(self, topics.FEEDBACK_STATUS)
