@@ -182,26 +182,15 @@ class HybridPlant:
 
     def advance(self, u: np.ndarray, duration_s: float) -> PlantEvents:
         """Hold input ``u`` [N] (``(4,)`` or ``(n, 4)``) for ``duration_s``."""
-        u = np.asarray(u, dtype=float)
-        if not np.all(np.isfinite(u)):
-            raise ValueError("plant input contains NaN or inf")
-        substeps = max(1, int(round(duration_s / self.physics_dt_s)))
-        h = duration_s / substeps
+        u, substeps, h = _held_input(u, duration_s, self.physics_dt_s)
         t0 = self.time_s
         self.time_s += duration_s
         if self._single:
             return self._advance_single(u.reshape(-1), substeps, h, t0)
         uc = list(np.broadcast_to(u.reshape(-1, N_INPUT).T, (N_INPUT, self.models.n)))
-        counts = np.zeros((3, self.models.n), dtype=int)
-        for j in range(substeps):
-            dW = None
-            if self._std.any():
-                dW = [self._std[i] * self.rng.standard_normal(self.models.n) for i in range(4)]
-            self._s, self._slack, events = hybrid_substep(self._s, uc, self._p, self._slack, dW, h,
-                                                          self.min_radius_m, NUMPY_OPS, t0 + j * h)
-            for row, event in zip(counts, events):
-                row += np.asarray(event, dtype=int)
-        return PlantEvents(*counts)
+        self._s, self._slack, events = _advance_rows(self._s, self._slack, uc, self._p, self._std, self.rng, substeps, h,
+                                                     self.min_radius_m, t0)
+        return events
 
     def _advance_single(self, u: np.ndarray, substeps: int, h: float, t0_s: float) -> PlantEvents:
         step = _native_substeps(substeps, round(h, 12), self.min_radius_m, self._water)  # built once per process
@@ -215,6 +204,29 @@ class HybridPlant:
         self._slack = bool(slack[0, -1] > 0.5)
         counts = events.sum(axis=1).round().astype(int)
         return PlantEvents(*(c.reshape(1) for c in counts))
+
+
+def _held_input(u, duration_s: float, physics_dt_s: float) -> tuple[np.ndarray, int, float]:
+    """``u`` checked finite, and the substeps (count, length [s]) that hold it for ``duration_s``."""
+    u = np.asarray(u, dtype=float)
+    if not np.all(np.isfinite(u)):
+        raise ValueError("plant input contains NaN or inf")
+    substeps = max(1, int(round(duration_s / physics_dt_s)))
+    return u, substeps, duration_s / substeps
+
+
+def _advance_rows(s: list, slack, u: list, p, std: np.ndarray, rng: np.random.Generator, substeps: int, h: float,
+                  min_radius_m: float, t0_s: float, three_d: bool = False):
+    """``substeps`` hybrid substeps of plants on numpy rows, process noise drawn substep by substep,
+    component by component; returns ``(state, slack, PlantEvents)``."""
+    n = len(s[0])
+    counts = np.zeros((3, n), dtype=int)
+    for j in range(substeps):
+        dW = [std[i] * rng.standard_normal(n) for i in range(len(std))] if std.any() else None
+        s, slack, events = hybrid_substep(s, u, p, slack, dW, h, min_radius_m, NUMPY_OPS, t0_s + j * h, three_d)
+        for row, event in zip(counts, events):
+            row += np.asarray(event, dtype=int)
+    return s, slack, PlantEvents(*counts)
 
 
 @functools.lru_cache(maxsize=16)
@@ -296,18 +308,9 @@ class HybridPlant3d:
         return np.stack(self._s, axis=-1)
 
     def advance(self, u: np.ndarray, duration_s: float) -> PlantEvents:
-        u = np.asarray(u, dtype=float)
-        if not np.all(np.isfinite(u)):
-            raise ValueError("plant input contains NaN or inf")
-        substeps = max(1, int(round(duration_s / self.physics_dt_s)))
-        h = duration_s / substeps
+        u, substeps, h = _held_input(u, duration_s, self.physics_dt_s)
         uc = list(np.broadcast_to(u.reshape(-1, N_INPUT_3D).T, (N_INPUT_3D, self.n)))
-        counts = np.zeros((3, self.n), dtype=int)
-        for _ in range(substeps):
-            dW = [self._std[i] * self.rng.standard_normal(self.n) for i in range(N_INPUT_3D)] if self._std.any() else None
-            self._s, self._slack, events = hybrid_substep(self._s, uc, self._p, self._slack, dW, h, self.min_radius_m,
-                                                          NUMPY_OPS, three_d=True)
-            for row, event in zip(counts, events):
-                row += np.asarray(event, dtype=int)
+        self._s, self._slack, events = _advance_rows(self._s, self._slack, uc, self._p, self._std, self.rng, substeps, h,
+                                                     self.min_radius_m, self.time_s, three_d=True)
         self.time_s += duration_s
-        return PlantEvents(*counts)
+        return events
