@@ -16,6 +16,7 @@ import argparse
 import datetime
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -32,6 +33,15 @@ import reliability  # noqa: E402
 PACKAGES = ("uuv_msgs_py", "uuv_sim", "uuv_feedback", "uuv_planner", "uuv_bringup")
 
 
+def clean(text: str) -> str:
+    """``text`` without this machine's paths: the worktree's and the repository's become repository-relative,
+    pytest's temporary folders ``<tmp>``."""
+    text = re.sub(r"/tmp/defects-[^/\s'\"]+/tree/", "", text)
+    text = text.replace(f"{ROOT}/", "")
+    text = re.sub(r"/tmp/pytest-of-[^/\s]+/pytest-\d+/", "<tmp>/", text)
+    return re.sub(r"/tmp/pytest-of-\S*", "<tmp>", text)  # one cut short
+
+
 def outcome_of(junit: Path) -> str:
     """``passed``, or ``failed: <the first line of the first failure>`` from a pytest JUnit report."""
     cases = ET.parse(junit).getroot().iter("testcase")
@@ -43,7 +53,7 @@ def outcome_of(junit: Path) -> str:
                 if first == "collection failure":  # the module did not import: say what it missed
                     errors = [line[1:].strip() for line in (child.text or "").splitlines() if line.startswith("E ")]
                     first = f"collection failure: {errors[-1]}" if errors else first
-                return f"failed: {first[:160]}"
+                return f"failed: {clean(first)[:160]}"
     return "passed"
 
 
@@ -87,7 +97,7 @@ def main(argv=None) -> int:
     tests = reliability.defect_tests()
     known = json.loads(out.read_text())["outcomes"] if args.missing and out.exists() else {}
     outcomes = {**known, **run_at(args.commit, [t for t in tests if t not in known], args.timeout)}
-    outcomes = {t: outcomes[t] for t in tests}  # the catalogue's order, none it no longer names
+    outcomes = {t: clean(outcomes[t]) for t in tests}  # the catalogue's order, none it no longer names
     record = {"commit": args.commit, "date": datetime.datetime.now(datetime.timezone.utc).date().isoformat(),
               "command": "tools/reproduce_defects.py", "outcomes": outcomes}
     out.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
