@@ -480,3 +480,41 @@ def test_a_3d_scene_and_its_paths_draw_from_above_and_from_the_side(tmp_path):
     straight = np.linspace(scene.start_y, scene.target_y, 50)
     scene_figure_3d(str(tmp_path / "scene.png"), scene, {"straight": straight}, "a scene")
     assert (tmp_path / "scene.png").stat().st_size > 20_000
+
+
+@pytest.mark.slow
+def test_a_3d_campaign_cell_flies_sampled_plants_of_a_lifted_location_reproducibly():
+    """A cell of the 3D campaign: MPPI on sampled true plants (masses, drag, obstacles, seabed) of one of the
+    authors' locations lifted out of the plane; per-plant metrics, the same from the same seed."""
+    from graph_support import ROOT
+    from uuv_planner.baselines.mppi import Mppi3d, MppiConfig
+    from uuv_planner.evaluation.campaign3d import run_cell_3d
+    from uuv_sim.scenario import load_scenarios
+    from uuv_sim.scene3d import lift
+
+    scene = lift(load_scenarios(ROOT / "data" / "authors_scenarios" / "path_100_obs.json")[3], 3)
+    cells = [run_cell_3d(Mppi3d(MppiConfig(samples=48, horizon=60)), scene, 0.2, 4, seed=7) for _ in range(2)]
+    first = cells[0]
+    assert all(len(first[k]) == 4 for k in ("final_error_m", "min_clearance_m", "collision", "energy_ns"))
+    assert first["paths_y"].shape == (4, int(round(scene.t_f_s / 0.05)) + 1, 5)
+    assert np.all(np.isfinite(first["final_error_m"])) and np.all(np.array(first["energy_ns"]) > 0)
+    assert np.ptp(first["final_error_m"]) > 0.0  # the plants differ
+    assert all(np.array_equal(np.asarray(cells[0][k]), np.asarray(cells[1][k])) for k in first)
+    start_error = np.linalg.norm(np.subtract(scene.start_y[:3], scene.target_y[:3]))
+    assert np.median(first["final_error_m"]) < start_error  # it flew towards the target
+
+
+def test_the_3d_metrics_are_the_planar_ones_for_a_flight_on_the_plane():
+    from uuv_sim.metrics import run_metrics, run_metrics_3d
+
+    rng = np.random.default_rng(6)
+    planar = _planar_states(rng, 80)
+    planar[:, 1] = planar[:, 2] = np.linspace(3.0, 5.0, 80)
+    times = 0.05 * np.arange(80)
+    target = (0.5, 4.0, 0.5)
+    want = run_metrics(times, planar, target, np.array([[0.0, 4.0, 1.0]]), 3.0)
+    got = run_metrics_3d(times, _lift(planar), (target[0], 0.0, target[1], target[2], 0.0),
+                         np.array([[0.0, 0.0, 4.0, 1.0]]), np.zeros((0, 3)), None, 3.0)
+    for name in ("final_error_m", "min_clearance_m", "collision", "energy_ns", "energy_n2s", "duration_s", "dwell_s",
+                 "final_error_end_m"):
+        assert getattr(got, name) == pytest.approx(getattr(want, name), rel=1e-12, abs=1e-12), name

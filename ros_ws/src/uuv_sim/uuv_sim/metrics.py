@@ -12,6 +12,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .model import NUMPY_OPS, output_map, penetration
+from .model3d import output_map_3d
+from .scene3d import clearance_map_3d
 
 
 def world_outputs(states: np.ndarray, heave_m=None) -> np.ndarray:
@@ -49,16 +51,21 @@ def clearance_m(states: np.ndarray, obstacles: np.ndarray, heave_m=None) -> np.n
     return -signed_clearance(world_outputs(states, heave_m), np.asarray(obstacles, dtype=float).reshape(-1, 3))
 
 
-def energy_n2s(times_s: np.ndarray, states: np.ndarray) -> float:
-    """``∫ |f|² dt`` of the actuator forces (left Riemann sum on the samples) [N² s]: the paper's text."""
-    f2 = np.sum(states[:-1, 8:12] ** 2, axis=1)
+PLANAR_FORCES = slice(8, 12)
+FORCES_3D = slice(12, 18)  # uuv_sim.model3d's state
+
+
+def energy_n2s(times_s: np.ndarray, states: np.ndarray, forces: slice = PLANAR_FORCES) -> float:
+    """``∫ |f|² dt`` of the actuator forces (left Riemann sum on the samples) [N² s]: the paper's text.
+    ``forces``: where the state holds them (the 3D model's: :data:`FORCES_3D`)."""
+    f2 = np.sum(states[:-1, forces] ** 2, axis=1)
     return float(np.sum(f2 * np.diff(times_s)))
 
 
-def energy_ns(times_s: np.ndarray, states: np.ndarray) -> float:
+def energy_ns(times_s: np.ndarray, states: np.ndarray, forces: slice = PLANAR_FORCES) -> float:
     """``∫ |f| dt`` of the actuator forces, Euclidean norm (left Riemann sum) [N s]: the authors'
     figure (``energyEvaluation.m``)."""
-    f = np.linalg.norm(states[:-1, 8:12], axis=1)
+    f = np.linalg.norm(states[:-1, forces], axis=1)
     return float(np.sum(f * np.diff(times_s)))
 
 
@@ -116,3 +123,28 @@ def run_metrics(times_s: np.ndarray, states: np.ndarray, target_y, true_obstacle
                       energy_n2s(times_s, states), energy_ns(times_s, states), float(times_s[-1] - times_s[0]),
                       float(all_times[after][-1] - times_s[-1]), final_error_m(all_states, target_y, all_heave),
                       float(drift.max()))
+
+
+def run_metrics_3d(times_s: np.ndarray, states: np.ndarray, target_y, spheres: np.ndarray, piles: np.ndarray,
+                   seabed, t_f_s: float | None = None) -> RunMetrics:
+    """:func:`run_metrics` of a 3D trajectory (``states (T, 18)``, :mod:`uuv_sim.model3d`) against its true
+    obstacles (spheres ``(K, 4)``, piles ``(P, 3)``, a :class:`~uuv_sim.scene3d.Seabed` or ``None``); the
+    error is over ``y = (x, y, d, X, Y)``, the dwell's drift over ``(x, y, d)``."""
+    times_s, states = np.asarray(times_s, dtype=float), np.asarray(states, dtype=float)
+    all_times, all_states = times_s, states
+    if t_f_s is not None:
+        keep = times_s <= t_f_s + 1e-9
+        times_s, states = times_s[keep], states[keep]
+    if len(times_s) < 2:
+        raise ValueError("a run needs at least two states to be scored")
+    y = output_map_3d(states)
+    clearance = clearance_map_3d(y[:, :3], spheres, piles, seabed)
+    after = all_times >= times_s[-1] - 1e-9
+    y_dwell = output_map_3d(all_states[after])
+    target = np.asarray(target_y, dtype=float)
+    return RunMetrics(float(np.linalg.norm(y[-1] - target)), float(clearance.min()), bool(clearance.min() < 0.0),
+                      energy_n2s(times_s, states, FORCES_3D), energy_ns(times_s, states, FORCES_3D),
+                      float(times_s[-1] - times_s[0]), float(all_times[after][-1] - times_s[-1]),
+                      float(np.linalg.norm(y_dwell[-1] - target)),
+                      float(np.linalg.norm(y_dwell[:, :3] - y_dwell[0, :3], axis=1).max()))
+
