@@ -17,7 +17,6 @@ from .model import ModelParams, ParamView, param_view
 # Uncertain model parameters, in the order of the planner's ``xi`` vector.
 UNCERTAIN_PARAMS = ("m", "m_bar", "c")
 SENSING_CHANNELS = ("all", "positions")  # which measured (q, q_dot) carry noise (NoiseConfig.sensing_channels)
-_POSITION_CHANNELS = np.array([1.0] * 4 + [0.0] * 4)  # q = (theta, r, l, X) of (q, q_dot)
 
 
 @dataclass(frozen=True)
@@ -112,19 +111,22 @@ class NoiseConfig:
         return np.asarray(self.process_std).reshape(1, 4, 1) * math.sqrt(dt_s) * z
 
     def sensing_from_normals(self, z: np.ndarray, dt_s: float) -> np.ndarray:
-        """The sensing noise from standard normals ``z`` ``(steps, 8, n)``: channel 0's draw serves
-        every channel when shared; the velocity channels are zero for ``positions``."""
+        """The sensing noise from standard normals ``z`` ``(steps, 8, n)`` (the 3D model's: ``(steps, 12, n)``):
+        channel 0's draw serves every channel when shared; the velocity channels, the second half, are zero
+        for ``positions``."""
         z = np.asarray(z, dtype=float)
         if self.sensing_shared:
             z = np.broadcast_to(z[:, :1], z.shape)
         scale = self.sensing_std * math.sqrt(dt_s)
         if self.sensing_channels == "positions":
-            return z * (scale * _POSITION_CHANNELS).reshape(1, 8, 1)
+            channels = z.shape[1]
+            positions = np.array([1.0] * (channels // 2) + [0.0] * (channels - channels // 2))  # q of (q, q_dot)
+            return z * (scale * positions).reshape(1, channels, 1)
         return scale * z
 
 
 def measure(x: Sequence, noise: Sequence | None, reference: Sequence | None = None) -> list:
-    """The state as the feedback sees it: ``(q, q_dot)`` plus sensing noise (8 components).
+    """The state as the feedback sees it: ``(q, q_dot)`` plus sensing noise (8 components; the 3D model's 12).
 
     Component-wise (floats, numpy rows or CasADi symbols): the simulator's
     sensor, the campaign's and the planner's sampled closed loops all measure
@@ -134,9 +136,10 @@ def measure(x: Sequence, noise: Sequence | None, reference: Sequence | None = No
     """
     if noise is None:
         return list(x)
+    k = len(noise)
     if reference is None:
-        return [x[j] + noise[j] for j in range(8)] + list(x[8:])
-    return [x[j] - (reference[j] - x[j]) * noise[j] for j in range(8)] + list(x[8:])
+        return [x[j] + noise[j] for j in range(k)] + list(x[k:])
+    return [x[j] - (reference[j] - x[j]) * noise[j] for j in range(k)] + list(x[k:])
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,8 @@ The plants' masses and drag are drawn as the planar campaign draws them
 within ± ``eps``), their obstacles and seabed around the scene's estimate
 (:func:`uuv_sim.scene3d.sample_obstacles_3d`), and each flies the 3D hybrid plant
 (:class:`uuv_sim.plant.HybridPlant3d`) with process noise; the controller
-sees the true state. Every number is reproducible from ``seed``.
+sees the state through the planar sensor's noise (:func:`uuv_sim.uncertainty.measure`
+on the twelve ``(q, q_dot)`` channels). Every number is reproducible from ``seed``.
 """
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from uuv_sim.metrics import run_metrics_3d
 from uuv_sim.model3d import ModelParams3d, output_map_3d, rest_state_3d
 from uuv_sim.plant import HybridPlant3d
 from uuv_sim.scene3d import ObstacleUncertainty3d, Scene3d, sample_obstacles_3d
-from uuv_sim.uncertainty import NoiseConfig, sample_models
+from uuv_sim.uncertainty import NoiseConfig, measure, sample_models
 
 
 def run_cell_3d(controller, scene: Scene3d, eps: float, plants: int, seed: int, dt_s: float = 0.05,
@@ -35,9 +36,11 @@ def run_cell_3d(controller, scene: Scene3d, eps: float, plants: int, seed: int, 
                           noise.process_std, rng, physics_dt_s)
     controller.reset(scene, plants, np.random.default_rng((int(seed), 4)))
     steps = int(round(scene.t_f_s / dt_s))
+    sensing = noise.sensing_from_normals(rng.standard_normal((steps, 12, plants)), dt_s)
     states = [plant.state]
     for k in range(steps):
-        plant.advance(controller.command(k, k * dt_s, plant.state), dt_s)
+        seen = np.stack(measure(list(plant.state.T), list(sensing[k])), axis=-1)
+        plant.advance(controller.command(k, k * dt_s, seen), dt_s)
         states.append(plant.state)
     states = np.stack(states, axis=1)  # (plants, steps + 1, 18)
     times = dt_s * np.arange(steps + 1)
