@@ -518,3 +518,21 @@ def test_the_3d_metrics_are_the_planar_ones_for_a_flight_on_the_plane():
     for name in ("final_error_m", "min_clearance_m", "collision", "energy_ns", "energy_n2s", "duration_s", "dwell_s",
                  "final_error_end_m"):
         assert getattr(got, name) == pytest.approx(getattr(want, name), rel=1e-12, abs=1e-12), name
+
+
+@pytest.mark.slow
+def test_the_3d_campaign_tool_writes_its_results_and_figure(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from graph_support import ROOT
+    from process_support import budget_s
+
+    out = subprocess.run([sys.executable, str(ROOT / "tools" / "campaign3d.py"), "--locations", "1", "--plants", "2",
+                          "--figure-location", "0", "--out", str(tmp_path)], capture_output=True, text=True,
+                         timeout=budget_s(300))
+    assert out.returncode == 0, out.stderr[-2000:]
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert [len(c["final_error_m"]) for c in results["cells"]["mppi"]] == [2] and "_meta" in results
+    assert (tmp_path / "trajectories_loc0.png").stat().st_size > 20_000

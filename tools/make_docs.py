@@ -367,6 +367,29 @@ def paper_online() -> str:
     return markdown_rows(load(path)) + "\n\n" + provenance(path)
 
 
+@generator("campaign3d")
+def campaign3d() -> str:
+    """The 3D campaign (tools/campaign3d.py): per method, the final error, the collision rate with its exact
+    95 % interval, and the energy, over every plant of every lifted location."""
+    from uuv_planner.evaluation.stats import clopper_pearson
+
+    data = load("docs/campaign3d/results.json")
+    rows = []
+    for name, cells in data["cells"].items():
+        err = np.concatenate([c["final_error_m"] for c in cells])
+        hits = np.concatenate([c["collision"] for c in cells]).astype(int)
+        energy = np.concatenate([c["energy_ns"] for c in cells])
+        rate = clopper_pearson(int(hits.sum()), int(hits.size))
+        rows.append((f"{name} (3D)", f"{err.mean():.2f} m (median {np.median(err):.2f})",
+                     f"{int(hits.sum())} of {hits.size}: {percent(rate.estimate)} [{percent(rate.low)}, {percent(rate.high)}]",
+                     f"{energy.mean():.0f} N·s"))
+    meta = data["_meta"]
+    return (table(("method", "final error, mean", "collisions [95 % Clopper–Pearson]", "energy ∫‖f‖ dt, mean"), rows)
+            + f"\n\n*{data['locations']} lifted locations × {data['plants']} plants at ε {data['eps']:g}, "
+              f"{data['wall_s'] / 60:.1f} min; `{meta['command']}` at {measured_at(meta)}; source: "
+              "`docs/campaign3d/results.json`.*")
+
+
 @generator("certify_heldout")
 def certify_heldout() -> str:
     """The certified method on plants of a seed never used in development, beside offline on the same."""
