@@ -12,7 +12,6 @@ settings). ``tools/make_docs.py`` writes docs/model3d.md's table from ``results.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
