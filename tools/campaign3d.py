@@ -6,8 +6,9 @@ location's trajectories from above and from the side.
 
     .venv/bin/python tools/campaign3d.py --locations 20 --plants 20 --eps 0.2 --out docs/campaign3d
 
-The methods are those with a 3D controller: ``mppi`` (``Mppi3d`` with the ``project`` profile's MPPI
-settings). ``tools/make_docs.py`` writes docs/model3d.md's table from ``results.json``.
+The methods are the registry's campaign methods that fly the 3D model (``uuv_planner.methods``,
+``Method.models``): so far ``mppi`` (``Mppi3d`` with the ``project`` profile's MPPI settings).
+``tools/make_docs.py`` writes docs/model3d.md's table from ``results.json``.
 """
 from __future__ import annotations
 
@@ -23,15 +24,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
 
-def controllers():
-    """Method name -> a fresh 3D controller (the registry's settings of the planar method)."""
-    from uuv_planner import methods
-    from uuv_planner.baselines.mppi import Mppi3d
-
-    mppi = methods.profile(methods.DEFAULT_PROFILE).mppi
-    return {"mppi": lambda: Mppi3d(mppi)}
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--locations", type=int, default=20)
@@ -40,7 +32,17 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--figure-location", type=int, default=3)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "campaign3d")
+    ap.add_argument("--methods", default=None, help="comma-separated; default: the campaign's methods that fly in 3D")
     args = ap.parse_args(argv)
+    from uuv_planner import methods
+
+    flying = [n for n in methods.names(campaign_only=True) if "3d" in methods.get(n).models]
+    chosen = flying if args.methods is None else [s.strip() for s in args.methods.split(",") if s.strip()]
+    for name in chosen:
+        try:
+            methods.make_controller(name, args.eps, model="3d")
+        except ValueError as exc:
+            ap.error(str(exc))
     from bench import write_result
     from uuv_planner.evaluation.campaign3d import run_cell_3d
     from uuv_sim.plotting import scene_figure_3d
@@ -52,11 +54,12 @@ def main(argv=None) -> int:
         ap.error(f"--locations must be in 1..{len(scenarios)}")
     cells, paths = {}, {}
     started = time.perf_counter()
-    for name, make in controllers().items():
+    for name in chosen:
         rows = []
         for location in tqdm(range(args.locations), desc=f"{name} in 3D", unit="location"):
             scene = lift(scenarios[location], location)
-            cell = run_cell_3d(make(), scene, args.eps, args.plants, seed=args.seed * 1000 + location)
+            controller = methods.make_controller(name, args.eps, model="3d")
+            cell = run_cell_3d(controller, scene, args.eps, args.plants, seed=args.seed * 1000 + location)
             if location == args.figure_location:
                 paths[name] = cell["paths_y"]
             rows.append({"location": location, **{k: v for k, v in cell.items() if k != "paths_y"}})

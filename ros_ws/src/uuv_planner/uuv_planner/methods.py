@@ -26,7 +26,7 @@ from uuv_sim.uncertainty import NoiseConfig
 
 from .baselines.astar_cbf import AStarCbfConfig, AStarPidCbf
 from .baselines.base import Controller
-from .baselines.mppi import Mppi, MppiConfig
+from .baselines.mppi import Mppi, Mppi3d, MppiConfig
 from .baselines.ra_saa import RaSaa, RaSaaOnline
 from .certify import CertifyConfig
 from .online import OnlineConfig
@@ -116,6 +116,8 @@ class Method:
         models_water: told of a current or waves, it plans in them (RA-SAA(+FB)); the others
             fly in them unaware (A*+PID+CBF and MPPI model still water; ``ra-saa-fb-blind``
             is the ablation).
+        make_3d: ``make_3d(eps, profile) -> Controller`` on the 3D model (:mod:`uuv_sim.model3d`,
+            ``reset(scene, n, rng)`` with a :class:`~uuv_sim.scene3d.Scene3d`); ``None``: planar only.
     """
 
     name: str
@@ -125,8 +127,15 @@ class Method:
     publishes_plan: bool = False
     in_campaign: bool = True
     models_water: bool = True
+    make_3d: Callable[[float, Profile], Controller] | None = None
+
+    @property
+    def models(self) -> tuple[str, ...]:
+        """The model kinds it flies (:data:`MODEL_KINDS`)."""
+        return MODEL_KINDS if self.make_3d is not None else MODEL_KINDS[:1]
 
 
+MODEL_KINDS = ("planar", "3d")  # the paper's model, and uuv_sim.model3d
 REGISTRY: dict[str, Method] = {}
 DEFAULT = "ra-saa-fb"  # the paper's method: the default mission's, and the campaign's reference
 
@@ -153,9 +162,10 @@ _planning("ra-saa-fb", "RA-SAA+FB", _FB_GAINS, publishes_plan=True)
 _planning("ra-saa", "RA-SAA", FeedbackGains.open_loop(), publishes_plan=True)
 register(Method("astar-pid-cbf", "A*+PID+CBF", lambda eps, prof: AStarPidCbf(AStarCbfConfig.authors()),
                 models_water=False))
-register(Method("mppi", "MPPI (64×100)", lambda eps, prof: Mppi(prof.mppi), models_water=False))
+register(Method("mppi", "MPPI (64×100)", lambda eps, prof: Mppi(prof.mppi), models_water=False,
+                make_3d=lambda eps, prof: Mppi3d(prof.mppi)))
 register(Method("mppi-authors", "MPPI (authors, 20×200)", lambda eps, prof: Mppi(MppiConfig.authors()),
-                in_campaign=False, models_water=False))
+                in_campaign=False, models_water=False, make_3d=lambda eps, prof: Mppi3d(MppiConfig.authors())))
 register(Method("astar-pid-cbf-tuned", "A*+PID+CBF (min-jerk, slack)",
                 lambda eps, prof: AStarPidCbf(AStarCbfConfig.tuned()), in_campaign=False, models_water=False))
 _planning("ra-saa-fb-blind", "RA-SAA+FB blind to the water", _FB_GAINS, publishes_plan=True, in_campaign=False,
@@ -186,9 +196,16 @@ def label(name: str, profile_name: str = DEFAULT_PROFILE) -> str:
     return own.get(name) or (REGISTRY[name].label if name in REGISTRY else name)
 
 
-def make_controller(name: str, eps: float, profile_name: str = DEFAULT_PROFILE) -> Controller:
-    """A fresh controller for method ``name`` in the profile called ``profile_name``."""
-    return get(name).make(eps, profile(profile_name))
+def make_controller(name: str, eps: float, profile_name: str = DEFAULT_PROFILE, model: str = "planar") -> Controller:
+    """A fresh controller for method ``name`` in the profile called ``profile_name``, on the ``model``
+    kind (:data:`MODEL_KINDS`); a ``ValueError`` names the methods that fly it otherwise."""
+    method = get(name)
+    if model not in MODEL_KINDS:
+        raise ValueError(f"unknown model kind {model!r}; choose from {', '.join(MODEL_KINDS)}")
+    if model not in method.models:
+        flying = ", ".join(m.name for m in REGISTRY.values() if model in m.models)
+        raise ValueError(f"{name} flies the {' and '.join(method.models)} model only; in {model}: {flying}")
+    return (method.make if model == "planar" else method.make_3d)(eps, profile(profile_name))
 
 
 def gains(name: str, profile_name: str = DEFAULT_PROFILE) -> FeedbackGains | None:
