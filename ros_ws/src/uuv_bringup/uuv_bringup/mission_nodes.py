@@ -441,15 +441,17 @@ def run_processes(args: MissionOptions, params: dict | None = None) -> Processes
                   file=sys.stderr, flush=True)
         time.sleep(0.5)
     finally:
-        for name in ("sim", "feedback", "planner", "mission", "recorder"):
-            p = procs.get(name)
-            if p is not None and p.poll() is None:
+        # the graph first, then the recorder, which records to the end and closes its bag with no peer
+        # leaving under it (stopped together, a recorder now and then crashed in its shutdown)
+        for group in (("sim", "feedback", "planner", "mission"), ("recorder",)):
+            running = [procs[name] for name in group if name in procs and procs[name].poll() is None]
+            for p in running:
                 p.send_signal(signal.SIGTERM)
-        for p in procs.values():
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+            for p in running:
+                try:
+                    p.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
         params_fh.close()
         answers = _stop_operator(operator) if operator is not None else ([], [])
         _close_bag(Path(params["uuv_recorder"]["bag"]))  # Ctrl-C included
