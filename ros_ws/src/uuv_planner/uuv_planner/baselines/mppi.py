@@ -172,22 +172,37 @@ class Mppi:
         sequence ``(H, 4, B)`` the samples were drawn around (the authors' input cost needs it)."""
         cfg = self.config
         states = list(xs.transpose(1, 0, 2))
-        y = np.stack(output(states, NUMPY_OPS))  # (3, H+1, B)
+        y = np.stack(self._output(states))  # (3, H+1, B); in 3D (5, H+1, B)
         err2 = np.sum((y - self.target[:, None, None]) ** 2, axis=0)  # (H+1, B)
         if cfg.velocity_weight:
-            err2 = err2 + cfg.velocity_weight * np.sum(np.stack(output_velocity(states, NUMPY_OPS)) ** 2, axis=0)
+            err2 = err2 + cfg.velocity_weight * np.sum(np.stack(self._output_velocity(states)) ** 2, axis=0)
         cost = cfg.q_weight * err2[1:-1].sum(axis=0) * cfg.dt_s + cfg.p_weight * err2[-1]
+        m = self._mass_kg
         if cfg.input_cost == "authors" and mean is not None:
             weight = cfg.dt_s if cfg.input_cost_weight is None else cfg.input_cost_weight
-            cost += np.sum(mean * (mean - us), axis=(0, 1)) / self.params.m ** 2 * weight
+            cost += np.sum(mean * (mean - us), axis=(0, 1)) / m ** 2 * weight
         else:
-            cost += np.sum(us ** 2, axis=(0, 1)) / self.params.m ** 2 * cfg.dt_s
-        inside = penetration(y[0, 1:], y[1, 1:], self._obstacle_rows, NUMPY_OPS) > 0.0
+            cost += np.sum(us ** 2, axis=(0, 1)) / m ** 2 * cfg.dt_s
+        inside = self._inside(y[:, 1:])
         if cfg.collision_per == "trajectory":
             cost += cfg.collision_penalty * np.any(inside, axis=0)
         else:
             cost += cfg.collision_penalty * np.sum(inside, axis=0)
         return np.where(np.isfinite(cost), cost, np.inf)
+
+    # the model's part of the costs: its output and velocity, and whether an output is inside an obstacle
+    def _output(self, states: list) -> list:
+        return output(states, NUMPY_OPS)
+
+    def _output_velocity(self, states: list) -> list:
+        return output_velocity(states, NUMPY_OPS)
+
+    def _inside(self, y: np.ndarray) -> np.ndarray:
+        return penetration(y[0], y[1], self._obstacle_rows, NUMPY_OPS) > 0.0
+
+    @property
+    def _mass_kg(self) -> float:
+        return self.params.m
 
     def _rollout(self, x0: np.ndarray, v: np.ndarray):
         """The expected model's rollouts ``x0 (B, 12)`` under ``v (H, 4, B)``."""
@@ -268,28 +283,21 @@ class Mppi3d(Mppi):
     def costs(self, xs: np.ndarray, us: np.ndarray, mean: np.ndarray | None = None) -> np.ndarray:
         """:meth:`Mppi.costs` of 3D rollouts ``xs (H+1, 18, B)``, ``us (H, 6, B)``."""
         with np.errstate(over="ignore", invalid="ignore"):
-            return self._costs(xs, us, mean)
+            return super().costs(xs, us, mean)
 
-    def _costs(self, xs: np.ndarray, us: np.ndarray, mean: np.ndarray | None) -> np.ndarray:
-        cfg, scene = self.config, self.scenario
-        states = list(xs.transpose(1, 0, 2))
-        y = np.stack(output_3d(states, NUMPY_OPS))  # (5, H+1, B)
-        err2 = np.sum((y - self.target[:, None, None]) ** 2, axis=0)
-        if cfg.velocity_weight:
-            err2 = err2 + cfg.velocity_weight * np.sum(np.stack(output_velocity_3d(states, NUMPY_OPS)) ** 2, axis=0)
-        cost = cfg.q_weight * err2[1:-1].sum(axis=0) * cfg.dt_s + cfg.p_weight * err2[-1]
-        m = self.params.planar.m
-        if cfg.input_cost == "authors" and mean is not None:
-            weight = cfg.dt_s if cfg.input_cost_weight is None else cfg.input_cost_weight
-            cost += np.sum(mean * (mean - us), axis=(0, 1)) / m ** 2 * weight
-        else:
-            cost += np.sum(us ** 2, axis=(0, 1)) / m ** 2 * cfg.dt_s
-        inside = penetration_3d(y[0, 1:], y[1, 1:], y[2, 1:], scene.spheres, scene.piles, scene.seabed, NUMPY_OPS) > 0.0
-        if cfg.collision_per == "trajectory":
-            cost += cfg.collision_penalty * np.any(inside, axis=0)
-        else:
-            cost += cfg.collision_penalty * np.sum(inside, axis=0)
-        return np.where(np.isfinite(cost), cost, np.inf)
+    def _output(self, states: list) -> list:
+        return output_3d(states, NUMPY_OPS)
+
+    def _output_velocity(self, states: list) -> list:
+        return output_velocity_3d(states, NUMPY_OPS)
+
+    def _inside(self, y: np.ndarray) -> np.ndarray:
+        scene = self.scenario
+        return penetration_3d(y[0], y[1], y[2], scene.spheres, scene.piles, scene.seabed, NUMPY_OPS) > 0.0
+
+    @property
+    def _mass_kg(self) -> float:
+        return self.params.planar.m
 
 
 def open_loop_3d(u: np.ndarray):
