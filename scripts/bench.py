@@ -12,6 +12,7 @@ Each benchmark is one function registered with @benchmark(name); it returns
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -31,6 +32,8 @@ BENCHMARKS: dict[str, Callable[[argparse.Namespace], dict]] = {}
 TARGETS: dict[str, tuple[str, float]] = {
     "rollout_state_steps_per_s": (">=", 5e6),
     "rollout_batch_s": ("<=", 0.040),
+    "plan3d_cold_ratio": ("<=", 2.5),  # a 3D solve within 2.5x the planar one, measured alternately
+    "plan3d_warm_ratio": ("<=", 2.5),
     "plan_cold_median_s": ("<=", 0.12),
     "plan_warm_median_s": ("<=", 0.05),
     "plan_cold_median_s_n50": ("<=", 0.6),
@@ -175,6 +178,65 @@ def bench_rollout_3d(args) -> dict:
     return {"rollout3d_planar_state_steps_per_s": n * steps / planar_s,
             "rollout3d_state_steps_per_s": n * steps / three_d_s,
             "rollout3d_cost_ratio": statistics.median(t / p for p, t in pairs)}
+
+
+@benchmark("plan3d")
+def bench_plan_3d(args) -> dict:
+    """RA-SAA+FB's 3D solve against the planar one, in the same run, alternating: PLAN_SEEDS' scenarios
+    and the same scenarios lifted out of their plane (``uuv_sim.scene3d.lift``), N = 10, eps 0.2, the
+    gains of ``ra-saa-fb``, each problem built and compiled before it is timed.
+
+    Cold: from the start at rest. Warm: from the first plan's nominal state at 1 s over the horizon
+    left, from the plan's shifted inputs and the cold solve's primal-dual point, on fresh samples.
+    ``plan3d_cold_ratio`` / ``plan3d_warm_ratio``: the median over the scenarios of the 3D solve's
+    time over the planar one's.
+    """
+    from uuv_planner import methods
+    from uuv_planner.saa import SaaConfig, SolveRequest, draw_samples, draw_samples_3d, get_problem
+    from uuv_sim.model import ModelParams
+    from uuv_sim.model3d import ModelParams3d, rest_state_3d
+    from uuv_sim.scenario import generate
+    from uuv_sim.scene3d import lift
+
+    config = SaaConfig(gains=methods.gains("ra-saa-fb"))
+    rows = {"planar": [], "3d": []}
+    for seed in PLAN_SEEDS:
+        scenario = generate(seed)
+        scene = lift(scenario, seed)
+        steps = scenario.steps(config.dt_s)
+        later = steps - 20
+
+        def planar(rng):
+            problem = get_problem(config, steps, ModelParams())
+            draws = [draw_samples(rng, config.n_samples, 0.2, scenario.obstacle_array, k, config.dt_s)
+                     for k in (steps, later)]
+            return problem, draws, scenario.initial_state(), scenario.target_y, scenario.obstacle_array
+
+        def three_d(rng):
+            cfg = dataclasses.replace(config, n_obstacles=len(scene.spheres))
+            problem = get_problem(cfg, steps, ModelParams3d())
+            draws = [draw_samples_3d(rng, cfg.n_samples, 0.2, scene, k, cfg.dt_s) for k in (steps, later)]
+            return problem, draws, rest_state_3d(scene.start_y), scene.target_y, np.zeros((0, 3))
+
+        for kind, setup in (("planar", planar), ("3d", three_d)):
+            problem, (first_samples, later_samples), x0, target, expected = setup(np.random.default_rng(seed))
+            problem.restore(None)
+            first = problem.solve(SolveRequest(x0, target, steps, first_samples, expected))
+            again = None
+            if first.plan is not None:
+                again = problem.solve(SolveRequest(first.plan.nominal[20], target, later, later_samples, expected,
+                                                   initial_u=first.plan.u[20:], warm=True, t0_s=1.0))
+            rows[kind].append((first.solve_time_s, first.feasible, first.iterations,
+                               math.nan if again is None else again.solve_time_s))
+    figures = {}
+    for kind, suffix in (("planar", "_planar"), ("3d", "")):
+        figures[f"plan3d_cold_median_s{suffix}"] = statistics.median(r[0] for r in rows[kind])
+        figures[f"plan3d_warm_median_s{suffix}"] = statistics.median(r[3] for r in rows[kind])
+        figures[f"plan3d_feasible_of_5{suffix}"] = sum(r[1] for r in rows[kind])
+        figures[f"plan3d_cold_iterations_median{suffix}"] = statistics.median(r[2] for r in rows[kind])
+    figures["plan3d_cold_ratio"] = statistics.median(t[0] / p[0] for p, t in zip(rows["planar"], rows["3d"]))
+    figures["plan3d_warm_ratio"] = statistics.median(t[3] / p[3] for p, t in zip(rows["planar"], rows["3d"]))
+    return figures
 
 
 @benchmark("plan")

@@ -8,6 +8,7 @@ Examples:
     python scripts/evaluate.py ... --scheduler tcp://127.0.0.1:8786      # on a Dask cluster
     python scripts/evaluate.py --locations 100 --models 20 --eps 0.2 --current 0.2 --waves 0.2 \
         --methods ra-saa-fb,ra-saa-fb-blind,astar-pid-cbf,mppi --out out/eval-water   # in a harbour's water
+    python scripts/evaluate.py --model 3d --locations 20 --models 20 --eps 0.2 --out out/eval-3d   # in 3D
 
 Writes in OUT: cells/ (one JSON per method, eps, location: a killed run
 continues where it stopped), results.csv (every plant), summary.csv and
@@ -64,7 +65,20 @@ def main(argv=None) -> int:
                          "knots, initial guess, sup over time, MPPI; docs/reproduction.md, \"Two profiles\")")
     ap.add_argument("--figure-location", type=int, default=None, help="location of the 2x2 trajectory figure")
     ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--model", default="planar", choices=registry.MODEL_KINDS,
+                    help="the model the plants and the methods fly: the paper's planar one, or the 3D one on the "
+                         "authors' locations lifted out of their plane (docs/model3d.md)")
     args = ap.parse_args(argv)
+    if args.model == "3d":
+        if "," in args.eps:
+            ap.error("--model 3d takes one --eps")
+        try:
+            eps_3d = float(args.eps)
+        except ValueError:
+            ap.error(f"--eps must be a number, got {args.eps!r}")
+        methods_3d = None if args.methods == ",".join(registry.names(campaign_only=True)) else args.methods
+        return campaign_3d(ap, methods_3d, args.locations, args.models, eps_3d, args.seed,
+                           args.figure_location if args.figure_location is not None else 0, args.out)
     try:
         eps = tuple(float(e) for e in args.eps.split(","))
     except ValueError:
@@ -112,6 +126,54 @@ def main(argv=None) -> int:
         (args.out / "water.json").write_text(json.dumps(
             [{"current_m_s": c, "waves_m": w, "rows": summaries[(c, w)]["rows"]} for c, w in waters], indent=2))
         print(f"wrote {args.out}/water.png, water.json", file=sys.stderr)
+    return 0
+
+
+def campaign_3d(ap: argparse.ArgumentParser, methods: str | None, locations: int, plants: int, eps: float, seed: int,
+                figure_location: int, out: Path, tool: str = "scripts/evaluate.py") -> int:
+    """The campaign in 3D (docs/model3d.md, "The campaign in 3D"): the methods that fly the 3D model on the
+    authors' first ``locations`` locations lifted out of their plane, ``plants`` sampled plants each; writes
+    OUT/results.json (per plant) and OUT/trajectories_loc<L>.png (location ``figure_location`` from above
+    and from the side), prints a line per method."""
+    import time
+
+    import numpy as np
+
+    from bench import write_result
+    from uuv_planner.evaluation.campaign3d import run_campaign_3d
+    from uuv_planner.evaluation.stats import clopper_pearson
+    from uuv_sim.plotting import scene_figure_3d
+    from uuv_sim.scenario import load_scenarios
+    from uuv_sim.scene3d import lift
+
+    flying = [n for n in registry.names(campaign_only=True) if "3d" in registry.get(n).models]
+    chosen = flying if methods is None else [s.strip() for s in methods.split(",") if s.strip()]
+    for name in chosen:
+        try:
+            registry.make_controller(name, eps, model="3d")
+        except ValueError as exc:
+            ap.error(str(exc))
+    scenarios = load_scenarios(Path(__file__).resolve().parents[1] / "data" / "authors_scenarios" / "path_100_obs.json")
+    if not 1 <= locations <= len(scenarios):
+        ap.error(f"--locations must be in 1..{len(scenarios)} in 3D (the authors' locations, lifted)")
+    if not 0 <= figure_location < locations:
+        ap.error(f"--figure-location must be one of the campaign's locations 0..{locations - 1}, got {figure_location}")
+    started = time.perf_counter()
+    cells, paths = run_campaign_3d(chosen, scenarios, locations, plants, eps, seed, figure_location)
+    write_result(out / "results.json", {"eps": eps, "plants": plants, "locations": locations, "seed": seed,
+                                        "wall_s": time.perf_counter() - started, "cells": cells}, tool)
+    scene = lift(scenarios[figure_location], figure_location)
+    per = 5 if len(paths) == 1 else 3
+    figure = {f"{name}, plant {i}": p[i] for name, p in paths.items() for i in range(min(per, len(p)))}
+    scene_figure_3d(str(out / f"trajectories_loc{figure_location}.png"), scene, figure,
+                    f"lifted location {figure_location}, eps {eps:g}")
+    for name, rows in cells.items():
+        err = np.concatenate([r["final_error_m"] for r in rows])
+        col = np.concatenate([r["collision"] for r in rows])
+        rate = clopper_pearson(int(col.sum()), int(col.size))
+        print(f"{name}: final error {err.mean():.3f} m, collisions {col.sum()} of {col.size} "
+              f"[{100 * rate.low:.1f} %, {100 * rate.high:.1f} %]")
+    print(f"wrote {out}/results.json", file=sys.stderr)
     return 0
 
 

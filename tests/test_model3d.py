@@ -530,27 +530,36 @@ def test_the_3d_campaign_tool_writes_its_results_and_figure(tmp_path):
     from process_support import budget_s
 
     out = subprocess.run([sys.executable, str(ROOT / "tools" / "campaign3d.py"), "--locations", "1", "--plants", "2",
-                          "--figure-location", "0", "--out", str(tmp_path)], capture_output=True, text=True,
-                         timeout=budget_s(300))
+                          "--figure-location", "0", "--methods", "mppi,astar-pid-cbf", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=budget_s(300))
     assert out.returncode == 0, out.stderr[-2000:]
     results = json.loads((tmp_path / "results.json").read_text())
     assert [len(c["final_error_m"]) for c in results["cells"]["mppi"]] == [2] and "_meta" in results
+    assert set(results["cells"]) == {"mppi", "astar-pid-cbf"}
     assert (tmp_path / "trajectories_loc0.png").stat().st_size > 20_000
-    refused = subprocess.run([sys.executable, str(ROOT / "tools" / "campaign3d.py"), "--methods", "astar-pid-cbf",
+    refused = subprocess.run([sys.executable, str(ROOT / "tools" / "campaign3d.py"), "--methods", "ra-saa-fb-online",
                               "--out", str(tmp_path / "no")], capture_output=True, text=True, timeout=budget_s(120))
-    assert refused.returncode == 2 and "astar-pid-cbf flies the planar model only" in refused.stderr
+    assert refused.returncode == 2 and "ra-saa-fb-online flies the planar model only" in refused.stderr
     assert not (tmp_path / "no").exists()
 
 
 def test_the_registry_names_the_models_each_method_flies():
     from uuv_planner import methods
+    from uuv_planner.baselines.astar_cbf import AStarPidCbf3d
     from uuv_planner.baselines.mppi import Mppi, Mppi3d
+    from uuv_planner.baselines.ra_saa import RaSaa, RaSaa3d
 
     assert methods.MODEL_KINDS == ("planar", "3d")
-    assert methods.get("mppi").models == ("planar", "3d") and methods.get("ra-saa-fb").models == ("planar",)
+    assert all(methods.get(name).models == ("planar", "3d") for name in methods.names(campaign_only=True))
+    assert methods.get("ra-saa-fb-online").models == ("planar",)
     assert isinstance(methods.make_controller("mppi", 0.2, model="3d"), Mppi3d)
+    assert isinstance(methods.make_controller("astar-pid-cbf", 0.2, model="3d"), AStarPidCbf3d)
+    fb = methods.make_controller("ra-saa-fb", 0.2, model="3d")
+    assert isinstance(fb, RaSaa3d) and fb.law.n_joint == 6 and fb.config.gains == methods.gains("ra-saa-fb")
+    assert methods.make_controller("ra-saa", 0.2, model="3d").config.closed_loop is False
     assert type(methods.make_controller("mppi", 0.2)) is Mppi  # the planar default, as before
-    with pytest.raises(ValueError, match=r"ra-saa-fb flies the planar model only; in 3d: mppi"):
-        methods.make_controller("ra-saa-fb", 0.2, model="3d")
+    assert type(methods.make_controller("ra-saa-fb", 0.2)) is RaSaa
+    with pytest.raises(ValueError, match=r"ra-saa-fb-online flies the planar model only; in 3d: ra-saa-fb, "):
+        methods.make_controller("ra-saa-fb-online", 0.2, model="3d")
     with pytest.raises(ValueError, match="unknown model kind"):
         methods.make_controller("mppi", 0.2, model="4d")

@@ -446,6 +446,27 @@ def realtime() -> str:
               f"{measured_at(meta)}; medians of three runs.*")
 
 
+@generator("bench3d")
+def bench3d() -> str:
+    """The 3D model's figures beside the planar ones, measured in one run: ``bench.py --only rollout3d,plan3d``."""
+    figures = load("docs/bench/model3d.json")
+    meta = figures["_meta"]
+    rows = [("closed-loop rollout, 1 000 models × 200 steps [state-steps/s]",
+             f"{figures['rollout3d_planar_state_steps_per_s']:.3g}", f"{figures['rollout3d_state_steps_per_s']:.3g}",
+             f"{figures['rollout3d_cost_ratio']:.2f}×")]
+    for what, key in (("cold solve, N = 10 [s]", "cold"), ("warm replan at 1 s, N = 10 [s]", "warm")):
+        rows.append((what, f"{figures[f'plan3d_{key}_median_s_planar']:.3f}", f"{figures[f'plan3d_{key}_median_s']:.3f}",
+                     f"{figures[f'plan3d_{key}_ratio']:.2f}×"))
+    rows.append(("cold solves feasible, of 5", f"{figures['plan3d_feasible_of_5_planar']:.0f}",
+                 f"{figures['plan3d_feasible_of_5']:.0f}", "–"))
+    rows.append(("cold solve's IPOPT iterations, median", f"{figures['plan3d_cold_iterations_median_planar']:.0f}",
+                 f"{figures['plan3d_cold_iterations_median']:.0f}", "–"))
+    return (table(("figure", "planar", "3D", "3D ÷ planar"), rows)
+            + f"\n\n*Measured by `python scripts/bench.py --only rollout3d,plan3d --json --out docs/bench/model3d.json`"
+              f" at {measured_at(meta)}: planar and 3D alternating in one run; a ratio is the median over the "
+              "pairs (rollouts) or the five scenarios (solves) of the 3D time over the planar one.*")
+
+
 @generator("compute_delay")
 def compute_delay() -> str:
     """The online method in the campaign without and with a simulated compute delay, on the same plants."""

@@ -12,7 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .layout import N_INPUT, N_STATE
+from .layout import N_INPUT, N_INPUT_3D, N_STATE, N_STATE_3D
+
+#: the (inputs, states) of a plan of each model kind: the planar model's and the 3D model's
+PLAN_SHAPES = {"planar": (N_INPUT, N_STATE), "3d": (N_INPUT_3D, N_STATE_3D)}
 
 
 @dataclass(frozen=True)
@@ -22,8 +25,8 @@ class Plan:
     Attributes:
         t0_s: absolute (simulated) time of the first point [s].
         dt_s: grid step [s].
-        u: feedforward input held over each step, ``(S, 4)`` [N].
-        nominal: nominal states at the grid points, ``(S + 1, 12)``.
+        u: feedforward input held over each step, ``(S, 4)`` [N] (the 3D model's: ``(S, 6)``).
+        nominal: nominal states at the grid points, ``(S + 1, 12)`` (3D: ``(S + 1, 18)``).
     """
 
     t0_s: float
@@ -36,14 +39,20 @@ class Plan:
         nominal = np.asarray(self.nominal, dtype=float)
         if not (math.isfinite(self.t0_s) and math.isfinite(self.dt_s) and self.dt_s > 0.0):
             raise ValueError(f"plan times must be finite with dt_s > 0 (t0 {self.t0_s}, dt {self.dt_s})")
-        if u.ndim != 2 or u.shape[1] != N_INPUT or u.shape[0] < 1:
-            raise ValueError(f"plan u must have shape (S >= 1, 4), got {u.shape}")
-        if nominal.shape != (u.shape[0] + 1, N_STATE):
-            raise ValueError(f"plan nominal must have shape {(u.shape[0] + 1, N_STATE)}, got {nominal.shape}")
+        if u.ndim != 2 or u.shape[1] not in (N_INPUT, N_INPUT_3D) or u.shape[0] < 1:
+            raise ValueError(f"plan u must have shape (S >= 1, 4), or (S >= 1, 6) in 3D, got {u.shape}")
+        n_state = N_STATE if u.shape[1] == N_INPUT else N_STATE_3D
+        if nominal.shape != (u.shape[0] + 1, n_state):
+            raise ValueError(f"plan nominal must have shape {(u.shape[0] + 1, n_state)}, got {nominal.shape}")
         if not (np.all(np.isfinite(u)) and np.all(np.isfinite(nominal))):
             raise ValueError("plan contains NaN or inf")
         object.__setattr__(self, "u", u)
         object.__setattr__(self, "nominal", nominal)
+
+    @property
+    def model_kind(self) -> str:
+        """``planar`` or ``3d``: the model whose inputs and states it holds (:data:`PLAN_SHAPES`)."""
+        return "planar" if self.u.shape[1] == N_INPUT else "3d"
 
     @property
     def steps(self) -> int:

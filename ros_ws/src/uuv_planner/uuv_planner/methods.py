@@ -24,10 +24,10 @@ from uuv_feedback.law import FeedbackGains
 from uuv_sim.mission import Mission, TerminalConfig
 from uuv_sim.uncertainty import NoiseConfig
 
-from .baselines.astar_cbf import AStarCbfConfig, AStarPidCbf
+from .baselines.astar_cbf import AStarCbfConfig, AStarPidCbf, AStarPidCbf3d
 from .baselines.base import Controller
 from .baselines.mppi import Mppi, Mppi3d, MppiConfig
-from .baselines.ra_saa import RaSaa, RaSaaOnline
+from .baselines.ra_saa import RaSaa, RaSaa3d, RaSaaOnline
 from .certify import CertifyConfig
 from .online import OnlineConfig
 from .planner import Planner
@@ -81,6 +81,13 @@ class Profile:
         return (cls or RaSaa)(gains, eps, config=config, name=method.name, noise=self.noise,
                               cold_start=self.cold_start, retry_from_preplan=self.retry_from_preplan,
                               knot_period_s=self.knot_period_s, **kwargs)
+
+    def ra_saa_3d(self, method: "Method", eps: float) -> RaSaa3d:
+        """The 3D RA-SAA(+FB) controller of ``method`` in this profile: its gains (lifted to six joints by
+        the law), noise and ``sup_t``; the problem's other settings are ``SaaConfig``'s defaults."""
+        gains = self.gains(method.gains)
+        return RaSaa3d(gains, eps, config=SaaConfig(gains=gains, time_sup=self.time_sup), name=method.name,
+                       noise=self.noise)
 
 
 PROFILES: dict[str, Profile] = {p.name: p for p in (
@@ -148,20 +155,23 @@ def register(method: Method) -> Method:
 _FB_GAINS = FeedbackGains(ki=(400.0, 400.0, 400.0, 0.0), integral_error_clip=0.2)
 
 
-def _planning(name: str, label: str, gains: FeedbackGains, cls=None, **options) -> Method:
+def _planning(name: str, label: str, gains: FeedbackGains, cls=None, flies_3d: bool = False, **options) -> Method:
     """A method that solves the SAA problem (RA-SAA(+FB) and its variants); ``options``: the
-    :class:`Method` fields, and ``config``, ``models_water``, ``certify`` of its controller."""
+    :class:`Method` fields, and ``config``, ``models_water``, ``certify`` of its controller;
+    ``flies_3d``: it also flies the 3D model (:meth:`Profile.ra_saa_3d`)."""
     fields = {k: options.pop(k) for k in ("publishes_plan", "in_campaign") if k in options}
+    if flies_3d:
+        fields["make_3d"] = lambda eps, prof: prof.ra_saa_3d(REGISTRY[name], eps)
     if "models_water" in options:
         fields["models_water"] = options["models_water"]
     return register(Method(name, label, lambda eps, prof: prof.ra_saa(REGISTRY[name], eps, cls, **options),
                            gains, **fields))
 
 
-_planning("ra-saa-fb", "RA-SAA+FB", _FB_GAINS, publishes_plan=True)
-_planning("ra-saa", "RA-SAA", FeedbackGains.open_loop(), publishes_plan=True)
+_planning("ra-saa-fb", "RA-SAA+FB", _FB_GAINS, publishes_plan=True, flies_3d=True)
+_planning("ra-saa", "RA-SAA", FeedbackGains.open_loop(), publishes_plan=True, flies_3d=True)
 register(Method("astar-pid-cbf", "A*+PID+CBF", lambda eps, prof: AStarPidCbf(AStarCbfConfig.authors()),
-                models_water=False))
+                models_water=False, make_3d=lambda eps, prof: AStarPidCbf3d(AStarCbfConfig.authors())))
 register(Method("mppi", "MPPI (64×100)", lambda eps, prof: Mppi(prof.mppi), models_water=False,
                 make_3d=lambda eps, prof: Mppi3d(prof.mppi)))
 register(Method("mppi-authors", "MPPI (authors, 20×200)", lambda eps, prof: Mppi(MppiConfig.authors()),

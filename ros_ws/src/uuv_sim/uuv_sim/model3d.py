@@ -92,6 +92,23 @@ class ModelParams3d:
     def u_max_n(self) -> tuple[float, ...]:
         return (*self.planar.u_max_n, self.u_phi_max_n, self.u_Y_max_n)
 
+    @property
+    def u_min(self) -> np.ndarray:
+        return np.array(self.u_min_n)
+
+    @property
+    def u_max(self) -> np.ndarray:
+        return np.array(self.u_max_n)
+
+    @property
+    def m(self) -> float:
+        """The vehicle's mass [kg] (the planar model's)."""
+        return self.planar.m
+
+    @property
+    def min_radius_m(self) -> float:
+        return self.planar.min_radius_m
+
     def view(self, current=None) -> ParamView3d:
         """The parameters as the equations read them; ``current``: ``(v0_x, shear_x, v0_y, shear_y)``
         [m/s, 1/s] (``None``: still water)."""
@@ -100,6 +117,17 @@ class ModelParams3d:
     def gravity_trim(self) -> np.ndarray:
         """The input that holds the UUV still straight below the vessel [N]."""
         return np.array([*self.planar.gravity_trim(), 0.0, 0.0])
+
+    def rest_trim(self, theta: Any, phi: Any) -> np.ndarray:
+        """The input that holds the UUV still at the swing angles ``theta``, ``phi`` [rad] (scalars or
+        ``(n,)``) [N], ``(6,)`` or ``(n, 6)``: at rest the equations ask ``f_theta = m_bar g sin(theta)``,
+        ``f_phi = m_bar g cos(theta) sin(phi)`` and ``f_r + f_l = -m_bar g cos(theta) cos(phi)``, the
+        winch taking the radial load (the planar ``rest_trim`` at ``phi = 0``)."""
+        theta, phi = np.broadcast_arrays(np.asarray(theta, dtype=float), np.asarray(phi, dtype=float))
+        weight = self.planar.m_bar * self.planar.g
+        zero = np.zeros_like(theta)
+        return np.stack([weight * np.sin(theta), zero, -weight * np.cos(theta) * np.cos(phi), zero,
+                         weight * np.cos(theta) * np.sin(phi), zero], axis=-1)
 
 
 _OUT_OF_PLANE_FIELDS = ("c_phi", "c_Y", "T_phi", "T_Y")
@@ -259,14 +287,17 @@ def rest_state_3d(y0: Sequence[float], params: ModelParams3d | None = None) -> n
     """The 3D state at rest with the UUV at ``(x, y, d)`` and the vessel at ``(X, Y)``: taut, at the trim of
     straight below (``y0 = (x, y, d, X, Y)`` [m])."""
     params = ModelParams3d() if params is None else params
-    x_uuv, y_uuv, depth, X, Y = (float(v) for v in y0)
+    state = np.zeros(N_STATE_3D)
+    state[:6] = joints_at_3d(y0)
+    state[12:] = params.gravity_trim()
+    return state
+
+
+def joints_at_3d(y: Sequence[float]) -> tuple[float, ...]:
+    """The joints ``(theta, r, l, X, phi, Y)`` that put the UUV at ``y = (x, y, d, X, Y)`` with a taut
+    tether (``l = r``): the inverse of :func:`output_3d` [rad, m]."""
+    x_uuv, y_uuv, depth, X, Y = (float(v) for v in y)
     if not depth > 0.0:
         raise ValueError(f"the UUV must be below the surface (d > 0), got d = {depth}")
     r = math.sqrt((X - x_uuv) ** 2 + (y_uuv - Y) ** 2 + depth ** 2)
-    state = np.zeros(N_STATE_3D)
-    state[0] = math.atan2(X - x_uuv, depth)
-    state[4] = math.asin((y_uuv - Y) / r)
-    state[1] = state[2] = r
-    state[3], state[5] = X, Y
-    state[12:] = params.gravity_trim()
-    return state
+    return math.atan2(X - x_uuv, depth), r, r, X, math.asin((y_uuv - Y) / r), Y

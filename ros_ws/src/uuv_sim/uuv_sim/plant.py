@@ -24,7 +24,7 @@ from .integrate import Policy, add_process_noise, open_loop, rk4_step
 from .model import (N_BODY_PARAMS, N_INPUT, N_STATE, NUMPY_OPS, PLANAR_TETHER, TETHER_3D, Ops, TetherIndex,
                     check_state, hull_stop, hybrid_rhs)
 from .model3d import N_INPUT_3D, N_STATE_3D, hybrid_rhs_3d, param_view_3d
-from .uncertainty import ModelBatch, NoiseConfig
+from .uncertainty import ModelBatch, NoiseConfig, process_std_3d
 
 
 def catch_tether(s: list, slack, p, ops: Ops, at: TetherIndex = PLANAR_TETHER):
@@ -290,9 +290,7 @@ class HybridPlant3d:
         x0 = np.asarray(x0, dtype=float)
         if x0.shape not in ((N_STATE_3D,), (self.n, N_STATE_3D)) or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must be finite, (18,) or ({self.n}, 18), got {x0.shape}")
-        std = tuple(float(v) for v in process_std)
-        if len(std) == 4:
-            std = (*std, std[0], std[3])
+        std = process_std_3d(process_std)
         if len(std) != N_INPUT_3D or not all(math.isfinite(v) and v >= 0.0 for v in std):
             raise ValueError(f"process_std needs 4 (planar) or 6 finite entries >= 0, got {process_std!r}")
         self.params, self.rng, self.physics_dt_s = params, rng, float(physics_dt_s)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -33,6 +34,18 @@ class Seabed:
     def __post_init__(self) -> None:
         if not all(math.isfinite(v) for v in (self.depth_m, self.slope_x, self.slope_y)) or self.depth_m <= 0.0:
             raise ValueError(f"a seabed is a finite depth > 0 and slopes, got {self}")
+
+    def depth_at(self, x, y):
+        return self.depth_m + self.slope_x * x + self.slope_y * y
+
+
+class SeabedRow(NamedTuple):
+    """A seabed plane of any entries (floats, numpy rows, CasADi symbols): a sample's floor in the
+    planner's problem, read by :func:`penetration_3d` as a :class:`Seabed`."""
+
+    depth_m: Any
+    slope_x: Any
+    slope_y: Any
 
     def depth_at(self, x, y):
         return self.depth_m + self.slope_x * x + self.slope_y * y
@@ -84,7 +97,7 @@ class Scene3d:
         return np.asarray(self.piles, dtype=float).reshape(-1, 3)
 
 
-def penetration_3d(x, y, d, spheres, piles, seabed: Seabed | None, ops: Ops):
+def penetration_3d(x, y, d, spheres, piles, seabed: Seabed | SeabedRow | None, ops: Ops):
     """How deep ``(x, y, d)`` is in the nearest obstacle [m]: ``max`` over the spheres'
     ``a - |p - c|``, the piles' ``a - |(x, y) - (x_k, y_k)|`` and the seabed's ``d - d_seabed(x, y)``;
     ``-inf`` with none. Rows of components broadcast against the point's."""

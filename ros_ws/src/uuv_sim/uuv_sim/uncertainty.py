@@ -107,8 +107,10 @@ class NoiseConfig:
         return self.sensing_from_normals(rng.standard_normal((steps, 8, n)), dt_s)
 
     def process_from_normals(self, z: np.ndarray, dt_s: float) -> np.ndarray:
-        """``D dW`` from standard normals ``z`` ``(steps, 4, n)``: the one scaling of the process noise."""
-        return np.asarray(self.process_std).reshape(1, 4, 1) * math.sqrt(dt_s) * z
+        """``D dW`` from standard normals ``z`` ``(steps, 4, n)``: the one scaling of the process noise
+        (the 3D model's ``(steps, 6, n)``, with :func:`process_std_3d`)."""
+        std = self.process_std if np.shape(z)[1] == 4 else process_std_3d(self.process_std)
+        return np.asarray(std).reshape(1, -1, 1) * math.sqrt(dt_s) * z
 
     def sensing_from_normals(self, z: np.ndarray, dt_s: float) -> np.ndarray:
         """The sensing noise from standard normals ``z`` ``(steps, 8, n)`` (the 3D model's: ``(steps, 12, n)``):
@@ -123,6 +125,13 @@ class NoiseConfig:
             positions = np.array([1.0] * (channels // 2) + [0.0] * (channels - channels // 2))  # q of (q, q_dot)
             return z * (scale * positions).reshape(1, channels, 1)
         return scale * z
+
+
+def process_std_3d(process_std: Sequence[float]) -> tuple[float, ...]:
+    """The 3D model's process noise ``(theta, r, l, X, phi, Y)`` from the planar four (six are kept):
+    the swing across the plane takes the swing's, the vessel's sway its surge's."""
+    std = tuple(float(v) for v in process_std)
+    return (*std, std[0], std[3]) if len(std) == 4 else std
 
 
 def measure(x: Sequence, noise: Sequence | None, reference: Sequence | None = None) -> list:

@@ -25,6 +25,7 @@
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -32,8 +33,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from uuv_sim.model import NUMPY_OPS, ModelParams, casadi_ops, output, penetration, taut_rhs
+from uuv_sim.kinds import kind_of
+from uuv_sim.model import NUMPY_OPS, ModelParams, casadi_ops, penetration
+from uuv_sim.model3d import ModelParams3d, joints_at_3d
 from uuv_sim.scenario import Scenario
+from uuv_sim.scene3d import Scene3d, penetration_3d
 
 
 @dataclass(frozen=True)
@@ -51,6 +55,7 @@ class AStarCbfConfig:
         timing: ``uniform`` (the authors': constant speed along the path, then a Savitzky–Golay
             filter of ``smoothing_window`` samples, zero velocity references) or ``min-jerk``.
         smoothing_window: the Savitzky–Golay window over the reference's samples (odd) [-].
+        grid_3d_m: the cell of the 3D grid (:class:`AStarPidCbf3d`; 26-connected) [m].
         cbf_slack: keep the CBF QP feasible with a slack; else an infeasible QP is skipped
             (the PID input is applied), as the authors do.
     """
@@ -67,6 +72,7 @@ class AStarCbfConfig:
     timing: str = "uniform"
     smoothing_window: int = 19
     cbf_slack: bool = False
+    grid_3d_m: float = 0.2
 
     @staticmethod
     def authors() -> "AStarCbfConfig":
@@ -78,7 +84,7 @@ class AStarCbfConfig:
         return AStarCbfConfig(clearance_m=0.2, timing="min-jerk", cbf_slack=True)
 
     def __post_init__(self) -> None:
-        for name in ("grid_m", "seabed_depth_m", "slack_weight", "dt_s"):
+        for name in ("grid_m", "grid_3d_m", "seabed_depth_m", "slack_weight", "dt_s"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
                 raise ValueError(f"AStarCbfConfig.{name} must be positive, got {getattr(self, name)!r}")
         for name in ("clearance_m", "kp", "kd", "ki"):
@@ -92,18 +98,21 @@ class AStarCbfConfig:
             raise ValueError(f"AStarCbfConfig.smoothing_window must be odd and >= 3, got {self.smoothing_window}")
 
 
-def astar(start, goal, blocked: np.ndarray, origin, cell: float) -> list[tuple[float, float]]:
-    """8-connected A* on the boolean grid ``blocked[i, j]`` (i along x, j along d)."""
+def astar(start, goal, blocked: np.ndarray, origin, cell: float) -> list[tuple[float, ...]]:
+    """A* on the boolean grid ``blocked`` to every neighbour (8 in 2D: ``blocked[i, j]``, i along x, j
+    along d; 26 in 3D, ``(x, y, d)``), ``origin`` the position of cell 0."""
+    dims = blocked.ndim
+
     def to_ij(p):
-        return (int(round((p[0] - origin[0]) / cell)), int(round((p[1] - origin[1]) / cell)))
+        return tuple(int(round((p[a] - origin[a]) / cell)) for a in range(dims))
 
     s, g = to_ij(start), to_ij(goal)
-    nx, nd = blocked.shape
-    inside = lambda i, j: 0 <= i < nx and 0 <= j < nd and not blocked[i, j]  # noqa: E731
+    shape = blocked.shape
+    inside = lambda *c: all(0 <= c[a] < shape[a] for a in range(dims)) and not blocked[c]  # noqa: E731
     if not inside(*s) or not inside(*g):
         raise ValueError("start or goal is blocked or off the grid")
-    moves = [(di, dj, math.hypot(di, dj)) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
-    h = lambda c: math.hypot(c[0] - g[0], c[1] - g[1])  # noqa: E731
+    moves = [(*d, math.hypot(*d)) for d in itertools.product((-1, 0, 1), repeat=dims) if any(d)]
+    h = lambda c: math.hypot(*(c[a] - g[a] for a in range(dims)))  # noqa: E731
     best = {s: 0.0}
     parent = {s: None}
     frontier = [(h(s), 0.0, s)]
@@ -113,8 +122,8 @@ def astar(start, goal, blocked: np.ndarray, origin, cell: float) -> list[tuple[f
             break
         if cost > best[c]:
             continue
-        for di, dj, step in moves:
-            n = (c[0] + di, c[1] + dj)
+        for *d, step in moves:
+            n = tuple(c[a] + d[a] for a in range(dims))
             if inside(*n) and cost + step < best.get(n, math.inf):
                 best[n] = cost + step
                 parent[n] = c
@@ -123,7 +132,7 @@ def astar(start, goal, blocked: np.ndarray, origin, cell: float) -> list[tuple[f
         raise ValueError("no path")
     path, c = [], g
     while c is not None:
-        path.append((origin[0] + c[0] * cell, origin[1] + c[1] * cell))
+        path.append(tuple(origin[a] + c[a] * cell for a in range(dims)))
         c = parent[c]
     path = path[::-1]
     path[0], path[-1] = tuple(start), tuple(goal)
@@ -151,38 +160,43 @@ def min_jerk(tau: np.ndarray):
 
 
 class CbfModel:
-    """``h(x)``, ``L_f h(x)``, ``L_g h(x)`` of the expected taut model, for each obstacle."""
+    """``h(x)``, ``L_f h(x)``, ``L_g h(x)`` of the expected taut model, for each obstacle: a circle
+    ``(x, d, radius)`` of the planar model, a sphere ``(x, y, d, radius)`` of the 3D model."""
 
-    def __init__(self, params: ModelParams, gammas):
+    def __init__(self, params: ModelParams | ModelParams3d, gammas):
         import casadi as ca
 
         ops = casadi_ops()
-        x = ca.SX.sym("x", 12)
-        u = ca.SX.sym("u", 4)
-        ob = ca.SX.sym("ob", 3)
-        xdot = ca.vertcat(*taut_rhs(ca.vertsplit(x), ca.vertsplit(u), params.view(), ops))
-        y = ca.vertcat(*output(ca.vertsplit(x), ops))
-        p = y[0:2]
+        kind = kind_of(params)
+        self.n_input, k = kind.n_input, kind.n_position
+        self.width = k + 1
+        x = ca.SX.sym("x", kind.n_state)
+        u = ca.SX.sym("u", kind.n_input)
+        ob = ca.SX.sym("ob", k + 1)
+        xdot = ca.vertcat(*kind.taut_rhs(ca.vertsplit(x), ca.vertsplit(u), params.view(), ops))
+        y = ca.vertcat(*kind.output(ca.vertsplit(x), ops))
+        p = y[0:k]
         v = ca.jtimes(p, x, xdot)  # velocity: independent of u
         a = ca.jtimes(v, x, xdot)  # acceleration: depends on the force states, not on u
-        e = p - ob[0:2]
+        e = p - ob[0:k]
         g0, g1, _ = gammas
         h = (ca.dot(e, e) + 2 * (1 / g0 + 1 / g1) * ca.dot(e, v)
-             + 2 / (g0 * g1) * (ca.dot(e, a) + ca.dot(v, v)) - ob[2] ** 2)
+             + 2 / (g0 * g1) * (ca.dot(e, a) + ca.dot(v, v)) - ob[k] ** 2)
         hdot = ca.jtimes(h, x, xdot)  # affine in u through the actuator lag
         lgh = ca.jacobian(hdot, u)
-        lfh = ca.substitute(hdot, u, ca.DM.zeros(4))
+        lfh = ca.substitute(hdot, u, ca.DM.zeros(kind.n_input))
         self.fn = ca.Function("cbf", [x, ob], [h, lfh, lgh])
         self._mapped: dict[int, object] = {}  # batch size -> fn mapped over it, built once
 
     def __call__(self, x: np.ndarray, ob: np.ndarray):
-        """For states ``x (n, 12)`` and one obstacle ``ob``, ``(3,)`` for all or ``(n, 3)`` per plant."""
-        n = x.shape[0]
+        """For states ``x (n, 12)`` (3D: ``(n, 18)``) and one obstacle ``ob``, ``(3,)`` (3D: ``(4,)``) for
+        all or ``(n, 3)`` per plant."""
+        n, w = x.shape[0], self.width
         if n not in self._mapped:
             self._mapped[n] = self.fn.map(n)
-        h, lfh, lgh = self._mapped[n](x.T, np.broadcast_to(np.asarray(ob, float).reshape(-1, 3).T, (3, n)))
+        h, lfh, lgh = self._mapped[n](x.T, np.broadcast_to(np.asarray(ob, float).reshape(-1, w).T, (w, n)))
         # map concatenates horizontally: L_g h of plant i is columns 4i .. 4i + 3
-        return np.asarray(h).ravel(), np.asarray(lfh).ravel(), np.asarray(lgh).reshape(n, 4)
+        return np.asarray(h).ravel(), np.asarray(lfh).ravel(), np.asarray(lgh).reshape(n, self.n_input)
 
 
 class CbfQp:
@@ -213,14 +227,15 @@ class CbfQp:
         self.slack = slack  # without it the slack is fixed at 0: the QP may be infeasible
         self.params, self.slack_weight = params, slack_weight
         self.lo, self.hi = params.u_min, params.u_max
+        self.n_input = m = len(self.lo)  # 4 planar, 6 in 3D
         self.scale = np.maximum(np.abs(self.lo), np.abs(self.hi))
         self.k, self.n = k, n = n_obstacles, n_plants
-        nv = 4 + k
+        nv = m + k
         # solved in v = u / range and sigma = sqrt(rho) s, whose weights are all 1: in newtons the winch's and
         # the vessel's weights (1 / 6000²) sat 4 orders below the thrusters' and 8 below the slack's, and OSQP
         # stopped 100s of N short of the optimum
         block_p = sp.diags(np.full(nv, 2.0))
-        block_a = sp.vstack([sp.hstack([sp.csr_matrix(np.ones((k, 4))), sp.identity(k) / math.sqrt(slack_weight)]),
+        block_a = sp.vstack([sp.hstack([sp.csr_matrix(np.ones((k, m))), sp.identity(k) / math.sqrt(slack_weight)]),
                              sp.identity(nv)])
         self.P = sp.block_diag([block_p] * n, format="csc")
         self.A = sp.block_diag([block_a] * n, format="csc")
@@ -234,12 +249,13 @@ class CbfQp:
                           max_iter=20000)
 
     def _locate(self, k, n):
-        """Indices into A's CSC data of each plant's k x 4 block of L_g h, ``(n, k, 4)``."""
-        nv, m = 4 + k, 2 * k + 4
-        idx = np.zeros((n, k, 4), dtype=int)
+        """Indices into A's CSC data of each plant's k x 4 block of L_g h, ``(n, k, 4)`` (3D: 6)."""
+        inputs = self.n_input
+        nv, m = inputs + k, 2 * k + inputs
+        idx = np.zeros((n, k, inputs), dtype=int)
         A = self.A
         for i in range(n):
-            for j in range(4):
+            for j in range(inputs):
                 col = i * nv + j
                 for pos in range(A.indptr[col], A.indptr[col + 1]):
                     row = A.indices[pos] - i * m
@@ -250,8 +266,8 @@ class CbfQp:
     def solve(self, u_ref: np.ndarray, lgh: np.ndarray, bound: np.ndarray) -> np.ndarray:
         """``u_ref (n, 4)``, ``lgh (n, k, 4)``, ``bound (n, k)``: rows ``lgh u + s >= bound``; returns ``(n, 4)``."""
         n, k = self.n, self.k
-        u_ref = np.asarray(u_ref, float).reshape(n, 4)
-        lgh = np.asarray(lgh, float).reshape(n, k, 4)
+        u_ref = np.asarray(u_ref, float).reshape(n, self.n_input)
+        lgh = np.asarray(lgh, float).reshape(n, k, self.n_input)
         bound = np.asarray(bound, float).reshape(n, k)
         fallback = np.clip(u_ref, self.lo, self.hi)
         skip = np.zeros(n, bool)
@@ -267,7 +283,7 @@ class CbfQp:
                             np.full((n, k), np.inf) if self.slack else np.zeros((n, k))], axis=1)
         self.solver.update(q=q.ravel(), Ax=ax, l=l.ravel(), u=u.ravel())
         res = self.solver.solve(raise_error=False)  # a failed QP falls back to the clipped PID input
-        x = None if res.x is None else np.asarray(res.x).reshape(n, 4 + k)[:, :4] * self.scale
+        x = None if res.x is None else np.asarray(res.x).reshape(n, self.n_input + k)[:, :self.n_input] * self.scale
         if res.info.status_val not in (1, 2) or x is None or not np.all(np.isfinite(x)):  # solved (inaccurately)
             if n == 1:
                 self.infeasible += 1
@@ -401,6 +417,107 @@ class AStarPidCbf:
             rows = [self.cbf(x, self.seen[:, j]) for j in range(self.seen.shape[1])]  # (h, L_f h, L_g h) per obstacle
             lgh = np.stack([r[2] for r in rows], axis=1)  # (n, K, 4)
             bound = np.stack([-(r[1] + g2 * r[0]) for r in rows], axis=1)  # (n, K)
+            u = self.qp.solve(u_pid, lgh, bound)
+        self.online_time_s += time.perf_counter() - t0
+        return u
+
+
+class AStarPidCbf3d(AStarPidCbf):
+    """A*+PID+CBF on the 3D model (docs/model3d.md, "The baselines in 3D"), in a
+    :class:`~uuv_sim.scene3d.Scene3d`, with the authors' timing.
+
+    * **A\\*** on a 26-connected ``(x, y, d)`` grid of ``grid_3d_m`` cells around start, target and
+      obstacles: the surface (``d <= 0.1`` m), the seabed plane, the spheres and the piles (each
+      inflated by ``clearance_m``) are walls; the path is pruned by line of sight, spread uniformly
+      over ``t_f`` and smoothed, as in the plane. The vessel moves ``(X0, Y0) -> (Xd, Yd)`` on the
+      same timing; the reference is turned into the six joints (:func:`~uuv_sim.model3d.joints_at_3d`).
+    * **PID** on the six joints with the authors' gains, plus the rest trim at the measured swing
+      angles (:meth:`~uuv_sim.model3d.ModelParams3d.rest_trim`).
+    * **CBF**: the planar construction on the UUV's 3D offset from each sphere's centre
+      (:class:`CbfModel` of the 3D model), one row per sphere; piles and the seabed are walls of the
+      grid only.
+    """
+
+    name = "astar-pid-cbf"
+
+    def __init__(self, config: AStarCbfConfig = AStarCbfConfig(), params: ModelParams3d = ModelParams3d()):
+        if config.timing != "uniform":
+            raise ValueError("the 3D A*+PID+CBF times its path as the authors do (timing 'uniform')")
+        super().__init__(config, params)
+
+    def reset(self, scene: Scene3d, n: int, rng: np.random.Generator) -> None:
+        t0 = time.perf_counter()
+        cfg, cell = self.config, self.config.grid_3d_m
+        self.scenario, self.n = scene, n
+        spheres = [(x, y, d, a + cfg.clearance_m) for x, y, d, a in scene.spheres]
+        piles = [(x, y, a + cfg.clearance_m) for x, y, a in scene.piles]
+        start, goal = np.asarray(scene.start_y[:3]), np.asarray(scene.target_y[:3])
+        corners = [start, goal] + [np.asarray(o[:3]) + s * (o[3] + 1.0) for o in scene.spheres for s in (-1, 1)]
+        lo = np.min(corners, axis=0) - 1.5
+        hi = np.max(corners, axis=0) + 1.5
+        lo[2] = 0.0
+        shape = tuple(int((hi[a] - lo[a]) / cell) + 1 for a in range(3))
+        gx, gy, gd = (lo[a] + cell * np.arange(shape[a]).reshape([-1 if b == a else 1 for b in range(3)])
+                      for a in range(3))
+
+        def hit(x, y, d):
+            return penetration_3d(x, y, d, spheres, piles, scene.seabed, NUMPY_OPS) > 0.0 if (
+                spheres or piles or scene.seabed is not None) else np.zeros(np.broadcast(x, y, d).shape, bool)
+
+        blocked = (gd <= 0.1) | hit(gx, gy, gd)
+
+        def free(p, q):
+            pts = np.linspace(p, q, max(2, int(np.linalg.norm(np.subtract(q, p)) / (cell / 2))))
+            return bool(not np.any(hit(pts[:, 0], pts[:, 1], pts[:, 2])) and np.all(pts[:, 2] > 0.1))
+
+        self.path = prune(astar(start, goal, blocked, lo, cell), free)
+        self.arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.path, axis=0), axis=1))])
+        self.vessel = (np.asarray(scene.start_y[3:]), np.asarray(scene.target_y[3:]))
+        self.integral = np.zeros((n, 6))
+        self.seen = np.broadcast_to(scene.sphere_array, (n, *scene.sphere_array.shape))
+        self.qp = CbfQp(self.params, len(scene.spheres), cfg.slack_weight, cfg.cbf_slack, n_plants=n) if len(
+            scene.spheres) else None
+        self._timed = self._uniform_reference_3d(int(round(scene.t_f_s / cfg.dt_s)))
+        self.offline_time_s = time.perf_counter() - t0
+        self.online_time_s = 0.0
+
+    def _uniform_reference_3d(self, steps: int) -> np.ndarray:
+        """``(x, y, d, X, Y)`` at every control step: constant speed along the path and the vessel's line,
+        Savitzky–Golay smoothed; ``(steps + 1, 5)``."""
+        from scipy.signal import savgol_filter
+
+        tau = np.linspace(0.0, 1.0, steps + 1)
+        dist = tau * self.arc[-1]
+        i = np.clip(np.searchsorted(self.arc, dist, side="right") - 1, 0, len(self.path) - 2)
+        span = np.maximum(self.arc[i + 1] - self.arc[i], 1e-12)
+        p = self.path[i] + ((dist - self.arc[i]) / span)[:, None] * (self.path[i + 1] - self.path[i])
+        v0, v1 = self.vessel
+        ref = np.column_stack([p, v0 + tau[:, None] * (v1 - v0)])
+        window = min(self.config.smoothing_window, len(ref) - (1 - len(ref) % 2))
+        if window >= 5:
+            ref = savgol_filter(ref, window, 2, axis=0, mode="interp")
+        return ref
+
+    def reference(self, t_s: float):
+        """Joint reference ``(q_ref (6,), q_dot_ref (6,))`` at ``t_s`` (zero velocity references)."""
+        k = min(max(int(round(t_s / self.config.dt_s)), 0), len(self._timed) - 1)
+        return np.array(joints_at_3d(self._timed[k])), np.zeros(6)
+
+    def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
+        t0 = time.perf_counter()
+        cfg = self.config
+        x = np.asarray(x, dtype=float).reshape(-1, 18)
+        q_ref, qd_ref = self.reference(t_s)
+        err = q_ref - x[:, 0:6]
+        self.integral += err * cfg.dt_s
+        trim = self.params.rest_trim(x[:, 0], x[:, 4])
+        u_pid = trim + cfg.kp * err + cfg.kd * (qd_ref - x[:, 6:12]) + cfg.ki * self.integral
+        u = np.clip(u_pid, self.params.u_min, self.params.u_max)
+        if self.qp is not None:
+            g2 = cfg.gammas[2]
+            rows = [self.cbf(x, self.seen[:, j]) for j in range(self.seen.shape[1])]
+            lgh = np.stack([r[2] for r in rows], axis=1)  # (n, K, 6)
+            bound = np.stack([-(r[1] + g2 * r[0]) for r in rows], axis=1)
             u = self.qp.solve(u_pid, lgh, bound)
         self.online_time_s += time.perf_counter() - t0
         return u

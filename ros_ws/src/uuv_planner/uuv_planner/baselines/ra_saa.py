@@ -17,13 +17,15 @@ from uuv_feedback.law import FeedbackGains, FeedbackLaw, IntegratingLaw
 from uuv_feedback.tracker import StationKeeper
 from uuv_sim.environment import Environment
 from uuv_sim.model import ModelParams
+from uuv_sim.model3d import ModelParams3d, rest_state_3d
 from uuv_sim.scenario import Scenario
+from uuv_sim.scene3d import ObstacleUncertainty3d, Scene3d
 from uuv_sim.uncertainty import NoiseConfig, ObstacleUncertainty
 
 from ..certify import CertifyConfig
 from ..online import CertifiedInForce, ComputeBudget, OnlineConfig, judge_arrival, predict_state
 from ..planner import Planner
-from ..saa import PlanResult, SaaConfig
+from ..saa import PlanResult, SaaConfig, SolveRequest, draw_samples_3d, get_problem
 
 
 class RaSaa:
@@ -259,3 +261,76 @@ class RaSaaOnline(RaSaa):
         for i in plants:
             self.certifications.append({"plant": i, "t_s": t_s, "status": c.status,
                                         "bound": c.certified_collision_bound, "margin_m": c.margin_m})
+
+
+class RaSaa3d:
+    """RA-SAA(+FB) on the 3D model (docs/model3d.md, "The planner in 3D"), in a
+    :class:`~uuv_sim.scene3d.Scene3d`: one SAA solve from the start over the whole horizon, the
+    problem of :mod:`uuv_planner.saa` on the 3D kind (its spheres, piles and sloping seabed, each
+    sample's drawn around the scene's estimate), then the plan tracked by the one feedback law on the
+    six joints, each plant with its own integral. After ``t_f`` it holds the plan's last nominal
+    state; without a plan it holds the start at the trim (the planar fallback).
+
+    A cold solve that ends infeasible is retried once from the deterministic plan (N = 1, the expected
+    model, no noise, the obstacles where they are expected), as the planar planner retries; the better
+    of the two is flown (feasible first, then the lower objective), as the planar controller flies its
+    own.
+    """
+
+    def __init__(self, gains: FeedbackGains = FeedbackGains(), eps: float = 0.2, config: SaaConfig | None = None,
+                 params: ModelParams3d = ModelParams3d(), name: str = "ra-saa-fb", noise: NoiseConfig = NoiseConfig(),
+                 uncertainty: ObstacleUncertainty3d = ObstacleUncertainty3d()):
+        self.config = SaaConfig(gains=gains) if config is None else config
+        self.eps, self.params, self.name, self.noise, self.uncertainty = eps, params, name, noise, uncertainty
+        self.law = FeedbackLaw(self.config.gains, params)
+        self.result: PlanResult | None = None
+        self.plan = None
+        self.offline_time_s = self.online_time_s = 0.0
+        self.solves = 0
+
+    def problem_config(self, scene: Scene3d) -> SaaConfig:
+        """The SAA settings of ``scene``'s solve: its spheres and piles in the structure."""
+        return dataclasses.replace(self.config, n_obstacles=len(scene.spheres), n_piles=len(scene.piles))
+
+    def reset(self, scene: Scene3d, n: int, rng: np.random.Generator) -> None:
+        t0 = time.perf_counter()
+        cfg = self.problem_config(scene)
+        steps = int(round(scene.t_f_s / cfg.dt_s))
+        problem = get_problem(cfg, steps, self.params)
+        self.hold = rest_state_3d(scene.start_y, self.params)
+        samples = draw_samples_3d(rng, cfg.n_samples, self.eps, scene, steps, cfg.dt_s, self.noise, self.params,
+                                  self.uncertainty)
+        request = SolveRequest(self.hold, scene.target_y, steps, samples, np.zeros((0, 3)))
+        result = problem.solve(request)
+        self.solves = 1
+        if not result.feasible and result.plan is not None:
+            preplan = self._deterministic_plan(cfg, scene, steps)
+            if preplan.plan is not None:
+                again = problem.solve(dataclasses.replace(request, initial_u=preplan.plan.u))
+                self.solves += 2
+                if again.feasible or (again.plan is not None and again.status == result.status
+                                      and again.objective < result.objective):
+                    result = again
+        self.result, self.plan, self.t_f_s = result, result.plan, scene.t_f_s
+        self.tracking = IntegratingLaw(self.law)
+        self.offline_time_s = time.perf_counter() - t0
+        self.online_time_s = 0.0
+
+    def _deterministic_plan(self, cfg: SaaConfig, scene: Scene3d, steps: int) -> PlanResult:
+        """The plan of the expected model without noise around the expected obstacles (N = 1), solved cold."""
+        one = draw_samples_3d(np.random.default_rng(0), 1, 0.0, scene, steps, cfg.dt_s, NoiseConfig.off(), self.params,
+                              ObstacleUncertainty3d(0.0, 0.0, 0.0))
+        problem = get_problem(dataclasses.replace(cfg, n_samples=1), steps, self.params)
+        return problem.solve(SolveRequest(self.hold, scene.target_y, steps, one, np.zeros((0, 3))))
+
+    def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
+        t0 = time.perf_counter()
+        x = np.asarray(x, dtype=float).reshape(-1, self.law.n_joint * 3)
+        if self.plan is None:  # no plan at all: hold the start (the safe fallback)
+            u = self.law(self.params.gravity_trim(), np.broadcast_to(self.hold, x.shape), x)
+        else:
+            u_ff, x_nom = self.plan.sample(min(t_s, self.plan.t_end_s))
+            u = self.tracking.step(np.broadcast_to(u_ff, (x.shape[0], self.law.n_joint)),
+                                   np.broadcast_to(x_nom, x.shape), x, t_s)
+        self.online_time_s += time.perf_counter() - t0
+        return u

@@ -15,9 +15,10 @@ import dataclasses
 import numpy as np
 
 from uuv_sim.metrics import run_metrics_3d
+from uuv_sim.scenario import Scenario
 from uuv_sim.model3d import ModelParams3d, output_map_3d, rest_state_3d
 from uuv_sim.plant import HybridPlant3d
-from uuv_sim.scene3d import ObstacleUncertainty3d, Scene3d, sample_obstacles_3d
+from uuv_sim.scene3d import ObstacleUncertainty3d, Scene3d, lift, sample_obstacles_3d
 from uuv_sim.uncertainty import NoiseConfig, measure, sample_models
 
 
@@ -51,3 +52,30 @@ def run_cell_3d(controller, scene: Scene3d, eps: float, plants: int, seed: int, 
     return {"final_error_m": [r.final_error_m for r in rows], "min_clearance_m": [r.min_clearance_m for r in rows],
             "collision": [int(r.collision) for r in rows], "energy_ns": [r.energy_ns for r in rows],
             "energy_n2s": [r.energy_n2s for r in rows], "paths_y": output_map_3d(states)}
+
+
+def run_campaign_3d(methods: list[str], scenarios: list[Scenario], locations: int, plants: int, eps: float,
+                    seed: int = 0, figure_location: int | None = None, progress: bool = True) -> tuple[dict, dict]:
+    """The 3D campaign (docs/model3d.md, "The campaign in 3D"): each method of ``methods`` (registry names that
+    fly the 3D model) on the first ``locations`` of ``scenarios`` lifted out of their plane
+    (:func:`~uuv_sim.scene3d.lift`), ``plants`` sampled plants each at ``eps``; location ``l``'s cell has
+    seed ``1000 seed + l`` for every method, so all methods fly the same plants. Returns ``(cells, paths)``:
+    per method the per-location rows of :func:`run_cell_3d`'s metrics, and the paths of
+    ``figure_location``'s plants per method."""
+    from tqdm import tqdm
+
+    from .. import methods as registry
+
+    cells, paths = {}, {}
+    for name in methods:
+        rows = []
+        for location in tqdm(range(locations), desc=f"{name} in 3D", unit="location", disable=not progress):
+            scene = lift(scenarios[location], location)
+            controller = registry.make_controller(name, eps, model="3d")
+            cell = run_cell_3d(controller, scene, eps, plants, seed=seed * 1000 + location)
+            if location == figure_location:
+                paths[name] = cell["paths_y"]
+            rows.append({"location": location, **{k: v for k, v in cell.items() if k != "paths_y"},
+                         "offline_s": controller.offline_time_s, "online_s": controller.online_time_s})
+        cells[name] = rows
+    return cells, paths

@@ -26,7 +26,7 @@ structure that makes it fast and the solver settings are in docs/planner.md.
 """
 from .config import LAZY_ROWS, MAX_SAMPLES, ROLLOUT_TOWER_BASE, SOLVERS, SaaConfig, SolveBudget, SolveRequest
 from .problem import _CACHE, SaaProblem, get_problem, parameter_matrix
-from .sampling import SampleDraws, SampleSet, draw_samples
+from .sampling import SampleDraws, SampleSet, draw_samples, draw_samples_3d
 from .result import STATUS_BUDGET, STATUS_FAILED, STATUS_FEASIBLE, STATUS_INFEASIBLE, PlanResult, WarmStart
 from .sqp import DenseSqp, SqpOptions, SqpResult
 from .solvers import SOLVER_CLASSES, CompiledNlp, IpoptSolver, NlpOutput, NlpStart, SolverError, SqpSolver, compile_nlp
@@ -36,5 +36,5 @@ __all__ = [
     "LAZY_ROWS", "MAX_SAMPLES", "ROLLOUT_TOWER_BASE", "SOLVERS", "SOLVER_CLASSES", "STATUS_BUDGET", "STATUS_FAILED",
     "STATUS_FEASIBLE", "STATUS_INFEASIBLE", "CompiledNlp", "IpoptSolver", "SqpSolver", "compile_nlp", "Layout", "NlpOutput", "NlpStart", "PlanResult",
     "SaaConfig", "SaaProblem", "SaaTranscription", "SampleDraws", "SampleSet", "SolveBudget", "SolveRequest", "SolverError", "DenseSqp", "SqpOptions", "SqpResult",
-    "WarmStart", "_CACHE", "arrival_velocity", "draw_samples", "get_problem", "knot_matrix", "parameter_matrix",
+    "WarmStart", "_CACHE", "arrival_velocity", "draw_samples", "draw_samples_3d", "get_problem", "knot_matrix", "parameter_matrix",
 ]

@@ -64,7 +64,8 @@ class SaaConfig:
         cvar_smoothing_m: with ``alpha N > 1``, the width over which the
             Rockafellar–Uryasev ``max(v - s, 0)`` is rounded (from above, so
             the constraint stays conservative) [m].
-        n_obstacles: obstacles in the problem structure.
+        n_obstacles: obstacles in the problem structure (in 3D: spheres).
+        n_piles: vertical cylinders in the structure of a 3D problem (a planar one has none).
         horizon_bucket_steps: problems are built for step caps rounded up to this.
         max_iter, tol, acceptable_tol: IPOPT termination.
         warm_iteration_steps: IPOPT's iteration limit for a warm-started solve
@@ -120,6 +121,7 @@ class SaaConfig:
     sensing_relative: bool = False
     cvar_smoothing_m: float = 0.01
     n_obstacles: int = 1
+    n_piles: int = 0
     horizon_bucket_steps: int = 40
     max_iter: int = 300
     warm_iteration_steps: int = 12_000
@@ -166,6 +168,8 @@ class SaaConfig:
                              f"{self.warm_solver!r}")
         if not isinstance(self.lazy_rows, tuple) or not set(self.lazy_rows) <= set(LAZY_ROWS):
             raise ValueError(f"lazy_rows must be a tuple of {LAZY_ROWS}, got {self.lazy_rows!r}")
+        if int(self.n_piles) != self.n_piles or self.n_piles < 0:
+            raise ValueError(f"n_piles must be a whole number >= 0, got {self.n_piles!r}")
         if (self.n_obstacles < 0 or self.horizon_bucket_steps < 1 or self.max_iter < 1
                 or self.warm_iteration_steps < 1):
             raise ValueError("n_obstacles >= 0, horizon_bucket_steps >= 1, max_iter >= 1 and warm_iteration_steps "

@@ -17,7 +17,8 @@ import numpy as np
 from uuv_msgs_py.types import Plan
 
 from uuv_sim.environment import Environment
-from uuv_sim.model import N_INPUT, N_STATE, NUMPY_OPS, ModelParams, join, split
+from uuv_sim.model import NUMPY_OPS, ModelParams, join, split
+from uuv_sim.model3d import ModelParams3d
 
 from ..cvar import cvar
 from .config import _RU_AUX_MM_PER_M, SaaConfig, SolveRequest
@@ -35,11 +36,12 @@ class SaaProblem:
     :class:`WarmStart`, and classifies every result (:class:`PlanResult`).
     """
 
-    def __init__(self, config: SaaConfig, steps_cap: int, params: ModelParams = ModelParams()):
+    def __init__(self, config: SaaConfig, steps_cap: int, params: ModelParams | ModelParams3d = ModelParams()):
         import casadi as ca
 
         t0 = time.perf_counter()
         self.transcription = t = SaaTranscription(config, steps_cap, params)
+        self.kind = t.kind
         self.config, self.params, self.steps_cap, self.law = config, params, t.steps_cap, t.law
         self.variables, self.rows, self.epigraph = t.variables, t.rows, t.epigraph
         self.compiled_nlp = compiled = compile_nlp(t, config)
@@ -95,19 +97,23 @@ class SaaProblem:
         S, N = self.steps_cap, cfg.n_samples
         active = np.zeros(S)
         active[:steps] = 1.0
-        process = np.zeros((S, 4, N))
-        sensing = np.zeros((S, 8, N))
+        kind = self.kind
+        process = np.zeros((S, kind.n_joint, N))
+        sensing = np.zeros((S, kind.n_sensed, N))
         process[:steps] = samples.process[:steps]
         sensing[:steps] = samples.sensing[:steps]
-        inflated = samples.models.obstacles + np.array([0.0, 0.0, obstacle_margin_m])
-        obs = inflated.reshape(N, -1).T if cfg.n_obstacles else np.zeros((0, N))
+        if kind.three_d:  # packed (uuv_sim.kinds); the margin inflates the radii
+            obs = (samples.obstacle_rows + obstacle_margin_m * kind.radius_mask(cfg.n_obstacles, cfg.n_piles)).T
+        else:
+            inflated = samples.models.obstacles + np.array([0.0, 0.0, obstacle_margin_m])
+            obs = inflated.reshape(N, -1).T if cfg.n_obstacles else np.zeros((0, N))
         return self._pack({
             "x0": x0, "y_d": target_y, "knots": knot_matrix(cfg.n_knots, S, steps, knot_grid), "dt": cfg.dt_s * active,
             "active": active,
             # sample i's noise sits in columns i*S .. i*S + S - 1
-            "xi": samples.models.xi(), "dW": process.transpose(1, 2, 0).reshape(4, N * S),
-            "nz": sensing.transpose(1, 2, 0).reshape(8, N * S), "obs": obs,
-            "integral0": np.zeros(N_INPUT) if integral0_n is None else integral0_n,
+            "xi": samples.models.xi(), "dW": process.transpose(1, 2, 0).reshape(kind.n_joint, N * S),
+            "nz": sensing.transpose(1, 2, 0).reshape(kind.n_sensed, N * S), "obs": obs,
+            "integral0": np.zeros(kind.n_input) if integral0_n is None else integral0_n,
             **(self._water_parameters(samples, expected_environment, t0_s, steps) if self.transcription.water else {}),
         })
 
@@ -219,22 +225,24 @@ class SaaProblem:
         thousandth of the least of them on the objective's bound and the auxiliaries, which enter
         linearly."""
         per_knot = 2.0 * self.config.dt_s * counts / (self.params.m * self.params.m)
-        knots = np.repeat(per_knot, N_INPUT)  # U is (4, K), stacked by columns: knot k's inputs together
+        knots = np.repeat(per_knot, self.kind.n_input)  # U is (4, K), stacked by columns: knot k's inputs together
         floor = 1e-3 * float(np.min(per_knot[per_knot > 0.0], initial=1.0))
         return self.variables.fill({"knots_n": np.maximum(knots, floor)}, floor)
 
     def _precheck(self, x0, target_y, steps, samples, obstacles) -> str:
         cfg = self.config
+        kind = self.kind
         x0 = np.asarray(x0, dtype=float)
-        if x0.shape != (N_STATE,) or not np.all(np.isfinite(x0)) or x0[1] <= 0.0:
-            return f"start state must be 12 finite values with r > 0, got {x0}"
-        if not all(math.isfinite(v) for v in target_y):
-            return "target is not finite"
+        if x0.shape != (kind.n_state,) or not np.all(np.isfinite(x0)) or x0[1] <= 0.0:
+            return f"start state must be {kind.n_state} finite values with r > 0, got {x0}"
+        if len(target_y) != kind.n_output or not all(math.isfinite(v) for v in target_y):
+            return f"target must be {kind.n_output} finite values, got {target_y}"
         terminal = cfg.terminal
-        if target_y[1] < terminal.min_final_depth_m:
-            return f"target depth {target_y[1]:.2f} m is above the surface limit {terminal.min_final_depth_m} m"
-        if target_y[1] > terminal.seabed_depth_m:
-            return f"target depth {target_y[1]:.2f} m is below the seabed at {terminal.seabed_depth_m} m"
+        depth = target_y[kind.depth_index]
+        if depth < terminal.min_final_depth_m:
+            return f"target depth {depth:.2f} m is above the surface limit {terminal.min_final_depth_m} m"
+        if depth > terminal.seabed_depth_m:
+            return f"target depth {depth:.2f} m is below the seabed at {terminal.seabed_depth_m} m"
         for j, (x_o, d_o, a_o) in enumerate(obstacles):
             dist = math.hypot(target_y[0] - x_o, target_y[1] - d_o)
             if dist <= a_o:
@@ -243,7 +251,13 @@ class SaaProblem:
             return f"horizon of {steps} steps outside 1..{self.steps_cap}"
         if samples.n != cfg.n_samples or samples.steps < steps:
             return f"need {cfg.n_samples} samples with noise for {steps} steps"
-        if samples.models.obstacles.shape[1] != cfg.n_obstacles:
+        if kind.three_d:
+            width = kind.obstacle_width(cfg.n_obstacles, cfg.n_piles)
+            rows = samples.obstacle_rows
+            if rows is None or rows.shape != (cfg.n_samples, width) or not np.all(np.isfinite(rows)):
+                return (f"problem built for {cfg.n_obstacles} spheres and {cfg.n_piles} piles: each sample's "
+                        f"obstacles are {width} finite values (uuv_sim.kinds)")
+        elif samples.models.obstacles.shape[1] != cfg.n_obstacles:
             return f"problem built for {cfg.n_obstacles} obstacles, samples have {samples.models.obstacles.shape[1]}"
         if samples.models.environment is not None and not cfg.water:
             return "the samples carry currents and waves, the problem has no water (SaaConfig.water)"
@@ -262,15 +276,17 @@ class SaaProblem:
         cfg = self.config
         w_opt = out.point.w
         N = cfg.n_samples
+        kind = self.kind
+        n_state = kind.n_state
         u_steps, x_nom, trajs, exact, objective = (np.asarray(v) for v in self._report(w_opt, p))
         sups, sq_errs, sups_b, distances, speeds, depths = (np.asarray(v).ravel()
                                                             for v in self._terms(w_opt, p))
         # IPOPT relaxes bounds by ~1e-8 relative; what is published is within them
         u = np.clip(u_steps[:, :steps].T, self.params.u_min, self.params.u_max)
-        nominal = np.vstack([np.asarray(p[:N_STATE]).ravel(), x_nom[:, :steps].T])
+        nominal = np.vstack([np.asarray(p[:n_state]).ravel(), x_nom[:, :steps].T])
         samples = np.concatenate(
-            [np.broadcast_to(nominal[0], (N, 1, N_STATE)),
-             trajs.reshape(N_STATE, N, self.steps_cap).transpose(1, 2, 0)[:, :steps]], axis=1)
+            [np.broadcast_to(nominal[0], (N, 1, n_state)),
+             trajs.reshape(n_state, N, self.steps_cap).transpose(1, 2, 0)[:, :steps]], axis=1)
         cvar_c, var_c = cvar(sups, cfg.alpha)
         cvar_x, _ = cvar(np.asarray(exact).ravel(), cfg.alpha)
         cvar_b = cvar(sups_b, cfg.alpha)[0]
@@ -278,7 +294,7 @@ class SaaProblem:
         # reported as the definitions read (exact norms); the constraints hold their smooth upper bounds
         mean_distance = float(np.mean(np.sqrt(sq_errs)))
         arrival = arrival_velocity(split(samples[:, -1]), NUMPY_OPS, self.transcription.water,
-                                   self.config.terminal.water_speed)
+                                   self.config.terminal.water_speed, kind)
         mean_speed = float(np.mean(np.linalg.norm(join(arrival), axis=1)))
         terminal = cfg.terminal
         tol = cfg.feasibility_tol
@@ -293,6 +309,8 @@ class SaaProblem:
                 violations.append(f"mean terminal distance {mean_distance:.3f} m > delta_m {terminal.delta_m} m")
             if not mean_speed <= terminal.delta_v_m_s + tol:
                 violations.append(f"mean terminal speed {mean_speed:.3f} m/s > {terminal.delta_v_m_s} m/s")
+        elif kind.three_d:
+            final_depth = float(kind.output(list(nominal[-1]), NUMPY_OPS)[kind.depth_index])
         else:
             final_depth = float(nominal[-1, 1] * math.cos(nominal[-1, 0]))
             if not mean_sq <= terminal.delta_m2 + tol:
@@ -313,7 +331,7 @@ class SaaProblem:
         plan = Plan(t0_s, cfg.dt_s, u, nominal) if finite else None
         return PlanResult(
             status=status, reason=reason, closed_loop=cfg.closed_loop, plan=plan, samples=samples,
-            knots=w_opt[self.variables["knots_n"]].reshape(cfg.n_knots, N_INPUT),
+            knots=w_opt[self.variables["knots_n"]].reshape(cfg.n_knots, kind.n_input),
             solve_time_s=time.perf_counter() - started, iterations=out.iterations,
             objective=float(objective.item()), cvar_m=cvar_c, var_m=var_c, cvar_exact_m=cvar_x, seabed_cvar_m=cvar_b,
             terminal_mean_sq_error_m2=mean_sq, terminal_mean_distance_m=mean_distance,
@@ -334,7 +352,7 @@ def parameter_matrix(p: np.ndarray):
 _CACHE: dict = {}
 
 
-def get_problem(config: SaaConfig, steps: int, params: ModelParams = ModelParams()) -> SaaProblem:
+def get_problem(config: SaaConfig, steps: int, params: ModelParams | ModelParams3d = ModelParams()) -> SaaProblem:
     """The cached problem for this structure (built on first use)."""
     key = (config, config.steps_cap(steps), params)
     if key not in _CACHE:

@@ -17,8 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from uuv_sim.environment import Environment, EnvironmentUncertainty
+from uuv_sim.kinds import THREE_D, pack_obstacles_3d
 from uuv_sim.model import ModelParams
-from uuv_sim.uncertainty import ModelBatch, ModelUniforms, NoiseConfig, ObstacleUncertainty, models_from_uniforms
+from uuv_sim.model3d import ModelParams3d
+from uuv_sim.scene3d import ObstacleUncertainty3d, Scene3d, sample_obstacles_3d
+from uuv_sim.uncertainty import (ModelBatch, ModelUniforms, NoiseConfig, ObstacleUncertainty, models_from_uniforms,
+                                 sample_models)
 
 
 @dataclass(frozen=True)
@@ -27,13 +31,16 @@ class SampleSet:
 
     Attributes:
         models: parameters and true obstacles of each sample.
-        process: process noise increments ``D dW``, ``(S, 4, N)``.
-        sensing: sensing noise on the measured ``(q, q_dot)``, ``(S, 8, N)``.
+        process: process noise increments ``D dW``, ``(S, 4, N)`` (3D: ``(S, 6, N)``).
+        sensing: sensing noise on the measured ``(q, q_dot)``, ``(S, 8, N)`` (3D: ``(S, 12, N)``).
+        obstacle_rows: the 3D problem's obstacles of each sample, packed as it reads them ``(N, width)``
+            (:mod:`uuv_sim.kinds`); ``None`` for the planar problem, whose are ``models.obstacles``.
     """
 
     models: ModelBatch
     process: np.ndarray
     sensing: np.ndarray
+    obstacle_rows: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -133,3 +140,28 @@ def draw_samples(
     draws = SampleDraws.draw(rng, n, k, steps, environment is not None, 0.0, dt_s, stratified_phase)
     return draws.realise(0.0, steps, eps, obstacles, noise, params, obstacle_uncertainty, environment,
                          environment_uncertainty)
+
+
+def draw_samples_3d(
+    rng: np.random.Generator,
+    n: int,
+    eps: float,
+    scene: Scene3d,
+    steps: int,
+    dt_s: float,
+    noise: NoiseConfig = NoiseConfig(),
+    params: ModelParams3d = ModelParams3d(),
+    uncertainty: ObstacleUncertainty3d = ObstacleUncertainty3d(),
+) -> SampleSet:
+    """N samples of the 3D problem: masses and drag as :func:`draw_samples` draws them (uniform within
+    ± ``eps``), their spheres, piles and seabed around ``scene``'s estimate
+    (:func:`~uuv_sim.scene3d.sample_obstacles_3d`), and their process and sensing noise on the six
+    joints for ``steps`` steps."""
+    if not (math.isfinite(dt_s) and dt_s > 0.0):
+        raise ValueError(f"dt_s must be positive, got {dt_s}")
+    models = sample_models(rng, n, eps, None, params.planar)
+    spheres, piles, depth = sample_obstacles_3d(rng, scene, uncertainty, n)
+    slopes = None if scene.seabed is None else (scene.seabed.slope_x, scene.seabed.slope_y)
+    process = noise.process_from_normals(rng.standard_normal((steps, THREE_D.n_joint, n)), dt_s)
+    sensing = noise.sensing_from_normals(rng.standard_normal((steps, THREE_D.n_sensed, n)), dt_s)
+    return SampleSet(models, process, sensing, pack_obstacles_3d(spheres, piles, depth, slopes))

@@ -12,11 +12,9 @@ from typing import Sequence
 import numpy as np
 
 from uuv_feedback.law import FeedbackLaw
-from uuv_sim.integrate import em_step
-from uuv_sim.model import (
-    N_INPUT, N_STATE, ModelParams, casadi_ops, output, output_velocity, param_view, penetration, smooth_ramp,
-    wave_heave,
-)
+from uuv_sim.kinds import PLANAR, ModelKind, kind_of
+from uuv_sim.model import ModelParams, casadi_ops, param_view, smooth_ramp, wave_heave
+from uuv_sim.model3d import ModelParams3d
 from uuv_sim.uncertainty import measure
 
 from .config import _RU_AUX_MM_PER_M, ROLLOUT_TOWER_BASE, SaaConfig
@@ -70,8 +68,9 @@ def knot_matrix(n_knots: int, steps_cap: int, steps: int, grid: tuple[int, int] 
     return P
 
 
-def arrival_velocity(x: Sequence, ops, water: bool, frame: str = "vessel") -> list:
-    """The velocity the terminal speed bound reads, 3 components [m/s] of a state's components.
+def arrival_velocity(x: Sequence, ops, water: bool, frame: str = "vessel", kind: ModelKind = PLANAR) -> list:
+    """The velocity the terminal speed bound reads, 3 components [m/s] of a state's components (the 3D
+    kind's: its ``dy/dt``, 5; it flies still water only).
 
     Still water: ``dy/dt``, the UUV's and the vessel's (the paper's). In water the vessel's own
     velocity is left out: a wave of unknown phase surges it by +-0.3 m/s and heaves it by +-0.4 m/s
@@ -80,7 +79,7 @@ def arrival_velocity(x: Sequence, ops, water: bool, frame: str = "vessel") -> li
     still under its vessel; ``ground``, the UUV's ``(dx/dt, dd/dt, 0)`` without the heave: it holds
     still at its target.
     """
-    v = output_velocity(x, ops)
+    v = kind.output_velocity(x, ops)
     if not water:
         return v
     return [v[0] - x[7] if frame == "vessel" else v[0], v[1], 0.0 * v[2]]
@@ -99,14 +98,23 @@ class SaaTranscription:
     ``report`` evaluate a solution's sample rows and trajectories.
     """
 
-    def __init__(self, config: SaaConfig, steps_cap: int, params: ModelParams = ModelParams()):
+    def __init__(self, config: SaaConfig, steps_cap: int, params: ModelParams | ModelParams3d = ModelParams()):
         import casadi as ca
 
         self.config = config
         self.params = params
+        #: the model the problem is written on (:mod:`uuv_sim.kinds`; from the parameters' type)
+        self.kind = kind = kind_of(params)
+        if kind.three_d and config.water:
+            raise ValueError("the 3D problem flies still water only (SaaConfig.water off)")
+        if config.n_piles and not kind.three_d:
+            raise ValueError("piles are obstacles of the 3D problem only")
+        body = params.planar if kind.three_d else params  # the vehicle's mass and hull
+        N_STATE, N_INPUT, n_joint = kind.n_state, kind.n_input, kind.n_joint
         self.steps_cap = S = int(steps_cap)
         self.law = FeedbackLaw(config.gains, params)
         N, K, Ko = config.n_samples, config.n_knots, config.n_obstacles
+        n_obs = kind.obstacle_width(Ko, config.n_piles)
         ops = casadi_ops()
         beta = config.sharpness_per_m
         terminal = config.terminal
@@ -123,15 +131,15 @@ class SaaTranscription:
         t = ca.SX.sym("t")
         nominal_p = param_view(params, environment=[current[0], current[1], 0.0, 0.0, 0.0, 0.0]) if water \
             else params.view()
-        x_next = ca.vertcat(*em_step(ca.vertsplit(x), ca.vertsplit(u), nominal_p, dt, None, ops, params.min_radius_m))
+        x_next = ca.vertcat(*kind.step(ca.vertsplit(x), ca.vertsplit(u), nominal_p, dt, None, ops, body.min_radius_m))
         nominal_step = ca.Function("nominal_step", [x, u, dt] + ([current] if water else []), [x_next],
                                    {"is_diff_in": [True, True, False] + ([False] if water else [])})
 
         x_nom = ca.SX.sym("x_nom", N_STATE)
         xi = ca.SX.sym("xi", 3)
-        dW = ca.SX.sym("dW", 4)
-        nz = ca.SX.sym("nz", 8)
-        obs = ca.SX.sym("obs", 3 * Ko)
+        dW = ca.SX.sym("dW", n_joint)
+        nz = ca.SX.sym("nz", kind.n_sensed)
+        obs = ca.SX.sym("obs", n_obs)
         # a sample's state: the plant's, and the feedback law's integral F_I [N] when it has one
         self.integral = integral = self.law.has_integral
         n_aug = N_STATE + (N_INPUT if integral else 0)
@@ -141,18 +149,18 @@ class SaaTranscription:
         seen = measure(xs, ca.vertsplit(nz), ca.vertsplit(x_nom) if config.sensing_relative else None)
         mu = self.law.components(ca.vertsplit(u), ca.vertsplit(x_nom), seen, ops, f_i)
         env = ca.SX.sym("env", 6)
-        p_i = param_view(params, m=xi[0], m_bar=xi[1], c=xi[2], environment=ca.vertsplit(env) if water else None)
-        xs_next = em_step(xs, mu, p_i, dt, ca.vertsplit(dW), ops, params.min_radius_m, t if water else 0.0)
+        p_i = kind.view(params, m=xi[0], m_bar=xi[1], c=xi[2], environment=ca.vertsplit(env) if water else None)
+        xs_next = kind.step(xs, mu, p_i, dt, ca.vertsplit(dW), ops, body.min_radius_m, t if water else 0.0)
         if integral:
             xs_next = list(xs_next) + self.law.integral_step(f_i, ca.vertsplit(x_nom), seen, dt, ops)
-        y_next = output(xs_next, ops, wave_heave(p_i, t + dt, ops)[0] if water else 0.0)
-        energy = dt * sum(m * m for m in mu) / (params.m * params.m)
-        rows = [(obs[3 * j], obs[3 * j + 1], obs[3 * j + 2]) for j in range(Ko)]
-        collision = penetration(y_next[0], y_next[1], rows, ops) if Ko else ca.SX(-1e3)
+        y_next = kind.output(xs_next, ops, wave_heave(p_i, t + dt, ops)[0] if water else 0.0)
+        energy = dt * sum(m * m for m in mu) / (body.m * body.m)
+        collision = kind.collision(y_next, obs, Ko, config.n_piles, ops)
+        collision = ca.SX(-1e3) if collision is None else collision
         sample_step = ca.Function(
             "sample_step",
             [xa, x_nom, u, xi, dW, nz, obs, dt] + ([env, t] if water else []),
-            [ca.vertcat(*xs_next), energy, collision, y_next[1]],
+            [ca.vertcat(*xs_next), energy, collision, y_next[kind.depth_index]],
             # the decision variables reach a sample through its state, the nominal and the feedforward only
             {"is_diff_in": [True, True, True, False, False, False, False, False] + ([False, False] if water else [])},
         )
@@ -166,12 +174,12 @@ class SaaTranscription:
         Xnom_prev = ca.MX.sym("x_nom_prev", N_STATE, S)
         Us = ca.MX.sym("u_steps", N_INPUT, S)
         XI = ca.MX.sym("xi", 3)
-        DW = ca.MX.sym("dW", 4, S)
-        NZ = ca.MX.sym("nz", 8, S)
-        OBS = ca.MX.sym("obs", 3 * Ko)
+        DW = ca.MX.sym("dW", n_joint, S)
+        NZ = ca.MX.sym("nz", kind.n_sensed, S)
+        OBS = ca.MX.sym("obs", n_obs)
         DT = ca.MX.sym("dt", 1, S)
         W = ca.MX.sym("active", 1, S)
-        YD = ca.MX.sym("y_d", 3)
+        YD = ca.MX.sym("y_d", kind.n_output)
         ENV = ca.MX.sym("env", 6)
         T = ca.MX.sym("t", 1, S)
         water_in = [ENV, T] if water else []
@@ -191,14 +199,14 @@ class SaaTranscription:
         # cancel the heave of a wave whose phase it does not know (0.2 m at 0.4 m/s; docs/environment.md, "The
         # planner samples the water"); collisions above are judged on the true position, heave included
         x_f = ca.vertsplit(traj[:, S - 1])
-        y_f = ca.vertcat(*output(x_f, ops))
+        y_f = ca.vertcat(*kind.output(x_f, ops))
         sq_err = ca.sumsqr(y_f - YD)
         # the authors' norms, smoothed from above: sqrt(|v|² + eps²) >= |v|, by at most eps
         distance = ca.sqrt(sq_err + _NORM_SMOOTHING_M ** 2)
-        speed = ca.sqrt(ca.sumsqr(ca.vertcat(*arrival_velocity(x_f, ops, water, terminal.water_speed)))
+        speed = ca.sqrt(ca.sumsqr(ca.vertcat(*arrival_velocity(x_f, ops, water, terminal.water_speed, kind)))
                         + _NORM_SMOOTHING_M ** 2)
         outs = [ca.sum2(energy_k), smooth_sup(coll_k), sq_err, ca.mmax(coll_k + (W - 1.0) * 1e6),
-                smooth_sup(depth_k - seabed), distance, speed, y_f[1]]
+                smooth_sup(depth_k - seabed), distance, speed, y_f[kind.depth_index]]
         sample_terms = ca.Function(  # every sample starts at the parameter x0: only the nominal and U_steps vary
             "sample_terms", [X0, Xnom_prev, Us, XI, DW, NZ, OBS, DT] + water_in + [W, YD], outs,
             {"is_diff_in": [False, True, True] + [False] * (5 + len(water_in) + 2)})
@@ -229,8 +237,9 @@ class SaaTranscription:
         self.variables.add("objective_bound", 1)
         decision.append(objective_bound)
         layout = [
-            ("x0", (N_STATE, 1)), ("y_d", (3, 1)), ("knots", (K, S)), ("dt", (1, S)), ("active", (1, S)),
-            ("xi", (3, N)), ("dW", (4, S * N)), ("nz", (8, S * N)), ("obs", (3 * Ko, N)),
+            ("x0", (N_STATE, 1)), ("y_d", (kind.n_output, 1)), ("knots", (K, S)), ("dt", (1, S)),
+            ("active", (1, S)), ("xi", (3, N)), ("dW", (n_joint, S * N)), ("nz", (kind.n_sensed, S * N)),
+            ("obs", (n_obs, N)),
         ] + ([("integral0", (N_INPUT, 1))] if integral else []) \
           + ([("t_s", (1, S)), ("env", (6, N)), ("current", (2, 1))] if water else [])
         syms = {name: ca.MX.sym(name, *shape) for name, shape in layout}
@@ -253,7 +262,7 @@ class SaaTranscription:
         sups_b = ca.vertcat(*(o[4] for o in terms))
         distances, speeds, depths = (ca.vertcat(*(o[j] for o in terms)) for j in (5, 6, 7))
         objective = sum(energies) / N
-        d_final = output(ca.vertsplit(x_nom_traj[:, S - 1]), ops)[1]
+        d_final = kind.output(ca.vertsplit(x_nom_traj[:, S - 1]), ops)[kind.depth_index]
         risks = [sups, sups_b]
         self.rows = Layout()
         g = []
