@@ -182,3 +182,44 @@ def test_the_3d_methods_fly_sampled_plants_of_a_lifted_location_to_its_target_wi
     if method == "ra-saa-fb":
         assert controller.result.feasible and controller.result.plan.model_kind == "3d"
         assert controller.result.cvar_m <= 1e-3 and controller.result.terminal_mean_distance_m <= 0.3 + 1e-3
+
+
+def test_the_3d_station_keeper_is_the_planar_one_on_the_plane():
+    """Holding a target on the plane, from states on it: the same commands on the planar inputs to 1e-9 over a
+    hold of 40 steps (glide, winch fill and integral included), zero across the plane."""
+    from uuv_feedback.law import FeedbackGains
+    from uuv_feedback.tracker import StationKeeper
+
+    gains = FeedbackGains(ki=FB_GAINS_KI, integral_error_clip=0.2)
+    planar, three_d = StationKeeper(gains, ModelParams()), StationKeeper(gains, ModelParams3d())
+    planar.hold((1.0, 4.0, 1.3), integral_n=np.array([3.0, -2.0, 15.0, 0.0]))
+    three_d.hold((1.0, 0.0, 4.0, 1.3, 0.0), integral_n=np.array([3.0, -2.0, 15.0, 0.0, 0.0, 0.0]))
+    rng = np.random.default_rng(5)
+    x = np.zeros((4, 12))
+    x[:, 0] = rng.uniform(-0.3, 0.3, 4)
+    x[:, 1] = x[:, 2] = rng.uniform(3.0, 5.0, 4)
+    x[:, 3] = rng.uniform(0.5, 2.0, 4)
+    x[:, 4:8] = rng.normal(0.0, 0.2, (4, 4))
+    x[:, 8:12] = ModelParams().rest_trim(x[:, 0])
+    for k in range(40):
+        state = x + 0.01 * k  # a drifting measurement: the glide and the integral both act
+        u2 = planar.command(state, 0.05 * k)
+        u3 = three_d.command(_lift_state(state), 0.05 * k)
+        np.testing.assert_allclose(u3[:, :4], u2, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(u3[:, 4:], 0.0, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_after_arrival_the_3d_planner_keeps_station_at_a_target_out_of_the_plane():
+    """Lifted location 7 (1.1 m out of the plane), RA-SAA+FB, then a 5 s dwell on the 3D station keeper:
+    within 0.5 m of the target throughout, within 0.15 m at the end (the median plant; the worst of four,
+    with its sampled mass and drag, within 0.25 m)."""
+    from uuv_planner import methods
+    from uuv_planner.evaluation.campaign3d import run_cell_3d
+
+    scene = _lifted(7)
+    cell = run_cell_3d(methods.make_controller("ra-saa-fb", 0.2, model="3d"), scene, 0.2, 4, seed=7, dwell_s=5.0)
+    assert abs(scene.target_y[1]) > 1.0 and not any(cell["collision"])
+    assert max(cell["dwell_max_error_m"]) <= 0.5
+    assert np.median(cell["dwell_end_error_m"]) <= 0.15 < min(cell["final_error_m"])  # it closed in while holding
+    assert max(cell["dwell_end_error_m"]) <= 0.25

@@ -29,7 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from uuv_msgs_py.types import Plan
 
+from uuv_sim.kinds import kind_of
 from uuv_sim.model import ModelParams, output_map
+from uuv_sim.model3d import ModelParams3d, output_map_3d
 
 from .law import FeedbackGains, FeedbackLaw, IntegratingLaw
 
@@ -95,15 +97,22 @@ class StationKeeper:
     integral_time_s``, starts from what it is given (the tracking law's, at
     arrival) and is kept from one target to the next. Why each of these:
     docs/graph.md, "Station keeping".
+
+    With :class:`~uuv_sim.model3d.ModelParams3d` it keeps station in 3D (docs/model3d.md, "Station
+    keeping in 3D"): the target is ``(x, y, d, X, Y)``, the reference puts the UUV there seen from the
+    vessel's measured ``(X, Y)`` (:func:`~uuv_sim.model3d.joints_at_3d`), the swing across the plane
+    has the swing's stiffness, damping and integral, and the feedforward is the 3D rest trim.
     """
 
-    def __init__(self, gains: FeedbackGains, params: ModelParams, config: TrackerConfig = TrackerConfig()):
+    def __init__(self, gains: FeedbackGains, params: ModelParams | ModelParams3d,
+                 config: TrackerConfig = TrackerConfig()):
         self.gains = gains
         self.params = params
         self.config = config
+        self.kind = kind_of(params)
         self.target: tuple | None = None
         self.law: IntegratingLaw | None = None
-        self.integral_n = np.zeros(4)  # F_I [N]
+        self.integral_n = np.zeros(self.kind.n_input)  # F_I [N]
         self._since_s: float | None = None
         self._start_uuv: np.ndarray | None = None  # the UUV's measured (x, d) at the start of the hold
         self._winch_command_n: np.ndarray | None = None  # u_l of the previous command [N]
@@ -111,8 +120,11 @@ class StationKeeper:
     def hold(self, target_y, integral_n=None) -> None:
         """Hold the UUV at ``target_y[:2] = (x, d)`` and the vessel at ``target_y[2]``, at rest, from now on.
 
-        ``integral_n``: ``F_I`` to start from (default: as it is).
+        ``integral_n``: ``F_I`` to start from (default: as it is). In 3D ``target_y`` is
+        ``(x, y, d, X, Y)``.
         """
+        if self.kind.three_d:
+            return self._hold_3d(target_y, integral_n)
         x_d, d_d, X_d = (float(v) for v in target_y)
         if not d_d > 0.0:
             raise ValueError(f"the hold target must be below the surface, got d = {d_d}")
@@ -134,9 +146,47 @@ class StationKeeper:
             self.integral_n = np.array(integral_n, dtype=float)
         self.law = IntegratingLaw(FeedbackLaw(gains, self.params), self.integral_n)
 
+    def _hold_3d(self, target_y, integral_n) -> None:
+        x_d, y_d, d_d, X_d, Y_d = (float(v) for v in target_y)
+        if not d_d > 0.0:
+            raise ValueError(f"the hold target must be below the surface, got d = {d_d}")
+        self.target = (x_d, y_d, d_d, X_d, Y_d)
+        self._since_s = self._start_uuv = self._winch_command_n = None
+        k = self.config.hold_stiffness_n_per_m
+        c = 2.0 * self.config.hold_damping_ratio * np.sqrt(k * self.params.m)
+        r = math.sqrt((X_d - x_d) ** 2 + (y_d - Y_d) ** 2 + d_d ** 2)
+        lifted = self.gains.in_3d()
+        kp, kd = list(lifted.kp), list(lifted.kd)
+        kp[0], kd[0], kp[1], kd[1], kp[4], kd[4] = k * r, c * r, k, c, k * r, c * r  # swing, tether, swing across
+        t_i = self.config.integral_time_s
+        ki = [kp[0] / t_i, kp[1] / t_i, kp[2] / t_i, 0.0, kp[4] / t_i, 0.0]  # not the vessel's axes
+        gains = FeedbackGains(tuple(kp), tuple(kd), tuple(ki), self.gains.integral_error_clip,
+                              self.gains.integral_limit_fraction)
+        if integral_n is not None:
+            self.integral_n = np.array(integral_n, dtype=float)
+        self.law = IntegratingLaw(FeedbackLaw(gains, self.params), self.integral_n)
+
+    def _reference_3d(self, x: np.ndarray, t_s: float | None) -> np.ndarray:
+        x_d, y_d, d_d, X_d, Y_d = self.target
+        elapsed = 0.0 if (t_s is None or self._since_s is None) else max(t_s - self._since_s, 0.0)
+        if self._start_uuv is not None:
+            glide = math.exp(-elapsed / self.config.hold_approach_s)
+            x_d = x_d + (self._start_uuv[..., 0] - x_d) * glide
+            y_d = y_d + (self._start_uuv[..., 1] - y_d) * glide
+            d_d = d_d + (self._start_uuv[..., 2] - d_d) * glide
+        dx, dy = x[..., 3] - x_d, y_d - x[..., 5]  # as joints_at_3d reads them, from the measured vessel
+        r = np.sqrt(dx * dx + dy * dy + d_d * d_d)
+        theta, phi = np.arctan2(dx, d_d), np.arcsin(dy / r)
+        ref = np.zeros(x.shape)
+        ref[..., 0], ref[..., 1], ref[..., 2], ref[..., 3], ref[..., 4], ref[..., 5] = theta, r, r, X_d, phi, Y_d
+        ref[..., 12:18] = self.params.rest_trim(theta, phi)
+        return ref
+
     def reference(self, x: np.ndarray, t_s: float | None = None) -> np.ndarray:
         """The state to hold for the measured ``x`` (``(12,)`` or ``(n, 12)``) at ``t_s``: the UUV at
         the target as seen from the vessel's measured position, the vessel at its target, at rest."""
+        if self.kind.three_d:
+            return self._reference_3d(x, t_s)
         x_d, d_d, X_d = self.target
         elapsed = 0.0 if (t_s is None or self._since_s is None) else max(t_s - self._since_s, 0.0)
         if self._start_uuv is not None:  # the UUV's goal glides from where it arrived to the target
@@ -156,14 +206,16 @@ class StationKeeper:
         """``u`` for the measured state ``x``: ``(12,)``, or ``(n, 12)`` for a batch of plants
         (the campaign's dwell), each with its own integral."""
         x = np.asarray(x, dtype=float)
+        three_d = self.kind.three_d
         if self._since_s is None:
             self._since_s = t_s
-            self._start_uuv = output_map(x)[..., :2]
+            self._start_uuv = output_map_3d(x)[..., :3] if three_d else output_map(x)[..., :2]
         ref = self.reference(x, t_s)
-        feedforward = ref[..., 8:12].copy()
+        n = self.kind.n_joint
+        feedforward = ref[..., 2 * n:3 * n].copy()
         if self._winch_command_n is None:  # the first hold command: the winch is asked for the trim
             self._winch_command_n = feedforward[..., 2].copy()
-        feedforward[..., 1] += self._winch_command_n - x[..., 10]  # the thruster fills the winch's lag
+        feedforward[..., 1] += self._winch_command_n - x[..., 2 * n + 2]  # the thruster fills the winch's lag
         u = self.law.step(feedforward, ref, x, t_s)
         self._winch_command_n = np.array(u[..., 2], dtype=float)
         self.integral_n = self.law.integral_n

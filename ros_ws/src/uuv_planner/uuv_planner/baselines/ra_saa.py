@@ -268,8 +268,9 @@ class RaSaa3d:
     :class:`~uuv_sim.scene3d.Scene3d`: one SAA solve from the start over the whole horizon, the
     problem of :mod:`uuv_planner.saa` on the 3D kind (its spheres, piles and sloping seabed, each
     sample's drawn around the scene's estimate), then the plan tracked by the one feedback law on the
-    six joints, each plant with its own integral. After ``t_f`` it holds the plan's last nominal
-    state; without a plan it holds the start at the trim (the planar fallback).
+    six joints, each plant with its own integral. After ``t_f`` it keeps station at the target
+    (:class:`~uuv_feedback.tracker.StationKeeper` in 3D, from the tracking law's integral); without a
+    plan it holds the start at the trim (the planar fallback).
 
     A cold solve that ends infeasible is retried once from the deterministic plan (N = 1, the expected
     model, no noise, the obstacles where they are expected), as the planar planner retries; the better
@@ -311,8 +312,10 @@ class RaSaa3d:
                 if again.feasible or (again.plan is not None and again.status == result.status
                                       and again.objective < result.objective):
                     result = again
-        self.result, self.plan, self.t_f_s = result, result.plan, scene.t_f_s
+        self.result, self.plan, self.t_f_s, self.target_y = result, result.plan, scene.t_f_s, scene.target_y
         self.tracking = IntegratingLaw(self.law)
+        self.keeper = StationKeeper(self.config.gains, self.params)
+        self._holding = False
         self.offline_time_s = time.perf_counter() - t0
         self.online_time_s = 0.0
 
@@ -328,8 +331,13 @@ class RaSaa3d:
         x = np.asarray(x, dtype=float).reshape(-1, self.law.n_joint * 3)
         if self.plan is None:  # no plan at all: hold the start (the safe fallback)
             u = self.law(self.params.gravity_trim(), np.broadcast_to(self.hold, x.shape), x)
+        elif t_s + 1e-9 >= self.t_f_s:  # the dwell: keep station at the target
+            if not self._holding:
+                self.keeper.hold(self.target_y, integral_n=self.tracking.integral_n)
+                self._holding = True
+            u = self.keeper.command(x, t_s)
         else:
-            u_ff, x_nom = self.plan.sample(min(t_s, self.plan.t_end_s))
+            u_ff, x_nom = self.plan.sample(t_s)
             u = self.tracking.step(np.broadcast_to(u_ff, (x.shape[0], self.law.n_joint)),
                                    np.broadcast_to(x_nom, x.shape), x, t_s)
         self.online_time_s += time.perf_counter() - t0

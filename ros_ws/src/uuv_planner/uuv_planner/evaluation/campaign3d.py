@@ -24,11 +24,13 @@ from uuv_sim.uncertainty import NoiseConfig, measure, sample_models
 
 def run_cell_3d(controller, scene: Scene3d, eps: float, plants: int, seed: int, dt_s: float = 0.05,
                 physics_dt_s: float = 0.01, params: ModelParams3d = ModelParams3d(),
-                noise: NoiseConfig = NoiseConfig(), uncertainty: ObstacleUncertainty3d = ObstacleUncertainty3d()
-                ) -> dict:
+                noise: NoiseConfig = NoiseConfig(), uncertainty: ObstacleUncertainty3d = ObstacleUncertainty3d(),
+                dwell_s: float = 0.0) -> dict:
     """Fly ``controller`` (``reset(scene, n, rng)``, ``command(k, t_s, x (n, 18)) -> (n, 6)``) on ``plants``
-    sampled plants of ``scene`` to its ``t_f``; returns per-plant lists of the docs/design.md §4 metrics
-    (``final_error_m``, ``min_clearance_m``, ``collision``, ``energy_ns``, ``energy_n2s``) and the paths
+    sampled plants of ``scene`` to its ``t_f`` and ``dwell_s`` beyond; returns per-plant lists of the
+    docs/design.md §4 metrics at ``t_f`` (``final_error_m``, ``min_clearance_m``, ``collision``,
+    ``energy_ns``, ``energy_n2s``), with a dwell the UUV's largest distance to the target over it and at
+    its end (``dwell_max_error_m``, ``dwell_end_error_m``, over ``(x, y, d)``), and the paths
     ``paths_y (plants, steps + 1, 5)``."""
     rng = np.random.default_rng((int(seed), 3))
     models = sample_models(rng, plants, eps, None, params.planar)
@@ -36,7 +38,7 @@ def run_cell_3d(controller, scene: Scene3d, eps: float, plants: int, seed: int, 
     plant = HybridPlant3d(params, models.m, models.m_bar, models.c, rest_state_3d(scene.start_y, params),
                           noise.process_std, rng, physics_dt_s)
     controller.reset(scene, plants, np.random.default_rng((int(seed), 4)))
-    steps = int(round(scene.t_f_s / dt_s))
+    steps = int(round((scene.t_f_s + dwell_s) / dt_s))
     sensing = noise.sensing_from_normals(rng.standard_normal((steps, 12, plants)), dt_s)
     states = [plant.state]
     for k in range(steps):
@@ -49,9 +51,14 @@ def run_cell_3d(controller, scene: Scene3d, eps: float, plants: int, seed: int, 
     for i in range(plants):
         seabed = None if scene.seabed is None else dataclasses.replace(scene.seabed, depth_m=float(seabed_depths[i]))
         rows.append(run_metrics_3d(times, states[i], scene.target_y, spheres[i], piles[i], seabed, scene.t_f_s))
-    return {"final_error_m": [r.final_error_m for r in rows], "min_clearance_m": [r.min_clearance_m for r in rows],
+    paths = output_map_3d(states)
+    cell = {"final_error_m": [r.final_error_m for r in rows], "min_clearance_m": [r.min_clearance_m for r in rows],
             "collision": [int(r.collision) for r in rows], "energy_ns": [r.energy_ns for r in rows],
-            "energy_n2s": [r.energy_n2s for r in rows], "paths_y": output_map_3d(states)}
+            "energy_n2s": [r.energy_n2s for r in rows], "paths_y": paths}
+    if dwell_s > 0.0:
+        dwell = np.linalg.norm(paths[:, times >= scene.t_f_s - 1e-9, :3] - np.asarray(scene.target_y[:3]), axis=2)
+        cell.update(dwell_max_error_m=dwell.max(axis=1).tolist(), dwell_end_error_m=dwell[:, -1].tolist())
+    return cell
 
 
 def run_campaign_3d(methods: list[str], scenarios: list[Scenario], locations: int, plants: int, eps: float,
