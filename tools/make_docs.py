@@ -373,6 +373,8 @@ def campaign3d() -> str:
     95 % interval, and the energy, over every plant of every lifted location."""
     from uuv_planner.evaluation.stats import clopper_pearson
 
+    from uuv_planner.methods import label
+
     data = load("docs/campaign3d/results.json")
     rows = []
     for name, cells in data["cells"].items():
@@ -380,14 +382,45 @@ def campaign3d() -> str:
         hits = np.concatenate([c["collision"] for c in cells]).astype(int)
         energy = np.concatenate([c["energy_ns"] for c in cells])
         rate = clopper_pearson(int(hits.sum()), int(hits.size))
-        rows.append((f"{name} (3D)", f"{err.mean():.2f} m (median {np.median(err):.2f})",
+        rows.append((f"{label(name)} (3D)", f"{err.mean():.2f} m (median {np.median(err):.2f})",
                      f"{int(hits.sum())} of {hits.size}: {percent(rate.estimate)} [{percent(rate.low)}, {percent(rate.high)}]",
                      f"{energy.mean():.0f} N·s"))
     meta = data["_meta"]
     return (table(("method", "final error, mean", "collisions [95 % Clopper–Pearson]", "energy ∫‖f‖ dt, mean"), rows)
             + f"\n\n*{data['locations']} lifted locations × {data['plants']} plants at ε {data['eps']:g}, "
               f"{data['wall_s'] / 60:.1f} min; `{meta['command']}` at {measured_at(meta)}; source: "
-              "`docs/campaign3d/results.json`.*")
+              "`docs/campaign3d/results.json`.*" + campaign3d_paired(data))
+
+
+def campaign3d_paired(data: dict) -> str:
+    """RA-SAA+FB against each other method of the 3D campaign, paired by location (every method flies the same
+    plants): the mean difference of the location means, its 95 % interval and Holm-adjusted p-values."""
+    from uuv_planner.evaluation.stats import paired_family
+    from uuv_planner.methods import DEFAULT, label
+
+    cells = data["cells"]
+    if DEFAULT not in cells or len(cells) < 2:
+        return ""
+    others = [name for name in cells if name != DEFAULT]
+    metrics = (("final_error_m", "final error [m]", "{:+.3f}"), ("collision", "collision rate", "{:+.3f}"),
+               ("energy_ns", "energy [N·s]", "{:+.0f}"))
+
+    def by_location(name, metric):
+        return np.array([np.mean(c[metric]) for c in sorted(cells[name], key=lambda c: c["location"])])
+
+    pairs = [(by_location(DEFAULT, metric), by_location(other, metric)) for other in others for metric, _, _ in metrics]
+    tests = iter(paired_family(pairs))
+    rows = []
+    for other in others:
+        for _metric, what, fmt in metrics:
+            t = next(tests)
+            rows.append((f"{label(DEFAULT)} − {label(other)}", what,
+                         f"{fmt.format(t['mean'])} [{fmt.format(t['low'])}, {fmt.format(t['high'])}]",
+                         f"{t['p_holm']:.2g}", f"{t['p_wilcoxon_holm']:.2g}"))
+    return ("\n\n" + table(("difference", "metric", "mean of the location means [95 %]", "p (paired t, Holm)",
+                              "p (Wilcoxon, Holm)"), rows)
+            + f"\n\n*Paired by location over the {data['locations']} lifted locations (each method flies the same "
+              "sampled plants); one family of tests, Holm-adjusted.*")
 
 
 @generator("certify_heldout")
