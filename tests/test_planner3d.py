@@ -223,3 +223,79 @@ def test_after_arrival_the_3d_planner_keeps_station_at_a_target_out_of_the_plane
     assert max(cell["dwell_max_error_m"]) <= 0.5
     assert np.median(cell["dwell_end_error_m"]) <= 0.15 < min(cell["final_error_m"])  # it closed in while holding
     assert max(cell["dwell_end_error_m"]) <= 0.25
+
+
+def test_a_3d_mission_file_loads_round_trips_and_the_graph_refuses_it_with_the_reason():
+    import json
+
+    from uuv_bringup import missions
+    from uuv_sim.mission import mission_for_graph, mission_from_dict
+    from uuv_sim.scene3d import Scene3d, Seabed
+
+    files = {p.name: p for p in missions.examples()}
+    mission = missions.load(files["harbour_3d.yaml"])
+    assert mission.model_kind == "3d" and isinstance(mission.scenario, Scene3d)
+    assert mission.scenario.target_y == (-2.0, 1.5, 4.0, -2.0, 1.5) and mission.scenario.seabed == Seabed(8.0, 0.05)
+    assert isinstance(mission.params, ModelParams3d) and mission.params.planar == mission.model
+    wire = json.loads(json.dumps(mission.to_dict()))
+    assert wire["model_kind"] == "3d" and mission_from_dict(wire) == mission
+    planar = missions.seeded(17)
+    assert "model_kind" not in planar.to_dict()  # the planar wire form is as it was
+    assert mission_for_graph(planar.to_dict()) == planar
+    with pytest.raises(ValueError, match="the graph's nodes fly planar missions"):
+        mission_for_graph(wire)
+    leg = mission.with_goal(mission.scenario.start_y, (-1.0, -1.0, 3.0, -1.0, -1.0), 2.0)
+    assert leg.leg == 1 and leg.scenario.spheres == mission.scenario.spheres and leg.scenario.t_f_s > 2.0
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d.update(model_kind="4d"), r"model_kind must be one of planar, 3d"),
+    (lambda d: d["scenario"].update(target_y=[0.0, 1.0, 3.0]), r"scenario.target_y must be 5 numbers"),
+    (lambda d: d["scenario"].update(obstacles=[[0, 1, 1]]), r"scenario: unknown key\(s\) obstacles"),
+    (lambda d: d["scenario"].update(target_y=[0.0, 1.4, 2.9, 0.0, 1.4]), r"inside an obstacle or the seabed"),
+    (lambda d: d["scenario"].update(target_y=[0.0, 0.0, 8.2, 0.0, 0.0]), r"inside an obstacle or the seabed"),
+    (lambda d: d["scenario"].update(target_y=[0.0, 31.0, 5.0, 0.0, 0.0]), r"farther than the tether reaches"),
+    (lambda d: d["scenario"].update(spheres=[[0.0, 1.4, 2.9]]), r"scenario.spheres\[\] must be 4 numbers"),
+    (lambda d: d["scenario"].update(seabed={"depth_m": -1.0}), r"a seabed is a finite depth > 0"),
+    (lambda d: d.update(environment={"current_surface_m_s": 0.2}), r"still water only"),
+    (lambda d: d["scenario"].update(t_f_s=0.5), r"out of reach in a leg of 0.5 s"),
+])
+def test_a_3d_mission_refuses_what_it_cannot_fly_with_the_reason(change, message):
+    from uuv_bringup import missions
+
+    data = {"model_kind": "3d", "method": "ra-saa-fb",
+            "scenario": {"start_y": [2.0, 0.0, 1.5, 2.0, 0.0], "target_y": [-2.0, 1.5, 4.0, -2.0, 1.5],
+                         "spheres": [[0.0, 1.4, 2.9, 0.5]], "seabed": {"depth_m": 8.0}}}
+    assert missions.from_dict(data).model_kind == "3d"
+    change(data)
+    with pytest.raises(ValueError, match=message):
+        missions.from_dict(data)
+
+
+@pytest.mark.slow
+def test_the_3d_example_mission_flies_past_the_sphere_to_its_target_and_keeps_station():
+    """harbour_3d.yaml in the campaign's closed loop: RA-SAA+FB on four sampled plants, a 5 s dwell."""
+    from uuv_bringup import missions
+    from uuv_planner import methods
+    from uuv_planner.evaluation.campaign3d import run_cell_3d
+
+    mission = missions.load(next(p for p in missions.examples() if p.name == "harbour_3d.yaml"))
+    controller = methods.make_controller(mission.method, mission.eps, model="3d")
+    cell = run_cell_3d(controller, mission.scenario, mission.eps, 4, seed=3, dwell_s=5.0)
+    assert controller.result.feasible and not any(cell["collision"])
+    assert np.mean(cell["final_error_m"]) <= 0.35 and max(cell["dwell_max_error_m"]) <= 0.5
+
+
+def test_the_launcher_refuses_a_3d_mission_and_says_where_it_flies(tmp_path):
+    import subprocess
+    import sys
+
+    from graph_support import ROOT
+    from process_support import budget_s
+    from uuv_bringup import missions
+
+    path = next(p for p in missions.examples() if p.name == "harbour_3d.yaml")
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "mission.py"), "--mission", str(path), "--bag",
+                          str(tmp_path / "bag")], capture_output=True, text=True, timeout=budget_s(120))
+    assert out.returncode == 2 and "the graph's nodes fly planar missions" in out.stderr
+    assert "scripts/evaluate.py --model 3d" in out.stderr and not (tmp_path / "bag").exists()

@@ -32,7 +32,7 @@ from uuv_msgs_py import convert, topics
 from uuv_msgs_py.params import declare_config
 from uuv_msgs_py.runner import run_node, stamp_guard, state_in_stream
 
-from uuv_sim.mission import Mission, goal_problem, state_window_s
+from uuv_sim.mission import Mission, for_graph, goal_problem, state_window_s
 from uuv_sim.model import output_map
 from uuv_sim.uncertainty import PAPER_ALPHA
 
@@ -69,7 +69,7 @@ GOAL_STATE_TIMEOUT_S = 5.0  # a goal waits this long (wall) for the state its le
 
 def load_mission(cfg: MissionNodeConfig) -> Mission:
     if cfg.mission_file:
-        return missions.load(cfg.mission_file)
+        return for_graph(missions.load(cfg.mission_file))
     return missions.seeded(cfg.seed, cfg.method, cfg.eps, cfg.current_m_s, cfg.waves_m, cfg.alpha)
 
 

@@ -34,6 +34,7 @@ from uuv_msgs_py.processes import die_with_parent
 from uuv_msgs_py.runner import executable
 from uuv_planner import methods
 from uuv_planner.certify import CertifyConfig
+from uuv_sim.mission import for_graph
 from uuv_sim.sim_node import SimNodeConfig
 from uuv_sim.uncertainty import PAPER_ALPHA
 
@@ -180,7 +181,7 @@ class ProcessesRun(MissionRun):
 def mission_of(args: MissionOptions):
     """The mission these options describe (a ``ValueError`` says what is wrong with it)."""
     if args.mission_file is not None:
-        return missions.load(args.mission_file)
+        return for_graph(missions.load(args.mission_file))
     return missions.seeded(args.seed, args.method, args.eps, args.current_m_s, args.waves_m, args.alpha)
 
 

@@ -42,7 +42,7 @@ from uuv_msgs_py.params import declare_config
 from uuv_msgs_py.runner import (LATENCY_WINDOW, answer_state, run_node, stamp_guard, state_in_stream,
                                subscribe_heartbeat, subscribe_json)
 
-from uuv_sim.mission import Mission, mission_from_dict, state_window_s
+from uuv_sim.mission import Mission, mission_for_graph, state_window_s
 
 from .tracker import HOLD_BAD_STATE, PlanTracker, TrackerConfig
 
@@ -96,7 +96,7 @@ class FeedbackNode(Node):
         self._pub_integral = topics.publisher(self, JointState, topics.FEEDBACK_INTEGRAL)
         self._pub_heartbeat = topics.publisher(self, Header, topics.FEEDBACK_HEARTBEAT)
         self.status = self._pub_status = topics.StatusPublisher(self, topics.FEEDBACK_STATUS)
-        subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, group)
+        subscribe_json(self, topics.MISSION, mission_for_graph, self._on_mission, group)
         # raw: a plan too large to be one is refused by its size, before it costs a deserialization
         topics.subscription(self, JointTrajectory, topics.PLAN, self._on_plan, group, raw=True)
         topics.subscription(self, PlannerTick, topics.PLANNER_TICK, self._on_planner_tick, group)

@@ -24,7 +24,7 @@ from uuv_msgs_py.params import declare_config
 from uuv_msgs_py.runner import LATENCY_WINDOW, answer_state, run_node, stamp_guard, subscribe_json
 
 from uuv_feedback.tracker import HOLD_BAD_STATE
-from uuv_sim.mission import Mission, mission_from_dict, state_window_s
+from uuv_sim.mission import Mission, mission_for_graph, state_window_s
 
 from . import methods
 
@@ -61,7 +61,7 @@ class MethodNode(Node):
         # it stands in the feedback's place: its mode changes go where the feedback's do
         self.status = topics.StatusPublisher(self, topics.FEEDBACK_STATUS)
         self.mode: str | None = None
-        subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission)
+        subscribe_json(self, topics.MISSION, mission_for_graph, self._on_mission)
 
     def _on_mission(self, mission: Mission) -> None:
         method = methods.get(mission.method) if mission.method in methods.REGISTRY else None

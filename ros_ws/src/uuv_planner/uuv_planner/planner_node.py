@@ -48,7 +48,7 @@ from visualization_msgs.msg import MarkerArray
 
 import numpy as np
 
-from uuv_sim.mission import Mission, mission_from_dict, state_window_s
+from uuv_sim.mission import Mission, mission_for_graph, state_window_s
 from uuv_sim.model import output_map
 from uuv_sim.uncertainty import ObstacleUncertainty
 
@@ -116,7 +116,7 @@ class PlannerNode(Node):
         self._pub_status = topics.StatusPublisher(self, topics.PLANNER_STATUS)
         self._pub_tick = topics.publisher(self, PlannerTick, topics.PLANNER_TICK)
         self._pub_heartbeat = topics.publisher(self, Header, topics.PLANNER_HEARTBEAT)
-        subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, intake)
+        subscribe_json(self, topics.MISSION, mission_for_graph, self._on_mission, intake)
         topics.subscription(self, ObstacleEstimateMsg, topics.OBSTACLE_ESTIMATE, self._on_estimate, intake)
         topics.subscription(self, TwistStamped, topics.CURRENT, self._on_current, intake)
         topics.wall_timer(self, 0.05, self._launch, intake)

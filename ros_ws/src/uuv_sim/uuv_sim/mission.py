@@ -28,7 +28,9 @@ from uuv_msgs_py.layout import N_JOINT, N_JOINT_3D
 
 from .environment import Environment, EnvironmentUncertainty
 from .model import ModelParams
+from .model3d import ModelParams3d
 from .scenario import Scenario, clearance_m, generate
+from .scene3d import Scene3d, Seabed, clearance_3d, horizon_3d_s
 from .uncertainty import PAPER_ALPHA, NoiseConfig, ObstacleUncertainty, check_alpha
 
 
@@ -45,6 +47,8 @@ MAX_NAME_CHARS = 200
 MAX_LEG_S = 120.0
 #: the longest dwell a simulator keeps station after a leg's t_f [s] (``SimNodeConfig.dwell_s``'s range)
 MAX_DWELL_S = 600.0
+#: the models a mission may fly (``Mission.model_kind``): the paper's planar one and uuv_sim.model3d's
+MODEL_KINDS = ("planar", "3d")
 
 
 @dataclass(frozen=True)
@@ -187,7 +191,8 @@ class Mission:
     """One mission leg, validated (a ``ValueError`` says what is wrong).
 
     Attributes:
-        scenario: start, target, arrival time ``t_f_s`` [s, sim clock] and obstacle prior.
+        scenario: start, target, arrival time ``t_f_s`` [s, sim clock] and obstacle prior: a
+            :class:`~uuv_sim.scenario.Scenario`, or in 3D a :class:`~uuv_sim.scene3d.Scene3d`.
         method: a method name of the registry (``uuv_planner.methods``).
         gains: the PD gains of its feedback (zero: open loop).
         eps: relative uncertainty of the model parameters [-].
@@ -205,6 +210,10 @@ class Mission:
         leg: 0 for the mission as started, +1 for each goal accepted since.
         start_s: when the leg starts from ``scenario.start_y`` [s, sim clock].
         name: a label for logs and figures.
+        model_kind: ``planar`` (the paper's model, the default) or ``3d`` (:mod:`uuv_sim.model3d`: the
+            scenario is a ``Scene3d``, ``model`` the parameters it shares with the planar model, its
+            out-of-plane axes at their planar counterparts' values; still water only). Left out of the
+            dictionary form when planar, so a planar mission's wire form is as it was.
     """
 
     scenario: Scenario
@@ -221,20 +230,37 @@ class Mission:
     leg: int = 0
     start_s: float = 0.0
     name: str = ""
+    model_kind: str = "planar"
+
+    @property
+    def params(self) -> ModelParams | ModelParams3d:
+        """The model's parameters as its kind reads them (``ModelParams3d`` around ``model`` in 3D)."""
+        return ModelParams3d(planar=self.model) if self.model_kind == "3d" else self.model
 
     def __post_init__(self) -> None:
+        if self.model_kind not in MODEL_KINDS:
+            raise ValueError(f"model_kind must be one of {', '.join(MODEL_KINDS)}, got {self.model_kind!r}")
+        three_d = self.model_kind == "3d"
+        kind = Scene3d if three_d else Scenario
+        if not isinstance(self.scenario, kind):
+            raise ValueError(f"a {self.model_kind} mission's scenario is a {kind.__name__}, got "
+                             f"{type(self.scenario).__name__}")
         if not isinstance(self.method, str) or not self.method:
             raise ValueError(f"method must be a method name, got {self.method!r}")
         if not (isinstance(self.eps, (int, float)) and 0.0 <= self.eps < 1.0):
             raise ValueError(f"eps must be in [0, 1), got {self.eps}")
         check_alpha(self.alpha)
-        if not isinstance(self.gains, FeedbackGains) or self.gains.joints != N_JOINT:
-            raise ValueError(f"gains: a mission's model is planar, with {N_JOINT} gains per term, got {self.gains!r}")
+        joints = (N_JOINT, N_JOINT_3D) if three_d else (N_JOINT,)
+        if not isinstance(self.gains, FeedbackGains) or self.gains.joints not in joints:
+            raise ValueError(f"gains: a {self.model_kind} mission's model has "
+                             f"{' or '.join(str(j) for j in joints)} gains per term, got {self.gains!r}")
         if self.noise.sensing_relative:  # the sensor cannot know the error the feedback will form
             raise ValueError("noise.sensing_relative scales the feedback's tracking error: a campaign setting "
                              "(the authors' profile); a mission's simulator adds its sensing noise to the state")
         if self.environment is not None and not isinstance(self.environment, Environment):
             raise ValueError(f"environment must be an Environment or None, got {self.environment!r}")
+        if three_d and self.environment is not None:
+            raise ValueError("the 3D model flies still water only: environment must be null")
         if not isinstance(self.name, str) or len(self.name) > MAX_NAME_CHARS:
             raise ValueError(f"name must be a string of at most {MAX_NAME_CHARS} characters, got "
                              f"{type(self.name).__name__} of {len(str(self.name))}")
@@ -245,6 +271,9 @@ class Mission:
         if self.scenario.t_f_s - self.start_s > MAX_LEG_S:
             raise ValueError(f"a leg of {self.scenario.t_f_s - self.start_s:g} s, at most {MAX_LEG_S:g} s: the "
                              "planner's horizon is the leg; reach a far target through nearer goals")
+        if three_d:
+            self._check_goal_3d()
+            return
         reason = goal_problem(self.scenario.target_y, self.scenario.obstacles, self.terminal, self.model)
         if reason:
             raise ValueError(f"target {reason}")
@@ -256,9 +285,24 @@ class Mission:
             if clearance_m(self.scenario.start_y[:2], ob) <= 0.0:
                 raise ValueError(f"start {tuple(self.scenario.start_y[:2])} is inside the obstacle {ob}")
 
+    def _check_goal_3d(self) -> None:
+        """A 3D mission's goal and leg (the scene itself refuses a start inside an obstacle)."""
+        scene = self.scenario
+        if len(scene.spheres) + len(scene.piles) > MAX_OBSTACLES:
+            raise ValueError(f"scenario: {len(scene.spheres) + len(scene.piles)} obstacles, at most {MAX_OBSTACLES}")
+        reason = goal_problem_3d(scene.target_y, scene, self.terminal, self.model)
+        if reason:
+            raise ValueError(f"target {reason}")
+        reason = leg_problem_3d(scene.start_y, scene.target_y, scene.t_f_s - self.start_s, self.model)
+        if reason:
+            raise ValueError(reason)
+
     def to_dict(self) -> dict:
         """The wire and file form (plain lists and numbers; :func:`mission_from_dict` inverts it)."""
-        return _plain(dataclasses.asdict(self))
+        form = _plain(dataclasses.asdict(self))
+        if self.model_kind == "planar":
+            del form["model_kind"]
+        return form
 
     def with_goal(self, start_y, target_y, t_now_s: float, t_f_s: float | None = None) -> Mission:
         """The next leg: from ``start_y`` at ``t_now_s`` to ``target_y``, arriving at ``t_f_s``.
@@ -268,10 +312,18 @@ class Mission:
         from .scenario import horizon_s
 
         target = tuple(float(v) for v in target_y)
-        arrive = t_now_s + horizon_s(start_y, target) if t_f_s is None else float(t_f_s)
+        start = tuple(float(v) for v in start_y)
+        three_d = self.model_kind == "3d"
+        if t_f_s is not None:
+            arrive = float(t_f_s)
+        else:
+            arrive = t_now_s + (horizon_3d_s(start, target) if three_d else horizon_s(start_y, target))
         if not arrive > t_now_s:
             raise ValueError(f"arrival time {arrive} s is not after now ({t_now_s} s)")
-        scenario = Scenario(tuple(float(v) for v in start_y), target, arrive, self.scenario.obstacles)
+        if three_d:
+            scenario = dataclasses.replace(self.scenario, start_y=start, target_y=target, t_f_s=arrive)
+        else:
+            scenario = Scenario(start, target, arrive, self.scenario.obstacles)
         return dataclasses.replace(self, scenario=scenario, leg=self.leg + 1, start_s=float(t_now_s))
 
 
@@ -322,6 +374,43 @@ def leg_problem(start_y, target_y, duration_s: float, params: ModelParams = Mode
     return ""
 
 
+def goal_problem_3d(target_y, scene: Scene3d, terminal: TerminalConfig = TerminalConfig(),
+                    params: ModelParams = ModelParams()) -> str:
+    """:func:`goal_problem` of a 3D target ``(x, y, d, X, Y)`` in ``scene`` ('' if it can be a goal): not
+    finite, at or above the surface, below the flat seabed of ``terminal``, farther from its vessel
+    than the tether reaches, or inside an obstacle or the scene's seabed."""
+    try:
+        target = tuple(float(v) for v in target_y)
+    except (TypeError, ValueError):
+        return f"must be 5 numbers (x, y, d, X, Y), got {target_y!r}"
+    if len(target) != 5 or not all(math.isfinite(v) for v in target):
+        return f"must be 5 finite numbers (x, y, d, X, Y), got {target}"
+    x, y, d, X, Y = target
+    if d <= 0.0:
+        return f"depth {d} m is at or above the surface"
+    if d >= terminal.seabed_depth_m:
+        return f"depth {d} m is at or below the seabed ({terminal.seabed_depth_m} m)"
+    tether = math.sqrt((x - X) ** 2 + (y - Y) ** 2 + d * d)
+    if tether > params.max_tether_m:
+        return (f"{target} is {tether:.2f} m from its vessel, farther than the tether reaches "
+                f"(max_tether_m {params.max_tether_m:g} m)")
+    if clearance_3d(target[:3], scene) <= 0.0:
+        return f"{target[:3]} is inside an obstacle or the seabed"
+    return ""
+
+
+def leg_problem_3d(start_y, target_y, duration_s: float, params: ModelParams = ModelParams()) -> str:
+    """:func:`leg_problem` of a 3D leg: the same bound on horizontal distances."""
+    vessel, relative = params.top_speeds_m_s()
+    (x0, y0, d0, X0, Y0), (xd, yd, dd, Xd, Yd) = start_y, target_y
+    needed = max(math.hypot(Xd - X0, Yd - Y0) / vessel,
+                 math.sqrt((xd - x0) ** 2 + (yd - y0) ** 2 + (dd - d0) ** 2) / (vessel + relative))
+    if needed > duration_s:
+        return (f"the goal {tuple(target_y)} is out of reach in a leg of {duration_s:g} s: at the actuators' "
+                f"limits it needs at least {needed:.1f} s")
+    return ""
+
+
 def seeded_mission(seed: int, method: str, gains: FeedbackGains, eps: float = 0.2, **overrides) -> Mission:
     """The mission of the generator (docs/design.md §2)'s scenario ``seed``."""
     return Mission(generate(seed), method, gains, eps, name=f"seed {seed}", **overrides)
@@ -332,6 +421,7 @@ _NESTED = {"model": ModelParams, "noise": NoiseConfig, "obstacle_uncertainty": O
            "terminal": TerminalConfig, "environment": Environment, "environment_uncertainty": EnvironmentUncertainty}
 _BASES = {"terminal": MISSION_TERMINAL}  # a file's keys change these key by key, not the classes' defaults
 _SCENARIO_KEYS = ("start_y", "target_y", "t_f_s", "obstacles", "seed")
+_SCENE_3D_KEYS = ("start_y", "target_y", "t_f_s", "spheres", "piles", "seabed", "seed")
 
 
 def mission_from_dict(data, default_gains=None) -> Mission:
@@ -339,8 +429,9 @@ def mission_from_dict(data, default_gains=None) -> Mission:
 
     ``scenario`` is either ``{seed: N}`` (the generator's scenario N) or
     ``{start_y, target_y, obstacles[, t_f_s]}`` (without ``t_f_s``: the
-    docs/design.md §2 horizon). ``gains`` may be left out when ``default_gains(method)``
-    is given (the registry's :class:`FeedbackGains` of the method).
+    docs/design.md §2 horizon). With ``model_kind: 3d`` it is ``{start_y, target_y, spheres, piles,
+    seabed[, t_f_s]}`` (docs/model3d.md, "Missions in 3D"). ``gains`` may be left out when
+    ``default_gains(method)`` is given (the registry's :class:`FeedbackGains` of the method).
     """
     if not isinstance(data, dict):
         raise ValueError(f"a mission is a mapping of keys, got {type(data).__name__}")
@@ -360,10 +451,54 @@ def mission_from_dict(data, default_gains=None) -> Mission:
         data = {**data, "terminal": {"form": data["terminal"]}}
     kwargs = {name: _build(cls, data[name], name, _BASES.get(name)) for name, cls in _NESTED.items()
               if data.get(name) is not None}  # environment: null is still water
-    for key in ("eps", "alpha", "leg", "start_s", "name"):
+    for key in ("eps", "alpha", "leg", "start_s", "name", "model_kind"):
         if key in data:
             kwargs[key] = data[key]
-    return Mission(_scenario(data["scenario"]), method, gains, **kwargs)
+    kind = data.get("model_kind", "planar")
+    if not isinstance(kind, str) or kind not in MODEL_KINDS:
+        raise ValueError(f"model_kind must be one of {', '.join(MODEL_KINDS)}, got {kind!r}")
+    scene = _scene_3d(data["scenario"]) if kind == "3d" else _scenario(data["scenario"])
+    return Mission(scene, method, gains, **kwargs)
+
+
+def for_graph(mission: Mission) -> Mission:
+    """``mission`` if the running graph flies it: its nodes fly planar missions, and a 3D one is refused
+    with the reason (it flies in the campaign's closed loop, ``scripts/evaluate.py --model 3d``)."""
+    if mission.model_kind != "planar":
+        raise ValueError("a 3D mission (model_kind 3d): the graph's nodes fly planar missions; 3D flies in the "
+                         "campaign's closed loop (scripts/evaluate.py --model 3d, docs/model3d.md)")
+    return mission
+
+
+def mission_for_graph(data) -> Mission:
+    """:func:`mission_from_dict` for a node of the running graph (:func:`for_graph`)."""
+    return for_graph(mission_from_dict(data))
+
+
+def _scene_3d(data) -> Scene3d:
+    if not isinstance(data, dict):
+        raise ValueError(f"scenario is a mapping, got {type(data).__name__}")
+    _refuse_unknown("scenario", data, set(_SCENE_3D_KEYS))
+    for required in ("start_y", "target_y"):
+        if required not in data:
+            raise ValueError(f"scenario: '{required}' is required")
+    start, target = (_numbers(data[k], f"scenario.{k}", 5) for k in ("start_y", "target_y"))
+    rows = {}
+    for key, width, what in (("spheres", 4, "[x, y, d, radius]"), ("piles", 3, "[x, y, radius]")):
+        value = data.get(key, [])
+        if not isinstance(value, (list, tuple)):
+            raise ValueError(f"scenario.{key} is a list of {what}, got {str(value)[:80]!r}")
+        if len(value) > MAX_OBSTACLES:
+            raise ValueError(f"scenario.{key}: {len(value)} obstacles, at most {MAX_OBSTACLES}")
+        rows[key] = tuple(_numbers(row, f"scenario.{key}[]", width) for row in value)
+    seabed = Seabed()
+    if "seabed" in data:
+        seabed = None if data["seabed"] is None else _build(Seabed, data["seabed"], "scenario.seabed")
+    t_f = (_numbers([data["t_f_s"]], "scenario.t_f_s", 1)[0] if "t_f_s" in data else horizon_3d_s(start, target))
+    seed = data.get("seed")
+    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool)):
+        raise ValueError(f"scenario.seed must be an integer, got {seed!r}")
+    return Scene3d(start, target, t_f, rows["spheres"], rows["piles"], seabed, seed)
 
 
 def _scenario(data) -> Scenario:

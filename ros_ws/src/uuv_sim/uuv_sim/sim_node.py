@@ -44,7 +44,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from .model import STATE_NAMES
-from .mission import MAX_DWELL_S, Mission, mission_from_dict
+from .mission import MAX_DWELL_S, Mission, mission_for_graph
 from .simulation import SimConfig, Simulation
 
 
@@ -121,7 +121,7 @@ class SimNode(Node):
         self._pub_world = topics.publisher(self, String, topics.WORLD)
         self._pub_current = topics.publisher(self, TwistStamped, topics.CURRENT)
         self._group = MutuallyExclusiveCallbackGroup()
-        subscribe_json(self, topics.MISSION, mission_from_dict, self._on_mission, self._group)
+        subscribe_json(self, topics.MISSION, mission_for_graph, self._on_mission, self._group)
         topics.subscription(self, JointState, topics.COMMAND, self._on_command, self._group)
         subscribe_heartbeat(self, topics.FEEDBACK_HEARTBEAT, self._on_feedback_heartbeat, self._group)
         subscribe_heartbeat(self, topics.PLANNER_HEARTBEAT, self._on_planner_heartbeat, self._group)

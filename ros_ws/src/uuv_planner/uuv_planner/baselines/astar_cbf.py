@@ -400,17 +400,21 @@ class AStarPidCbf:
         """The joint positions its PID tracks at ``t_s`` (relative sensing noise scales the error to them)."""
         return self.reference(t_s)[0]
 
+    def gravity(self, x: np.ndarray) -> np.ndarray:
+        """The PID's gravity compensation at the measured states ``x (n, 12)``: ``(n, 4)`` [N]."""
+        th = x[:, 0]
+        return np.stack([self.params.m_bar * self.params.g * np.sin(th), np.zeros_like(th),
+                         -self.params.m_bar * self.params.g * np.cos(th), np.zeros_like(th)], axis=1)
+
     def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
         t0 = time.perf_counter()
         cfg = self.config
-        x = np.asarray(x, dtype=float).reshape(-1, 12)
+        n = self.cbf.n_input  # joints: 4, or 6 in 3D
+        x = np.asarray(x, dtype=float).reshape(-1, 3 * n)
         q_ref, qd_ref = self.reference(t_s)
-        err = q_ref - x[:, 0:4]
+        err = q_ref - x[:, 0:n]
         self.integral += err * cfg.dt_s
-        th = x[:, 0]
-        gravity = np.stack([self.params.m_bar * self.params.g * np.sin(th), np.zeros_like(th),
-                            -self.params.m_bar * self.params.g * np.cos(th), np.zeros_like(th)], axis=1)
-        u_pid = gravity + cfg.kp * err + cfg.kd * (qd_ref - x[:, 4:8]) + cfg.ki * self.integral
+        u_pid = self.gravity(x) + cfg.kp * err + cfg.kd * (qd_ref - x[:, n:2 * n]) + cfg.ki * self.integral
         u = np.clip(u_pid, self.params.u_min, self.params.u_max)
         if self.qp is not None:
             g2 = cfg.gammas[2]
@@ -503,21 +507,6 @@ class AStarPidCbf3d(AStarPidCbf):
         k = min(max(int(round(t_s / self.config.dt_s)), 0), len(self._timed) - 1)
         return np.array(joints_at_3d(self._timed[k])), np.zeros(6)
 
-    def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
-        t0 = time.perf_counter()
-        cfg = self.config
-        x = np.asarray(x, dtype=float).reshape(-1, 18)
-        q_ref, qd_ref = self.reference(t_s)
-        err = q_ref - x[:, 0:6]
-        self.integral += err * cfg.dt_s
-        trim = self.params.rest_trim(x[:, 0], x[:, 4])
-        u_pid = trim + cfg.kp * err + cfg.kd * (qd_ref - x[:, 6:12]) + cfg.ki * self.integral
-        u = np.clip(u_pid, self.params.u_min, self.params.u_max)
-        if self.qp is not None:
-            g2 = cfg.gammas[2]
-            rows = [self.cbf(x, self.seen[:, j]) for j in range(self.seen.shape[1])]
-            lgh = np.stack([r[2] for r in rows], axis=1)  # (n, K, 6)
-            bound = np.stack([-(r[1] + g2 * r[0]) for r in rows], axis=1)
-            u = self.qp.solve(u_pid, lgh, bound)
-        self.online_time_s += time.perf_counter() - t0
-        return u
+    def gravity(self, x: np.ndarray) -> np.ndarray:
+        """The rest trim at the measured swing angles, ``(n, 6)`` [N]."""
+        return self.params.rest_trim(x[:, 0], x[:, 4])
