@@ -299,3 +299,63 @@ def test_the_launcher_refuses_a_3d_mission_and_says_where_it_flies(tmp_path):
                           str(tmp_path / "bag")], capture_output=True, text=True, timeout=budget_s(120))
     assert out.returncode == 2 and "the graph's nodes fly planar missions" in out.stderr
     assert "scripts/evaluate.py --model 3d" in out.stderr and not (tmp_path / "bag").exists()
+
+
+def test_a_3d_plan_travels_as_a_joint_trajectory_of_six_joints_and_a_planar_decoder_refuses_it():
+    from rclpy.serialization import serialize_message
+    from uuv_msgs_py import convert
+    from uuv_msgs_py.layout import JOINT_NAMES_3D
+    from uuv_msgs_py.types import Plan
+
+    rng = np.random.default_rng(9)
+    nominal = np.zeros((21, 18))
+    nominal[:, :12] = rng.normal(0.0, 0.3, (21, 12))
+    nominal[:, 1] = nominal[:, 2] = 3.0 + rng.random(21)
+    plan = Plan(2.5, 0.05, rng.normal(0.0, 50.0, (20, 6)), nominal)
+    assert plan.model_kind == "3d"
+    msg = convert.plan_to_msg(plan)
+    assert list(msg.joint_names) == list(JOINT_NAMES_3D) and len(msg.points[0].positions) == 6
+    back = convert.raw_to_plan(serialize_message(msg), joints=JOINT_NAMES_3D)
+    assert back.model_kind == "3d" and back.t0_s == pytest.approx(2.5) and back.dt_s == pytest.approx(0.05)
+    np.testing.assert_allclose(back.u, plan.u)
+    np.testing.assert_allclose(back.nominal[:, :12], plan.nominal[:, :12])  # force states are not carried
+    with pytest.raises(convert.MessageError, match="joint names must be"):
+        convert.msg_to_plan(msg)  # a planar decoder refuses it
+    msg.points[3].positions[4] = 4.0  # phi beyond pi
+    with pytest.raises(convert.MessageError, match=r"positions\[phi\] = 4 is beyond 3.14159"):
+        convert.msg_to_plan(msg, joints=JOINT_NAMES_3D)
+
+
+def test_the_feedback_tracker_flies_a_3d_plan_on_the_3d_plant_and_holds_the_target_out_of_the_plane():
+    """The feedback node's logic on the 3D model: RA-SAA+FB's plan of harbour_3d.yaml tracked on one true
+    plant (``HybridPlant3d``, sensing noise on), then ``hold:target`` for 5 s; a planar plan is refused."""
+    from uuv_bringup import missions
+    from uuv_feedback.tracker import HOLD_BAD_STATE, HOLD_TARGET, TRACK, PlanTracker, TrackerConfig
+    from uuv_planner import methods
+    from uuv_sim.plant import HybridPlant3d
+    from uuv_sim.uncertainty import NoiseConfig, measure
+    from uuv_msgs_py.types import Plan
+
+    mission = missions.load(next(p for p in missions.examples() if p.name == "harbour_3d.yaml"))
+    scene, params = mission.scenario, mission.params
+    controller = methods.make_controller(mission.method, mission.eps, model="3d")
+    controller.reset(scene, 1, np.random.default_rng(0))
+    tracker = PlanTracker(TrackerConfig(), params, mission.gains)
+    tracker.arrive(scene.target_y, scene.t_f_s)
+    assert tracker.offer(controller.plan, 0.0) == ""
+    planar_plan = Plan(0.0, 0.05, np.zeros((3, 4)), np.tile([0.1, 3.0, 3.0, 0.0] + [0.0] * 8, (4, 1)))
+    assert tracker.offer(planar_plan, 0.0) == "a planar plan, for a 3d vehicle"
+    rng = np.random.default_rng(1)
+    plant = HybridPlant3d(params, 1.1 * params.m, params.planar.m_bar, params.planar.c_r, rest_state_3d(scene.start_y),
+                          NoiseConfig().process_std, rng, 0.01)
+    dt, modes, error = 0.05, set(), []
+    for k in range(int(round((scene.t_f_s + 5.0) / dt))):
+        seen = np.array(measure(list(plant.state[0]), list(NoiseConfig().sensing_noise(rng, 1, 1, dt)[0, :12, 0])))
+        u, mode = tracker.command(seen, k * dt)
+        modes.add(mode)
+        plant.advance(u[None], dt)
+        error.append(np.linalg.norm(output_map_3d(plant.state[0])[:3] - np.asarray(scene.target_y[:3])))
+    assert modes == {TRACK, HOLD_TARGET}
+    arrival = int(round(scene.t_f_s / dt)) - 1
+    assert error[arrival] <= 0.35 and max(error[arrival:]) <= 0.5 and error[-1] <= 0.15
+    assert tracker.command(np.zeros(12), 0.0)[1] == HOLD_BAD_STATE  # a planar state is unusable here

@@ -223,12 +223,15 @@ class StationKeeper:
 
 
 class PlanTracker:
-    """Holds the plan in force and turns measured states into commands."""
+    """Holds the plan in force and turns measured states into commands: planar, or with
+    :class:`~uuv_sim.model3d.ModelParams3d` the same modes on the 3D model's states ``(18,)``, its plans
+    (``Plan.model_kind``) and targets ``(x, y, d, X, Y)``."""
 
-    def __init__(self, config: TrackerConfig = TrackerConfig(), params: ModelParams = ModelParams(),
+    def __init__(self, config: TrackerConfig = TrackerConfig(), params: ModelParams | ModelParams3d = ModelParams(),
                  gains: FeedbackGains = FeedbackGains()):
         self.config = config
         self.params = params
+        self.kind = kind_of(params)
         self.law = FeedbackLaw(gains, params)
         self.integrating = IntegratingLaw(self.law)
         self.trim = params.gravity_trim()
@@ -266,6 +269,8 @@ class PlanTracker:
         """Queue a validated plan; returns '' or why it was refused. It takes over at its start, but
         no earlier than ``not_before_s`` (lockstep: its tick plus the simulated compute delay); without
         one, ``activation_latency_s`` after its start."""
+        if plan.model_kind != self.kind.name:
+            return f"a {plan.model_kind} plan, for a {self.kind.name} vehicle"
         if plan.t_end_s < now_s:
             return f"plan ends at {plan.t_end_s:.3f} s, in the past (now {now_s:.3f} s)"
         takes_over = (plan.t0_s + self.config.activation_latency_s if not_before_s is None
@@ -281,15 +286,17 @@ class PlanTracker:
             self._flown_this_leg = True
             self.pending = [(w, p) for w, p in self.pending if w > t_s + 1e-9]
 
-    @staticmethod
-    def _at_rest(x: np.ndarray) -> np.ndarray:
+    def _at_rest(self, x: np.ndarray) -> np.ndarray:
         ref = np.array(x, dtype=float)
-        ref[4:8] = 0.0
+        n = self.kind.n_joint
+        ref[n:2 * n] = 0.0
         return ref
 
     def command(self, x: np.ndarray | None, t_s: float) -> tuple[np.ndarray, str]:
-        """``(u, mode)`` for the measured state ``x`` (``(12,)``, or ``None`` if unusable) at ``t_s``."""
-        if x is None or np.shape(x) != (12,) or not np.all(np.isfinite(x)) or not math.isfinite(t_s):
+        """``(u, mode)`` for the measured state ``x`` (``(12,)``, 3D ``(18,)``, or ``None`` if unusable) at
+        ``t_s``."""
+        if (x is None or np.shape(x) != (self.kind.n_state,) or not np.all(np.isfinite(x))
+                or not math.isfinite(t_s)):
             return self.trim.copy(), HOLD_BAD_STATE
         self._activate(t_s)
         plan = self.active

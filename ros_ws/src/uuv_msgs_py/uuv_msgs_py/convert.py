@@ -24,7 +24,7 @@ from uuv_interfaces.msg import Obstacle, PlannerTick
 from uuv_interfaces.msg import ObstacleEstimate as ObstacleEstimateMsg
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .layout import JOINT_NAMES, JOINT_NAMES_3D, N_JOINT, N_STATE, N_STATE_3D
+from .layout import JOINT_NAMES, JOINT_NAMES_3D, N_JOINT, N_STATE_3D
 from .types import ObstacleEstimate, Plan, TickAnswer
 
 FRAME = "world"
@@ -160,16 +160,19 @@ def plan_to_msg(plan: Plan) -> JointTrajectory:
     """Plan -> JointTrajectory: ``S + 1`` points; effort of point k is ``u_k`` (the last repeats).
 
     Header stamp = plan start (``t0_s``); ``time_from_start`` = ``k dt``. The
-    nominal force states are not carried: the feedback has no force gain.
+    nominal force states are not carried: the feedback has no force gain. A 3D plan
+    (``Plan.model_kind``) names the six joints :data:`~uuv_msgs_py.layout.JOINT_NAMES_3D`.
     """
+    joints = JOINT_NAMES_3D if plan.model_kind == "3d" else JOINT_NAMES
+    n = len(joints)
     msg = JointTrajectory()
     msg.header.stamp = to_stamp(plan.t0_s)
     msg.header.frame_id = FRAME
-    msg.joint_names = list(JOINT_NAMES)
+    msg.joint_names = list(joints)
     for k in range(plan.steps + 1):
         pt = JointTrajectoryPoint()
-        pt.positions = plan.nominal[k, 0:4].tolist()
-        pt.velocities = plan.nominal[k, 4:8].tolist()
+        pt.positions = plan.nominal[k, 0:n].tolist()
+        pt.velocities = plan.nominal[k, n:2 * n].tolist()
         pt.effort = plan.u[min(k, plan.steps - 1)].tolist()
         pt.time_from_start = to_duration(k * plan.dt_s)
         msg.points.append(pt)
@@ -186,31 +189,44 @@ MAX_PLAN_BYTES = 1024 + MAX_PLAN_POINTS * (4 * (4 + 4 * 8) + 8)
 PLAN_LIMITS = {"positions": (math.pi, 200.0, 200.0, 1000.0),  # |theta| [rad], r, l [m] (tether), |X| [m]
                "velocities": (10.0, 20.0, 20.0, 20.0),  # [rad/s, m/s]
                "effort": (1e5, 1e5, 1e5, 1e5)}  # [N]
+#: a 3D plan's: phi as theta, Y as X
+PLAN_LIMITS_3D = {field: (*limits, limits[0], limits[3]) for field, limits in PLAN_LIMITS.items()}
 
 
-def raw_to_plan(raw: bytes) -> Plan:
+def max_plan_bytes(joints: tuple = JOINT_NAMES) -> int:
+    """:data:`MAX_PLAN_BYTES` of a plan of ``joints`` (a 3D plan's points hold 6-vectors)."""
+    n = len(joints)
+    return 1024 + MAX_PLAN_POINTS * (4 * (4 + n * 8) + 8)
+
+
+def raw_to_plan(raw: bytes, joints: tuple = JOINT_NAMES) -> Plan:
     """A serialized ``JointTrajectory`` -> Plan (:func:`msg_to_plan`), refusing one larger than
-    ``MAX_PLAN_BYTES`` before paying for its deserialization; a :class:`MessageError` says why."""
+    ``MAX_PLAN_BYTES`` (a 3D plan's: :func:`max_plan_bytes`) before paying for its deserialization;
+    a :class:`MessageError` says why."""
     from rclpy.serialization import deserialize_message
 
-    if len(raw) > MAX_PLAN_BYTES:
-        raise MessageError(f"plan: {len(raw)} bytes, more than {MAX_PLAN_POINTS} points can take ({MAX_PLAN_BYTES})")
+    limit = MAX_PLAN_BYTES if joints == JOINT_NAMES else max_plan_bytes(joints)
+    if len(raw) > limit:
+        raise MessageError(f"plan: {len(raw)} bytes, more than {MAX_PLAN_POINTS} points can take ({limit})")
     try:
         msg = deserialize_message(raw, JointTrajectory)
     except Exception as exc:  # noqa: BLE001 - rclpy raises its own kinds for corrupt CDR
         raise MessageError(f"plan: does not deserialize ({exc})") from None
-    return msg_to_plan(msg)
+    return msg_to_plan(msg, joints=joints)
 
 
-def msg_to_plan(msg: JointTrajectory, dt_tolerance_s: float = 1e-6) -> Plan:
-    """JointTrajectory -> Plan, following JointTrajectoryController's rules.
+def msg_to_plan(msg: JointTrajectory, dt_tolerance_s: float = 1e-6, joints: tuple = JOINT_NAMES) -> Plan:
+    """JointTrajectory -> Plan, following JointTrajectoryController's rules; ``joints``: the planar
+    model's (the default) or :data:`~uuv_msgs_py.layout.JOINT_NAMES_3D` for a 3D plan.
 
     Rejects: wrong joint names; fewer than 2 or more than ``MAX_PLAN_POINTS``
-    points; wrong vector lengths; NaN/inf; values outside ``PLAN_LIMITS``;
-    ``time_from_start`` not strictly increasing; unevenly spaced points (the
-    plan is a zero-order-hold grid).
+    points; wrong vector lengths; NaN/inf; values outside ``PLAN_LIMITS``
+    (``PLAN_LIMITS_3D``); ``time_from_start`` not strictly increasing; unevenly
+    spaced points (the plan is a zero-order-hold grid).
     """
-    _check_joint_names(msg.joint_names, "plan")
+    _check_joint_names(msg.joint_names, "plan", joints)
+    n = len(joints)
+    limits = PLAN_LIMITS if joints == JOINT_NAMES else PLAN_LIMITS_3D
     points = msg.points
     if len(points) < 2:
         raise MessageError(f"plan: needs at least 2 points, got {len(points)}")
@@ -224,22 +240,22 @@ def msg_to_plan(msg: JointTrajectory, dt_tolerance_s: float = 1e-6) -> Plan:
     dt = round(float(dts.mean()), 9)  # stamps have ns resolution
     if np.max(np.abs(dts - dt)) > dt_tolerance_s + 1e-9 * dt:
         raise MessageError("plan: points must be evenly spaced in time")
-    nominal = np.zeros((len(points), N_STATE))
-    u = np.zeros((len(points) - 1, N_JOINT))
+    nominal = np.zeros((len(points), 3 * n))
+    u = np.zeros((len(points) - 1, n))
     for k, p in enumerate(points):
-        nominal[k, 0:4] = _finite(p.positions, f"plan point {k} positions", N_JOINT)
-        nominal[k, 4:8] = _finite(p.velocities, f"plan point {k} velocities", N_JOINT)
-        effort = _finite(p.effort, f"plan point {k} effort", N_JOINT)
+        nominal[k, 0:n] = _finite(p.positions, f"plan point {k} positions", n)
+        nominal[k, n:2 * n] = _finite(p.velocities, f"plan point {k} velocities", n)
+        effort = _finite(p.effort, f"plan point {k} effort", n)
         if k < len(points) - 1:
             u[k] = effort
     if np.any(nominal[:, 1] <= 0.0):
         raise MessageError("plan: nominal tether radius r must be > 0")
-    for field, values in (("positions", nominal[:, 0:4]), ("velocities", nominal[:, 4:8]), ("effort", u)):
-        beyond = np.abs(values) > np.array(PLAN_LIMITS[field])
+    for field, values in (("positions", nominal[:, 0:n]), ("velocities", nominal[:, n:2 * n]), ("effort", u)):
+        beyond = np.abs(values) > np.array(limits[field])
         if np.any(beyond):
             k, j = (int(i) for i in np.argwhere(beyond)[0])
-            raise MessageError(f"plan: point {k} {field}[{JOINT_NAMES[j]}] = {values[k, j]:.6g} is beyond "
-                               f"{PLAN_LIMITS[field][j]:g}")
+            raise MessageError(f"plan: point {k} {field}[{joints[j]}] = {values[k, j]:.6g} is beyond "
+                               f"{limits[field][j]:g}")
     t0 = from_stamp(msg.header.stamp) + float(times[0])
     return Plan(t0, dt, u, nominal)
 
