@@ -339,24 +339,36 @@ def goal_problem(target_y, obstacles, terminal: TerminalConfig = TerminalConfig(
     """Why ``target_y`` cannot be a goal ('' if it can): not finite, above the surface,
     below the seabed, farther from its vessel than the tether reaches (``params.max_tether_m``)
     or inside an obstacle of the prior."""
-    try:
-        target = tuple(float(v) for v in target_y)
-    except (TypeError, ValueError):
-        return f"must be 3 numbers (x, d, X), got {target_y!r}"
-    if len(target) != 3 or not all(math.isfinite(v) for v in target):
-        return f"must be 3 finite numbers (x, d, X), got {target}"
-    if target[1] <= 0.0:
-        return f"depth {target[1]} m is at or above the surface"
-    if target[1] >= terminal.seabed_depth_m:
-        return f"depth {target[1]} m is at or below the seabed ({terminal.seabed_depth_m} m)"
-    tether = math.hypot(target[0] - target[2], target[1])
-    if tether > params.max_tether_m:
-        return (f"{target} is {tether:.2f} m from its vessel, farther than the tether reaches "
-                f"(max_tether_m {params.max_tether_m:g} m)")
+    target, reason = _reachable(target_y, "x, d, X", 1, lambda t: math.hypot(t[0] - t[2], t[1]), terminal, params)
+    if reason:
+        return reason
     for ob in obstacles:
         if clearance_m(target[:2], ob) <= 0.0:
             return f"{target[:2]} is inside the obstacle {tuple(ob)}"
     return ""
+
+
+def _reachable(target_y, names: str, depth_index: int, tether_m, terminal: TerminalConfig,
+               params: ModelParams) -> tuple[tuple, str]:
+    """``(target, '')``, or ``(None, why)`` when ``target_y`` (the numbers ``names``) is not finite, at or
+    above the surface, at or below the terminal's seabed, or ``tether_m(target)`` beyond the tether."""
+    n = len(names.split(", "))
+    try:
+        target = tuple(float(v) for v in target_y)
+    except (TypeError, ValueError):
+        return None, f"must be {n} numbers ({names}), got {target_y!r}"
+    if len(target) != n or not all(math.isfinite(v) for v in target):
+        return None, f"must be {n} finite numbers ({names}), got {target}"
+    depth = target[depth_index]
+    if depth <= 0.0:
+        return None, f"depth {depth} m is at or above the surface"
+    if depth >= terminal.seabed_depth_m:
+        return None, f"depth {depth} m is at or below the seabed ({terminal.seabed_depth_m} m)"
+    tether = tether_m(target)
+    if tether > params.max_tether_m:
+        return None, (f"{target} is {tether:.2f} m from its vessel, farther than the tether reaches "
+                      f"(max_tether_m {params.max_tether_m:g} m)")
+    return target, ""
 
 
 def leg_problem(start_y, target_y, duration_s: float, params: ModelParams = ModelParams()) -> str:
@@ -379,21 +391,11 @@ def goal_problem_3d(target_y, scene: Scene3d, terminal: TerminalConfig = Termina
     """:func:`goal_problem` of a 3D target ``(x, y, d, X, Y)`` in ``scene`` ('' if it can be a goal): not
     finite, at or above the surface, below the flat seabed of ``terminal``, farther from its vessel
     than the tether reaches, or inside an obstacle or the scene's seabed."""
-    try:
-        target = tuple(float(v) for v in target_y)
-    except (TypeError, ValueError):
-        return f"must be 5 numbers (x, y, d, X, Y), got {target_y!r}"
-    if len(target) != 5 or not all(math.isfinite(v) for v in target):
-        return f"must be 5 finite numbers (x, y, d, X, Y), got {target}"
-    x, y, d, X, Y = target
-    if d <= 0.0:
-        return f"depth {d} m is at or above the surface"
-    if d >= terminal.seabed_depth_m:
-        return f"depth {d} m is at or below the seabed ({terminal.seabed_depth_m} m)"
-    tether = math.sqrt((x - X) ** 2 + (y - Y) ** 2 + d * d)
-    if tether > params.max_tether_m:
-        return (f"{target} is {tether:.2f} m from its vessel, farther than the tether reaches "
-                f"(max_tether_m {params.max_tether_m:g} m)")
+    target, reason = _reachable(target_y, "x, y, d, X, Y", 2,
+                                lambda t: math.sqrt((t[0] - t[3]) ** 2 + (t[1] - t[4]) ** 2 + t[2] * t[2]),
+                                terminal, params)
+    if reason:
+        return reason
     if clearance_3d(target[:3], scene) <= 0.0:
         return f"{target[:3]} is inside an obstacle or the seabed"
     return ""
