@@ -133,14 +133,16 @@ def campaign_3d(ap: argparse.ArgumentParser, methods: str | None, locations: int
                 figure_location: int, out: Path, tool: str = "scripts/evaluate.py") -> int:
     """The campaign in 3D (docs/model3d.md, "The campaign in 3D"): the methods that fly the 3D model on the
     authors' first ``locations`` locations lifted out of their plane, ``plants`` sampled plants each; writes
-    OUT/results.json (per plant) and OUT/trajectories_loc<L>.png (location ``figure_location`` from above
-    and from the side), prints a line per method."""
+    OUT/results.json (per plant), OUT/result.png (per method: final error, collision rate, energy) and
+    OUT/trajectories_loc<L>.png (location ``figure_location`` from above and from the side), prints a line
+    per method."""
     import time
 
     import numpy as np
 
     from bench import write_result
     from uuv_planner.evaluation.campaign3d import run_campaign_3d
+    from uuv_planner.evaluation.figures import campaign3d_figure
     from uuv_planner.evaluation.stats import clopper_pearson
     from uuv_sim.plotting import scene_figure_3d
     from uuv_sim.scenario import load_scenarios
@@ -167,6 +169,7 @@ def campaign_3d(ap: argparse.ArgumentParser, methods: str | None, locations: int
     figure = {f"{name}, plant {i}": p[i] for name, p in paths.items() for i in range(min(per, len(p)))}
     scene_figure_3d(str(out / f"trajectories_loc{figure_location}.png"), scene, figure,
                     f"lifted location {figure_location}, eps {eps:g}")
+    campaign3d_figure(str(out / "result.png"), cells, eps)
     for name, rows in cells.items():
         err = np.concatenate([r["final_error_m"] for r in rows])
         col = np.concatenate([r["collision"] for r in rows])

@@ -537,6 +537,7 @@ def test_the_3d_campaign_tool_writes_its_results_and_figure(tmp_path):
     assert [len(c["final_error_m"]) for c in results["cells"]["mppi"]] == [2] and "_meta" in results
     assert set(results["cells"]) == {"mppi", "astar-pid-cbf"}
     assert (tmp_path / "trajectories_loc0.png").stat().st_size > 20_000
+    assert (tmp_path / "result.png").stat().st_size > 20_000
     refused = subprocess.run([sys.executable, str(ROOT / "tools" / "campaign3d.py"), "--methods", "ra-saa-fb-online",
                               "--out", str(tmp_path / "no")], capture_output=True, text=True, timeout=budget_s(120))
     assert refused.returncode == 2 and "ra-saa-fb-online flies the planar model only" in refused.stderr

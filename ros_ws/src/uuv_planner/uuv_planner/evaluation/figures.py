@@ -174,3 +174,44 @@ def trajectory_panel_figure(path: str, scenario: Scenario, cells: dict, true_obs
     fig.tight_layout()
     save(fig, path)
     plt.close(fig)
+
+
+def campaign3d_figure(path: str, cells: dict, eps: float) -> None:
+    """The 3D campaign's result (:func:`~uuv_planner.evaluation.campaign3d.run_campaign_3d`'s ``cells``): per
+    method the mean over the locations of the final error and the energy with their std, the pooled collision
+    rate with its 95 % Clopper–Pearson interval, and * where RA-SAA+FB is significantly lower (paired by
+    location, one-sided t-test, 5 %)."""
+    from ..methods import DEFAULT
+    from .stats import clopper_pearson, paired_difference
+
+    plt = _pyplot()
+    methods = list(cells)
+    by_location = {m: {metric: np.array([np.mean(c[metric]) for c in sorted(cells[m], key=lambda c: c["location"])])
+                       for metric in ("final_error_m", "collision", "energy_ns")} for m in methods}
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), dpi=110)
+    panels = (("final_error_m", "final position error [m]"), ("collision", "collision rate"),
+              ("energy_ns", "energy ∫|f| dt [N s]"))
+    for ax, (metric, title) in zip(axes, panels):
+        for i, m in enumerate(methods):
+            values = by_location[m][metric]
+            if metric == "collision":
+                hits = np.concatenate([c["collision"] for c in cells[m]]).astype(int)
+                rate = clopper_pearson(int(hits.sum()), int(hits.size))
+                height, err = rate.estimate, [[rate.estimate - rate.low], [rate.high - rate.estimate]]
+            else:
+                height, err = float(values.mean()), [[0.0], [float(values.std())]]
+            ax.bar(i, height, 0.7, yerr=err, capsize=3, color=f"C{i}", label=label(m))
+            if m != DEFAULT and DEFAULT in by_location and len(values) > 1:
+                test = paired_difference(by_location[DEFAULT][metric], values, alternative="less")
+                if test["p"] < 0.05:
+                    ax.text(i, height + err[1][0] + 1e-9, "*", ha="center", va="bottom", fontsize=12)
+        ax.set_xticks(range(len(methods)))
+        ax.set_xticklabels([label(m) for m in methods], rotation=20, fontsize=8)
+        ax.set_title(title, fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    locations = len(next(iter(cells.values()))) if cells else 0
+    fig.suptitle(f"3D: {locations} lifted locations at ε {eps:g}; * RA-SAA+FB significantly lower (paired by "
+                 "location, one-sided t-test, 5 %)", fontsize=9)
+    fig.tight_layout()
+    save(fig, path)
+    plt.close(fig)
