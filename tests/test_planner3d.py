@@ -326,36 +326,41 @@ def test_a_3d_plan_travels_as_a_joint_trajectory_of_six_joints_and_a_planar_deco
         convert.msg_to_plan(msg, joints=JOINT_NAMES_3D)
 
 
-def test_the_feedback_tracker_flies_a_3d_plan_on_the_3d_plant_and_holds_the_target_out_of_the_plane():
-    """The feedback node's logic on the 3D model: RA-SAA+FB's plan of harbour_3d.yaml tracked on one true
-    plant (``HybridPlant3d``, sensing noise on), then ``hold:target`` for 5 s; a planar plan is refused."""
+def test_the_feedback_tracker_flies_a_3d_plan_on_the_3d_simulation_and_holds_the_target_out_of_the_plane():
+    """What the simulator and feedback nodes will run, ROS-free: RA-SAA+FB's plan of harbour_3d.yaml tracked by the
+    feedback's tracker on the 3D simulation's true plant (``Simulation3d``, its sensing noise on), then
+    ``hold:target`` for 5 s; a planar plan is refused."""
     from uuv_bringup import missions
     from uuv_feedback.tracker import HOLD_BAD_STATE, HOLD_TARGET, TRACK, PlanTracker, TrackerConfig
     from uuv_planner import methods
-    from uuv_sim.plant import HybridPlant3d
-    from uuv_sim.uncertainty import NoiseConfig, measure
+    from uuv_sim.simulation import SimConfig, Simulation3d
     from uuv_msgs_py.types import Plan
 
     mission = missions.load(next(p for p in missions.examples() if p.name == "harbour_3d.yaml"))
-    scene, params = mission.scenario, mission.params
+    scene = mission.scenario
     controller = methods.make_controller(mission.method, mission.eps, model="3d")
     controller.reset(scene, 1, np.random.default_rng(0))
-    tracker = PlanTracker(TrackerConfig(), params, mission.gains)
+    tracker = PlanTracker(TrackerConfig(), mission.params, mission.gains)
     tracker.arrive(scene.target_y, scene.t_f_s)
     assert tracker.offer(controller.plan, 0.0) == ""
     planar_plan = Plan(0.0, 0.05, np.zeros((3, 4)), np.tile([0.1, 3.0, 3.0, 0.0] + [0.0] * 8, (4, 1)))
     assert tracker.offer(planar_plan, 0.0) == "a planar plan, for a 3d vehicle"
-    rng = np.random.default_rng(1)
-    plant = HybridPlant3d(params, 1.1 * params.m, params.planar.m_bar, params.planar.c_r, rest_state_3d(scene.start_y),
-                          NoiseConfig().process_std, rng, 0.01)
-    dt, modes, error = 0.05, set(), []
-    for k in range(int(round((scene.t_f_s + 5.0) / dt))):
-        seen = np.array(measure(list(plant.state[0]), list(NoiseConfig().sensing_noise(rng, 1, 1, dt)[0, :12, 0])))
-        u, mode = tracker.command(seen, k * dt)
+    sim = Simulation3d(mission, SimConfig(plant_seed=3, physics_rate_hz=100.0, state_rate_hz=20.0))
+    assert sim.clearance_m() > 0.0 and np.allclose(sim.true_output(), scene.start_y)
+    dt, modes, error, clearance = sim.config.state_period_s, set(), [], []
+    while sim.t_s < scene.t_f_s + 5.0 - 1e-9:
+        u, mode = tracker.command(sim.measured_state(), sim.t_s)
         modes.add(mode)
-        plant.advance(u[None], dt)
-        error.append(np.linalg.norm(output_map_3d(plant.state[0])[:3] - np.asarray(scene.target_y[:3])))
-    assert modes == {TRACK, HOLD_TARGET}
+        sim.advance(u, dt)
+        error.append(np.linalg.norm(sim.true_output()[:3] - np.asarray(scene.target_y[:3])))
+        clearance.append(sim.clearance_m())
+    assert modes == {TRACK, HOLD_TARGET} and min(clearance) > 0.0
     arrival = int(round(scene.t_f_s / dt)) - 1
     assert error[arrival] <= 0.35 and max(error[arrival:]) <= 0.5 and error[-1] <= 0.15
+    world = sim.world_info()
+    assert len(world["spheres_true"]) == 1 and world["seabed_true"]["slope_x"] == 0.05
+    assert Simulation3d(mission, SimConfig(plant_seed=3)).world_info() == world  # the truth is the seed's
+    assert Simulation3d(mission, SimConfig(plant_seed=4)).world_info() != world
+    with pytest.raises(ValueError, match="simulates a 3D mission, got a planar one"):
+        Simulation3d(missions.seeded(17))
     assert tracker.command(np.zeros(12), 0.0)[1] == HOLD_BAD_STATE  # a planar state is unusable here

@@ -8,15 +8,19 @@ the UUV gets closer: error and stated uncertainty both scale by
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
+from uuv_msgs_py.layout import N_JOINT_3D
 
-from .plant import HybridPlant, PlantEvents
+from .plant import HybridPlant, HybridPlant3d, PlantEvents
 from .environment import Environment
 from .metrics import world_outputs
 from .model import SCALAR_OPS, current_map, heave_map, output_velocity, penetration, split
 from .mission import Mission
+from .model3d import output_map_3d, rest_state_3d
+from .scene3d import ObstacleUncertainty3d, clearance_map_3d, sample_obstacles_3d
 from .uncertainty import ObstacleUncertainty, measure, sample_models
 
 
@@ -149,6 +153,69 @@ class Simulation:
                            "c": float(self.truth.c[0])},
             **({"environment_true": water.as_dict()} if water is not None else {}),
         }
+
+
+class Simulation3d:
+    """Plant and sensor of one 3D mission (docs/model3d.md, "The simulator in 3D"), the
+    :class:`Simulation` of the 3D model: one true model drawn from the mission's uncertainty (seeded
+    by ``plant_seed``): masses and drag within ± ``eps``, its spheres, piles and seabed depth around
+    the scene's estimate (:func:`~uuv_sim.scene3d.sample_obstacles_3d`, with the mission's obstacle
+    uncertainty on every axis). The 3D hybrid plant (:class:`~uuv_sim.plant.HybridPlant3d`) carries
+    process noise on six joints, and the sensor adds noise to the twelve ``(q, q_dot)`` channels. There
+    is no perception model in 3D: the planner plans on the prior."""
+
+    def __init__(self, mission: Mission, config: SimConfig = SimConfig()):
+        if mission.model_kind != "3d":
+            raise ValueError(f"Simulation3d simulates a 3D mission, got a {mission.model_kind} one")
+        self.config, self.mission, self.scenario = config, mission, mission.scenario
+        self.params = mission.params
+        self.noise = mission.noise
+        self.rng = np.random.default_rng(config.plant_seed)
+        self.truth = sample_models(self.rng, 1, mission.eps, None, mission.model)
+        prior = mission.obstacle_uncertainty
+        spheres, piles, depth = sample_obstacles_3d(
+            self.rng, self.scenario, ObstacleUncertainty3d(prior.position_halfwidth_m, prior.size_rel), 1)
+        self.true_spheres, self.true_piles = spheres[0], piles[0]
+        seabed = self.scenario.seabed
+        self.true_seabed = None if seabed is None else dataclasses.replace(seabed, depth_m=float(depth[0]))
+        self.plant = HybridPlant3d(self.params, self.truth.m, self.truth.m_bar, self.truth.c,
+                                   rest_state_3d(self.scenario.start_y, self.params), self.noise.process_std,
+                                   self.rng, 1.0 / config.physics_rate_hz)
+        self.t_s = 0.0
+        self.events = np.zeros(3, dtype=int)  # slack onsets, re-tensions, hull-stop substeps
+
+    def true_state(self) -> np.ndarray:
+        return self.plant.state[0]
+
+    def true_output(self) -> np.ndarray:
+        """``y = (x, y, d, X, Y)`` now [m]."""
+        return output_map_3d(self.true_state())
+
+    def measured_state(self) -> np.ndarray:
+        """The state with sensor noise on ``(q, q_dot)``, as the feedback and planner see it."""
+        z = self.rng.standard_normal((1, 2 * N_JOINT_3D, 1))
+        noise = self.noise.sensing_from_normals(z, self.config.state_period_s)[0, :, 0]
+        return np.array(measure(list(self.true_state()), list(noise)))
+
+    def clearance_m(self) -> float:
+        """Distance of the UUV to the nearest true obstacle or the seabed [m] (< 0 inside)."""
+        return float(clearance_map_3d(self.true_output()[:3], self.true_spheres, self.true_piles, self.true_seabed))
+
+    def advance(self, u: np.ndarray, duration_s: float) -> PlantEvents:
+        """Hold ``u`` [N] for ``duration_s``; the actuators deliver at most their bounds, whatever is asked."""
+        u = np.clip(np.asarray(u, dtype=float), self.params.u_min, self.params.u_max)
+        ev = self.plant.advance(u[None], duration_s)
+        self.events += [int(ev.slack_onsets.sum()), int(ev.retensions.sum()), int(ev.end_stops.sum())]
+        self.t_s = round(self.t_s + duration_s, 9)
+        return ev
+
+    def world_info(self) -> dict:
+        """The simulator's truth, which no other node knows: for scoring a bag."""
+        return {"plant_seed": self.config.plant_seed, "spheres_true": self.true_spheres.tolist(),
+                "piles_true": self.true_piles.tolist(),
+                "seabed_true": None if self.true_seabed is None else dataclasses.asdict(self.true_seabed),
+                "true_model": {"m": float(self.truth.m[0]), "m_bar": float(self.truth.m_bar[0]),
+                               "c": float(self.truth.c[0])}}
 
 
 def obstacles_of_world(world) -> np.ndarray:
