@@ -109,7 +109,6 @@ class SaaTranscription:
             raise ValueError("the 3D problem flies still water only (SaaConfig.water off)")
         if config.n_piles and not kind.three_d:
             raise ValueError("piles are obstacles of the 3D problem only")
-        body = params.planar if kind.three_d else params  # the vehicle's mass and hull
         N_STATE, N_INPUT, n_joint = kind.n_state, kind.n_input, kind.n_joint
         self.steps_cap = S = int(steps_cap)
         self.law = FeedbackLaw(config.gains, params)
@@ -131,7 +130,7 @@ class SaaTranscription:
         t = ca.SX.sym("t")
         nominal_p = param_view(params, environment=[current[0], current[1], 0.0, 0.0, 0.0, 0.0]) if water \
             else params.view()
-        x_next = ca.vertcat(*kind.step(ca.vertsplit(x), ca.vertsplit(u), nominal_p, dt, None, ops, body.min_radius_m))
+        x_next = ca.vertcat(*kind.step(ca.vertsplit(x), ca.vertsplit(u), nominal_p, dt, None, ops, params.min_radius_m))
         nominal_step = ca.Function("nominal_step", [x, u, dt] + ([current] if water else []), [x_next],
                                    {"is_diff_in": [True, True, False] + ([False] if water else [])})
 
@@ -150,11 +149,11 @@ class SaaTranscription:
         mu = self.law.components(ca.vertsplit(u), ca.vertsplit(x_nom), seen, ops, f_i)
         env = ca.SX.sym("env", 6)
         p_i = kind.view(params, m=xi[0], m_bar=xi[1], c=xi[2], environment=ca.vertsplit(env) if water else None)
-        xs_next = kind.step(xs, mu, p_i, dt, ca.vertsplit(dW), ops, body.min_radius_m, t if water else 0.0)
+        xs_next = kind.step(xs, mu, p_i, dt, ca.vertsplit(dW), ops, params.min_radius_m, t if water else 0.0)
         if integral:
             xs_next = list(xs_next) + self.law.integral_step(f_i, ca.vertsplit(x_nom), seen, dt, ops)
         y_next = kind.output(xs_next, ops, wave_heave(p_i, t + dt, ops)[0] if water else 0.0)
-        energy = dt * sum(m * m for m in mu) / (body.m * body.m)
+        energy = dt * sum(m * m for m in mu) / (params.m * params.m)
         collision = kind.collision(y_next, obs, Ko, config.n_piles, ops)
         collision = ca.SX(-1e3) if collision is None else collision
         sample_step = ca.Function(
