@@ -166,9 +166,13 @@ def campaign_3d(ap: argparse.ArgumentParser, methods: str | None, locations: int
                                         "wall_s": time.perf_counter() - started, "cells": cells}, tool)
     scene = lift(scenarios[figure_location], figure_location)
     per = 5 if len(paths) == 1 else 3
-    figure = {f"{name}, plant {i}": p[i] for name, p in paths.items() for i in range(min(per, len(p)))}
+    figure, colors = {}, {}
+    for k, (name, p) in enumerate(paths.items()):  # one colour and one legend entry per method
+        for i in range(min(per, len(p))):
+            key = f"{registry.label(name)} ({min(per, len(p))} plants)" if i == 0 else f"_{name} {i}"
+            figure[key], colors[key] = p[i], f"C{k}"
     scene_figure_3d(str(out / f"trajectories_loc{figure_location}.png"), scene, figure,
-                    f"lifted location {figure_location}, eps {eps:g}")
+                    f"lifted location {figure_location}, eps {eps:g}", colors)
     campaign3d_figure(str(out / "result.png"), cells, eps)
     for name, rows in cells.items():
         err = np.concatenate([r["final_error_m"] for r in rows])

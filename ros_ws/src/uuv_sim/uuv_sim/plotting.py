@@ -87,12 +87,14 @@ def trajectory_figure(path: str, scenario: Scenario, outputs: np.ndarray, title:
     plt.close(fig)
 
 
-def scene_figure_3d(path: str, scene, paths: dict, title: str = "") -> None:
+def scene_figure_3d(path: str, scene, paths: dict, title: str = "", colors: dict | None = None) -> None:
     """A 3D scene (:class:`uuv_sim.scene3d.Scene3d`) and UUV paths in two projections: from above
     (``x``-``y``) and from the side (``x``-depth, depth downwards). ``paths``: label -> outputs
     ``(T, 5)`` rows ``(x, y, d, X, Y)`` (:func:`uuv_sim.model3d.output_map_3d`); the vessel's track is
     drawn faint from above. Spheres project to circles of their radius, piles to circles from above and
-    bands from the side; the seabed is drawn on the side view along the start-target line's ``y``."""
+    bands from the side; the seabed is drawn on the side view along the start-target line's ``y``.
+    ``colors``: label -> colour (default: matplotlib's cycle); a label starting with ``_`` stays out of
+    the legend (several paths of one method share its colour and its one entry)."""
     from matplotlib.patches import Circle, Rectangle
 
     plt = _pyplot()
@@ -106,12 +108,12 @@ def scene_figure_3d(path: str, scene, paths: dict, title: str = "") -> None:
         side.add_patch(Rectangle((x_o - a_o, 0.0), 2 * a_o, depth_max, color="0.2", alpha=0.3, lw=0))
     for label, y in paths.items():
         y = np.asarray(y)
-        line, = top.plot(y[:, 0], y[:, 1], lw=1.2, label=label)
+        line, = top.plot(y[:, 0], y[:, 1], lw=1.2, label=label, color=(colors or {}).get(label))
         top.plot(y[:, 3], y[:, 4], lw=0.8, ls=":", color=line.get_color(), alpha=0.7)
         side.plot(y[:, 0], y[:, 2], lw=1.2, color=line.get_color())
     for ax, (i, j) in ((top, (0, 1)), (side, (0, 2))):
-        ax.plot([scene.start_y[i]], [scene.start_y[j]], "o", color="tab:green", ms=8, label="start", zorder=5)
-        ax.plot([scene.target_y[i]], [scene.target_y[j]], "o", color="tab:orange", ms=8, label="target", zorder=5)
+        ax.plot([scene.start_y[i]], [scene.start_y[j]], "s", color="k", ms=7, label="start", zorder=5)
+        ax.plot([scene.target_y[i]], [scene.target_y[j]], "*", color="k", ms=13, label="target", zorder=5)
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
     if scene.seabed is not None:
