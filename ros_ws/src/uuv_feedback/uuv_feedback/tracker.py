@@ -123,43 +123,33 @@ class StationKeeper:
         ``integral_n``: ``F_I`` to start from (default: as it is). In 3D ``target_y`` is
         ``(x, y, d, X, Y)``.
         """
-        if self.kind.three_d:
-            return self._hold_3d(target_y, integral_n)
-        x_d, d_d, X_d = (float(v) for v in target_y)
+        kind = self.kind
+        target = tuple(float(v) for v in target_y)
+        if len(target) != kind.n_output:
+            raise ValueError(f"the hold target has {kind.n_output} entries, got {target}")
+        d_d = target[kind.depth_index]
         if not d_d > 0.0:
             raise ValueError(f"the hold target must be below the surface, got d = {d_d}")
-        self.target = (x_d, d_d, X_d)
+        self.target = target
         self._since_s = None
         self._start_uuv = None
         self._winch_command_n = None
         k = self.config.hold_stiffness_n_per_m
         c = 2.0 * self.config.hold_damping_ratio * np.sqrt(k * self.params.m)
-        r = math.hypot(X_d - x_d, d_d)
-        kp, kd = list(self.gains.kp), list(self.gains.kd)
-        kp[0], kd[0], kp[1], kd[1] = k * r, c * r, k, c
+        if kind.three_d:  # the swing across the plane as the swing; the vessel's sway as its surge
+            x_d, y_d, _, X_d, Y_d = target
+            r = math.sqrt((X_d - x_d) ** 2 + (y_d - Y_d) ** 2 + d_d ** 2)
+            base, swings, vessel = self.gains.in_3d(), (0, 4), (3, 5)
+        else:
+            x_d, _, X_d = target
+            r = math.hypot(X_d - x_d, d_d)
+            base, swings, vessel = self.gains, (0,), (3,)
+        kp, kd = list(base.kp), list(base.kd)
+        kp[1], kd[1] = k, c
+        for i in swings:
+            kp[i], kd[i] = k * r, c * r
         # the vessel's model is known exactly: nothing to learn, and its 1 s lag would ring
-        ki = [kp[0] / self.config.integral_time_s, kp[1] / self.config.integral_time_s,
-              kp[2] / self.config.integral_time_s, 0.0]
-        gains = FeedbackGains(tuple(kp), tuple(kd), tuple(ki), self.gains.integral_error_clip,
-                              self.gains.integral_limit_fraction)
-        if integral_n is not None:
-            self.integral_n = np.array(integral_n, dtype=float)
-        self.law = IntegratingLaw(FeedbackLaw(gains, self.params), self.integral_n)
-
-    def _hold_3d(self, target_y, integral_n) -> None:
-        x_d, y_d, d_d, X_d, Y_d = (float(v) for v in target_y)
-        if not d_d > 0.0:
-            raise ValueError(f"the hold target must be below the surface, got d = {d_d}")
-        self.target = (x_d, y_d, d_d, X_d, Y_d)
-        self._since_s = self._start_uuv = self._winch_command_n = None
-        k = self.config.hold_stiffness_n_per_m
-        c = 2.0 * self.config.hold_damping_ratio * np.sqrt(k * self.params.m)
-        r = math.sqrt((X_d - x_d) ** 2 + (y_d - Y_d) ** 2 + d_d ** 2)
-        lifted = self.gains.in_3d()
-        kp, kd = list(lifted.kp), list(lifted.kd)
-        kp[0], kd[0], kp[1], kd[1], kp[4], kd[4] = k * r, c * r, k, c, k * r, c * r  # swing, tether, swing across
-        t_i = self.config.integral_time_s
-        ki = [kp[0] / t_i, kp[1] / t_i, kp[2] / t_i, 0.0, kp[4] / t_i, 0.0]  # not the vessel's axes
+        ki = [0.0 if i in vessel else kp[i] / self.config.integral_time_s for i in range(kind.n_joint)]
         gains = FeedbackGains(tuple(kp), tuple(kd), tuple(ki), self.gains.integral_error_clip,
                               self.gains.integral_limit_fraction)
         if integral_n is not None:

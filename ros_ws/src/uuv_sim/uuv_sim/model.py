@@ -61,8 +61,20 @@ def casadi_ops() -> Ops:
                lambda a, b: ca.sqrt(a ** 2 + b ** 2))
 
 
+class InputBounds:
+    """``u_min``, ``u_max`` [N] as arrays, from a model's ``u_min_n``, ``u_max_n`` (planar and 3D)."""
+
+    @property
+    def u_min(self) -> np.ndarray:
+        return np.array(self.u_min_n)
+
+    @property
+    def u_max(self) -> np.ndarray:
+        return np.array(self.u_max_n)
+
+
 @dataclass(frozen=True)
-class ModelParams:
+class ModelParams(InputBounds):
     """Physical parameters (paper Table 1, docs/design.md §1).
 
     Attributes:
@@ -148,14 +160,6 @@ class ModelParams:
     @property
     def time_constants_s(self) -> tuple[float, float, float, float]:
         return (self.T_theta, self.T_r, self.T_l, self.T_X)
-
-    @property
-    def u_min(self) -> np.ndarray:
-        return np.array(self.u_min_n)
-
-    @property
-    def u_max(self) -> np.ndarray:
-        return np.array(self.u_max_n)
 
     def view(self) -> "ParamView":
         """The parameters as the equations read them."""

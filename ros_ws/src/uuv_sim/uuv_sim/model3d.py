@@ -38,12 +38,12 @@ from typing import Any, Sequence
 import numpy as np
 from uuv_msgs_py.layout import N_INPUT_3D, N_STATE_3D, STATE_NAMES_3D  # noqa: F401
 
-from .model import (N_BODY_PARAMS, NUMPY_OPS, ModelParams, Ops, ParamView, _is_zero, join, param_view, saturate,
-                    saturate_inputs, split, taut_radial_acceleration, tether_tension)
+from .model import (N_BODY_PARAMS, NUMPY_OPS, InputBounds, ModelParams, Ops, ParamView, _is_zero, join, param_view,
+                    saturate, saturate_inputs, split, taut_radial_acceleration, tether_tension)
 
 
 @dataclass(frozen=True)
-class ModelParams3d:
+class ModelParams3d(InputBounds):
     """The 3D model's parameters: the planar model's (paper Table 1) and the out-of-plane axes'.
 
     The out-of-plane axes default to their planar counterparts (the vehicle and the vessel are
@@ -91,14 +91,6 @@ class ModelParams3d:
     @property
     def u_max_n(self) -> tuple[float, ...]:
         return (*self.planar.u_max_n, self.u_phi_max_n, self.u_Y_max_n)
-
-    @property
-    def u_min(self) -> np.ndarray:
-        return np.array(self.u_min_n)
-
-    @property
-    def u_max(self) -> np.ndarray:
-        return np.array(self.u_max_n)
 
     @property
     def m(self) -> float:

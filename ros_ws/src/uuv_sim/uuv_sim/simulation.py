@@ -201,13 +201,7 @@ class Simulation3d:
         """Distance of the UUV to the nearest true obstacle or the seabed [m] (< 0 inside)."""
         return float(clearance_map_3d(self.true_output()[:3], self.true_spheres, self.true_piles, self.true_seabed))
 
-    def advance(self, u: np.ndarray, duration_s: float) -> PlantEvents:
-        """Hold ``u`` [N] for ``duration_s``; the actuators deliver at most their bounds, whatever is asked."""
-        u = np.clip(np.asarray(u, dtype=float), self.params.u_min, self.params.u_max)
-        ev = self.plant.advance(u[None], duration_s)
-        self.events += [int(ev.slack_onsets.sum()), int(ev.retensions.sum()), int(ev.end_stops.sum())]
-        self.t_s = round(self.t_s + duration_s, 9)
-        return ev
+    advance = Simulation.advance  # the one hold of a clipped input: the 3D plant takes a (6,) input for its one model
 
     def world_info(self) -> dict:
         """The simulator's truth, which no other node knows: for scoring a bag."""

@@ -28,7 +28,32 @@ from ..planner import Planner
 from ..saa import PlanResult, SaaConfig, SolveRequest, draw_samples_3d, get_problem
 
 
-class RaSaa:
+class PlanFollower:
+    """How an RA-SAA(+FB) controller flies its plan, planar or 3D, for ``n`` plants at once: the one law
+    tracking the plan, each plant with its own integral (``tracking``); from ``t_f`` station keeping at
+    the target (``keeper``, from the tracking law's integral); without a plan, the start held on the trim.
+    A subclass sets ``plan``, ``t_f_s``, ``target_y``, ``hold``, ``law``, ``tracking``, ``keeper`` and
+    ``params`` when it resets."""
+
+    def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
+        t0 = time.perf_counter()
+        n = self.law.n_joint
+        x = np.asarray(x, dtype=float).reshape(-1, 3 * n)
+        if self.plan is not None and t_s + 1e-9 >= self.t_f_s:  # the dwell: keep station at the target
+            if not self._holding:
+                self.keeper.hold(self.target_y, integral_n=self.tracking.integral_n)
+                self._holding = True
+            u = self.keeper.command(x, t_s)
+        elif self.plan is None:  # no plan at all: hold the start (the safe fallback)
+            u = self.law(self.params.gravity_trim(), np.broadcast_to(self.hold, x.shape), x)
+        else:
+            u_ff, x_nom = self.plan.sample(t_s)
+            u = self.tracking.step(np.broadcast_to(u_ff, (x.shape[0], n)), np.broadcast_to(x_nom, x.shape), x, t_s)
+        self.online_time_s += time.perf_counter() - t0
+        return u
+
+
+class RaSaa(PlanFollower):
     """``gains``: the feedback's gains, in the plan's closed-loop samples and in tracking (zero: RA-SAA).
     ``models_water``: told of a current or waves (:meth:`set_environment`), it plans in sampled water
     around them; else it plans for still water whatever it is told (the ablation's blind planner).
@@ -110,21 +135,6 @@ class RaSaa:
         self.tracking = IntegratingLaw(self.law)  # each plant's F_I, as the feedback node keeps it
         self._holding = False
 
-    def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
-        t0 = time.perf_counter()
-        x = np.asarray(x, dtype=float).reshape(-1, 12)
-        if self.plan is not None and t_s + 1e-9 >= self.t_f_s:  # the dwell: keep station at the target
-            if not self._holding:
-                self.keeper.hold(self.target_y, integral_n=self.tracking.integral_n)
-                self._holding = True
-            u = self.keeper.command(x, t_s)
-        elif self.plan is None:  # no plan at all: hold the start (the safe fallback)
-            u = self.law(self.params.gravity_trim(), np.broadcast_to(self.hold, x.shape), x)
-        else:
-            u_ff, x_nom = self.plan.sample(t_s)
-            u = self.tracking.step(np.broadcast_to(u_ff, (x.shape[0], 4)), np.broadcast_to(x_nom, x.shape), x, t_s)
-        self.online_time_s += time.perf_counter() - t0
-        return u
 
 
 class RaSaaOnline(RaSaa):
@@ -263,7 +273,7 @@ class RaSaaOnline(RaSaa):
                                         "bound": c.certified_collision_bound, "margin_m": c.margin_m})
 
 
-class RaSaa3d:
+class RaSaa3d(PlanFollower):
     """RA-SAA(+FB) on the 3D model (docs/model3d.md, "The planner in 3D"), in a
     :class:`~uuv_sim.scene3d.Scene3d`: one SAA solve from the start over the whole horizon, the
     problem of :mod:`uuv_planner.saa` on the 3D kind (its spheres, piles and sloping seabed, each
@@ -326,19 +336,3 @@ class RaSaa3d:
         problem = get_problem(dataclasses.replace(cfg, n_samples=1), steps, self.params)
         return problem.solve(SolveRequest(self.hold, scene.target_y, steps, one, np.zeros((0, 3))))
 
-    def command(self, k: int, t_s: float, x: np.ndarray) -> np.ndarray:
-        t0 = time.perf_counter()
-        x = np.asarray(x, dtype=float).reshape(-1, self.law.n_joint * 3)
-        if self.plan is None:  # no plan at all: hold the start (the safe fallback)
-            u = self.law(self.params.gravity_trim(), np.broadcast_to(self.hold, x.shape), x)
-        elif t_s + 1e-9 >= self.t_f_s:  # the dwell: keep station at the target
-            if not self._holding:
-                self.keeper.hold(self.target_y, integral_n=self.tracking.integral_n)
-                self._holding = True
-            u = self.keeper.command(x, t_s)
-        else:
-            u_ff, x_nom = self.plan.sample(t_s)
-            u = self.tracking.step(np.broadcast_to(u_ff, (x.shape[0], self.law.n_joint)),
-                                   np.broadcast_to(x_nom, x.shape), x, t_s)
-        self.online_time_s += time.perf_counter() - t0
-        return u
